@@ -1,0 +1,96 @@
+//! Results as JSON (the shape `mocap-seg segment` prints) and CSV (one row per boundary).
+
+use crate::analysis::{Analysis, LevelAnalysis};
+use crate::motion::Format;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+
+/// Where the motion came from, for the `source` object.
+#[derive(Clone, Debug)]
+pub struct SourceInfo {
+    /// Path as given.
+    pub path: String,
+    /// Format.
+    pub format: Format,
+}
+
+/// The JSON document for an analysis: one level gives `params`, `boundaries`, `segments`
+/// (and `curves`) at the top level; several levels give a `levels` array of those.
+pub fn to_json(source: &SourceInfo, a: &Analysis) -> Value {
+    let mut doc = json!({
+        "source": {
+            "path": source.path,
+            "format": source.format.name(),
+            "frames": a.source_frames,
+            "fps": a.source_fps,
+            "points": a.points,
+        },
+        "analysis": { "fps": a.fps, "frames": a.frames },
+    });
+    let obj = doc.as_object_mut().expect("object");
+    if a.levels.len() == 1 {
+        for (k, v) in level_json(a, &a.levels[0]) {
+            obj.insert(k, v);
+        }
+    } else {
+        let levels: Vec<Value> = a
+            .levels
+            .iter()
+            .map(|l| Value::Object(level_json(a, l).into_iter().collect()))
+            .collect();
+        obj.insert("levels".into(), Value::Array(levels));
+    }
+    obj.insert(
+        "timing".into(),
+        json!({
+            "data_seconds": a.timing.data_seconds,
+            "compute_seconds": a.timing.compute_seconds,
+            "realtime_factor": finite_or_null(a.timing.realtime_factor),
+        }),
+    );
+    doc
+}
+
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
+    let p = &l.params;
+    let mut out = vec![
+        (
+            "params".to_string(),
+            json!({
+                "mode": a.mode.name(),
+                "n_nov": p.n_nov,
+                "n_filt": p.n_filt,
+                "window_seconds": p.n_nov as f64 / a.fps,
+                "filter_seconds": p.n_filt as f64 / a.fps,
+                "theta": p.theta,
+                "derivative": a.derivative,
+                "distance": p.distance.name(),
+                "alpha_nov": p.alpha_nov,
+                "alpha_filt": p.alpha_filt,
+            }),
+        ),
+        ("boundaries".to_string(), json!(l.boundaries)),
+        ("segments".to_string(), json!(l.segments)),
+    ];
+    if !l.curve.is_empty() {
+        let curve: Vec<Value> = l.curve.iter().map(|v| v.map_or(Value::Null, finite_or_null)).collect();
+        out.push(("curves".to_string(), json!({ "novelty_filtered": curve })));
+    }
+    out
+}
+
+/// CSV with one row per boundary: `level,index,frame,time,source_frame,novelty`
+/// (`level` counts from 0 in the order the levels were given).
+pub fn to_csv(a: &Analysis) -> String {
+    let mut s = String::from("level,index,frame,time,source_frame,novelty\n");
+    for (li, l) in a.levels.iter().enumerate() {
+        for (bi, b) in l.boundaries.iter().enumerate() {
+            let _ = writeln!(s, "{li},{bi},{},{},{},{}", b.frame, b.time, b.source_frame, b.novelty);
+        }
+    }
+    s
+}

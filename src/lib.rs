@@ -1,0 +1,17 @@
+//! # bevy_mocap_seg
+//!
+//! Temporal segmentation of motion capture with the online novelty algorithm of
+//! J. I. Mendoza, "Temporal Segmentation Boundaries in Motion-Captured Exercise and Dance
+//! Computed with an Online Algorithm".
+//!
+//! - [`segment`]: the algorithm (kernels, online, offline, several levels), Bevy-free;
+//! - [`motion`]: clips of 3-D points, loaders (BVH, ASF/AMC, glTF, TSV/CSV), forward
+//!   kinematics, gap filling and resampling;
+//! - [`analysis`]: the pipeline from a clip to boundaries and segments;
+//! - [`export`]: JSON and CSV results.
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod export;
+pub mod motion;
+pub mod segment;

@@ -1,0 +1,257 @@
+//! Motion input: a [`Clip`] of named 3-D points over frames, the loaders that produce one
+//! from each supported format, and the preparation steps of ALGORITHM.md section 1 (point
+//! selection, gap filling, resampling).
+//!
+//! Positions are `f64` in the source's units: millimetres for Qualisys TSV, metres for
+//! ASF/AMC (converted from CMU's Acclaim units), and whatever the file uses for BVH, CSV
+//! and glTF. Units matter only for theta, which is in feature units per frame.
+
+pub mod gaps;
+pub mod markers;
+pub mod resample;
+pub mod select;
+mod text;
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A file format the loaders read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// Biovision hierarchy (skeleton and channels).
+    Bvh,
+    /// Acclaim motion (`.amc`) with its skeleton (`.asf`).
+    Amc,
+    /// glTF 2.0 (`.gltf` or binary `.glb`) with a skin and an animation.
+    Gltf,
+    /// Qualisys Track Manager TSV export of 3-D marker trajectories.
+    Tsv,
+    /// A CSV table of marker (or joint) coordinates.
+    Csv,
+}
+
+impl Format {
+    /// The format a file name's extension implies.
+    pub fn from_path(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Some(match ext.as_str() {
+            "bvh" => Format::Bvh,
+            "amc" => Format::Amc,
+            "gltf" | "glb" => Format::Gltf,
+            "tsv" => Format::Tsv,
+            "csv" => Format::Csv,
+            _ => return None,
+        })
+    }
+
+    /// Lower-case name, as in the JSON output.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Bvh => "bvh",
+            Format::Amc => "amc",
+            Format::Gltf => "gltf",
+            Format::Tsv => "tsv",
+            Format::Csv => "csv",
+        }
+    }
+
+    /// Whether points are optical markers (whose gaps are filled) rather than joints.
+    pub fn is_markers(self) -> bool {
+        matches!(self, Format::Tsv | Format::Csv)
+    }
+}
+
+impl fmt::Display for Format {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// File extensions the loaders accept, lower case.
+pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv"];
+
+/// A motion clip: `frames` frames of `names.len()` points in 3-D at `fps`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clip {
+    /// Point names (joints or markers), unique.
+    pub names: Vec<String>,
+    /// Parent point of each point where there is a skeleton (`None` for roots and markers).
+    pub parents: Vec<Option<usize>>,
+    /// Frames per second.
+    pub fps: f64,
+    /// Number of frames.
+    pub frames: usize,
+    /// World positions, `frames * points * 3`, row-major (frame, point, xyz).
+    pub positions: Vec<f64>,
+    /// The format the clip came from.
+    pub format: Format,
+}
+
+impl Clip {
+    /// Number of points.
+    pub fn points(&self) -> usize {
+        self.names.len()
+    }
+
+    /// Values per frame (`3 * points`).
+    pub fn dim(&self) -> usize {
+        3 * self.names.len()
+    }
+
+    /// The positions of frame `f`, `3 * points` values.
+    pub fn frame(&self, f: usize) -> &[f64] {
+        let d = self.dim();
+        &self.positions[f * d..(f + 1) * d]
+    }
+
+    /// Position of point `p` at frame `f`.
+    pub fn point(&self, f: usize, p: usize) -> [f64; 3] {
+        let i = (f * self.points() + p) * 3;
+        [self.positions[i], self.positions[i + 1], self.positions[i + 2]]
+    }
+
+    /// Duration in seconds from the first to the last frame's time.
+    pub fn duration(&self) -> f64 {
+        self.frames.saturating_sub(1) as f64 / self.fps
+    }
+
+    /// Duration of the data in seconds, `frames / fps` (the paper's T_data).
+    pub fn data_seconds(&self) -> f64 {
+        self.frames as f64 / self.fps
+    }
+}
+
+/// A load failure: which file, where in it (when there is a line), and what is wrong.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub struct LoadError {
+    /// The file.
+    pub path: PathBuf,
+    /// 1-based line, for text formats where the problem has one.
+    pub line: Option<usize>,
+    /// What is wrong, for the user.
+    pub message: String,
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "{}:{}: {}", self.path.display(), l, self.message),
+            None => write!(f, "{}: {}", self.path.display(), self.message),
+        }
+    }
+}
+
+impl LoadError {
+    /// An error about the file as a whole.
+    pub fn new(path: &Path, message: impl Into<String>) -> Self {
+        LoadError {
+            path: path.to_path_buf(),
+            line: None,
+            message: message.into(),
+        }
+    }
+
+    /// An error at a 1-based line.
+    pub fn at(path: &Path, line: usize, message: impl Into<String>) -> Self {
+        LoadError {
+            path: path.to_path_buf(),
+            line: Some(line),
+            message: message.into(),
+        }
+    }
+}
+
+/// A parse failure before the path is known: a 1-based line (if any) and a message.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    /// 1-based line, if the problem has one.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl ParseError {
+    /// An error at a 1-based line.
+    pub fn at(line: usize, message: impl Into<String>) -> Self {
+        ParseError {
+            line: Some(line),
+            message: message.into(),
+        }
+    }
+
+    /// An error with no particular line.
+    pub fn whole(message: impl Into<String>) -> Self {
+        ParseError {
+            line: None,
+            message: message.into(),
+        }
+    }
+
+    /// Attaches the file.
+    pub fn in_file(self, path: &Path) -> LoadError {
+        LoadError {
+            path: path.to_path_buf(),
+            line: self.line,
+            message: self.message,
+        }
+    }
+}
+
+/// Which animation of a glTF file to use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum AnimationChoice {
+    /// By index (0-based).
+    Index(usize),
+    /// By name.
+    Name(String),
+}
+
+impl std::str::FromStr for AnimationChoice {
+    type Err = std::convert::Infallible;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s.parse::<usize>() {
+            Ok(i) => AnimationChoice::Index(i),
+            Err(_) => AnimationChoice::Name(s.to_string()),
+        })
+    }
+}
+
+/// Options for [`load`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    /// The `.asf` skeleton of an `.amc` file (default: the `.asf` beside it, see
+    /// [`asf::find_skeleton`]).
+    pub skeleton: Option<PathBuf>,
+    /// The glTF animation (default: the first).
+    pub animation: Option<AnimationChoice>,
+    /// Source frame rate: required for CSV without a time column; overrides AMC's 120 fps;
+    /// for glTF, the rate at which the animation is sampled (default 30).
+    pub source_fps: Option<f64>,
+    /// Include BVH End Sites as extra points.
+    pub end_sites: bool,
+}
+
+/// Loads a motion file, choosing the loader by extension.
+pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
+    if let Some(fps) = opts.source_fps {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(LoadError::new(path, format!("source frame rate must be positive, got {fps}")));
+        }
+    }
+    let format = Format::from_path(path).ok_or_else(|| {
+        LoadError::new(
+            path,
+            format!(
+                "unsupported file type (expected one of: {})",
+                EXTENSIONS.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ")
+            ),
+        )
+    })?;
+    match format {
+        Format::Bvh | Format::Amc | Format::Gltf => Err(LoadError::new(path, "TODO")),
+        Format::Tsv => markers::load_tsv(path, opts.source_fps),
+        Format::Csv => markers::load_csv(path, opts.source_fps),
+    }
+}

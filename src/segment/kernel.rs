@@ -1,0 +1,125 @@
+//! The two kernels of ALGORITHM.md section 2: the Gaussian-tapered checkerboard that is
+//! correlated with the distance matrix, and the Gaussian that smooths the novelty curve.
+
+/// Square checkerboard kernel of width `n` (even), row-major `n * n`, signed for a
+/// **distance** matrix: `-1` within a half, `+1` across halves, tapered by a Gaussian centred
+/// on the corner where the four quadrants meet. `sum |K| = 1` and `sum K = 0`.
+///
+/// `n` must be even and at least 4 (checked by [`super::SegmentParams`]): at `n = 2` all four
+/// Gaussian values are equal, so subtracting the minimum leaves nothing to normalise.
+pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
+    debug_assert!(n >= 4 && n % 2 == 0);
+    // Half-integer grid: the paper's printed x = 1..n puts the centre off the corner.
+    let centre = (n as f64 - 1.0) / 2.0;
+    let sigma = (n as f64 - 1.0) / (2.0 * alpha);
+    let two_s2 = 2.0 * sigma * sigma;
+    let u: Vec<f64> = (0..n).map(|i| i as f64 - centre).collect();
+    let mut g: Vec<f64> = Vec::with_capacity(n * n);
+    for &ui in &u {
+        for &uj in &u {
+            g.push((-(ui * ui + uj * uj) / two_s2).exp());
+        }
+    }
+    let min = g.iter().copied().fold(f64::INFINITY, f64::min);
+    g.iter_mut().for_each(|v| *v -= min);
+    let sum: f64 = g.iter().sum();
+    let half = n / 2;
+    for i in 0..n {
+        for j in 0..n {
+            let same_half = (i < half) == (j < half);
+            let v = &mut g[i * n + j];
+            *v /= sum;
+            if same_half {
+                *v = -*v;
+            }
+        }
+    }
+    g
+}
+
+/// Gaussian smoothing kernel of odd width `n >= 3`, shifted so its ends are 0 and normalised
+/// to unit sum.
+pub fn filter_kernel(n: usize, alpha: f64) -> Vec<f64> {
+    debug_assert!(n >= 3 && n % 2 == 1);
+    let half = (n as f64 - 1.0) / 2.0;
+    let sigma = half / alpha;
+    let two_s2 = 2.0 * sigma * sigma;
+    let mut k: Vec<f64> = (0..n)
+        .map(|i| {
+            let z = i as f64 - half;
+            (-(z * z) / two_s2).exp()
+        })
+        .collect();
+    let min = k.iter().copied().fold(f64::INFINITY, f64::min);
+    k.iter_mut().for_each(|v| *v -= min);
+    let sum: f64 = k.iter().sum();
+    k.iter_mut().for_each(|v| *v /= sum);
+    k
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkerboard_has_unit_mass_and_zero_sum() {
+        for n in [4usize, 6, 16, 74, 144] {
+            let k = novelty_kernel(n, 2.5);
+            let abs: f64 = k.iter().map(|v| v.abs()).sum();
+            let sum: f64 = k.iter().sum();
+            assert!((abs - 1.0).abs() < 1e-12, "n={n} sum|K|={abs}");
+            assert!(sum.abs() < 1e-12, "n={n} sum K={sum}");
+        }
+    }
+
+    #[test]
+    fn checkerboard_signs_and_symmetry() {
+        let n = 8;
+        let k = novelty_kernel(n, 2.5);
+        // corners are exactly zero after subtracting the minimum
+        assert_eq!(k[0], 0.0);
+        assert_eq!(k[n * n - 1], 0.0);
+        // same half negative, across positive, near the centre
+        assert!(k[3 * n + 3] < 0.0);
+        assert!(k[4 * n + 4] < 0.0);
+        assert!(k[3 * n + 4] > 0.0);
+        assert!(k[4 * n + 3] > 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                assert_eq!(k[i * n + j], k[j * n + i]);
+                // the taper is symmetric about the corner where the quadrants meet
+                assert!((k[i * n + j].abs() - k[(n - 1 - i) * n + (n - 1 - j)].abs()).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn checkerboard_four_by_four_by_hand() {
+        // n = 4 by hand: u = -1.5, -0.5, 0.5, 1.5 and sigma = 3 / 5 = 0.6.
+        let k = novelty_kernel(4, 2.5);
+        let s2 = 2.0 * 0.6f64 * 0.6;
+        let g = |a: f64, b: f64| (-(a * a + b * b) / s2).exp();
+        let min = g(1.5, 1.5);
+        let raw = [g(1.5, 1.5), g(1.5, 0.5), g(0.5, 0.5)];
+        // sum over the 4x4 grid: 4 corners, 8 edge cells, 4 centre cells
+        let sum = 4.0 * (raw[0] - min) + 8.0 * (raw[1] - min) + 4.0 * (raw[2] - min);
+        let centre = (raw[2] - min) / sum;
+        assert!((k[1 * 4 + 1] + centre).abs() < 1e-15);
+        assert!((k[1 * 4 + 2] - centre).abs() < 1e-15);
+        let edge = (raw[1] - min) / sum;
+        assert!((k[0 * 4 + 1] + edge).abs() < 1e-15);
+        assert!((k[0 * 4 + 2] - edge).abs() < 1e-15);
+    }
+
+    #[test]
+    fn filter_three_is_identity_and_wider_is_normalised() {
+        assert_eq!(filter_kernel(3, 2.5), vec![0.0, 1.0, 0.0]);
+        for n in [5usize, 19, 35, 59] {
+            let k = filter_kernel(n, 2.5);
+            assert!((k.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert_eq!(k[0], 0.0);
+            assert_eq!(k[n - 1], 0.0);
+            assert!(k[n / 2] > k[n / 2 - 1]);
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! The segmenter: ALGORITHM.md made code, free of Bevy and of file formats.
+//!
+//! - [`kernel`]: the checkerboard and filter kernels (section 2);
+//! - [`features`]: derivative feature frames and distances (section 1);
+//! - [`online`]: the incremental online algorithm (sections 3 and 4);
+//! - [`offline`]: the whole-clip variant with corner-average padding (section 5);
+//! - [`multi`]: several granularities sharing one window (section 7);
+//! - [`params`]: parameters in seconds or frames (sections 2 and 6).
+
+pub mod features;
+pub mod kernel;
+pub mod multi;
+pub mod offline;
+pub mod online;
+pub mod params;
+
+pub use features::{Derivative, distance, features};
+pub use multi::{MultiSegmenter, segment_online_multi};
+pub use offline::{DistanceBand, segment_offline, segment_offline_band};
+pub use online::{Boundary, LevelResult, OnlineSegmenter, Step, segment_online};
+pub use params::{Distance, ParamError, SegmentOptions, SegmentParams, Width};
+
+use serde::{Deserialize, Serialize};
+
+/// Whole-clip processing: the online algorithm with its final flush, or the offline variant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Whole clip at once, no edge artefacts (the default for files).
+    #[default]
+    Offline,
+    /// Frame by frame, as a live stream would be, then flushed.
+    Online,
+}
+
+impl Mode {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Offline => "offline",
+            Mode::Online => "online",
+        }
+    }
+}
+
+/// Segments feature frames (`frames * dim`) at one or several levels. Offline levels
+/// share one distance band, online levels one window.
+pub fn segment_levels(
+    features: &[f64],
+    dim: usize,
+    levels: &[SegmentParams],
+    mode: Mode,
+    want_curve: bool,
+) -> Result<Vec<LevelResult>, ParamError> {
+    if levels.is_empty() {
+        return Err(ParamError("at least one level is needed".into()));
+    }
+    match mode {
+        Mode::Online if levels.len() == 1 => {
+            Ok(vec![segment_online(features, dim, levels[0], want_curve)?])
+        }
+        Mode::Online => segment_online_multi(features, dim, levels, want_curve),
+        Mode::Offline => {
+            let m = features.len() / dim.max(1);
+            if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
+                return Err(online::clip_too_short(p, m));
+            }
+            let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
+            let mut out = Vec::with_capacity(levels.len());
+            // one band per distance kind (levels normally share one)
+            let mut bands: Vec<(Distance, DistanceBand)> = Vec::new();
+            for p in levels {
+                if !bands.iter().any(|(d, _)| *d == p.distance) {
+                    bands.push((p.distance, DistanceBand::new(features, dim, width, p.distance)));
+                }
+                let band = &bands.iter().find(|(d, _)| *d == p.distance).expect("inserted").1;
+                out.push(segment_offline_band(band, *p, want_curve));
+            }
+            Ok(out)
+        }
+    }
+}

@@ -1,0 +1,400 @@
+//! The online algorithm (ALGORITHM.md section 3, the paper's Algorithms 1 and 2): one
+//! feature frame in, at most one boundary out, constant work and no allocation per frame.
+//!
+//! [`Window`] holds the last `n_nov` feature frames and their distance matrix; [`Level`]
+//! holds one granularity's kernel, filter and peak test. [`OnlineSegmenter`] is one window
+//! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
+
+use super::features::distance;
+use super::kernel::{filter_kernel, novelty_kernel};
+use super::params::{Distance, ParamError, SegmentParams};
+use serde::{Deserialize, Serialize};
+
+/// A confirmed segment boundary at the analysis rate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Boundary {
+    /// 0-based analysis frame of the **first frame of the new segment** (ALGORITHM.md section 4).
+    pub frame: usize,
+    /// Smoothed novelty at the peak.
+    pub novelty: f64,
+}
+
+/// What one feed step produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    /// The analysis frame whose boundary test this smoothed value belongs to (negative
+    /// while the window is still filling).
+    pub frame: i64,
+    /// Smoothed novelty at this step.
+    pub smoothed: f64,
+    /// A boundary confirmed at this step, if any (already cut to frames `> 0`).
+    pub boundary: Option<Boundary>,
+}
+
+/// The sliding window of the newest feature frames and the distances between them.
+///
+/// Frames live in ring slots; the distance matrix is kept in slot coordinates, so shifting
+/// the window is moving `head` and only the `n - 1` distances of the new frame are computed.
+#[derive(Clone, Debug)]
+pub(crate) struct Window {
+    n: usize,
+    dim: usize,
+    distance: Distance,
+    frames: Vec<f64>,
+    /// `n * n`, symmetric, `dist[a * n + b]` between the frames in slots `a` and `b`.
+    dist: Vec<f64>,
+    /// Slot of the oldest frame; the newest is in `head - 1`.
+    head: usize,
+}
+
+impl Window {
+    pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
+        Window {
+            n,
+            dim,
+            distance,
+            frames: vec![0.0; n * dim],
+            dist: vec![0.0; n * n],
+            head: 0,
+        }
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.frames.iter_mut().for_each(|v| *v = 0.0);
+        self.dist.iter_mut().for_each(|v| *v = 0.0);
+        self.head = 0;
+    }
+
+    /// Drops the oldest frame, appends `frame` and computes its distances to the others.
+    pub(crate) fn push(&mut self, frame: &[f64]) {
+        let (n, dim) = (self.n, self.dim);
+        let s = self.head;
+        self.frames[s * dim..(s + 1) * dim].copy_from_slice(frame);
+        self.head = (s + 1) % n;
+        let new = &self.frames[s * dim..(s + 1) * dim];
+        for t in 0..n {
+            let d = if t == s {
+                0.0
+            } else {
+                distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim])
+            };
+            self.dist[s * n + t] = d;
+            self.dist[t * n + s] = d;
+        }
+    }
+
+    /// `sum_{i<j} K(i, j) * S(i, j)` over the newest `m` frames, `K` being `m * m`.
+    /// Logical index 0 is the oldest of those `m` frames.
+    pub(crate) fn novelty(&self, kernel: &[f64], m: usize) -> f64 {
+        let n = self.n;
+        let offset = n - m;
+        // slot of logical frame `i` of the sub-window
+        let first = (self.head + offset) % n;
+        let mut total = 0.0;
+        for i in 0..m - 1 {
+            let a = (first + i) % n;
+            let row = &self.dist[a * n..(a + 1) * n];
+            let krow = &kernel[i * m..(i + 1) * m];
+            // logical j in i+1..m maps to slots first+j, wrapping once at n
+            let j0 = i + 1;
+            let b0 = (first + j0) % n;
+            let run = (n - b0).min(m - j0);
+            total += dot(&krow[j0..j0 + run], &row[b0..b0 + run]);
+            if run < m - j0 {
+                let rest = m - j0 - run;
+                total += dot(&krow[j0 + run..m], &row[0..rest]);
+            }
+        }
+        total
+    }
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// One granularity level: its kernel, its filter buffer and its peak test.
+#[derive(Clone, Debug)]
+pub(crate) struct Level {
+    pub(crate) params: SegmentParams,
+    kernel: Vec<f64>,
+    filter: Vec<f64>,
+    /// Ring of the last `n_filt` novelty values (empty without a filter).
+    nov: Vec<f64>,
+    nov_head: usize,
+    /// The last three smoothed values, oldest first.
+    p: [f64; 3],
+    /// Feed steps so far.
+    steps: usize,
+}
+
+impl Level {
+    pub(crate) fn new(params: SegmentParams) -> Self {
+        let filter = if params.has_filter() {
+            filter_kernel(params.n_filt, params.alpha_filt)
+        } else {
+            Vec::new()
+        };
+        Level {
+            kernel: novelty_kernel(params.n_nov, params.alpha_nov),
+            nov: vec![0.0; filter.len()],
+            filter,
+            nov_head: 0,
+            p: [0.0; 3],
+            steps: 0,
+            params,
+        }
+    }
+
+    pub(crate) fn reset(&mut self) {
+        self.nov.iter_mut().for_each(|v| *v = 0.0);
+        self.nov_head = 0;
+        self.p = [0.0; 3];
+        self.steps = 0;
+    }
+
+    /// One feed step on a window that already holds the new frame.
+    pub(crate) fn step(&mut self, window: &Window) -> Step {
+        let novelty = window.novelty(&self.kernel, self.params.n_nov);
+        let smoothed = if self.filter.is_empty() {
+            novelty
+        } else {
+            let len = self.nov.len();
+            self.nov[self.nov_head] = novelty;
+            self.nov_head = (self.nov_head + 1) % len;
+            // oldest value first; the kernel is symmetric, the order is kept for clarity
+            let mut acc = 0.0;
+            for (k, w) in self.filter.iter().enumerate() {
+                acc += w * self.nov[(self.nov_head + k) % len];
+            }
+            acc
+        };
+        self.p = [self.p[1], self.p[2], smoothed];
+        let t = self.steps as i64;
+        self.steps += 1;
+        let lag = self.params.lag() as i64;
+        let [p0, p1, p2] = self.p;
+        // the middle value is the first maximum of P
+        let boundary = if p0 < p1 && p1 >= p2 && p1 >= self.params.theta {
+            let frame = t - lag - 1;
+            (frame > 0).then_some(Boundary {
+                frame: frame as usize,
+                novelty: p1,
+            })
+        } else {
+            None
+        };
+        Step {
+            frame: t - lag,
+            smoothed,
+            boundary,
+        }
+    }
+}
+
+/// The online segmenter for one granularity.
+///
+/// ```
+/// use bevy_mocap_seg::segment::{OnlineSegmenter, SegmentParams};
+/// // theta above 0: on exact synthetic data the curve comes back to exactly 0 from below
+/// // after a step, and with theta = 0 that first 0 would count as a peak.
+/// let params = SegmentParams::new(16, 5, 0.01).unwrap();
+/// let mut seg = OnlineSegmenter::new(params, 1).unwrap();
+/// let mut found = Vec::new();
+/// for t in 0..60 {
+///     // one feature value: 0 before frame 30, 1 from frame 30 on
+///     let v = if t < 30 { 0.0 } else { 1.0 };
+///     found.extend(seg.push(&[v]));
+/// }
+/// found.extend(seg.finish());
+/// assert_eq!(found.iter().map(|b| b.frame).collect::<Vec<_>>(), vec![30]);
+/// ```
+#[derive(Clone, Debug)]
+pub struct OnlineSegmenter {
+    window: Window,
+    level: Level,
+    dim: usize,
+    data_frames: usize,
+    zeros: Vec<f64>,
+}
+
+impl OnlineSegmenter {
+    /// A segmenter for feature frames of `dim` values. All memory is allocated here.
+    pub fn new(params: SegmentParams, dim: usize) -> Result<Self, ParamError> {
+        if dim == 0 {
+            return Err(ParamError("feature frames must have at least one value".into()));
+        }
+        Ok(OnlineSegmenter {
+            window: Window::new(params.n_nov, dim, params.distance),
+            level: Level::new(params),
+            dim,
+            data_frames: 0,
+            zeros: vec![0.0; dim],
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SegmentParams {
+        &self.level.params
+    }
+
+    /// Number of values per feature frame.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Data frames pushed since construction or the last [`finish`](Self::finish).
+    pub fn frames(&self) -> usize {
+        self.data_frames
+    }
+
+    /// Feeds one feature frame (`dim` values); returns the boundary confirmed by it, if any.
+    pub fn push(&mut self, frame: &[f64]) -> Option<Boundary> {
+        self.push_step(frame).boundary
+    }
+
+    /// Like [`push`](Self::push), also returning the smoothed novelty of this step.
+    ///
+    /// # Panics
+    /// If `frame.len() != dim` (a programming error, not a data error).
+    pub fn push_step(&mut self, frame: &[f64]) -> Step {
+        assert_eq!(frame.len(), self.dim, "feature frame length");
+        self.data_frames += 1;
+        self.window.push(frame);
+        self.level.step(&self.window)
+    }
+
+    /// Ends a finite clip: feeds the zero flush so that peaks near the end are confirmed,
+    /// returns the boundaries it confirms (frames `< frames()`), and resets the segmenter.
+    pub fn finish(&mut self) -> Vec<Boundary> {
+        let mut out = Vec::new();
+        self.finish_steps(|s| out.extend(s.boundary));
+        out
+    }
+
+    /// Like [`finish`](Self::finish), handing every flush step to `on_step` (boundaries at
+    /// or past the clip's end already removed).
+    pub fn finish_steps(&mut self, mut on_step: impl FnMut(Step)) {
+        let m = self.data_frames;
+        for _ in 0..self.level.params.flush_len() {
+            self.window.push(&self.zeros);
+            let mut s = self.level.step(&self.window);
+            s.boundary = s.boundary.filter(|b| b.frame < m);
+            on_step(s);
+        }
+        self.reset();
+    }
+
+    /// Forgets all frames, as if newly constructed.
+    pub fn reset(&mut self) {
+        self.window.reset();
+        self.level.reset();
+        self.data_frames = 0;
+    }
+}
+
+/// Result of segmenting a whole clip at one level.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LevelResult {
+    /// The parameters used.
+    pub params: SegmentParams,
+    /// Boundaries, ascending, all in `1..frames`.
+    pub boundaries: Vec<Boundary>,
+    /// Smoothed novelty aligned to boundary frames: `curve[c]` is the value whose local
+    /// maximum marks boundary `c` (`None` where undefined). Empty unless requested.
+    pub curve: Vec<Option<f64>>,
+}
+
+/// Runs the online segmenter over the feature frames of a finite clip (`features` is
+/// `frames * dim`), including the final flush.
+pub fn segment_online(
+    features: &[f64],
+    dim: usize,
+    params: SegmentParams,
+    want_curve: bool,
+) -> Result<LevelResult, ParamError> {
+    let m = features.len() / dim.max(1);
+    if m < params.n_nov {
+        return Err(clip_too_short(&params, m));
+    }
+    let mut seg = OnlineSegmenter::new(params, dim)?;
+    let mut curve = if want_curve { vec![None; m] } else { Vec::new() };
+    let mut boundaries = Vec::new();
+    let mut record = |s: Step| {
+        if want_curve && s.frame >= 0 && (s.frame as usize) < m {
+            curve[s.frame as usize] = Some(s.smoothed);
+        }
+        boundaries.extend(s.boundary);
+    };
+    for frame in features.chunks_exact(dim) {
+        record(seg.push_step(frame));
+    }
+    seg.finish_steps(&mut record);
+    Ok(LevelResult {
+        params,
+        boundaries,
+        curve,
+    })
+}
+
+pub(crate) fn clip_too_short(params: &SegmentParams, m: usize) -> ParamError {
+    ParamError(format!(
+        "the window ({} frames) is longer than the clip ({m} analysis frames); choose a shorter window",
+        params.n_nov
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Direct evaluation of the novelty on a window of logical frames, for comparison.
+    fn brute_novelty(frames: &[Vec<f64>], kernel: &[f64], kind: Distance) -> f64 {
+        let n = frames.len();
+        let mut s = 0.0;
+        for i in 0..n {
+            for j in i + 1..n {
+                s += kernel[i * n + j] * distance(kind, &frames[i], &frames[j]);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn ring_window_novelty_equals_direct_evaluation() {
+        let n = 8;
+        let kernel = novelty_kernel(n, 2.5);
+        let small = novelty_kernel(4, 2.5);
+        let mut w = Window::new(n, 2, Distance::Euclidean);
+        let mut logical: Vec<Vec<f64>> = vec![vec![0.0, 0.0]; n];
+        for t in 0..23 {
+            let f = vec![(t as f64 * 0.7).sin(), (t as f64 * 0.3).cos() * t as f64];
+            w.push(&f);
+            logical.remove(0);
+            logical.push(f);
+            let direct = brute_novelty(&logical, &kernel, Distance::Euclidean);
+            assert!((w.novelty(&kernel, n) - direct).abs() < 1e-12);
+            let sub = brute_novelty(&logical[n - 4..], &small, Distance::Euclidean);
+            assert!((w.novelty(&small, 4) - sub).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn finish_resets_for_a_new_stream() {
+        let params = SegmentParams::new(8, 3, 0.01).unwrap();
+        let mut seg = OnlineSegmenter::new(params, 1).unwrap();
+        let run = |seg: &mut OnlineSegmenter| {
+            let mut b = Vec::new();
+            for t in 0..40 {
+                b.extend(seg.push(&[if t < 20 { 0.0 } else { 2.0 }]));
+            }
+            b.extend(seg.finish());
+            b
+        };
+        let first = run(&mut seg);
+        assert_eq!(seg.frames(), 0);
+        assert_eq!(first, run(&mut seg));
+        assert_eq!(first.iter().map(|b| b.frame).collect::<Vec<_>>(), vec![20]);
+    }
+}

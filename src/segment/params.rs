@@ -1,0 +1,348 @@
+//! Parameters: the seconds users think in, and the frame widths the algorithm runs on,
+//! with the even/odd rules of ALGORITHM.md section 2.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// Distance between two feature frames (ALGORITHM.md section 3, step 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Distance {
+    /// Euclidean distance over all `3n` values (the paper's choice).
+    #[default]
+    Euclidean,
+    /// Sum of absolute differences.
+    Cityblock,
+    /// `1 - cos(angle)`. A zero vector (no motion) has no direction: its distance is 0 to
+    /// another zero vector and 1 to anything else, instead of the 0/0 of a textbook formula.
+    Cosine,
+}
+
+impl Distance {
+    /// Lower-case name, as used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Distance::Euclidean => "euclidean",
+            Distance::Cityblock => "cityblock",
+            Distance::Cosine => "cosine",
+        }
+    }
+}
+
+impl fmt::Display for Distance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Distance {
+    type Err = ParamError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "euclidean" => Ok(Distance::Euclidean),
+            "cityblock" | "manhattan" => Ok(Distance::Cityblock),
+            "cosine" => Ok(Distance::Cosine),
+            _ => Err(ParamError(format!(
+                "unknown distance '{s}' (expected euclidean, cityblock or cosine)"
+            ))),
+        }
+    }
+}
+
+/// A kernel width, in seconds at the analysis rate or in analysis frames.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Width {
+    /// Seconds; converted with `round(seconds * fps)` and the parity rule of the kernel.
+    Seconds(f64),
+    /// Analysis frames, used as given (they must already satisfy the parity rule).
+    Frames(usize),
+}
+
+/// An invalid parameter, with a message meant for the user.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ParamError(pub String);
+
+fn err<T>(msg: impl Into<String>) -> Result<T, ParamError> {
+    Err(ParamError(msg.into()))
+}
+
+/// Segmentation settings as users think of them: widths in seconds (or frames), the
+/// threshold, the kernels' alpha and the distance. [`SegmentOptions::resolve`] turns them
+/// into the frame-based [`SegmentParams`] for a given analysis rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentOptions {
+    /// Novelty kernel width (default 8 s).
+    pub window: Width,
+    /// Smoothing filter width; `None` means a quarter of the window (the paper's finding
+    /// that `n_nov / n_filt ~= 4` suits most recordings).
+    pub filter: Option<Width>,
+    /// Peak threshold theta, in feature units per frame (default 0).
+    pub theta: f64,
+    /// Gaussian taper of the novelty kernel (default 2.5).
+    pub alpha_nov: f64,
+    /// Gaussian shape of the smoothing filter (default 2.5).
+    pub alpha_filt: f64,
+    /// Distance between feature frames (default euclidean).
+    pub distance: Distance,
+}
+
+/// Default window length in seconds (`mocap-seg segment` without `--window`).
+pub const DEFAULT_WINDOW_SECONDS: f64 = 8.0;
+/// Default alpha for both kernels.
+pub const DEFAULT_ALPHA: f64 = 2.5;
+
+impl Default for SegmentOptions {
+    fn default() -> Self {
+        SegmentOptions {
+            window: Width::Seconds(DEFAULT_WINDOW_SECONDS),
+            filter: None,
+            theta: 0.0,
+            alpha_nov: DEFAULT_ALPHA,
+            alpha_filt: DEFAULT_ALPHA,
+            distance: Distance::Euclidean,
+        }
+    }
+}
+
+impl SegmentOptions {
+    /// Options with the given window in seconds and the other settings at their defaults.
+    pub fn window_seconds(seconds: f64) -> Self {
+        SegmentOptions {
+            window: Width::Seconds(seconds),
+            ..Default::default()
+        }
+    }
+
+    /// Frame widths for the analysis rate `fps`, with every value checked.
+    pub fn resolve(&self, fps: f64) -> Result<SegmentParams, ParamError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return err(format!("analysis rate must be a positive number of frames per second, got {fps}"));
+        }
+        let n_nov = match self.window {
+            Width::Seconds(s) => {
+                if !(s.is_finite() && s > 0.0) {
+                    return err(format!("window must be a positive number of seconds, got {s}"));
+                }
+                let n = (s * fps).round() as usize;
+                if n % 2 == 1 { n + 1 } else { n }
+            }
+            Width::Frames(n) => {
+                if n % 2 == 1 {
+                    return err(format!(
+                        "the novelty kernel width must be even, got {n} frames (use {} or {})",
+                        n - 1,
+                        n + 1
+                    ));
+                }
+                n
+            }
+        };
+        let n_filt = match self.filter {
+            Some(Width::Seconds(s)) => {
+                if !(s.is_finite() && s >= 0.0) {
+                    return err(format!("filter must be zero or a positive number of seconds, got {s}"));
+                }
+                filter_frames_from_seconds(s, fps)
+            }
+            Some(Width::Frames(n)) => {
+                if n > 1 && n % 2 == 0 {
+                    return err(format!(
+                        "the filter width must be odd, got {n} frames (use {} or {}, or 0 for no filter)",
+                        n - 1,
+                        n + 1
+                    ));
+                }
+                if n <= 1 { 0 } else { n }
+            }
+            None => match self.window {
+                Width::Seconds(s) => filter_frames_from_seconds(s / 4.0, fps),
+                Width::Frames(n) => filter_frames_from_seconds(n as f64 / 4.0, 1.0),
+            },
+        };
+        SegmentParams::new(n_nov, n_filt, self.theta)?
+            .with_alphas(self.alpha_nov, self.alpha_filt)?
+            .with_distance(self.distance)
+    }
+}
+
+/// `round(seconds * fps)`, an even result decreased by 1, and `<= 1` meaning no filter (0).
+fn filter_frames_from_seconds(seconds: f64, fps: f64) -> usize {
+    let n = (seconds * fps).round() as usize;
+    let n = if n % 2 == 0 && n > 0 { n - 1 } else { n };
+    if n <= 1 { 0 } else { n }
+}
+
+/// Frame-based parameters of one segmentation level, validated.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SegmentParams {
+    /// Novelty kernel width in analysis frames (even, at least 4).
+    pub n_nov: usize,
+    /// Filter width in analysis frames (odd, at least 3), or 0 for no filter.
+    pub n_filt: usize,
+    /// Peak threshold theta.
+    pub theta: f64,
+    /// Gaussian taper of the novelty kernel.
+    pub alpha_nov: f64,
+    /// Gaussian shape of the filter.
+    pub alpha_filt: f64,
+    /// Distance between feature frames.
+    pub distance: Distance,
+}
+
+impl SegmentParams {
+    /// Parameters with the given widths and threshold, alpha 2.5 and euclidean distance.
+    /// `n_filt` of 0 or 1 means no filter.
+    pub fn new(n_nov: usize, n_filt: usize, theta: f64) -> Result<Self, ParamError> {
+        if n_nov < 4 {
+            return err(format!(
+                "the novelty kernel width must be at least 4 frames, got {n_nov}"
+            ));
+        }
+        if n_nov % 2 == 1 {
+            return err(format!("the novelty kernel width must be even, got {n_nov} frames"));
+        }
+        let n_filt = if n_filt <= 1 { 0 } else { n_filt };
+        if n_filt != 0 && n_filt % 2 == 0 {
+            return err(format!("the filter width must be odd, got {n_filt} frames"));
+        }
+        if !theta.is_finite() {
+            return err(format!("theta must be a finite number, got {theta}"));
+        }
+        Ok(SegmentParams {
+            n_nov,
+            n_filt,
+            theta,
+            alpha_nov: DEFAULT_ALPHA,
+            alpha_filt: DEFAULT_ALPHA,
+            distance: Distance::Euclidean,
+        })
+    }
+
+    /// The same parameters with other kernel alphas (both must be positive and finite).
+    pub fn with_alphas(mut self, alpha_nov: f64, alpha_filt: f64) -> Result<Self, ParamError> {
+        for (name, a) in [("alpha_nov", alpha_nov), ("alpha_filt", alpha_filt)] {
+            if !(a.is_finite() && a > 0.0) {
+                return err(format!("{name} must be a positive number, got {a}"));
+            }
+        }
+        self.alpha_nov = alpha_nov;
+        self.alpha_filt = alpha_filt;
+        Ok(self)
+    }
+
+    /// The same parameters with another distance.
+    pub fn with_distance(mut self, distance: Distance) -> Result<Self, ParamError> {
+        self.distance = distance;
+        Ok(self)
+    }
+
+    /// Whether a smoothing filter is applied.
+    pub fn has_filter(&self) -> bool {
+        self.n_filt >= 3
+    }
+
+    /// Frames between a feature step and the feed step whose smoothed value peaks on it:
+    /// the smoothed value computed at feed step `s` belongs to boundary frame `s - lag()`
+    /// (ALGORITHM.md section 4; a peak is confirmed one step later).
+    pub fn lag(&self) -> usize {
+        self.n_nov / 2 + self.n_filt.saturating_sub(1) / 2 - 1
+    }
+
+    /// Number of all-zero frames fed after the last data frame of a finite clip.
+    pub fn flush_len(&self) -> usize {
+        self.n_nov / 2 + self.n_filt.div_ceil(2) + 1
+    }
+
+    /// Checks that a clip of `frames` analysis frames is long enough for the window.
+    pub fn check_clip_len(&self, frames: usize, fps: f64) -> Result<(), ParamError> {
+        if frames < self.n_nov {
+            return err(format!(
+                "the window ({} frames, {:.3} s) is longer than the clip ({} frames, {:.3} s at {} fps); choose a shorter --window",
+                self.n_nov,
+                self.n_nov as f64 / fps,
+                frames,
+                frames as f64 / fps,
+                fps
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn secs(w: f64, f: Option<f64>) -> SegmentOptions {
+        SegmentOptions {
+            window: Width::Seconds(w),
+            filter: f.map(Width::Seconds),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn paper_settings_resolve_as_in_the_script() {
+        // recording 1 of the script: 4.8 s / 1.2 s and 2.47 s / 0.63 s at 30 fps
+        let p = secs(4.8, Some(1.2)).resolve(30.0).unwrap();
+        assert_eq!((p.n_nov, p.n_filt), (144, 35));
+        let p = secs(2.47, Some(0.63)).resolve(30.0).unwrap();
+        assert_eq!((p.n_nov, p.n_filt), (74, 19));
+    }
+
+    #[test]
+    fn parity_rules() {
+        // 0.5 s at 30 fps = 15 frames: odd window goes up, odd filter stays
+        let p = secs(0.5, Some(0.5)).resolve(30.0).unwrap();
+        assert_eq!((p.n_nov, p.n_filt), (16, 15));
+        // 0.2 s = 6 frames: even filter goes down
+        let p = secs(1.0, Some(0.2)).resolve(30.0).unwrap();
+        assert_eq!(p.n_filt, 5);
+        // 1/30 s = 1 frame and 2/30 s = 2 -> 1 frame: no filter
+        assert_eq!(secs(1.0, Some(1.0 / 30.0)).resolve(30.0).unwrap().n_filt, 0);
+        assert_eq!(secs(1.0, Some(2.0 / 30.0)).resolve(30.0).unwrap().n_filt, 0);
+        assert_eq!(secs(1.0, Some(0.0)).resolve(30.0).unwrap().n_filt, 0);
+    }
+
+    #[test]
+    fn default_filter_is_a_quarter_window() {
+        let p = SegmentOptions::default().resolve(30.0).unwrap();
+        assert_eq!((p.n_nov, p.n_filt, p.theta), (240, 59, 0.0));
+        let p = SegmentOptions { window: Width::Frames(144), ..Default::default() }
+            .resolve(30.0)
+            .unwrap();
+        assert_eq!(p.n_filt, 35);
+    }
+
+    #[test]
+    fn lag_and_flush() {
+        let p = SegmentParams::new(144, 35, 6.0).unwrap();
+        assert_eq!(p.lag(), 72 + 17 - 1);
+        assert_eq!(p.flush_len(), 72 + 18 + 1);
+        let p = SegmentParams::new(16, 0, 0.0).unwrap();
+        assert_eq!(p.lag(), 7);
+        assert_eq!(p.flush_len(), 9);
+    }
+
+    #[test]
+    fn invalid_parameters_are_errors() {
+        assert!(SegmentParams::new(2, 0, 0.0).is_err());
+        assert!(SegmentParams::new(15, 0, 0.0).is_err());
+        assert!(SegmentParams::new(16, 4, 0.0).is_err());
+        assert!(SegmentParams::new(16, 3, f64::NAN).is_err());
+        assert!(SegmentParams::new(16, 3, f64::INFINITY).is_err());
+        assert!(secs(-1.0, None).resolve(30.0).is_err());
+        assert!(secs(f64::NAN, None).resolve(30.0).is_err());
+        assert!(secs(1.0, Some(-0.5)).resolve(30.0).is_err());
+        assert!(secs(1.0, None).resolve(0.0).is_err());
+        assert!(SegmentParams::new(16, 3, 0.0).unwrap().with_alphas(0.0, 2.5).is_err());
+        let e = SegmentOptions { window: Width::Frames(75), ..Default::default() }
+            .resolve(30.0)
+            .unwrap_err();
+        assert!(e.0.contains("even") && e.0.contains("74"), "{e}");
+        let p = SegmentParams::new(240, 59, 0.0).unwrap();
+        assert!(p.check_clip_len(239, 30.0).is_err());
+        assert!(p.check_clip_len(240, 30.0).is_ok());
+    }
+}
