@@ -6,6 +6,8 @@
 //! ASF/AMC (converted from CMU's Acclaim units), and whatever the file uses for BVH, CSV
 //! and glTF. Units matter only for theta, which is in feature units per frame.
 
+pub mod asf;
+pub mod bvh;
 pub mod gaps;
 pub mod markers;
 pub mod resample;
@@ -250,7 +252,15 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
         )
     })?;
     match format {
-        Format::Bvh | Format::Amc | Format::Gltf => Err(LoadError::new(path, "TODO")),
+        Format::Bvh => bvh::load(path, opts.end_sites),
+        Format::Amc => {
+            let asf = match &opts.skeleton {
+                Some(p) => p.clone(),
+                None => asf::find_skeleton(path)?,
+            };
+            asf::load(&asf, path, opts.source_fps.unwrap_or(asf::CMU_FPS))
+        }
+        Format::Gltf => Err(LoadError::new(path, "TODO")),
         Format::Tsv => markers::load_tsv(path, opts.source_fps),
         Format::Csv => markers::load_csv(path, opts.source_fps),
     }

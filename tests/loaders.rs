@@ -1,0 +1,177 @@
+//! Loaders and forward kinematics on the real files in `../shared/data`, checked against
+//! hand calculations and physical invariants.
+
+mod common;
+
+use bevy_mocap_seg::motion::{LoadOptions, asf, bvh, load};
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Rotation matrices by hand (column vectors), independent of glam.
+fn rx(d: f64) -> [[f64; 3]; 3] {
+    let (s, c) = d.to_radians().sin_cos();
+    [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+}
+fn ry(d: f64) -> [[f64; 3]; 3] {
+    let (s, c) = d.to_radians().sin_cos();
+    [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+}
+fn rz(d: f64) -> [[f64; 3]; 3] {
+    let (s, c) = d.to_radians().sin_cos();
+    [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+}
+fn mul(a: [[f64; 3]; 3], b: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    let mut m = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            m[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    m
+}
+fn apply(m: [[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
+    [0, 1, 2].map(|i| (0..3).map(|k| m[i][k] * v[k]).sum())
+}
+
+#[test]
+fn bvh_first_frame_matches_a_hand_calculation() {
+    let Some(data) = common::shared_data("bvh_first_frame") else { return };
+    let path = data.join("bvh/test_mocapbank.bvh");
+    let b = bvh::read(&path).unwrap();
+    assert_eq!((b.frames, b.joints.len(), b.fps()), (455, 19, 30.0));
+    let clip = load(&path, &LoadOptions::default()).unwrap();
+    assert_eq!(clip.names[0], "Hips");
+    // Hips: CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation,
+    // frame 0 = -44.0003 93.5663 229.0256 -7.98 -20.33 -7.46
+    let hips = [-44.0003, 93.5663, 229.0256];
+    assert_eq!(clip.point(0, 0), hips);
+    let r_hips = mul(mul(rz(-7.98), rx(-20.33)), ry(-7.46));
+    // Chest: OFFSET -0.1728 10.2870 0.1254
+    let off = apply(r_hips, [-0.1728, 10.2870, 0.1254]);
+    let chest = [hips[0] + off[0], hips[1] + off[1], hips[2] + off[2]];
+    assert!(dist(clip.point(0, 1), chest) < 1e-9, "{:?} vs {chest:?}", clip.point(0, 1));
+    // Chest2 = Chest + R_hips * R_chest * OFFSET(0.3229 15.8173 -2.6440), chest = 5.71 17.50 -3.05
+    let r_chest = mul(r_hips, mul(mul(rz(5.71), rx(17.50)), ry(-3.05)));
+    let off = apply(r_chest, [0.3229, 15.8173, -2.6440]);
+    let chest2 = [chest[0] + off[0], chest[1] + off[1], chest[2] + off[2]];
+    assert!(dist(clip.point(0, 2), chest2) < 1e-9);
+    // bone lengths are the offsets' lengths in every frame
+    for f in [0, 100, 454] {
+        for (i, j) in b.joints.iter().enumerate() {
+            if let Some(p) = j.parent {
+                let len = dist(j.offset, [0.0; 3]);
+                assert!((dist(clip.point(f, i), clip.point(f, p)) - len).abs() < 1e-9);
+            }
+        }
+    }
+    // End Sites as extra points
+    let with_ends = load(&path, &LoadOptions { end_sites: true, ..Default::default() }).unwrap();
+    assert_eq!(with_ends.points(), 19 + 5);
+    assert!(with_ends.names.contains(&"LeftWrist_End".to_string()));
+}
+
+#[test]
+fn amc_bone_lengths_match_the_asf_and_the_pose_is_physical() {
+    let Some(data) = common::shared_data("amc_fk") else { return };
+    let amc = data.join("cmu/86_01.amc");
+    let skel = asf::read_asf(&data.join("cmu/86.asf")).unwrap();
+    // the skeleton beside the file is found by the subject number
+    let clip = load(&amc, &LoadOptions::default()).unwrap();
+    assert_eq!((clip.points(), clip.fps), (31, 120.0));
+    assert_eq!(clip.frames, 4579);
+    let scale = skel.metres_per_unit();
+    for f in (0..clip.frames).step_by(97) {
+        for (i, b) in skel.bones.iter().enumerate() {
+            let p = b.parent.map_or(0, |p| p + 1);
+            let d = dist(clip.point(f, i + 1), clip.point(f, p));
+            assert!((d - b.length * scale).abs() < 1e-9, "frame {f} bone {}: {d}", b.name);
+        }
+    }
+    // a person: Y is up, the head is above the hips, and the lower foot touches a floor
+    let idx = |n: &str| clip.names.iter().position(|x| x == n).unwrap();
+    let (head, root, lt, rt) = (idx("head"), idx("root"), idx("ltoes"), idx("rtoes"));
+    let mut floor = Vec::new();
+    let mut above = Vec::new();
+    for f in 0..clip.frames {
+        above.push(clip.point(f, head)[1] - clip.point(f, root)[1]);
+        floor.push(clip.point(f, lt)[1].min(clip.point(f, rt)[1]));
+    }
+    // upright: head about 0.6 m above the pelvis when standing, above it nearly always
+    // (the take has crouches and bends)
+    above.sort_by(f64::total_cmp);
+    let median = above[above.len() / 2];
+    assert!((0.5..0.7).contains(&median), "head above root: median {median}");
+    assert!(above[above.len() / 100] > 0.1, "head below the pelvis in over 1% of frames");
+    floor.sort_by(f64::total_cmp);
+    let (p10, p50) = (floor[floor.len() / 10], floor[floor.len() / 2]);
+    assert!(p50 - p10 < 0.1, "floor contact varies: p10 {p10} p50 {p50}");
+    // the body is about 1.6-1.9 m tall standing (head end to floor, first frame)
+    let height = clip.point(0, head)[1] - p10;
+    assert!((1.4..1.9).contains(&height), "height {height}");
+}
+
+fn transpose(m: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| m[j][i]))
+}
+
+/// Euler angles (degrees) about x, then y, then z (static axes): `Rz * Ry * Rx`.
+fn euler_xyz(a: [f64; 3]) -> [[f64; 3]; 3] {
+    mul(rz(a[2]), mul(ry(a[1]), rx(a[0])))
+}
+
+#[test]
+fn amc_positions_match_a_matrix_reimplementation_of_the_acclaim_formulas() {
+    // A second implementation, with 3x3 matrices written out here, of the formulas the
+    // reference AMC readers use: M_bone = M_parent C L C^-1, end = parent_end +
+    // length * M_bone * direction; C from the ASF axis, L from the AMC dofs.
+    let Some(data) = common::shared_data("amc_matrix_fk") else { return };
+    let skel = asf::read_asf(&data.join("cmu/86.asf")).unwrap();
+    let text = std::fs::read_to_string(data.join("cmu/86_09.amc")).unwrap();
+    let amc = skel.parse_amc(&text).unwrap();
+    let clip = skel.to_clip(&amc, 120.0);
+    let scale = skel.metres_per_unit();
+    for b in &skel.bones {
+        assert_eq!(b.axis_order, [0, 1, 2], "CMU axes are XYZ");
+    }
+    for f in (0..amc.frames).step_by(53) {
+        let row = &amc.values[f * amc.stride..(f + 1) * amc.stride];
+        // root: TX TY TZ RX RY RZ
+        let root_pos = [row[0] * scale, row[1] * scale, row[2] * scale];
+        let root_m = euler_xyz([row[3], row[4], row[5]]);
+        let mut mats = vec![[[0.0; 3]; 3]; skel.bones.len()];
+        let mut ends = vec![[0.0; 3]; skel.bones.len()];
+        let mut done = vec![false; skel.bones.len()];
+        let mut at = 6;
+        let mut firsts = Vec::new();
+        for b in &skel.bones {
+            firsts.push(at);
+            at += b.dof.len();
+        }
+        while done.iter().any(|d| !d) {
+            for (i, b) in skel.bones.iter().enumerate() {
+                if done[i] || b.parent.is_some_and(|p| !done[p]) {
+                    continue;
+                }
+                let (pm, pe) = b.parent.map_or((root_m, root_pos), |p| (mats[p], ends[p]));
+                let c = euler_xyz(b.axis);
+                let mut angles = [0.0; 3];
+                for (k, d) in b.dof.iter().enumerate() {
+                    angles[["rx", "ry", "rz"].iter().position(|n| *n == d.name()).unwrap()] = row[firsts[i] + k];
+                }
+                let m = mul(mul(mul(pm, c), euler_xyz(angles)), transpose(c));
+                let v = apply(m, b.direction);
+                let l = b.length * scale;
+                mats[i] = m;
+                ends[i] = [pe[0] + l * v[0], pe[1] + l * v[1], pe[2] + l * v[2]];
+                done[i] = true;
+            }
+        }
+        assert!(dist(clip.point(f, 0), root_pos) < 1e-12);
+        for i in 0..skel.bones.len() {
+            let d = dist(clip.point(f, i + 1), ends[i]);
+            assert!(d < 1e-9, "frame {f} bone {}: off by {d} m", skel.bones[i].name);
+        }
+    }
+}
