@@ -175,3 +175,50 @@ fn amc_positions_match_a_matrix_reimplementation_of_the_acclaim_formulas() {
         }
     }
 }
+
+#[test]
+fn gltf_rest_pose_agrees_with_the_inverse_bind_matrices() {
+    // In the bind pose, joint_world * inverse_bind is the same matrix (the mesh's bind
+    // transform) for every joint: a check of the node hierarchy walk against data the
+    // exporter computed independently.
+    let Some(data) = common::shared_data("gltf_bind_pose") else { return };
+    // (RobotExpressive's nodes rest in a pose that is not its bind pose, so it cannot be
+    // checked this way; its joint count is still checked.)
+    let robot = bevy_mocap_seg::motion::gltf::read(&data.join("gltf/RobotExpressive.glb")).unwrap();
+    assert_eq!((robot.joints.len(), robot.animations.len()), (43, 14));
+    for (file, joints) in [("Fox.glb", 24), ("CesiumMan.glb", 19)] {
+        let rig = bevy_mocap_seg::motion::gltf::read(&data.join("gltf").join(file)).unwrap();
+        assert_eq!(rig.joints.len(), joints, "{file}");
+        let rest = rig.rest_joint_matrices();
+        let first = rest[0] * rig.inverse_bind[0];
+        let mut worst = 0.0f64;
+        for (w, ibm) in rest.iter().zip(&rig.inverse_bind) {
+            let m = *w * *ibm;
+            let diff = (m - first).to_cols_array().iter().map(|v| v.abs()).fold(0.0, f64::max);
+            worst = worst.max(diff / first.to_cols_array().iter().map(|v| v.abs()).fold(0.0, f64::max));
+        }
+        eprintln!("{file}: worst relative difference {worst:e}");
+        assert!(worst < 1e-4, "{file}: rest pose is not the bind pose ({worst})");
+    }
+}
+
+#[test]
+fn gltf_animation_samples_hit_the_keys() {
+    let Some(data) = common::shared_data("gltf_keys") else { return };
+    let path = data.join("gltf/Fox.glb");
+    let rig = bevy_mocap_seg::motion::gltf::read(&path).unwrap();
+    let names: Vec<_> = rig.animations.iter().map(|a| a.name.clone().unwrap_or_default()).collect();
+    assert_eq!(names, vec!["Survey", "Walk", "Run"]);
+    let walk = load(&path, &LoadOptions { animation: Some("Walk".parse().unwrap()), source_fps: Some(30.0), ..Default::default() }).unwrap();
+    let by_index = load(&path, &LoadOptions { animation: Some("1".parse().unwrap()), source_fps: Some(30.0), ..Default::default() }).unwrap();
+    assert_eq!(walk, by_index);
+    let dur = rig.animations[1].duration;
+    assert_eq!(walk.frames, (dur * 30.0 + 1e-9).floor() as usize + 1);
+    // joints move in the walk, and the sampled positions are finite
+    assert!(walk.positions.iter().all(|v| v.is_finite()));
+    let moved = (0..walk.points()).filter(|&p| dist(walk.point(0, p), walk.point(walk.frames / 2, p)) > 1e-3).count();
+    assert!(moved > walk.points() / 2, "only {moved} joints move");
+    // errors name the choices
+    let e = load(&path, &LoadOptions { animation: Some("Dance".parse().unwrap()), ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("Survey") && e.to_string().contains("Fox.glb"), "{e}");
+}

@@ -9,6 +9,7 @@
 pub mod asf;
 pub mod bvh;
 pub mod gaps;
+pub mod gltf;
 pub mod markers;
 pub mod resample;
 pub mod select;
@@ -260,7 +261,7 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
             };
             asf::load(&asf, path, opts.source_fps.unwrap_or(asf::CMU_FPS))
         }
-        Format::Gltf => Err(LoadError::new(path, "TODO")),
+        Format::Gltf => gltf::load(path, opts.animation.as_ref(), opts.source_fps.unwrap_or(gltf::DEFAULT_SAMPLE_FPS)),
         Format::Tsv => markers::load_tsv(path, opts.source_fps),
         Format::Csv => markers::load_csv(path, opts.source_fps),
     }
