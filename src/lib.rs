@@ -8,10 +8,12 @@
 //! - [`motion`]: clips of 3-D points, loaders (BVH, ASF/AMC, glTF, TSV/CSV), forward
 //!   kinematics, gap filling and resampling;
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
-//! - [`export`]: JSON and CSV results.
+//! - [`export`]: JSON and CSV results;
+//! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures.
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod bench;
 pub mod export;
 pub mod motion;
 pub mod segment;
