@@ -6,7 +6,7 @@
 //! channels on any joint, and returns a line-numbered error for every malformed input.
 
 use super::text::{finite, read_text, shorten};
-use super::{Clip, Format, LoadError, ParseError};
+use super::{Clip, Format, LoadError, ParseError, snap_fps};
 use glam::{DQuat, DVec3};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -97,10 +97,6 @@ pub struct Bvh {
     /// Channel values, `frames * channels()`, row-major.
     pub motion: Vec<f64>,
 }
-
-/// Frame rates this close to a whole number are taken as that number: files print the
-/// frame time with few digits (`0.033333` is 30 fps, not 30.0003).
-const FPS_SNAP: f64 = 1e-4;
 
 impl Bvh {
     /// Total channels per frame.
@@ -213,12 +209,6 @@ impl Bvh {
         }
         s
     }
-}
-
-/// Snaps a frame rate to the nearest whole number when within [`FPS_SNAP`] relative.
-pub(crate) fn snap_fps(fps: f64) -> f64 {
-    let r = fps.round();
-    if r > 0.0 && ((fps - r) / r).abs() < FPS_SNAP { r } else { fps }
 }
 
 /// Local translation and rotation of a joint for one frame row.

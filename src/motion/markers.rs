@@ -4,7 +4,7 @@
 //! as NaN/0 here and filled by [`gaps::fill_gaps`](super::gaps::fill_gaps) in the pipeline.
 
 use super::text::{finite, read_text, shorten};
-use super::{Clip, Format, LoadError, ParseError};
+use super::{Clip, Format, LoadError, ParseError, snap_fps};
 use std::path::Path;
 
 /// Loads a Qualisys TSV export (header lines `KEY<TAB>value`, `MARKER_NAMES`, then one
@@ -271,7 +271,8 @@ fn split_axis(col: &str) -> Option<(&str, usize)> {
     (!base.is_empty()).then_some((base, axis))
 }
 
-/// The frame rate of a uniform time column.
+/// The frame rate of a uniform time column (snapped to a whole number when within 0.01 %,
+/// as printed times are rounded).
 fn fps_from_times(times: &[(f64, usize)]) -> Result<f64, ParseError> {
     if times.len() < 2 {
         return Err(ParseError::whole(
@@ -293,7 +294,7 @@ fn fps_from_times(times: &[(f64, usize)]) -> Result<f64, ParseError> {
             ));
         }
     }
-    Ok(1.0 / dt)
+    Ok(snap_fps(1.0 / dt))
 }
 
 #[cfg(test)]

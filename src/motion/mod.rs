@@ -72,6 +72,17 @@ impl fmt::Display for Format {
     }
 }
 
+/// Frame rates this close (relative) to a whole number are taken as that number: files
+/// print frame times with few digits (BVH `0.033333` is 30 fps, not 30.0003).
+const FPS_SNAP: f64 = 1e-4;
+
+/// Snaps a frame rate derived from a printed frame time to the nearest whole number when
+/// within [`FPS_SNAP`].
+pub(crate) fn snap_fps(fps: f64) -> f64 {
+    let r = fps.round();
+    if r > 0.0 && ((fps - r) / r).abs() < FPS_SNAP { r } else { fps }
+}
+
 /// File extensions the loaders accept, lower case.
 pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv"];
 

@@ -1,0 +1,125 @@
+//! The `mocap-seg` command line, run as a user would.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> Value {
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn no_arguments_segments_the_bundled_clip_with_the_defaults() {
+    let v = json(&run(&[]));
+    assert_eq!(v["source"]["format"], "amc");
+    assert_eq!(v["source"]["frames"], 4579);
+    assert_eq!(v["source"]["fps"], 120.0);
+    assert_eq!(v["source"]["points"], 31);
+    assert_eq!(v["analysis"]["frames"], 1145);
+    let p = &v["params"];
+    assert_eq!((p["mode"].as_str(), p["n_nov"].as_u64(), p["n_filt"].as_u64()), (Some("offline"), Some(240), Some(59)));
+    let b = v["boundaries"].as_array().unwrap();
+    let s = v["segments"].as_array().unwrap();
+    assert!(!b.is_empty());
+    assert_eq!(s.len(), b.len() + 1);
+    // segments tile the clip, each boundary starting a segment, times and source frames agree
+    assert_eq!(s[0]["start_frame"], 0);
+    assert_eq!(s.last().unwrap()["end_frame"], 1145);
+    for (i, bd) in b.iter().enumerate() {
+        let f = bd["frame"].as_u64().unwrap();
+        assert_eq!(s[i]["end_frame"].as_u64(), Some(f));
+        assert_eq!(s[i + 1]["start_frame"].as_u64(), Some(f));
+        assert!((bd["time"].as_f64().unwrap() - f as f64 / 30.0).abs() < 1e-12);
+        assert_eq!(bd["source_frame"].as_u64(), Some(((f as f64 / 30.0) * 120.0).round() as u64));
+    }
+    assert!(v["timing"]["realtime_factor"].as_f64().unwrap() > 1.0);
+    assert!(v.get("curves").is_none());
+}
+
+#[test]
+fn online_mode_curves_and_csv() {
+    let v = json(&run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--mode", "online", "--curves"]));
+    assert_eq!(v["params"]["n_nov"], 60);
+    assert_eq!(v["params"]["n_filt"], 15);
+    let curve = v["curves"]["novelty_filtered"].as_array().unwrap();
+    assert_eq!(curve.len() as u64, v["analysis"]["frames"].as_u64().unwrap());
+    // each boundary's novelty is the curve's value at its frame, a local maximum
+    for b in v["boundaries"].as_array().unwrap() {
+        let f = b["frame"].as_u64().unwrap() as usize;
+        let at = curve[f].as_f64().unwrap();
+        assert_eq!(at, b["novelty"].as_f64().unwrap());
+        assert!(curve[f - 1].as_f64().unwrap() < at);
+    }
+    let out = run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--mode", "online", "--format", "csv"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows[0], "level,index,frame,time,source_frame,novelty");
+    assert_eq!(rows.len() - 1, v["boundaries"].as_array().unwrap().len());
+}
+
+#[test]
+fn levels_give_one_result_each_coarse_to_fine() {
+    let v = json(&run(&["segment", "assets/86_01.amc", "--levels", "10,4,1.5"]));
+    let levels = v["levels"].as_array().unwrap();
+    let n: Vec<u64> = levels.iter().map(|l| l["params"]["n_nov"].as_u64().unwrap()).collect();
+    assert_eq!(n, vec![300, 120, 46]);
+    let counts: Vec<usize> = levels.iter().map(|l| l["boundaries"].as_array().unwrap().len()).collect();
+    assert!(counts[0] <= counts[1] && counts[1] <= counts[2], "finer levels find more: {counts:?}");
+    // one level of the set equals the same level alone
+    let alone = json(&run(&["segment", "assets/86_01.amc", "--window", "4"]));
+    assert_eq!(levels[1]["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>(),
+               alone["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>());
+}
+
+#[test]
+fn positions_round_trip_through_the_csv_loader() {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("positions.csv");
+    let csv_s = csv.to_str().unwrap();
+    let out = run(&["positions", "assets/test_mocapbank.bvh", "-o", csv_s]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // never overwrite without --force
+    let again = run(&["positions", "assets/test_mocapbank.bvh", "-o", csv_s]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already exists"));
+    assert!(run(&["positions", "assets/test_mocapbank.bvh", "-o", csv_s, "--force"]).status.success());
+    // the CSV segments exactly as the BVH it came from (fps from its time column)
+    let a = json(&run(&["segment", "assets/test_mocapbank.bvh", "--window", "2"]));
+    let b = json(&run(&["segment", csv_s, "--window", "2"]));
+    assert_eq!(b["source"]["format"], "csv");
+    assert_eq!(a["boundaries"], b["boundaries"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn every_format_in_the_shared_data_segments() {
+    let Some(data) = common::shared_data("cli_all_formats") else { return };
+    let cases: &[(&str, &[&str])] = &[
+        ("bvh/test_mocapbank.bvh", &["--window", "4"]),
+        ("cmu/86_09.amc", &[]),
+        ("mendoza/man_heaven_six.tsv", &["--window", "4.8", "--filter", "1.2", "--theta", "6"]),
+        ("gltf/RobotExpressive.glb", &["--animation", "Dance", "--window", "1"]),
+        ("gltf/Fox.glb", &["--animation", "Survey", "--window", "1"]),
+        ("gltf/CesiumMan.glb", &["--window", "0.5"]),
+    ];
+    for (file, extra) in cases {
+        let path = data.join(file);
+        let mut args = vec!["segment", path.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let v = json(&run(&args));
+        assert!(v["analysis"]["frames"].as_u64().unwrap() > 0, "{file}");
+        assert!(Path::new(v["source"]["path"].as_str().unwrap()).ends_with(file));
+    }
+}
