@@ -222,3 +222,36 @@ fn gltf_animation_samples_hit_the_keys() {
     let e = load(&path, &LoadOptions { animation: Some("Dance".parse().unwrap()), ..Default::default() }).unwrap_err();
     assert!(e.to_string().contains("Survey") && e.to_string().contains("Fox.glb"), "{e}");
 }
+
+#[test]
+fn local_transforms_compose_back_to_the_world_positions() {
+    let Some(data) = common::shared_data("local_transforms") else { return };
+    let bvh = bvh::read(&data.join("bvh/test_mocapbank.bvh")).unwrap().posed(true);
+    let skel = asf::read_asf(&data.join("cmu/86.asf")).unwrap();
+    let amc = skel.parse_amc(&std::fs::read_to_string(data.join("cmu/86_01.amc")).unwrap()).unwrap();
+    let amc = skel.posed(&amc, 120.0);
+    for posed in [bvh, amc] {
+        let clip = posed.to_clip();
+        let n = posed.points();
+        for f in [0, posed.frames / 2, posed.frames - 1] {
+            // compose parent * local along the chain, in the order parents are resolved
+            let mut world: Vec<Option<(glam::DVec3, glam::DQuat)>> = vec![None; n];
+            while world.iter().any(Option::is_none) {
+                for p in 0..n {
+                    if world[p].is_some() {
+                        continue;
+                    }
+                    let (t, r) = posed.local(f, p);
+                    world[p] = match posed.parents[p] {
+                        None => Some((t, r)),
+                        Some(q) => world[q].map(|(pt, pr)| (pt + pr * t, pr * r)),
+                    };
+                }
+            }
+            for (p, w) in world.iter().enumerate() {
+                let got = w.unwrap().0.to_array();
+                assert!(dist(got, clip.point(f, p)) < 1e-9, "{:?} frame {f} point {p}", posed.format);
+            }
+        }
+    }
+}

@@ -9,6 +9,7 @@
 //! in CMU files: inches times 0.45). AMC files carry no frame rate; CMU captured at 120 fps.
 
 use super::text::{finite, read_text, shorten};
+use super::skeleton::PosedSkeleton;
 use super::{Clip, Format, LoadError, ParseError};
 use glam::{DQuat, DVec3};
 use std::path::{Path, PathBuf};
@@ -500,6 +501,12 @@ impl Asf {
 
     /// World positions (metres) of `root` and every bone end for each frame.
     pub fn to_clip(&self, amc: &Amc, fps: f64) -> Clip {
+        self.posed(amc, fps).to_clip()
+    }
+
+    /// The skeleton posed at every frame: `root`, then each bone's end point with the
+    /// bone's world rotation.
+    pub fn posed(&self, amc: &Amc, fps: f64) -> PosedSkeleton {
         let (names, parents) = self.point_names();
         let to_rad = if amc.radians || !self.degrees { 1.0 } else { std::f64::consts::PI / 180.0 };
         let axis_rad = if self.degrees { std::f64::consts::PI / 180.0 } else { 1.0 };
@@ -515,7 +522,8 @@ impl Asf {
             firsts[i] = at;
             at += b.dof.len();
         }
-        let mut positions = Vec::with_capacity(amc.frames * (n + 1) * 3);
+        let mut positions = Vec::with_capacity(amc.frames * (n + 1));
+        let mut rotations = Vec::with_capacity(amc.frames * (n + 1));
         let mut rot = vec![DQuat::IDENTITY; n];
         let mut end = vec![DVec3::ZERO; n];
         for f in 0..amc.frames {
@@ -546,16 +554,17 @@ impl Asf {
                 rot[i] = pr * c[i] * m * c[i].inverse();
                 end[i] = pp + rot[i] * DVec3::from_array(b.direction) * (b.length * scale);
             }
-            positions.extend(root_pos.to_array());
-            for e in &end {
-                positions.extend(e.to_array());
-            }
+            positions.push(root_pos);
+            positions.extend_from_slice(&end);
+            rotations.push(root_rot);
+            rotations.extend_from_slice(&rot);
         }
-        Clip {
+        PosedSkeleton {
             names,
             parents,
             fps,
             frames: amc.frames,
+            rotations,
             positions,
             format: Format::Amc,
         }

@@ -6,6 +6,7 @@
 //! channels on any joint, and returns a line-numbered error for every malformed input.
 
 use super::text::{finite, read_text, shorten};
+use super::skeleton::PosedSkeleton;
 use super::{Clip, Format, LoadError, ParseError, snap_fps};
 use glam::{DQuat, DVec3};
 use std::fmt::Write as _;
@@ -115,29 +116,48 @@ impl Bvh {
         &self.motion[f * c..(f + 1) * c]
     }
 
-    /// World positions of the joints (and End Sites, if asked) of frame `f`, in the order
-    /// of [`Bvh::point_names`].
-    pub fn world_positions(&self, f: usize, end_sites: bool, out: &mut Vec<f64>) {
+    /// World rotations and positions of the joints (then, if asked, of the End Sites, which
+    /// take their joint's rotation) of frame `f`, appended to `rot` and `pos`.
+    pub fn world_poses(&self, f: usize, end_sites: bool, rot_out: &mut Vec<DQuat>, pos_out: &mut Vec<DVec3>) {
         let row = self.frame(f);
-        let n = self.joints.len();
-        let mut rot = vec![DQuat::IDENTITY; n];
-        let mut pos = vec![DVec3::ZERO; n];
-        let mut ends = Vec::new();
-        for (i, j) in self.joints.iter().enumerate() {
+        let first = rot_out.len();
+        for j in &self.joints {
             let (t, q) = local_transform(j, row);
             let (pr, pp) = match j.parent {
-                Some(p) => (rot[p], pos[p]),
+                Some(p) => (rot_out[first + p], pos_out[first + p]),
                 None => (DQuat::IDENTITY, DVec3::ZERO),
             };
-            rot[i] = pr * q;
-            pos[i] = pp + pr * t;
-            if end_sites {
-                for e in &j.end_sites {
-                    ends.push(pos[i] + rot[i] * DVec3::from_array(*e));
+            rot_out.push(pr * q);
+            pos_out.push(pp + pr * t);
+        }
+        if end_sites {
+            for i in 0..self.joints.len() {
+                let (r, p) = (rot_out[first + i], pos_out[first + i]);
+                for e in &self.joints[i].end_sites {
+                    rot_out.push(r);
+                    pos_out.push(p + r * DVec3::from_array(*e));
                 }
             }
         }
-        out.extend(pos.iter().chain(&ends).flat_map(|p| p.to_array()));
+    }
+
+    /// The skeleton posed at every frame (forward kinematics).
+    pub fn posed(&self, end_sites: bool) -> PosedSkeleton {
+        let (names, parents) = self.point_names(end_sites);
+        let mut rotations = Vec::with_capacity(self.frames * names.len());
+        let mut positions = Vec::with_capacity(self.frames * names.len());
+        for f in 0..self.frames {
+            self.world_poses(f, end_sites, &mut rotations, &mut positions);
+        }
+        PosedSkeleton {
+            names,
+            parents,
+            fps: self.fps(),
+            frames: self.frames,
+            rotations,
+            positions,
+            format: Format::Bvh,
+        }
     }
 
     /// Point names: the joints, then (if asked) one `<joint>_End` per End Site.
@@ -157,19 +177,7 @@ impl Bvh {
 
     /// The clip of world positions (forward kinematics of every frame).
     pub fn to_clip(&self, end_sites: bool) -> Clip {
-        let (names, parents) = self.point_names(end_sites);
-        let mut positions = Vec::with_capacity(self.frames * names.len() * 3);
-        for f in 0..self.frames {
-            self.world_positions(f, end_sites, &mut positions);
-        }
-        Clip {
-            names,
-            parents,
-            fps: self.fps(),
-            frames: self.frames,
-            positions,
-            format: Format::Bvh,
-        }
+        self.posed(end_sites).to_clip()
     }
 
     /// Writes the file: the hierarchy, then frames `range` of the motion. Values are

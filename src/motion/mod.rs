@@ -13,6 +13,7 @@ pub mod gltf;
 pub mod markers;
 pub mod resample;
 pub mod select;
+pub mod skeleton;
 mod text;
 
 use serde::{Deserialize, Serialize};
