@@ -9,11 +9,16 @@
 //!   kinematics, gap filling and resampling;
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
 //! - [`export`]: JSON and CSV results;
-//! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures.
+//! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures;
+//! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
+//! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons.
 #![warn(missing_docs)]
 
 pub mod analysis;
 pub mod bench;
 pub mod export;
 pub mod motion;
+pub mod palette;
 pub mod segment;
+#[cfg(feature = "bevy")]
+pub mod plugin;

@@ -14,7 +14,7 @@ pub mod markers;
 pub mod resample;
 pub mod select;
 pub mod skeleton;
-mod text;
+pub(crate) mod text;
 
 use serde::{Deserialize, Serialize};
 use std::fmt;

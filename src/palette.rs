@@ -1,0 +1,43 @@
+//! Segment colours shared by the plugin, the viewer and the plots: distinct, stable per
+//! segment index, and of middle lightness so they read on dark and light backgrounds.
+
+/// The palette (Tableau 10, sRGB): blue, orange, red, teal, green, yellow, purple, pink,
+/// brown, grey.
+pub const PALETTE: [[u8; 3]; 10] = [
+    [78, 121, 167],
+    [242, 142, 43],
+    [225, 87, 89],
+    [118, 183, 178],
+    [89, 161, 79],
+    [237, 201, 72],
+    [176, 122, 161],
+    [255, 157, 167],
+    [156, 117, 95],
+    [186, 176, 172],
+];
+
+/// sRGB colour of segment `index` (the palette repeats after 10 segments; neighbours differ).
+pub fn segment_color(index: usize) -> [u8; 3] {
+    PALETTE[index % PALETTE.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbouring_segments_differ_and_colours_are_mid_lightness() {
+        for i in 0..40 {
+            assert_ne!(segment_color(i), segment_color(i + 1));
+        }
+        for c in PALETTE {
+            // relative luminance between dark and light backgrounds
+            let lin = |v: u8| {
+                let v = v as f64 / 255.0;
+                if v <= 0.04045 { v / 12.92 } else { ((v + 0.055) / 1.055).powf(2.4) }
+            };
+            let y = 0.2126 * lin(c[0]) + 0.7152 * lin(c[1]) + 0.0722 * lin(c[2]);
+            assert!((0.1..0.75).contains(&y), "{c:?} luminance {y}");
+        }
+    }
+}

@@ -1,0 +1,230 @@
+//! The plugin's data types: what a user puts on an entity ([`Segmenter`]), what the plugin
+//! maintains ([`Segments`], [`CurrentSegment`], [`SkeletonJoints`]) and what it emits
+//! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
+
+use crate::analysis::{BoundaryInfo, DEFAULT_FPS, Segment};
+use crate::palette::segment_color;
+use crate::segment::{ParamError, SegmentOptions, SegmentParams};
+use bevy::prelude::*;
+
+/// Granularity presets: window lengths that suit coarse, medium and fine cuts of human
+/// motion (filter = window / 4, theta 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Granularity {
+    /// Whole activities (10 s window).
+    Coarse,
+    /// Actions (4 s window).
+    Medium,
+    /// Single movements (1.5 s window).
+    Fine,
+}
+
+impl Granularity {
+    /// The preset's window in seconds.
+    pub fn window_seconds(self) -> f64 {
+        match self {
+            Granularity::Coarse => 10.0,
+            Granularity::Medium => 4.0,
+            Granularity::Fine => 1.5,
+        }
+    }
+}
+
+/// Segment this entity's skeleton: put it on a [`MotionClipRoot`](super::MotionClipRoot)
+/// entity, or on the root of a spawned glTF avatar (its joints are found from
+/// `SkinnedMesh`). Positions are taken relative to this entity, so where the avatar stands
+/// and how it is scaled do not change the result.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct Segmenter {
+    /// One entry per level; the first level colours the avatar.
+    pub levels: Vec<SegmentOptions>,
+    /// Analysis frame rate (default 30).
+    pub fps: f64,
+    /// Derivative order of the features (default 1, velocity).
+    pub derivative: u8,
+    /// Joint names or glob patterns, comma-separated (default: every joint).
+    pub points: Option<String>,
+}
+
+impl Default for Segmenter {
+    fn default() -> Self {
+        Segmenter {
+            levels: vec![SegmentOptions::default()],
+            fps: DEFAULT_FPS,
+            derivative: 1,
+            points: None,
+        }
+    }
+}
+
+impl Segmenter {
+    /// One level with the given window in seconds (filter = window / 4, theta 0).
+    pub fn window_seconds(seconds: f64) -> Self {
+        Segmenter {
+            levels: vec![SegmentOptions::window_seconds(seconds)],
+            ..Default::default()
+        }
+    }
+
+    /// One level at a granularity preset.
+    pub fn granularity(g: Granularity) -> Self {
+        Self::window_seconds(g.window_seconds())
+    }
+
+    /// Several levels at once, sharing one window (coarse first colours the avatar).
+    pub fn levels(levels: impl IntoIterator<Item = SegmentOptions>) -> Self {
+        Segmenter {
+            levels: levels.into_iter().collect(),
+            ..Default::default()
+        }
+    }
+
+    /// The same settings with a joint selection (names or glob patterns).
+    pub fn with_points(mut self, points: impl Into<String>) -> Self {
+        self.points = Some(points.into());
+        self
+    }
+
+    /// The same settings with another analysis rate.
+    pub fn with_fps(mut self, fps: f64) -> Self {
+        self.fps = fps;
+        self
+    }
+
+    /// The levels resolved to frames at the analysis rate.
+    pub fn params(&self) -> Result<Vec<SegmentParams>, ParamError> {
+        if self.levels.is_empty() {
+            return Err(ParamError("a segmenter needs at least one level".into()));
+        }
+        self.levels.iter().map(|l| l.resolve(self.fps)).collect()
+    }
+}
+
+/// The joints a segmenter samples, in sampling order, with the nearest joint ancestor of
+/// each (for drawing bones).
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct SkeletonJoints {
+    /// Joint entities.
+    pub joints: Vec<Entity>,
+    /// Parent joint (index into `joints`) of each.
+    pub parents: Vec<Option<usize>>,
+    /// Joint names.
+    pub names: Vec<String>,
+}
+
+/// One level's segments. For a clip known in advance they cover the clip (clip seconds);
+/// for live input they accumulate as boundaries are confirmed (stream seconds).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentTrack {
+    /// Parameters in analysis frames.
+    pub params: SegmentParams,
+    /// Boundaries in time order.
+    pub boundaries: Vec<BoundaryInfo>,
+    /// Segments; for live input the last one is open-ended (its end is the latest sample).
+    pub segments: Vec<Segment>,
+    /// Smoothed novelty per analysis frame, where known.
+    pub curve: Vec<Option<f64>>,
+}
+
+impl SegmentTrack {
+    /// Index of the segment holding analysis frame `frame` (the last segment past the end).
+    pub fn segment_at_frame(&self, frame: usize) -> usize {
+        // boundaries at or before the frame each started a segment
+        self.boundaries.partition_point(|b| b.frame <= frame)
+    }
+
+    /// Index of the segment holding the analysis frame nearest to `time` seconds at `fps`.
+    pub fn segment_at(&self, time: f64, fps: f64) -> usize {
+        self.segment_at_frame((time * fps).round().max(0.0) as usize)
+    }
+}
+
+/// The segments of an entity, per level, kept where the UI can read them (Bevy cannot read
+/// events back from an `AnimationClip`).
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct Segments {
+    /// Whether the tracks cover a known clip (offline) rather than accumulating live.
+    pub known_clip: bool,
+    /// Analysis frame rate.
+    pub fps: f64,
+    /// One track per level of the [`Segmenter`].
+    pub levels: Vec<SegmentTrack>,
+}
+
+/// The segment the entity is in now (first level), and its colour.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CurrentSegment {
+    /// 0-based segment index.
+    pub index: usize,
+}
+
+impl CurrentSegment {
+    /// sRGB colour of the segment.
+    pub fn srgb(&self) -> [u8; 3] {
+        segment_color(self.index)
+    }
+
+    /// Bevy colour of the segment.
+    pub fn color(&self) -> Color {
+        let [r, g, b] = self.srgb();
+        Color::srgb_u8(r, g, b)
+    }
+}
+
+/// A boundary confirmed live: sent as a message and triggered on the segmenter entity.
+#[derive(Message, EntityEvent, Clone, Copy, Debug, PartialEq)]
+pub struct SegmentBoundary {
+    /// The entity with the [`Segmenter`].
+    pub entity: Entity,
+    /// Level (index into [`Segmenter::levels`]).
+    pub level: usize,
+    /// Index of the segment that starts here (the first boundary starts segment 1).
+    pub index: usize,
+    /// Analysis frame of the stream (frame 0 is the first sample).
+    pub frame: usize,
+    /// Seconds of the stream, `frame / fps`.
+    pub time: f64,
+    /// Smoothed novelty at the peak.
+    pub novelty: f64,
+}
+
+/// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`
+/// entity as playback crosses it, on every loop.
+#[derive(bevy::animation::AnimationEvent, Clone, Copy, Debug, PartialEq)]
+pub struct SegmentMarker {
+    /// Level.
+    pub level: usize,
+    /// Index of the segment that starts here.
+    pub index: usize,
+    /// Clip time in seconds.
+    pub time: f32,
+}
+
+/// Ends a live segmentation: flushes the segmenter of `entity` (its last boundaries are
+/// then emitted as [`SegmentBoundary`]) and starts a fresh stream.
+#[derive(EntityEvent, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FinishSegmentation {
+    /// The entity with the [`Segmenter`].
+    pub entity: Entity,
+}
+
+/// Switches for what the plugin draws and tints.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct MocapSegSettings {
+    /// Draw skeletons with gizmos in the current segment's colour.
+    pub draw_skeletons: bool,
+    /// Tint skinned avatars' materials with the current segment's colour.
+    pub tint_avatars: bool,
+    /// Radius of the joint spheres, as a fraction of the skeleton's height.
+    pub joint_radius: f32,
+}
+
+impl Default for MocapSegSettings {
+    fn default() -> Self {
+        MocapSegSettings {
+            draw_skeletons: true,
+            tint_avatars: true,
+            joint_radius: 0.012,
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! Live segmentation: each frame, after transform propagation, the selected joints' world
+//! positions (relative to the segmenter entity) are resampled to the analysis rate from
+//! the frame's actual time and fed to the core's online segmenter.
+//!
+//! The clock is the clip's own (continuous) time for a [`MotionClipRoot`](super::MotionClipRoot),
+//! and the app's virtual time otherwise, so frame-rate changes do not move boundaries.
+
+use super::components::{CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints};
+use super::spawn::MotionPlayback;
+use crate::analysis::{boundary_info, segments_from};
+use crate::motion::select::select_indices;
+use crate::segment::{Boundary, Derivative, MultiSegmenter, ParamError, SegmentParams};
+use bevy::mesh::skinning::SkinnedMesh;
+use bevy::prelude::*;
+
+/// Per-entity state of a live segmentation (added by the plugin). Buffers are allocated
+/// once; sampling a frame allocates nothing.
+#[derive(Component, Debug)]
+pub struct LiveSegmentation {
+    /// Sampled joints (a subset of [`SkeletonJoints`] when points are selected).
+    pub joints: Vec<Entity>,
+    params: Vec<SegmentParams>,
+    fps: f64,
+    seg: MultiSegmenter,
+    diff: Derivative,
+    prev: Vec<f64>,
+    cur: Vec<f64>,
+    tick: Vec<f64>,
+    prev_time: f64,
+    start_time: f64,
+    next_tick: u64,
+    started: bool,
+    /// App time accumulated since the stream started (clock of entities without a clip).
+    elapsed: f64,
+    /// Boundaries found so far, per level.
+    found: Vec<usize>,
+}
+
+impl LiveSegmentation {
+    /// State for a segmenter sampling `joints`.
+    pub fn new(seg: &Segmenter, joints: Vec<Entity>) -> Result<Self, ParamError> {
+        let params = seg.params()?;
+        let dim = 3 * joints.len();
+        Ok(LiveSegmentation {
+            seg: MultiSegmenter::new(&params, dim)?,
+            diff: Derivative::new(seg.derivative, dim)?,
+            prev: vec![0.0; dim],
+            cur: vec![0.0; dim],
+            tick: vec![0.0; dim],
+            prev_time: 0.0,
+            start_time: 0.0,
+            next_tick: 0,
+            started: false,
+            elapsed: 0.0,
+            found: vec![0; params.len()],
+            fps: seg.fps,
+            params,
+            joints,
+        })
+    }
+
+    /// Analysis frames fed so far in this stream.
+    pub fn frames(&self) -> u64 {
+        self.next_tick
+    }
+
+    /// Takes the sample in `self.cur` at stream time `t`, pushes every analysis tick up to
+    /// `t` (interpolating from the previous sample) and reports confirmed boundaries.
+    fn advance(&mut self, t: f64, mut emit: impl FnMut(usize, Boundary)) {
+        let dt = 1.0 / self.fps;
+        // ticks within this much after a sample count as at it (f32 clocks drift)
+        let eps = 1e-3 * dt;
+        if !self.started || t < self.prev_time - eps {
+            // first sample, or the clock went back (a seek): a new stream starts here
+            self.restart(t);
+        }
+        loop {
+            let tick_t = self.start_time + self.next_tick as f64 * dt;
+            if tick_t > t + eps {
+                break;
+            }
+            let span = t - self.prev_time;
+            let w = if span > eps { ((tick_t - self.prev_time) / span).clamp(0.0, 1.0) } else { 1.0 };
+            for ((o, a), b) in self.tick.iter_mut().zip(&self.prev).zip(&self.cur) {
+                *o = a + w * (b - a);
+            }
+            let feature = self.diff.push(&self.tick);
+            for (level, s) in self.seg.push(feature).iter().enumerate() {
+                if let Some(b) = s.boundary {
+                    emit(level, b);
+                }
+            }
+            self.next_tick += 1;
+        }
+        self.prev.copy_from_slice(&self.cur);
+        self.prev_time = t;
+    }
+
+    fn restart(&mut self, t: f64) {
+        self.seg.reset();
+        if let Ok(d) = Derivative::new(self.diff.order(), self.prev.len()) {
+            self.diff = d;
+        }
+        self.prev.copy_from_slice(&self.cur);
+        self.prev_time = t;
+        self.start_time = t;
+        self.next_tick = 0;
+        self.started = true;
+        self.found.iter_mut().for_each(|c| *c = 0);
+    }
+
+    /// Ends the stream: flushes the segmenter, returns its last boundaries `(level,
+    /// boundary)`, and starts afresh at the next sample.
+    pub fn finish(&mut self) -> Vec<(usize, Boundary)> {
+        let out = self.seg.finish();
+        self.started = false;
+        self.elapsed = 0.0;
+        out
+    }
+}
+
+/// Finds the joints of skinned avatars: for a [`Segmenter`] entity without
+/// [`SkeletonJoints`], the union of the joints of every `SkinnedMesh` below it.
+pub fn find_skinned_joints(
+    mut commands: Commands,
+    avatars: Query<Entity, (With<Segmenter>, Without<SkeletonJoints>)>,
+    children: Query<&Children>,
+    skinned: Query<&SkinnedMesh>,
+    parents: Query<&ChildOf>,
+    names: Query<&Name>,
+) {
+    for avatar in &avatars {
+        let mut joints: Vec<Entity> = Vec::new();
+        for e in children.iter_descendants(avatar) {
+            if let Ok(mesh) = skinned.get(e) {
+                for &j in &mesh.joints {
+                    if !joints.contains(&j) {
+                        joints.push(j);
+                    }
+                }
+            }
+        }
+        if joints.is_empty() {
+            continue; // not spawned yet: look again next frame
+        }
+        let parents_of: Vec<Option<usize>> = joints
+            .iter()
+            .map(|&j| {
+                let mut p = parents.get(j).ok().map(ChildOf::parent);
+                while let Some(e) = p {
+                    if let Some(k) = joints.iter().position(|&x| x == e) {
+                        return Some(k);
+                    }
+                    p = parents.get(e).ok().map(ChildOf::parent);
+                }
+                None
+            })
+            .collect();
+        let names_of = joints
+            .iter()
+            .map(|&j| names.get(j).map_or_else(|_| format!("{j}"), |n| n.as_str().to_string()))
+            .collect();
+        commands.entity(avatar).insert(SkeletonJoints {
+            joints,
+            parents: parents_of,
+            names: names_of,
+        });
+    }
+}
+
+/// Creates the live state of every segmenter whose joints are known.
+pub fn start_live_segmentation(
+    mut commands: Commands,
+    q: Query<(Entity, &Segmenter, &SkeletonJoints, Option<&Segments>), Without<LiveSegmentation>>,
+) {
+    for (entity, seg, sk, segments) in &q {
+        let indices: Result<Vec<usize>, String> = match &seg.points {
+            Some(list) => select_indices(&sk.names, list),
+            None => Ok((0..sk.joints.len()).collect()),
+        };
+        let state = indices
+            .map_err(ParamError)
+            .and_then(|idx| LiveSegmentation::new(seg, idx.iter().map(|&i| sk.joints[i]).collect()));
+        match state {
+            Ok(state) => {
+                let mut e = commands.entity(entity);
+                if segments.is_none() {
+                    e.insert(Segments {
+                        known_clip: false,
+                        fps: seg.fps,
+                        levels: state
+                            .params
+                            .iter()
+                            .map(|&params| SegmentTrack {
+                                params,
+                                boundaries: Vec::new(),
+                                segments: Vec::new(),
+                                curve: Vec::new(),
+                            })
+                            .collect(),
+                    });
+                }
+                e.insert((state, CurrentSegment::default()));
+            }
+            Err(e) => {
+                warn!("cannot segment {entity}: {e}");
+                // keep the entity from being retried every frame
+                commands.entity(entity).remove::<Segmenter>();
+            }
+        }
+    }
+}
+
+/// Samples every live segmenter for this frame.
+#[allow(clippy::type_complexity)]
+pub fn sample_live_segmentation(
+    time: Res<Time>,
+    mut q: Query<(
+        Entity,
+        &GlobalTransform,
+        &mut LiveSegmentation,
+        Option<&mut Segments>,
+        Option<(&AnimationPlayer, &MotionPlayback)>,
+    )>,
+    joints: Query<&GlobalTransform>,
+    mut writer: MessageWriter<SegmentBoundary>,
+    mut commands: Commands,
+) {
+    for (entity, root, mut live, mut segments, clip) in &mut q {
+        let inv = root.affine().inverse();
+        let live = &mut *live;
+        let mut complete = true;
+        for (k, &j) in live.joints.iter().enumerate() {
+            match joints.get(j) {
+                Ok(g) => {
+                    let p = inv.transform_point3(g.translation());
+                    live.cur[3 * k] = p.x as f64;
+                    live.cur[3 * k + 1] = p.y as f64;
+                    live.cur[3 * k + 2] = p.z as f64;
+                }
+                Err(_) => complete = false,
+            }
+        }
+        if !complete {
+            continue; // a joint was despawned; keep the last good stream
+        }
+        let t = match clip.and_then(|(player, playback)| playback.stream_time(player)) {
+            Some(t) => t,
+            None => {
+                if live.started {
+                    live.elapsed += time.delta_secs_f64();
+                }
+                live.elapsed
+            }
+        };
+        let fps = live.fps;
+        let mut found = std::mem::take(&mut live.found);
+        live.advance(t, |level, b| {
+            found[level] += 1;
+            let ev = emit(entity, level, found[level], b, fps, segments.as_deref_mut());
+            writer.write(ev);
+            commands.trigger(ev);
+        });
+        live.found = found;
+    }
+}
+
+/// Builds the event and, for live tracks, records the boundary.
+fn emit(entity: Entity, level: usize, index: usize, b: Boundary, fps: f64, segments: Option<&mut Segments>) -> SegmentBoundary {
+    let ev = SegmentBoundary {
+        entity,
+        level,
+        index,
+        frame: b.frame,
+        time: b.frame as f64 / fps,
+        novelty: b.novelty,
+    };
+    if let Some(s) = segments.filter(|s| !s.known_clip) {
+        if let Some(track) = s.levels.get_mut(level) {
+            track.boundaries.push(boundary_info(b.frame, b.novelty, fps, fps, usize::MAX));
+            let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
+            track.segments = segments_from(&frames, b.frame + 1, fps);
+        }
+    }
+    ev
+}
+
+/// Flushes a live segmentation on request.
+pub fn on_finish_segmentation(
+    ev: On<FinishSegmentation>,
+    mut q: Query<(&mut LiveSegmentation, Option<&mut Segments>)>,
+    mut writer: MessageWriter<SegmentBoundary>,
+    mut commands: Commands,
+) {
+    let entity = ev.event().entity;
+    let Ok((mut live, mut segments)) = q.get_mut(entity) else { return };
+    let fps = live.fps;
+    let mut found = live.found.clone();
+    for (level, b) in live.finish() {
+        found[level] += 1;
+        let e = emit(entity, level, found[level], b, fps, segments.as_deref_mut());
+        writer.write(e);
+        commands.trigger(e);
+    }
+}
+
+/// Keeps [`CurrentSegment`] up to date: for a segmented clip, the segment of the analysis
+/// frame nearest the clip time (so the colour changes at the boundary's frame, loops
+/// included, and `f32` clock drift does not matter); else from the live boundaries found.
+pub fn update_current_segment(
+    mut q: Query<(&mut CurrentSegment, &Segments, Option<(&AnimationPlayer, &MotionPlayback)>, Option<&LiveSegmentation>)>,
+) {
+    for (mut current, segments, clip, live) in &mut q {
+        let index = match (segments.known_clip, clip) {
+            (true, Some((player, playback))) => playback
+                .clip_time(player)
+                .map_or(0, |t| segments.levels.first().map_or(0, |l| l.segment_at(t as f64, segments.fps))),
+            _ => live.map_or(0, |l| l.found.first().copied().unwrap_or(0)),
+        };
+        if current.index != index {
+            current.index = index;
+        }
+    }
+}

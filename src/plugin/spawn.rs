@@ -1,0 +1,141 @@
+//! Spawning a [`MotionAsset`] as an animated skeleton: joint entities under the
+//! [`MotionClipRoot`] entity, which gets the `AnimationPlayer`, and, when it also has a
+//! [`Segmenter`], the clip's offline segments and timeline markers.
+
+use super::asset::MotionAsset;
+use super::components::{Segmenter, SkeletonJoints};
+use super::markers::{add_markers, segment_known_clip};
+use bevy::animation::{AnimatedBy, RepeatAnimation};
+use bevy::prelude::*;
+
+/// Plays a BVH or AMC asset on this entity: its skeleton is spawned as children, and the
+/// motion loops with Bevy's `AnimationPlayer` (add [`PlayOnce`] to play it once).
+#[derive(Component, Clone, Debug)]
+#[require(Transform)]
+pub struct MotionClipRoot(pub Handle<MotionAsset>);
+
+/// Play a [`MotionClipRoot`] once instead of looping.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct PlayOnce;
+
+/// Added to a [`MotionClipRoot`] once its skeleton is spawned.
+#[derive(Component, Clone, Debug)]
+pub struct MotionPlayback {
+    /// The clip being played (with timeline markers when segmented).
+    pub clip: Handle<AnimationClip>,
+    /// Its node in the entity's animation graph.
+    pub node: AnimationNodeIndex,
+    /// Clip duration in seconds.
+    pub duration: f32,
+    /// Playback starts the frame after spawning, so the first sampled pose is frame 0.
+    pub(crate) started: bool,
+}
+
+impl MotionPlayback {
+    /// Continuous clip time of `player` in seconds: loops add up, so it only grows while
+    /// playing forward.
+    pub fn stream_time(&self, player: &AnimationPlayer) -> Option<f64> {
+        let a = player.animation(self.node)?;
+        let seek = a.seek_time() as f64;
+        Some(match a.repeat_mode() {
+            RepeatAnimation::Never => seek,
+            _ => a.completions() as f64 * self.duration as f64 + seek,
+        })
+    }
+
+    /// Clip time of `player` within the clip, in seconds.
+    pub fn clip_time(&self, player: &AnimationPlayer) -> Option<f32> {
+        Some(player.animation(self.node)?.seek_time().clamp(0.0, self.duration))
+    }
+}
+
+/// Spawns the skeleton of every [`MotionClipRoot`] whose asset has loaded.
+pub fn spawn_motion_clips(
+    mut commands: Commands,
+    roots: Query<(Entity, &MotionClipRoot, Option<&Segmenter>, Has<PlayOnce>), Without<MotionPlayback>>,
+    motions: Res<Assets<MotionAsset>>,
+    mut clips: ResMut<Assets<AnimationClip>>,
+    mut graphs: ResMut<Assets<AnimationGraph>>,
+) {
+    for (entity, root, segmenter, once) in &roots {
+        let Some(motion) = motions.get(&root.0) else { continue };
+        let s = &motion.skeleton;
+        let n = s.points();
+        // parents first, whatever order the file listed them in
+        let mut order: Vec<usize> = Vec::with_capacity(n);
+        let mut placed = vec![false; n];
+        while order.len() < n {
+            let before = order.len();
+            for p in 0..n {
+                if !placed[p] && s.parents[p].is_none_or(|q| placed[q]) {
+                    placed[p] = true;
+                    order.push(p);
+                }
+            }
+            if order.len() == before {
+                break; // a cycle cannot come out of the loaders; do not spin on one
+            }
+        }
+        let mut joints = vec![Entity::PLACEHOLDER; n];
+        for &p in &order {
+            let (t, r) = s.local(0, p);
+            let parent = s.parents[p].map_or(entity, |q| joints[q]);
+            joints[p] = commands
+                .spawn((
+                    Name::new(s.names[p].clone()),
+                    Transform::from_translation(t.as_vec3()).with_rotation(r.as_quat()),
+                    motion.targets[p],
+                    AnimatedBy(entity),
+                    ChildOf(parent),
+                ))
+                .id();
+        }
+        let mut clip = motion.clip.clone();
+        if let Some(seg) = segmenter {
+            match segment_known_clip(s, seg) {
+                Ok(segments) => {
+                    if let Some(mut marked) = clips.get(&motion.clip).cloned() {
+                        add_markers(&mut marked, &segments);
+                        clip = clips.add(marked);
+                    }
+                    commands.entity(entity).insert(segments);
+                }
+                Err(e) => warn!("segmenting the clip of {entity}: {e}"),
+            }
+        }
+        let (graph, node) = AnimationGraph::from_clip(clip.clone());
+        let mut player = AnimationPlayer::default();
+        let active = player.play(node);
+        if !once {
+            active.repeat();
+        }
+        active.pause();
+        commands.entity(entity).insert((
+            player,
+            AnimationGraphHandle(graphs.add(graph)),
+            MotionPlayback {
+                clip,
+                node,
+                duration: motion.duration,
+                started: false,
+            },
+            SkeletonJoints {
+                joints,
+                parents: s.parents.clone(),
+                names: s.names.clone(),
+            },
+        ));
+    }
+}
+
+/// Starts playback one frame after spawning (the spawn frame shows and samples frame 0).
+pub fn start_motion_playback(mut q: Query<(&mut AnimationPlayer, &mut MotionPlayback)>) {
+    for (mut player, mut playback) in &mut q {
+        if !playback.started {
+            playback.started = true;
+            if let Some(a) = player.animation_mut(playback.node) {
+                a.resume();
+            }
+        }
+    }
+}

@@ -1,0 +1,218 @@
+//! The Bevy plugin in headless apps with manual time steps, on the bundled real clips.
+//! (One test binary for every plugin concern: each Bevy-linking binary costs link time.)
+
+mod common;
+
+use bevy::animation::AnimationPlugin;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_mocap_seg::analysis::{AnalysisOptions, analyze};
+use bevy_mocap_seg::motion::resample::resampled_len;
+use bevy_mocap_seg::motion::{LoadOptions, load};
+use bevy_mocap_seg::palette::segment_color;
+use bevy_mocap_seg::plugin::{
+    CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback,
+    PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
+};
+use bevy_mocap_seg::segment::{Mode, SegmentOptions};
+use std::collections::HashMap;
+use std::time::Duration;
+
+const FPS: f64 = 30.0;
+
+/// Live boundaries per entity, and marker events per player entity.
+#[derive(Resource, Default)]
+struct Seen {
+    boundaries: HashMap<Entity, Vec<SegmentBoundary>>,
+    markers: HashMap<Entity, Vec<SegmentMarker>>,
+}
+
+fn headless_app() -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin {
+            file_path: common::asset("").to_string_lossy().to_string(),
+            ..default()
+        },
+        TransformPlugin,
+        AnimationPlugin,
+        MocapSegPlugin,
+    ))
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / FPS)))
+    .init_resource::<Seen>()
+    .add_observer(|b: On<SegmentBoundary>, mut seen: ResMut<Seen>| {
+        seen.boundaries.entry(b.entity).or_default().push(*b.event());
+    })
+    .add_observer(|m: On<SegmentMarker>, mut seen: ResMut<Seen>| {
+        let player = m.trigger().target;
+        seen.markers.entry(player).or_default().push(*m.event());
+    });
+    app
+}
+
+fn spawn(app: &mut App, file: &str, seg: Segmenter, once: bool) -> (Entity, Handle<MotionAsset>) {
+    let handle: Handle<MotionAsset> = app.world().resource::<AssetServer>().load(file.to_string());
+    let mut e = app.world_mut().spawn((MotionClipRoot(handle.clone()), seg));
+    if once {
+        e.insert(PlayOnce);
+    }
+    (e.id(), handle)
+}
+
+/// Updates until the asset is loaded and spawned (at most a minute of wall time: the
+/// loader parses and poses the whole file on a background thread).
+fn wait_spawned(app: &mut App, entity: Entity) {
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs() < 60 {
+        app.update();
+        if app.world().get::<LiveSegmentation>(entity).is_some() {
+            return;
+        }
+        let root = app.world().get::<MotionClipRoot>(entity).unwrap().0.clone();
+        if let Some(bevy::asset::LoadState::Failed(e)) = app.world().resource::<AssetServer>().get_load_state(&root) {
+            panic!("loading failed: {e}");
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    panic!("the motion never spawned");
+}
+
+/// Analysis frames of a bundled clip.
+fn analysis_frames(file: &str) -> usize {
+    let clip = load(&common::asset(file), &LoadOptions::default()).unwrap();
+    resampled_len(clip.frames, clip.fps, FPS)
+}
+
+/// The core's boundaries (analysis frames) for a bundled clip.
+fn core_boundaries(file: &str, window: f64, mode: Mode) -> Vec<usize> {
+    let clip = load(&common::asset(file), &LoadOptions::default()).unwrap();
+    let opts = AnalysisOptions {
+        mode,
+        levels: vec![SegmentOptions::window_seconds(window)],
+        ..Default::default()
+    };
+    analyze(&clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect()
+}
+
+fn live_frames(app: &App, e: Entity) -> Vec<usize> {
+    app.world().resource::<Seen>().boundaries.get(&e).map_or(vec![], |v| v.iter().map(|b| b.frame).collect())
+}
+
+/// Every live boundary is within one analysis frame of a core boundary and vice versa.
+fn assert_within_one(live: &[usize], core: &[usize], what: &str) {
+    assert_eq!(live.len(), core.len(), "{what}: live {live:?} core {core:?}");
+    for (a, b) in live.iter().zip(core) {
+        assert!(a.abs_diff(*b) <= 1, "{what}: live {live:?} core {core:?}");
+    }
+}
+
+/// Plays a clip once at the given time steps, flushes, returns live boundary frames.
+fn play_once(file: &str, window: f64, steps: &[f64]) -> Vec<usize> {
+    let mut app = headless_app();
+    let (e, _) = spawn(&mut app, file, Segmenter::window_seconds(window), true);
+    wait_spawned(&mut app, e);
+    let m = analysis_frames(file) as u64;
+    let mut k = 0;
+    while app.world().get::<LiveSegmentation>(e).unwrap().frames() < m {
+        let dt = steps[k % steps.len()];
+        k += 1;
+        app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(dt)));
+        app.update();
+        assert!(k < 100_000, "playback does not advance");
+    }
+    app.world_mut().trigger(FinishSegmentation { entity: e });
+    app.update();
+    live_frames(&app, e)
+}
+
+#[test]
+fn live_boundaries_equal_the_core_online_run() {
+    let live = play_once("86_01.amc", 4.0, &[1.0 / FPS]);
+    let core = core_boundaries("86_01.amc", 4.0, Mode::Online);
+    assert!(core.len() > 10);
+    assert_within_one(&live, &core, "86_01.amc at 30 Hz");
+}
+
+#[test]
+fn variable_time_steps_give_the_same_boundaries() {
+    // 144 Hz rendering with hiccups: steps of 1/144, 1/60, 1/144, 1/90, 1/20 s
+    let steps = [1.0 / 144.0, 1.0 / 60.0, 1.0 / 144.0, 1.0 / 90.0, 1.0 / 20.0];
+    let variable = play_once("test_mocapbank.bvh", 2.0, &steps);
+    let fixed = play_once("test_mocapbank.bvh", 2.0, &[1.0 / FPS]);
+    let core = core_boundaries("test_mocapbank.bvh", 2.0, Mode::Online);
+    assert_within_one(&fixed, &core, "bvh fixed steps");
+    assert_within_one(&variable, &fixed, "bvh variable steps");
+}
+
+#[test]
+fn two_skeletons_segment_independently() {
+    let mut app = headless_app();
+    let (a, _) = spawn(&mut app, "86_01.amc", Segmenter::window_seconds(4.0), true);
+    let (b, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), true);
+    wait_spawned(&mut app, a);
+    wait_spawned(&mut app, b);
+    let (ma, mb) = (analysis_frames("86_01.amc") as u64, analysis_frames("test_mocapbank.bvh") as u64);
+    let mut finished = (false, false);
+    for _ in 0..5000 {
+        app.update();
+        for (e, m, done) in [(a, ma, &mut finished.0), (b, mb, &mut finished.1)] {
+            if !*done && app.world().get::<LiveSegmentation>(e).unwrap().frames() >= m {
+                app.world_mut().trigger(FinishSegmentation { entity: e });
+                *done = true;
+            }
+        }
+        if finished.0 && finished.1 {
+            break;
+        }
+    }
+    app.update();
+    assert_within_one(&live_frames(&app, a), &core_boundaries("86_01.amc", 4.0, Mode::Online), "amc");
+    assert_within_one(&live_frames(&app, b), &core_boundaries("test_mocapbank.bvh", 2.0, Mode::Online), "bvh");
+}
+
+#[test]
+fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
+    let mut app = headless_app();
+    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+    wait_spawned(&mut app, e);
+    let segments = app.world().get::<Segments>(e).unwrap().clone();
+    assert!(segments.known_clip);
+    let bounds: Vec<f64> = segments.levels[0].boundaries.iter().map(|b| b.time).collect();
+    let offline = core_boundaries("test_mocapbank.bvh", 2.0, Mode::Offline);
+    assert_eq!(segments.levels[0].boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), offline);
+    assert!(bounds.len() >= 3);
+    let mut seen_index_at = Vec::new();
+    // two full loops, then up to just before the first boundary of the third
+    loop {
+        app.update();
+        let player = app.world().get::<AnimationPlayer>(e).unwrap();
+        let playback = app.world().get::<MotionPlayback>(e).unwrap();
+        let t = playback.clip_time(player).unwrap() as f64;
+        let loops = player.animation(playback.node).unwrap().completions();
+        let current = *app.world().get::<CurrentSegment>(e).unwrap();
+        seen_index_at.push((t, current.index));
+        // the colour is the palette colour of the segment holding the frame shown
+        let frame = (t * FPS).round() as usize;
+        let expected = segments.levels[0].boundaries.iter().filter(|b| b.frame <= frame).count();
+        assert_eq!(current.index, expected, "clip time {t}");
+        assert_eq!(current.srgb(), segment_color(expected));
+        if loops >= 2 && t + 1.0 / FPS < bounds[0] - 1e-6 && t > 0.0 {
+            break;
+        }
+        assert!(seen_index_at.len() < 10_000);
+    }
+    // the index changed at every boundary of the clip (a boundary on the last frame cannot
+    // show: looping playback wraps to frame 0 there)
+    let duration = app.world().get::<MotionPlayback>(e).unwrap().duration as f64;
+    let changes: Vec<f64> = seen_index_at.windows(2).filter(|w| w[1].1 > w[0].1).map(|w| w[1].0).collect();
+    for b in bounds.iter().filter(|&&b| b < duration - 1e-3) {
+        assert!(changes.iter().any(|c| (c - b).abs() < 1e-3), "no colour change at {b}: {changes:?}");
+    }
+    let markers = &app.world().resource::<Seen>().markers[&e];
+    assert_eq!(markers.len(), 2 * bounds.len(), "markers: {:?}", markers.iter().map(|m| m.time).collect::<Vec<_>>());
+    for (k, m) in markers.iter().enumerate() {
+        assert_eq!(m.index, k % bounds.len() + 1);
+        assert!((m.time as f64 - bounds[k % bounds.len()]).abs() < 1e-4);
+    }
+}
