@@ -48,6 +48,9 @@ fn headless_app() -> App {
         let player = m.trigger().target;
         seen.markers.entry(player).or_default().push(*m.event());
     });
+    // what App::run would do before the first update
+    app.finish();
+    app.cleanup();
     app
 }
 
@@ -215,4 +218,109 @@ fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
         assert_eq!(m.index, k % bounds.len() + 1);
         assert!((m.time as f64 - bounds[k % bounds.len()]).abs() < 1e-4);
     }
+}
+
+/// A renderer-less app with the full asset stack (the glTF loader needs meshes, images and
+/// materials registered), no window, no logger.
+fn gltf_app(dir: &std::path::Path) -> App {
+    use bevy::render::{RenderPlugin, settings::WgpuSettings};
+    let mut app = App::new();
+    app.add_plugins(
+        DefaultPlugins
+            .set(RenderPlugin {
+                render_creation: WgpuSettings {
+                    backends: None,
+                    ..default()
+                }
+                .into(),
+                ..default()
+            })
+            .set(AssetPlugin {
+                file_path: dir.to_string_lossy().to_string(),
+                ..default()
+            })
+            .set(WindowPlugin {
+                primary_window: None,
+                exit_condition: bevy::window::ExitCondition::DontExit,
+                ..default()
+            })
+            .disable::<bevy::winit::WinitPlugin>()
+            .disable::<bevy::log::LogPlugin>(),
+    )
+    .add_plugins(MocapSegPlugin)
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / FPS)))
+    .init_resource::<Seen>()
+    .add_observer(|b: On<SegmentBoundary>, mut seen: ResMut<Seen>| {
+        seen.boundaries.entry(b.entity).or_default().push(*b.event());
+    });
+    app.finish();
+    app.cleanup();
+    app
+}
+
+#[test]
+fn a_gltf_avatar_is_segmented_from_its_skinned_meshes() {
+    use bevy::gltf::{Gltf, GltfAssetLabel};
+    use bevy::world_serialization::WorldAssetRoot;
+    let Some(data) = common::shared_data("plugin_gltf") else { return };
+    let mut app = gltf_app(&data.join("gltf"));
+    let gltf: Handle<Gltf> = app.world().resource::<AssetServer>().load("Fox.glb");
+    let scene = app.world().resource::<AssetServer>().load(GltfAssetLabel::Scene(0).from_asset("Fox.glb"));
+    let avatar = app.world_mut().spawn((WorldAssetRoot(scene), Transform::from_scale(Vec3::splat(0.01)))).id();
+    // wait for the scene and its AnimationPlayer to settle (the instance is respawned once
+    // while the file's assets finish loading)
+    let start = std::time::Instant::now();
+    let mut stable = (Entity::PLACEHOLDER, 0);
+    let player = loop {
+        app.update();
+        let mut q = app.world_mut().query_filtered::<Entity, With<AnimationPlayer>>();
+        if let Some(p) = q.iter(app.world()).next() {
+            stable = if p == stable.0 { (p, stable.1 + 1) } else { (p, 0) };
+            if stable.1 > 30 && app.world().resource::<AssetServer>().is_loaded_with_dependencies(&gltf) {
+                break p;
+            }
+        }
+        if let Some(bevy::asset::LoadState::Failed(e)) = app.world().resource::<AssetServer>().get_load_state(&gltf) {
+            panic!("Fox.glb: {e}");
+        }
+        assert!(start.elapsed().as_secs() < 60, "Fox.glb never spawned");
+        std::thread::sleep(Duration::from_millis(2));
+    };
+    // start the segmenter with the animation shown at time 0 (paused for that one frame,
+    // as MotionClipRoot does), so the live stream and the file start together
+    let clip = app.world().resource::<Assets<Gltf>>().get(&gltf).unwrap().named_animations["Survey"].clone();
+    let (graph, node) = AnimationGraph::from_clip(clip);
+    let graph = app.world_mut().resource_mut::<Assets<AnimationGraph>>().add(graph);
+    app.world_mut().entity_mut(player).insert(AnimationGraphHandle(graph));
+    app.world_mut().get_mut::<AnimationPlayer>(player).unwrap().play(node).pause();
+    // one frame for the new graph to take effect, so the first sample shows the clip's pose
+    app.update();
+    app.world_mut().entity_mut(avatar).insert(Segmenter::window_seconds(0.8));
+    app.update();
+    app.world_mut().get_mut::<AnimationPlayer>(player).unwrap().resume_all();
+    let core_clip = load(
+        &data.join("gltf/Fox.glb"),
+        &LoadOptions { animation: Some("Survey".parse().unwrap()), ..Default::default() },
+    )
+    .unwrap();
+    let m = core_clip.frames as u64;
+    for i in 0..10_000 {
+        app.update();
+        assert!(app.world().get::<AnimationPlayer>(player).is_some(), "the scene was respawned at update {i}");
+        if app.world().get::<LiveSegmentation>(avatar).is_some_and(|l| l.frames() >= m) {
+            break;
+        }
+    }
+    let joints = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(avatar).unwrap();
+    assert_eq!(joints.joints.len(), core_clip.points(), "joints found from SkinnedMesh");
+    app.world_mut().trigger(FinishSegmentation { entity: avatar });
+    app.update();
+    let live = live_frames(&app, avatar);
+    let opts = AnalysisOptions { mode: Mode::Online, levels: vec![SegmentOptions::window_seconds(0.8)], ..Default::default() };
+    let core: Vec<usize> = analyze(&core_clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
+    assert!(!core.is_empty());
+    // the scene is scaled by 0.01 and may be turned: positions relative to the avatar keep
+    // the file's own frame, so the boundaries are the core's
+    assert_within_one(&live, &core, "Fox Survey");
+    assert!(app.world().get::<CurrentSegment>(avatar).is_some());
 }

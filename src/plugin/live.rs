@@ -184,7 +184,7 @@ pub fn start_live_segmentation(
         match state {
             Ok(state) => {
                 let mut e = commands.entity(entity);
-                if segments.is_none() {
+                if segments.is_none_or(|s| !s.known_clip) {
                     e.insert(Segments {
                         known_clip: false,
                         fps: seg.fps,
@@ -242,7 +242,10 @@ pub fn sample_live_segmentation(
             }
         }
         if !complete {
-            continue; // a joint was despawned; keep the last good stream
+            // a joint is gone (a scene respawns its instance when its asset changes): find
+            // the joints again and start a new stream
+            commands.entity(entity).remove::<(LiveSegmentation, SkeletonJoints)>();
+            continue;
         }
         let t = match clip.and_then(|(player, playback)| playback.stream_time(player)) {
             Some(t) => t,
