@@ -34,6 +34,10 @@ pub struct LiveSegmentation {
     elapsed: f64,
     /// Boundaries found so far, per level.
     found: Vec<usize>,
+    /// Boundaries confirmed this frame, waiting to be emitted (capacity kept between frames).
+    pending: Vec<(usize, Boundary)>,
+    /// A sampled joint no longer exists.
+    lost: bool,
 }
 
 impl LiveSegmentation {
@@ -53,6 +57,8 @@ impl LiveSegmentation {
             started: false,
             elapsed: 0.0,
             found: vec![0; params.len()],
+            pending: Vec::with_capacity(4 * params.len()),
+            lost: false,
             fps: seg.fps,
             params,
             joints,
@@ -211,7 +217,8 @@ pub fn start_live_segmentation(
     }
 }
 
-/// Samples every live segmenter for this frame.
+/// Samples every live segmenter for this frame: in parallel over entities, then the
+/// boundaries found are emitted in one sequential pass.
 #[allow(clippy::type_complexity)]
 pub fn sample_live_segmentation(
     time: Res<Time>,
@@ -226,45 +233,51 @@ pub fn sample_live_segmentation(
     mut writer: MessageWriter<SegmentBoundary>,
     mut commands: Commands,
 ) {
-    for (entity, root, mut live, mut segments, clip) in &mut q {
+    let dt = time.delta_secs_f64();
+    q.par_iter_mut().for_each(|(_, root, mut live, _, clip)| {
         let inv = root.affine().inverse();
         let live = &mut *live;
-        let mut complete = true;
         for (k, &j) in live.joints.iter().enumerate() {
-            match joints.get(j) {
-                Ok(g) => {
-                    let p = inv.transform_point3(g.translation());
-                    live.cur[3 * k] = p.x as f64;
-                    live.cur[3 * k + 1] = p.y as f64;
-                    live.cur[3 * k + 2] = p.z as f64;
-                }
-                Err(_) => complete = false,
-            }
-        }
-        if !complete {
-            // a joint is gone (a scene respawns its instance when its asset changes): find
-            // the joints again and start a new stream
-            commands.entity(entity).remove::<(LiveSegmentation, SkeletonJoints)>();
-            continue;
+            let Ok(g) = joints.get(j) else {
+                live.lost = true;
+                return;
+            };
+            let p = inv.transform_point3(g.translation());
+            live.cur[3 * k] = p.x as f64;
+            live.cur[3 * k + 1] = p.y as f64;
+            live.cur[3 * k + 2] = p.z as f64;
         }
         let t = match clip.and_then(|(player, playback)| playback.stream_time(player)) {
             Some(t) => t,
             None => {
                 if live.started {
-                    live.elapsed += time.delta_secs_f64();
+                    live.elapsed += dt;
                 }
                 live.elapsed
             }
         };
-        let fps = live.fps;
-        let mut found = std::mem::take(&mut live.found);
-        live.advance(t, |level, b| {
-            found[level] += 1;
-            let ev = emit(entity, level, found[level], b, fps, segments.as_deref_mut());
+        let mut pending = std::mem::take(&mut live.pending);
+        live.advance(t, |level, b| pending.push((level, b)));
+        live.pending = pending;
+    });
+    for (entity, _, mut live, mut segments, _) in &mut q {
+        if live.lost {
+            // a joint is gone (a scene respawns its instance when its asset changes): find
+            // the joints again and start a new stream
+            commands.entity(entity).remove::<(LiveSegmentation, SkeletonJoints)>();
+            continue;
+        }
+        if live.pending.is_empty() {
+            continue;
+        }
+        let live = &mut *live;
+        for &(level, b) in &live.pending {
+            live.found[level] += 1;
+            let ev = emit(entity, level, live.found[level], b, live.fps, segments.as_deref_mut());
             writer.write(ev);
             commands.trigger(ev);
-        });
-        live.found = found;
+        }
+        live.pending.clear();
     }
 }
 

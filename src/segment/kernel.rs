@@ -1,6 +1,9 @@
 //! The two kernels of ALGORITHM.md section 2: the Gaussian-tapered checkerboard that is
 //! correlated with the distance matrix, and the Gaussian that smooths the novelty curve.
 
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+
 /// Square checkerboard kernel of width `n` (even), row-major `n * n`, signed for a
 /// **distance** matrix: `-1` within a half, `+1` across halves, tapered by a Gaussian centred
 /// on the corner where the four quadrants meet. `sum |K| = 1` and `sum K = 0`.
@@ -35,6 +38,56 @@ pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
         }
     }
     g
+}
+
+/// The strict upper triangle (`i < j`) of a [`novelty_kernel`], row by row: all the online
+/// algorithm reads. Segmenters with the same width and alpha share one copy
+/// ([`UpperKernel::shared`]), so a thousand live skeletons do not stream a thousand kernels
+/// through the cache every frame.
+#[derive(Debug, PartialEq)]
+pub struct UpperKernel {
+    n: usize,
+    data: Vec<f64>,
+}
+
+impl UpperKernel {
+    /// The upper triangle of the width-`n` kernel.
+    pub fn new(n: usize, alpha: f64) -> Self {
+        let full = novelty_kernel(n, alpha);
+        let mut data = Vec::with_capacity(n * (n - 1) / 2);
+        for i in 0..n {
+            data.extend_from_slice(&full[i * n + i + 1..(i + 1) * n]);
+        }
+        UpperKernel { n, data }
+    }
+
+    /// A shared copy for this width and alpha (built on first use, freed when unused).
+    pub fn shared(n: usize, alpha: f64) -> Arc<Self> {
+        static CACHE: OnceLock<Mutex<HashMap<(usize, u64), Weak<UpperKernel>>>> = OnceLock::new();
+        let cache = CACHE.get_or_init(Default::default);
+        // a poisoned lock only means another thread panicked mid-insert: the map is still valid
+        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+        let key = (n, alpha.to_bits());
+        if let Some(k) = map.get(&key).and_then(Weak::upgrade) {
+            return k;
+        }
+        map.retain(|_, w| w.strong_count() > 0);
+        let k = Arc::new(UpperKernel::new(n, alpha));
+        map.insert(key, Arc::downgrade(&k));
+        k
+    }
+
+    /// Kernel width.
+    pub fn width(&self) -> usize {
+        self.n
+    }
+
+    /// `K(i, j)` for `j` in `i + 1..n`.
+    #[inline]
+    pub fn row(&self, i: usize) -> &[f64] {
+        let start = i * self.n - i * (i + 1) / 2;
+        &self.data[start..start + self.n - 1 - i]
+    }
 }
 
 /// Gaussian smoothing kernel of odd width `n >= 3`, shifted so its ends are 0 and normalised
@@ -109,6 +162,20 @@ mod tests {
         let edge = (raw[1] - min) / sum;
         assert!((k[0 * 4 + 1] + edge).abs() < 1e-15);
         assert!((k[0 * 4 + 2] - edge).abs() < 1e-15);
+    }
+
+    #[test]
+    fn upper_triangle_rows_and_sharing() {
+        let n = 10;
+        let full = novelty_kernel(n, 2.5);
+        let up = UpperKernel::new(n, 2.5);
+        for i in 0..n {
+            assert_eq!(up.row(i), &full[i * n + i + 1..(i + 1) * n]);
+        }
+        let a = UpperKernel::shared(n, 2.5);
+        let b = UpperKernel::shared(n, 2.5);
+        assert!(Arc::ptr_eq(&a, &b));
+        assert!(!Arc::ptr_eq(&a, &UpperKernel::shared(n, 2.0)));
     }
 
     #[test]

@@ -6,9 +6,10 @@
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
 use super::features::distance;
-use super::kernel::{filter_kernel, novelty_kernel};
+use super::kernel::{UpperKernel, filter_kernel};
 use super::params::{Distance, ParamError, SegmentParams};
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// A confirmed segment boundary at the analysis rate.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,10 +84,11 @@ impl Window {
         }
     }
 
-    /// `sum_{i<j} K(i, j) * S(i, j)` over the newest `m` frames, `K` being `m * m`.
+    /// `sum_{i<j} K(i, j) * S(i, j)` over the newest `m = kernel.width()` frames.
     /// Logical index 0 is the oldest of those `m` frames.
-    pub(crate) fn novelty(&self, kernel: &[f64], m: usize) -> f64 {
+    pub(crate) fn novelty(&self, kernel: &UpperKernel) -> f64 {
         let n = self.n;
+        let m = kernel.width();
         let offset = n - m;
         // slot of logical frame `i` of the sub-window
         let first = (self.head + offset) % n;
@@ -94,15 +96,13 @@ impl Window {
         for i in 0..m - 1 {
             let a = (first + i) % n;
             let row = &self.dist[a * n..(a + 1) * n];
-            let krow = &kernel[i * m..(i + 1) * m];
-            // logical j in i+1..m maps to slots first+j, wrapping once at n
-            let j0 = i + 1;
-            let b0 = (first + j0) % n;
-            let run = (n - b0).min(m - j0);
-            total += dot(&krow[j0..j0 + run], &row[b0..b0 + run]);
-            if run < m - j0 {
-                let rest = m - j0 - run;
-                total += dot(&krow[j0 + run..m], &row[0..rest]);
+            // K(i, j) for j in i+1..m; logical j maps to slot first+j, wrapping once at n
+            let krow = kernel.row(i);
+            let b0 = (first + i + 1) % n;
+            let run = (n - b0).min(krow.len());
+            total += dot(&krow[..run], &row[b0..b0 + run]);
+            if run < krow.len() {
+                total += dot(&krow[run..], &row[..krow.len() - run]);
             }
         }
         total
@@ -118,7 +118,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[derive(Clone, Debug)]
 pub(crate) struct Level {
     pub(crate) params: SegmentParams,
-    kernel: Vec<f64>,
+    kernel: Arc<UpperKernel>,
     filter: Vec<f64>,
     /// Ring of the last `n_filt` novelty values (empty without a filter).
     nov: Vec<f64>,
@@ -137,7 +137,7 @@ impl Level {
             Vec::new()
         };
         Level {
-            kernel: novelty_kernel(params.n_nov, params.alpha_nov),
+            kernel: UpperKernel::shared(params.n_nov, params.alpha_nov),
             nov: vec![0.0; filter.len()],
             filter,
             nov_head: 0,
@@ -156,7 +156,7 @@ impl Level {
 
     /// One feed step on a window that already holds the new frame.
     pub(crate) fn step(&mut self, window: &Window) -> Step {
-        let novelty = window.novelty(&self.kernel, self.params.n_nov);
+        let novelty = window.novelty(&self.kernel);
         let smoothed = if self.filter.is_empty() {
             novelty
         } else {
@@ -364,8 +364,9 @@ mod tests {
     #[test]
     fn ring_window_novelty_equals_direct_evaluation() {
         let n = 8;
-        let kernel = novelty_kernel(n, 2.5);
-        let small = novelty_kernel(4, 2.5);
+        let kernel = super::super::kernel::novelty_kernel(n, 2.5);
+        let small = super::super::kernel::novelty_kernel(4, 2.5);
+        let (up, up_small) = (UpperKernel::new(n, 2.5), UpperKernel::new(4, 2.5));
         let mut w = Window::new(n, 2, Distance::Euclidean);
         let mut logical: Vec<Vec<f64>> = vec![vec![0.0, 0.0]; n];
         for t in 0..23 {
@@ -374,9 +375,9 @@ mod tests {
             logical.remove(0);
             logical.push(f);
             let direct = brute_novelty(&logical, &kernel, Distance::Euclidean);
-            assert!((w.novelty(&kernel, n) - direct).abs() < 1e-12);
+            assert!((w.novelty(&up) - direct).abs() < 1e-12);
             let sub = brute_novelty(&logical[n - 4..], &small, Distance::Euclidean);
-            assert!((w.novelty(&small, 4) - sub).abs() < 1e-12);
+            assert!((w.novelty(&up_small) - sub).abs() < 1e-12);
         }
     }
 
