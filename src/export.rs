@@ -55,12 +55,10 @@ fn finite_or_null(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
-fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
+/// The `params` object of one level.
+pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
     let p = &l.params;
-    let mut out = vec![
-        (
-            "params".to_string(),
-            json!({
+    json!({
                 "mode": a.mode.name(),
                 "n_nov": p.n_nov,
                 "n_filt": p.n_filt,
@@ -71,8 +69,12 @@ fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
                 "distance": p.distance.name(),
                 "alpha_nov": p.alpha_nov,
                 "alpha_filt": p.alpha_filt,
-            }),
-        ),
+    })
+}
+
+fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
+    let mut out = vec![
+        ("params".to_string(), params_json(a, l)),
         ("boundaries".to_string(), json!(l.boundaries)),
         ("segments".to_string(), json!(l.segments)),
     ];

@@ -9,6 +9,8 @@
 //!   kinematics, gap filling and resampling;
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
 //! - [`export`]: JSON and CSV results;
+//! - [`cut`]: cutting takes into one clip per segment;
+//! - `plot` (feature `cli`): novelty plots as PNG;
 //! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
 //! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons.
@@ -16,9 +18,12 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod cut;
 pub mod export;
 pub mod motion;
 pub mod palette;
+#[cfg(feature = "cli")]
+pub mod plot;
 pub mod segment;
 #[cfg(feature = "bevy")]
 pub mod plugin;

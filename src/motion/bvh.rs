@@ -219,6 +219,65 @@ impl Bvh {
     }
 }
 
+impl Bvh {
+    /// A BVH of a posed skeleton (for AMC or glTF sources): every point becomes a joint in
+    /// depth-first order with six channels, `Xposition Yposition Zposition Zrotation
+    /// Yrotation Xrotation` (local translation, then `R = Rz * Ry * Rx`, degrees), so any
+    /// motion is represented, bone vectors that change length included. OFFSETs are the first
+    /// frame's local translations; leaves get a zero End Site, which other tools expect.
+    pub fn from_posed(s: &PosedSkeleton) -> Bvh {
+        let n = s.points();
+        // depth-first preorder: the order a BVH writes joints and channels in
+        let mut order = Vec::with_capacity(n);
+        let mut stack: Vec<usize> = (0..n).filter(|&p| s.parents[p].is_none()).rev().collect();
+        while let Some(p) = stack.pop() {
+            order.push(p);
+            stack.extend((0..n).filter(|&c| s.parents[c] == Some(p)).rev());
+        }
+        let mut new_index = vec![0; n];
+        for (k, &p) in order.iter().enumerate() {
+            new_index[p] = k;
+        }
+        let has_child = |p: usize| (0..n).any(|c| s.parents[c] == Some(p));
+        let channels = [
+            Channel::Xposition,
+            Channel::Yposition,
+            Channel::Zposition,
+            Channel::Zrotation,
+            Channel::Yrotation,
+            Channel::Xrotation,
+        ];
+        let joints: Vec<Joint> = order
+            .iter()
+            .enumerate()
+            .map(|(k, &p)| Joint {
+                name: s.names[p].replace(char::is_whitespace, "_"),
+                parent: s.parents[p].map(|q| new_index[q]),
+                offset: s.local(0, p).0.to_array(),
+                channels: channels.to_vec(),
+                first_channel: 6 * k,
+                end_sites: if has_child(p) { Vec::new() } else { vec![[0.0; 3]] },
+            })
+            .collect();
+        let mut motion = Vec::with_capacity(s.frames * 6 * n);
+        for f in 0..s.frames {
+            for &p in &order {
+                let (t, r) = s.local(f, p);
+                let (z, y, x) = r.to_euler(glam::EulerRot::ZYX);
+                motion.extend([t.x, t.y, t.z, z.to_degrees(), y.to_degrees(), x.to_degrees()]);
+            }
+        }
+        let frame_time = 1.0 / s.fps;
+        Bvh {
+            joints,
+            frame_time,
+            frame_time_text: frame_time.to_string(),
+            frames: s.frames,
+            motion,
+        }
+    }
+}
+
 /// Local translation and rotation of a joint for one frame row.
 fn local_transform(j: &Joint, row: &[f64]) -> (DVec3, DQuat) {
     let mut t = DVec3::from_array(j.offset);

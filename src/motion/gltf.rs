@@ -6,6 +6,7 @@
 //! wrapped so that a panic inside the `gltf` crate on a malformed file becomes an error.
 
 use super::text::read_bytes;
+use super::skeleton::PosedSkeleton;
 use super::{AnimationChoice, Clip, Format, LoadError, ParseError};
 use glam::{DMat4, DQuat, DVec3};
 use std::path::Path;
@@ -354,12 +355,19 @@ impl GltfRig {
 
     /// Joint world positions of an animation sampled at `fps` from 0 to its last key.
     pub fn clip(&self, choice: Option<&AnimationChoice>, fps: f64) -> Result<Clip, ParseError> {
+        Ok(self.posed(choice, fps)?.to_clip())
+    }
+
+    /// Joint world rotations and positions of an animation sampled at `fps` from 0 to its
+    /// last key (scale is not kept: a skeleton's joints carry rotations and positions).
+    pub fn posed(&self, choice: Option<&AnimationChoice>, fps: f64) -> Result<PosedSkeleton, ParseError> {
         let anim = &self.animations[self.animation_index(choice)?];
         if anim.tracks.is_empty() {
             return Err(ParseError::whole("the animation has no transform channels"));
         }
         let frames = (anim.duration * fps + 1e-9).floor() as usize + 1;
-        let mut positions = Vec::with_capacity(frames * self.joints.len() * 3);
+        let mut positions = Vec::with_capacity(frames * self.joints.len());
+        let mut rotations = Vec::with_capacity(frames * self.joints.len());
         let mut local = self.node_rest.clone();
         for f in 0..frames {
             let t = f as f64 / fps;
@@ -374,14 +382,17 @@ impl GltfRig {
             }
             let world = self.world(&local);
             for &j in &self.joints {
-                positions.extend(world[j].w_axis.truncate().to_array());
+                let (_, r, t) = world[j].to_scale_rotation_translation();
+                positions.push(t);
+                rotations.push(r);
             }
         }
-        Ok(Clip {
+        Ok(PosedSkeleton {
             names: self.names.clone(),
             parents: self.parents.clone(),
             fps,
             frames,
+            rotations,
             positions,
             format: Format::Gltf,
         })

@@ -3,6 +3,9 @@
 //! A thin layer over the library: argument parsing, file output and error reporting.
 //! Every failure prints one `error:` line and exits with code 2.
 
+mod batch;
+mod clips;
+
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, AnalysisOptions, DEFAULT_FPS};
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, run_setting};
@@ -30,6 +33,14 @@ enum Command {
     Segment(SegmentCmd),
     /// Write the world positions of a motion file as CSV (time,<point>.x,<point>.y,<point>.z,...).
     Positions(PositionsCmd),
+    /// Cut a take into one clip per segment (BVH for BVH and AMC, rows for TSV/CSV) plus segments.json.
+    Cut(clips::CutCmd),
+    /// Convert an AMC (with its ASF) or a glTF animation to BVH.
+    Convert(clips::ConvertCmd),
+    /// Plot the smoothed novelty, boundaries and segments of each level to a PNG.
+    Plot(clips::PlotCmd),
+    /// Segment every motion file under a folder, in parallel, with a summary.
+    Batch(batch::BatchCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
 }
@@ -240,17 +251,22 @@ fn bundled_clip() -> PathBuf {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let ok = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        Some(Command::Segment(cmd)) => segment(&cmd),
-        Some(Command::Positions(cmd)) => positions(&cmd),
-        Some(Command::Bench(cmd)) => bench(&cmd),
+        Some(Command::Segment(cmd)) => ok(segment(&cmd)),
+        Some(Command::Positions(cmd)) => ok(positions(&cmd)),
+        Some(Command::Cut(cmd)) => ok(clips::cut(&cmd)),
+        Some(Command::Convert(cmd)) => ok(clips::convert(&cmd)),
+        Some(Command::Plot(cmd)) => ok(clips::plot(&cmd)),
+        Some(Command::Batch(cmd)) => batch::batch(&cmd),
+        Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         None => {
             let cmd = SegmentCmd::parse_defaults(bundled_clip());
-            segment(&cmd)
+            ok(segment(&cmd))
         }
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
             eprintln!("error: {}", chain.join(": "));
@@ -361,6 +377,11 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
     Ok(())
+}
+
+/// The `params` object of level `l` of an analysis.
+fn params_json(a: &bevy_mocap_seg::analysis::Analysis, l: usize) -> serde_json::Value {
+    export::params_json(a, &a.levels[l])
 }
 
 /// Writes `text` to `path` (refusing to replace an existing file unless `force`), or to

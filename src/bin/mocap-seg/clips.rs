@@ -1,0 +1,218 @@
+//! `cut`, `convert` and `plot`: the animator's commands.
+
+use super::{InputArgs, SegArgs, write_output};
+use anyhow::{Context, Result, bail};
+use bevy_mocap_seg::analysis::{self, Analysis};
+use bevy_mocap_seg::cut::{self, Piece, Source};
+use bevy_mocap_seg::motion::bvh::Bvh;
+use bevy_mocap_seg::motion::{self, Format, asf};
+use bevy_mocap_seg::plot::{PlotSize, plot_png};
+use clap::Args;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// `mocap-seg cut`.
+#[derive(Args, Debug)]
+pub struct CutCmd {
+    #[command(flatten)]
+    pub input: InputArgs,
+    #[command(flatten)]
+    pub seg: SegArgs,
+    /// Folder for the clips and segments.json (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Merge segments shorter than this (seconds) into a neighbour.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    pub min_length: f64,
+    /// Extra seconds before and after each cut (pieces overlap by twice this).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    pub handles: f64,
+    /// Cut at these times instead of computed boundaries: JSON from `segment`/`cut`, or one
+    /// time in seconds per line.
+    #[arg(long, value_name = "FILE")]
+    pub boundaries: Option<PathBuf>,
+    /// Print the plan without writing anything.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Overwrite existing files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `mocap-seg convert`.
+#[derive(Args, Debug)]
+pub struct ConvertCmd {
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// Output BVH file.
+    #[arg(long, short = 'o', value_name = "OUT.bvh")]
+    pub output: PathBuf,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `mocap-seg plot`.
+#[derive(Args, Debug)]
+pub struct PlotCmd {
+    #[command(flatten)]
+    pub input: InputArgs,
+    #[command(flatten)]
+    pub seg: SegArgs,
+    /// Output PNG file.
+    #[arg(long, short = 'o', value_name = "FIG.png")]
+    pub output: PathBuf,
+    /// Image width in pixels.
+    #[arg(long, default_value_t = 1400)]
+    pub width: u32,
+    /// Height of each level's panel in pixels.
+    #[arg(long, default_value_t = 320)]
+    pub panel_height: u32,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+fn secs_to_frames(s: f64, fps: f64, what: &str) -> Result<usize> {
+    if !(s.is_finite() && s >= 0.0) {
+        bail!("{what} must be zero or a positive number of seconds, got {s}");
+    }
+    Ok((s * fps).round() as usize)
+}
+
+/// Cuts a take into clips.
+pub fn cut(cmd: &CutCmd) -> Result<()> {
+    if cmd.seg.levels.is_some() {
+        bail!("cut works on one level: give --window (or --n-nov), not --levels");
+    }
+    let file = &cmd.input.file;
+    let clip = cmd.input.load()?;
+    let amc_fps = cmd.input.source_fps.unwrap_or(asf::CMU_FPS);
+    let source = Source::read(file, clip.format, cmd.input.skeleton.as_deref(), amc_fps)?;
+    if source.frames() != clip.frames {
+        bail!("{}: {} frames to cut but {} analysed", file.display(), source.frames(), clip.frames);
+    }
+    let n = clip.frames;
+    let fps = clip.fps;
+    let (bounds, params) = match &cmd.boundaries {
+        Some(path) => {
+            let times = cut::read_boundary_times(path)?;
+            let frames: Vec<usize> = times.iter().map(|t| (t * fps).round() as usize).filter(|&f| f > 0 && f < n).collect();
+            (frames, json!({ "boundaries_file": path.display().to_string() }))
+        }
+        None => {
+            let opts = cmd.seg.options(cmd.input.points.clone(), false)?;
+            let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
+            let level = &a.levels[0];
+            let frames = level.boundaries.iter().map(|b| b.source_frame).filter(|&f| f > 0 && f < n).collect();
+            (frames, super::params_json(&a, 0))
+        }
+    };
+    let mut bounds = bounds;
+    bounds.dedup();
+    let bounds = cut::merge_short(&bounds, n, secs_to_frames(cmd.min_length, fps, "--min-length")?);
+    let pieces = cut::plan(&bounds, n, secs_to_frames(cmd.handles, fps, "--handles")?);
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+    let names: Vec<String> = pieces.iter().map(|p| cut::piece_name(stem, p, pieces.len(), source.extension())).collect();
+    let index_file = cmd.out.join("segments.json");
+    let plan = json!({
+        "source": { "path": file.display().to_string(), "format": clip.format.name(), "frames": n, "fps": fps },
+        "params": params,
+        "output_format": source.extension(),
+        "boundaries": bounds.iter().map(|&f| json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
+        "pieces": pieces.iter().zip(&names).map(|(p, name)| piece_json(p, name, fps)).collect::<Vec<_>>(),
+    });
+    let mut text = serde_json::to_string_pretty(&plan)?;
+    text.push('\n');
+    if cmd.dry_run {
+        return write_output(None, false, &text);
+    }
+    let targets: Vec<PathBuf> = names.iter().map(|n| cmd.out.join(n)).chain(std::iter::once(index_file.clone())).collect();
+    if !cmd.force {
+        let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
+        if !existing.is_empty() {
+            bail!(
+                "{} of the files to write already exist{} (use --force to overwrite): {}",
+                existing.len(),
+                if existing.len() == targets.len() { "" } else { ", nothing was written" },
+                existing.iter().take(3).cloned().collect::<Vec<_>>().join(", ")
+            );
+        }
+    }
+    std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;
+    for (p, path) in pieces.iter().zip(&targets) {
+        std::fs::write(path, source.write(p)).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    std::fs::write(&index_file, &text).with_context(|| format!("cannot write {}", index_file.display()))?;
+    write_output(None, false, &text)
+}
+
+fn piece_json(p: &Piece, name: &str, fps: f64) -> serde_json::Value {
+    json!({
+        "index": p.index,
+        "file": name,
+        "start_frame": p.start,
+        "end_frame": p.end,
+        "segment_start_frame": p.seg_start,
+        "segment_end_frame": p.seg_end,
+        "start_time": p.start as f64 / fps,
+        "end_time": p.end as f64 / fps,
+    })
+}
+
+/// Converts an AMC (with its ASF), a glTF animation or a BVH to BVH.
+pub fn convert(cmd: &ConvertCmd) -> Result<()> {
+    let file = &cmd.input.file;
+    if cmd.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() != Some("bvh") {
+        bail!("{}: the output must be a .bvh file", cmd.output.display());
+    }
+    let format = Format::from_path(file).with_context(|| format!("{}: unsupported file type", file.display()))?;
+    let bvh = match format {
+        Format::Bvh => motion::bvh::read(file)?,
+        Format::Amc => {
+            let amc_fps = cmd.input.source_fps.unwrap_or(asf::CMU_FPS);
+            match Source::read(file, format, cmd.input.skeleton.as_deref(), amc_fps)? {
+                Source::Bvh(b) => b,
+                Source::Table { .. } => unreachable!("an AMC reads as a skeleton"),
+            }
+        }
+        Format::Gltf => {
+            let rig = motion::gltf::read(file)?;
+            let choice = cmd.input.animation.as_deref().map(|a| a.parse().expect("infallible"));
+            let fps = cmd.input.source_fps.unwrap_or(motion::gltf::DEFAULT_SAMPLE_FPS);
+            let posed = rig.posed(choice.as_ref(), fps).map_err(|e| e.in_file(file))?;
+            Bvh::from_posed(&posed)
+        }
+        Format::Tsv | Format::Csv => bail!("{}: marker tables have no skeleton to write as BVH", file.display()),
+    };
+    write_output(Some(&cmd.output), cmd.force, &bvh.write(0..bvh.frames))?;
+    eprintln!("wrote {} ({} joints, {} frames)", cmd.output.display(), bvh.joints.len(), bvh.frames);
+    Ok(())
+}
+
+/// Plots the novelty curves of every level.
+pub fn plot(cmd: &PlotCmd) -> Result<()> {
+    if cmd.output.exists() && !cmd.force {
+        bail!("{} already exists (use --force to overwrite)", cmd.output.display());
+    }
+    let opts = cmd.seg.options(cmd.input.points.clone(), true)?;
+    let clip = cmd.input.load()?;
+    let a: Analysis = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
+    let name = cmd.input.file.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let title = format!(
+        "{name}: {} points, {:.1} s analysed at {} fps, {} mode, derivative {}, {} distance",
+        a.points,
+        a.source_frames as f64 / a.source_fps,
+        a.fps,
+        a.mode.name(),
+        a.derivative,
+        a.levels[0].params.distance
+    );
+    let size = PlotSize {
+        width: cmd.width.clamp(300, 10_000),
+        panel_height: cmd.panel_height.clamp(100, 4000),
+    };
+    plot_png(&a, &title, Path::new(&cmd.output), size).map_err(anyhow::Error::msg)?;
+    eprintln!("wrote {}", cmd.output.display());
+    Ok(())
+}

@@ -1,0 +1,264 @@
+//! Cutting a take into clips, one per segment, in the source's own format where the project
+//! can write it: BVH for BVH and AMC sources, the original rows for TSV and CSV marker
+//! tables. Pieces are planned in source frames; handles add overlap, a minimum length merges
+//! short segments into a neighbour.
+
+use crate::motion::bvh::Bvh;
+use crate::motion::{Format, ParseError, asf, bvh, text};
+use std::path::Path;
+
+/// One clip to write: source frames `start..end` (handles included), holding segment
+/// `index`, whose own frames are `seg_start..seg_end`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Piece {
+    /// Segment number, from 0.
+    pub index: usize,
+    /// First source frame written.
+    pub start: usize,
+    /// One past the last source frame written.
+    pub end: usize,
+    /// First source frame of the segment itself.
+    pub seg_start: usize,
+    /// One past the segment's last source frame.
+    pub seg_end: usize,
+}
+
+/// Removes boundaries until every segment of a clip of `frames` frames is at least
+/// `min_len` frames long (when the clip itself is): the shortest segment is merged into its
+/// shorter neighbour, again and again. `bounds` must be ascending, inside `1..frames`.
+pub fn merge_short(bounds: &[usize], frames: usize, min_len: usize) -> Vec<usize> {
+    let mut b: Vec<usize> = bounds.to_vec();
+    loop {
+        let edges: Vec<usize> = std::iter::once(0).chain(b.iter().copied()).chain(std::iter::once(frames)).collect();
+        let lens: Vec<usize> = edges.windows(2).map(|w| w[1] - w[0]).collect();
+        let Some((k, &len)) = lens.iter().enumerate().min_by_key(|&(_, l)| *l) else { break };
+        if len >= min_len || b.is_empty() {
+            break;
+        }
+        // segment k lies between boundary k-1 (its start) and boundary k (its end)
+        let remove = if k == 0 {
+            0
+        } else if k == lens.len() - 1 {
+            k - 1
+        } else if lens[k - 1] <= lens[k + 1] {
+            k - 1
+        } else {
+            k
+        };
+        b.remove(remove);
+    }
+    b
+}
+
+/// The pieces for ascending source-frame boundaries, each widened by `handles` frames on
+/// both sides (clamped to the clip).
+pub fn plan(bounds: &[usize], frames: usize, handles: usize) -> Vec<Piece> {
+    let edges: Vec<usize> = std::iter::once(0)
+        .chain(bounds.iter().copied().filter(|&b| b > 0 && b < frames))
+        .chain(std::iter::once(frames))
+        .collect();
+    edges
+        .windows(2)
+        .enumerate()
+        .map(|(index, w)| Piece {
+            index,
+            start: w[0].saturating_sub(handles),
+            end: (w[1] + handles).min(frames),
+            seg_start: w[0],
+            seg_end: w[1],
+        })
+        .collect()
+}
+
+/// A source ready to be cut: what can be written, and how many source frames it has.
+pub enum Source {
+    /// A BVH file (or an AMC converted to BVH): frames are written from its channels.
+    Bvh(Bvh),
+    /// A marker table: header lines and the data rows exactly as read.
+    Table {
+        /// Header lines (TSV `NO_OF_FRAMES` is rewritten per piece).
+        header: Vec<String>,
+        /// Data rows, one per frame, verbatim.
+        rows: Vec<String>,
+        /// TSV or CSV.
+        format: Format,
+    },
+}
+
+impl Source {
+    /// Reads a source for cutting. AMC needs its skeleton (`asf`) and frame rate.
+    pub fn read(path: &Path, format: Format, asf_path: Option<&Path>, amc_fps: f64) -> Result<Source, crate::motion::LoadError> {
+        match format {
+            Format::Bvh => Ok(Source::Bvh(bvh::read(path)?)),
+            Format::Amc => {
+                let skel_path = match asf_path {
+                    Some(p) => p.to_path_buf(),
+                    None => asf::find_skeleton(path)?,
+                };
+                let skel = asf::read_asf(&skel_path)?;
+                let t = text::read_text(path)?;
+                let amc = skel.parse_amc(&t).map_err(|e| e.in_file(path))?;
+                Ok(Source::Bvh(Bvh::from_posed(&skel.posed(&amc, amc_fps))))
+            }
+            Format::Tsv | Format::Csv => {
+                let t = text::read_text(path)?;
+                split_table(&t, format).map_err(|e| e.in_file(path))
+            }
+            Format::Gltf => Err(crate::motion::LoadError::new(
+                path,
+                "cutting glTF files is not supported yet; convert to BVH first (mocap-seg convert)",
+            )),
+        }
+    }
+
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        match self {
+            Source::Bvh(b) => b.frames,
+            Source::Table { rows, .. } => rows.len(),
+        }
+    }
+
+    /// File extension of the pieces.
+    pub fn extension(&self) -> &'static str {
+        match self {
+            Source::Bvh(_) => "bvh",
+            Source::Table { format: Format::Tsv, .. } => "tsv",
+            Source::Table { .. } => "csv",
+        }
+    }
+
+    /// The text of a piece.
+    pub fn write(&self, piece: &Piece) -> String {
+        match self {
+            Source::Bvh(b) => b.write(piece.start..piece.end),
+            Source::Table { header, rows, format } => {
+                let mut s = String::new();
+                for h in header {
+                    if *format == Format::Tsv && h.starts_with("NO_OF_FRAMES") {
+                        s.push_str(&format!("NO_OF_FRAMES\t{}\n", piece.end - piece.start));
+                    } else {
+                        s.push_str(h);
+                        s.push('\n');
+                    }
+                }
+                for r in &rows[piece.start..piece.end] {
+                    s.push_str(r);
+                    s.push('\n');
+                }
+                s
+            }
+        }
+    }
+}
+
+/// Splits a marker table into header lines and data rows, as the loaders read them (the
+/// loader has already validated the file).
+fn split_table(text: &str, format: Format) -> Result<Source, ParseError> {
+    let mut header = Vec::new();
+    let mut rows = Vec::new();
+    for line in text.lines() {
+        let line = line.trim_end_matches('\r');
+        if line.trim().is_empty() {
+            continue;
+        }
+        let first = match format {
+            Format::Tsv => line.split('\t').next().unwrap_or(""),
+            _ => line.split([',', ';', '\t']).next().unwrap_or(""),
+        }
+        .trim()
+        .trim_matches('"');
+        let numeric = first.parse::<f64>().is_ok() || first.eq_ignore_ascii_case("nan") || (format == Format::Csv && first.is_empty());
+        if numeric && (format == Format::Tsv || !header.is_empty()) {
+            rows.push(line.to_string());
+        } else if rows.is_empty() {
+            header.push(line.to_string());
+        } else {
+            return Err(ParseError::whole(format!("unexpected text among the data rows: '{}'", text::shorten(line))));
+        }
+    }
+    Ok(Source::Table { header, rows, format })
+}
+
+/// File name of a piece: `<stem>_<NN>_<first>-<last>.<ext>` with the first and last source
+/// frames written (inclusive) and `NN` the segment number, zero-padded to the count's width.
+pub fn piece_name(stem: &str, piece: &Piece, count: usize, ext: &str) -> String {
+    let width = count.saturating_sub(1).to_string().len().max(2);
+    format!("{stem}_{:0width$}_{}-{}.{ext}", piece.index, piece.start, piece.end.saturating_sub(1))
+}
+
+/// Reads boundary times in seconds from a file: the JSON of `mocap-seg segment` (its
+/// `boundaries[].time`, first level) or of `mocap-seg cut` (`segments.json`), a JSON array of
+/// numbers, or text with one time per line (a CSV from `segment --format csv` works: its
+/// `time` column is used).
+pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadError> {
+    let t = text::read_text(path)?;
+    let err = |line: Option<usize>, m: String| crate::motion::LoadError {
+        path: path.to_path_buf(),
+        line,
+        message: m,
+    };
+    let trimmed = t.trim_start();
+    let mut times = Vec::new();
+    if trimmed.starts_with('{') || trimmed.starts_with('[') {
+        let v: serde_json::Value = serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
+        let list = if v.is_array() {
+            v.as_array().cloned().unwrap_or_default()
+        } else if let Some(b) = v.get("boundaries").and_then(|b| b.as_array()) {
+            b.clone()
+        } else if let Some(b) = v.get("levels").and_then(|l| l.get(0)).and_then(|l| l.get("boundaries")).and_then(|b| b.as_array()) {
+            b.clone()
+        } else {
+            return Err(err(None, "JSON has no 'boundaries' list".into()));
+        };
+        for item in list {
+            let time = item.as_f64().or_else(|| item.get("time").and_then(|x| x.as_f64()));
+            times.push(time.ok_or_else(|| err(None, format!("boundary {item} has no time in seconds")))?);
+        }
+    } else {
+        let mut time_col = 0;
+        for (i, line) in t.lines().enumerate() {
+            let cells: Vec<&str> = line.split([',', '\t', ';']).map(str::trim).collect();
+            if cells.iter().all(|c| c.is_empty()) || line.trim_start().starts_with('#') {
+                continue;
+            }
+            if let Some(c) = cells.iter().position(|c| c.eq_ignore_ascii_case("time")) {
+                time_col = c;
+                continue;
+            }
+            let cell = cells.get(time_col).copied().unwrap_or("");
+            times.push(text::finite(cell, i + 1, "boundary time").map_err(|e| e.in_file(path))?);
+        }
+    }
+    if let Some(bad) = times.iter().find(|t| !t.is_finite() || **t < 0.0) {
+        return Err(err(None, format!("boundary time {bad} is not a non-negative number of seconds")));
+    }
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    Ok(times)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merging_short_segments() {
+        // segments: 0-10 (10), 10-12 (2), 12-30 (18), 30-31 (1), 31-50 (19)
+        let b = merge_short(&[10, 12, 30, 31], 50, 5);
+        // 30-31 merges into its shorter neighbour 12-30; then 10-12 into 0-10
+        assert_eq!(b, vec![12, 31]);
+        assert_eq!(merge_short(&[1], 3, 5), Vec::<usize>::new());
+        assert_eq!(merge_short(&[10, 20], 30, 0), vec![10, 20]);
+    }
+
+    #[test]
+    fn plans_tile_the_clip_and_handles_overlap() {
+        let p = plan(&[10, 25], 40, 0);
+        assert_eq!(p.iter().map(|p| (p.start, p.end)).collect::<Vec<_>>(), vec![(0, 10), (10, 25), (25, 40)]);
+        let p = plan(&[10, 25], 40, 3);
+        assert_eq!(p.iter().map(|p| (p.start, p.end)).collect::<Vec<_>>(), vec![(0, 13), (7, 28), (22, 40)]);
+        assert_eq!(p[1].seg_start, 10);
+        assert_eq!(piece_name("take", &p[1], 3, "bvh"), "take_01_7-27.bvh");
+    }
+}

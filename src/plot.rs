@@ -1,0 +1,128 @@
+//! Novelty plots in the spirit of the paper's Figure 1: per level, the smoothed novelty over
+//! time, boundaries as vertical lines, the threshold when theta > 0, segments shaded in the
+//! colours the plugin and viewer use. Written as PNG with plotters.
+
+use crate::analysis::{Analysis, LevelAnalysis};
+use crate::palette::segment_color;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::Once;
+
+/// The bundled font (DejaVu Sans, see `assets/fonts/DejaVu-LICENSE.txt`): plots need no
+/// system fonts.
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // the bytes are a valid TrueType font, checked by the plot tests
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// Size of a plot: width, and height per level panel, in pixels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PlotSize {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height of one level's panel in pixels.
+    pub panel_height: u32,
+}
+
+impl Default for PlotSize {
+    fn default() -> Self {
+        PlotSize {
+            width: 1400,
+            panel_height: 320,
+        }
+    }
+}
+
+/// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file.
+pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize) -> Result<(), String> {
+    register_font();
+    if a.levels.iter().any(|l| l.curve.is_empty()) {
+        return Err("the analysis has no novelty curves (analyse with curves)".into());
+    }
+    let height = 60 + size.panel_height * a.levels.len() as u32;
+    let root = BitMapBackend::new(path, (size.width, height)).into_drawing_area();
+    let e = |e: DrawingAreaErrorKind<_>| format!("cannot draw {}: {e}", path.display());
+    root.fill(&WHITE).map_err(e)?;
+    let (top, body) = root.split_vertically(60);
+    top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK)))
+        .map_err(e)?;
+    let panels = body.split_evenly((a.levels.len(), 1));
+    for (panel, level) in panels.iter().zip(&a.levels) {
+        draw_level(panel, a, level).map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+fn draw_level<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, a: &Analysis, l: &LevelAnalysis) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let fps = a.fps;
+    let duration = (a.frames.max(2) - 1) as f64 / fps;
+    let points: Vec<(f64, f64)> = l
+        .curve
+        .iter()
+        .enumerate()
+        .filter_map(|(c, v)| v.filter(|x| x.is_finite()).map(|v| (c as f64 / fps, v)))
+        .collect();
+    let (mut lo, mut hi) = points.iter().fold((0.0f64, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+    if l.params.theta > 0.0 {
+        hi = hi.max(l.params.theta);
+    }
+    if !hi.is_finite() || hi <= lo {
+        hi = lo + 1.0;
+    }
+    let pad = 0.05 * (hi - lo);
+    lo -= if lo < 0.0 { pad } else { 0.0 };
+    hi += pad;
+    let caption = format!(
+        "window {:.2} s ({} frames), filter {:.2} s ({} frames), theta {}: {} boundaries",
+        l.params.n_nov as f64 / fps,
+        l.params.n_nov,
+        l.params.n_filt as f64 / fps,
+        l.params.n_filt,
+        l.params.theta,
+        l.boundaries.len()
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 17))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..duration, lo..hi)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("smoothed novelty")
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .draw()?;
+    // segments shaded over the grid, under the curve and the boundaries
+    for s in &l.segments {
+        let [r, g, b] = segment_color(s.index);
+        let x1 = (s.end_frame as f64 / fps).min(duration);
+        chart.draw_series(std::iter::once(Rectangle::new(
+            [(s.start_time, lo), (x1, hi)],
+            RGBColor(r, g, b).mix(0.28).filled(),
+        )))?;
+    }
+    for b in &l.boundaries {
+        chart.draw_series(LineSeries::new([(b.time, lo), (b.time, hi)], RGBColor(90, 90, 90).stroke_width(1)))?;
+    }
+    if l.params.theta > 0.0 {
+        let t = l.params.theta;
+        // dashed: 100 dashes across the panel
+        let xs: Vec<f64> = (0..200).map(|k| k as f64 * duration / 200.0).collect();
+        for pair in xs.chunks_exact(2) {
+            chart.draw_series(LineSeries::new([(pair[0], t), (pair[1], t)], RED.stroke_width(2)))?;
+        }
+    }
+    chart.draw_series(LineSeries::new(points, BLACK.stroke_width(2)))?;
+    Ok(())
+}
