@@ -11,7 +11,7 @@ use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
-    CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback,
+    CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, ClipClock,
     PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
@@ -190,9 +190,9 @@ fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
     loop {
         app.update();
         let player = app.world().get::<AnimationPlayer>(e).unwrap();
-        let playback = app.world().get::<MotionPlayback>(e).unwrap();
-        let t = playback.clip_time(player).unwrap() as f64;
-        let loops = player.animation(playback.node).unwrap().completions();
+        let clock = app.world().get::<ClipClock>(e).unwrap();
+        let t = clock.clip_time(player).unwrap() as f64;
+        let loops = player.animation(clock.node).unwrap().completions();
         let current = *app.world().get::<CurrentSegment>(e).unwrap();
         seen_index_at.push((t, current.index));
         // the colour is the palette colour of the segment holding the frame shown
@@ -207,7 +207,7 @@ fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
     }
     // the index changed at every boundary of the clip (a boundary on the last frame cannot
     // show: looping playback wraps to frame 0 there)
-    let duration = app.world().get::<MotionPlayback>(e).unwrap().duration as f64;
+    let duration = app.world().get::<ClipClock>(e).unwrap().duration as f64;
     let changes: Vec<f64> = seen_index_at.windows(2).filter(|w| w[1].1 > w[0].1).map(|w| w[1].0).collect();
     for b in bounds.iter().filter(|&&b| b < duration - 1e-3) {
         assert!(changes.iter().any(|c| (c - b).abs() < 1e-3), "no colour change at {b}: {changes:?}");

@@ -2,11 +2,12 @@
 //! positions (relative to the segmenter entity) are resampled to the analysis rate from
 //! the frame's actual time and fed to the core's online segmenter.
 //!
-//! The clock is the clip's own (continuous) time for a [`MotionClipRoot`](super::MotionClipRoot),
+//! The clock is the followed animation's own (continuous) time for an entity with a
+//! [`ClipClock`] (every [`MotionClipRoot`](super::MotionClipRoot) has one),
 //! and the app's virtual time otherwise, so frame-rate changes do not move boundaries.
 
 use super::components::{CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints};
-use super::spawn::MotionPlayback;
+use super::spawn::ClipClock;
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
 use crate::segment::{Boundary, Derivative, MultiSegmenter, ParamError, SegmentParams};
@@ -227,8 +228,9 @@ pub fn sample_live_segmentation(
         &GlobalTransform,
         &mut LiveSegmentation,
         Option<&mut Segments>,
-        Option<(&AnimationPlayer, &MotionPlayback)>,
+        Option<&ClipClock>,
     )>,
+    players: Query<&AnimationPlayer>,
     joints: Query<&GlobalTransform>,
     mut writer: MessageWriter<SegmentBoundary>,
     mut commands: Commands,
@@ -247,7 +249,7 @@ pub fn sample_live_segmentation(
             live.cur[3 * k + 1] = p.y as f64;
             live.cur[3 * k + 2] = p.z as f64;
         }
-        let t = match clip.and_then(|(player, playback)| playback.stream_time(player)) {
+        let t = match clip.and_then(|c| players.get(c.player).ok().and_then(|p| c.stream_time(p))) {
             Some(t) => t,
             None => {
                 if live.started {
@@ -324,11 +326,12 @@ pub fn on_finish_segmentation(
 /// frame nearest the clip time (so the colour changes at the boundary's frame, loops
 /// included, and `f32` clock drift does not matter); else from the live boundaries found.
 pub fn update_current_segment(
-    mut q: Query<(&mut CurrentSegment, &Segments, Option<(&AnimationPlayer, &MotionPlayback)>, Option<&LiveSegmentation>)>,
+    mut q: Query<(&mut CurrentSegment, &Segments, Option<&ClipClock>, Option<&LiveSegmentation>)>,
+    players: Query<&AnimationPlayer>,
 ) {
-    for (mut current, segments, clip, live) in &mut q {
-        let index = match (segments.known_clip, clip) {
-            (true, Some((player, playback))) => playback
+    for (mut current, segments, clock, live) in &mut q {
+        let index = match (segments.known_clip, clock.and_then(|c| players.get(c.player).ok().map(|p| (c, p)))) {
+            (true, Some((clock, player))) => clock
                 .clip_time(player)
                 .map_or(0, |t| segments.levels.first().map_or(0, |l| l.segment_at(t as f64, segments.fps))),
             _ => live.map_or(0, |l| l.found.first().copied().unwrap_or(0)),

@@ -37,7 +37,7 @@ pub use components::{
     Segmenter, Segments, SkeletonJoints,
 };
 pub use live::LiveSegmentation;
-pub use spawn::{MotionClipRoot, MotionPlayback, PlayOnce};
+pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
 
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;

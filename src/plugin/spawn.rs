@@ -23,15 +23,24 @@ pub struct PlayOnce;
 pub struct MotionPlayback {
     /// The clip being played (with timeline markers when segmented).
     pub clip: Handle<AnimationClip>,
-    /// Its node in the entity's animation graph.
-    pub node: AnimationNodeIndex,
-    /// Clip duration in seconds.
-    pub duration: f32,
     /// Playback starts the frame after spawning, so the first sampled pose is frame 0.
     pub(crate) started: bool,
 }
 
-impl MotionPlayback {
+/// The animation whose clock a segmenter entity follows: its stream time for live
+/// segmentation, and its clip time for the [`CurrentSegment`](super::CurrentSegment) of a
+/// known clip. Added by [`MotionClipRoot`]; add it to a glTF avatar to follow its player.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct ClipClock {
+    /// The entity with the `AnimationPlayer`.
+    pub player: Entity,
+    /// The animation's node in the player's graph.
+    pub node: AnimationNodeIndex,
+    /// Clip duration in seconds.
+    pub duration: f32,
+}
+
+impl ClipClock {
     /// Continuous clip time of `player` in seconds: loops add up, so it only grows while
     /// playing forward.
     pub fn stream_time(&self, player: &AnimationPlayer) -> Option<f64> {
@@ -113,11 +122,11 @@ pub fn spawn_motion_clips(
         commands.entity(entity).insert((
             player,
             AnimationGraphHandle(graphs.add(graph)),
-            MotionPlayback {
-                clip,
+            MotionPlayback { clip, started: false },
+            ClipClock {
+                player: entity,
                 node,
                 duration: motion.duration,
-                started: false,
             },
             SkeletonJoints {
                 joints,
@@ -129,11 +138,11 @@ pub fn spawn_motion_clips(
 }
 
 /// Starts playback one frame after spawning (the spawn frame shows and samples frame 0).
-pub fn start_motion_playback(mut q: Query<(&mut AnimationPlayer, &mut MotionPlayback)>) {
-    for (mut player, mut playback) in &mut q {
+pub fn start_motion_playback(mut q: Query<(&mut AnimationPlayer, &mut MotionPlayback, &ClipClock)>) {
+    for (mut player, mut playback, clock) in &mut q {
         if !playback.started {
             playback.started = true;
-            if let Some(a) = player.animation_mut(playback.node) {
+            if let Some(a) = player.animation_mut(clock.node) {
                 a.resume();
             }
         }
