@@ -180,6 +180,84 @@ fn split_table(text: &str, format: Format) -> Result<Source, ParseError> {
     Ok(Source::Table { header, rows, format })
 }
 
+/// A planned cut: the pieces, their file names, and the `segments.json` index.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CutPlan {
+    /// Pieces in time order.
+    pub pieces: Vec<Piece>,
+    /// File name of each piece.
+    pub names: Vec<String>,
+    /// The index written as `segments.json` (source, parameters, boundaries, pieces).
+    pub index: serde_json::Value,
+}
+
+/// Plans the cut of a take of `frames` source frames at `fps` at the given source-frame
+/// boundaries: short segments merged (`min_len` frames), `handles` frames added each side.
+/// `params` describes where the boundaries came from, for the index.
+#[allow(clippy::too_many_arguments)]
+pub fn make_plan(
+    file: &Path,
+    format: Format,
+    fps: f64,
+    frames: usize,
+    bounds: &[usize],
+    min_len: usize,
+    handles: usize,
+    ext: &str,
+    params: serde_json::Value,
+) -> CutPlan {
+    let mut b: Vec<usize> = bounds.iter().copied().filter(|&f| f > 0 && f < frames).collect();
+    b.sort_unstable();
+    b.dedup();
+    let b = merge_short(&b, frames, min_len);
+    let pieces = plan(&b, frames, handles);
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+    let names: Vec<String> = pieces.iter().map(|p| piece_name(stem, p, pieces.len(), ext)).collect();
+    let index = serde_json::json!({
+        "source": { "path": file.display().to_string(), "format": format.name(), "frames": frames, "fps": fps },
+        "params": params,
+        "output_format": ext,
+        "boundaries": b.iter().map(|&f| serde_json::json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
+        "pieces": pieces.iter().zip(&names).map(|(p, name)| serde_json::json!({
+            "index": p.index,
+            "file": name,
+            "start_frame": p.start,
+            "end_frame": p.end,
+            "segment_start_frame": p.seg_start,
+            "segment_end_frame": p.seg_end,
+            "start_time": p.start as f64 / fps,
+            "end_time": p.end as f64 / fps,
+        })).collect::<Vec<_>>(),
+    });
+    CutPlan { pieces, names, index }
+}
+
+/// Writes the pieces and `segments.json` into `out` (created if missing). Existing files are
+/// an error unless `force`, checked before anything is written.
+pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<std::path::PathBuf>, String> {
+    let index_file = out.join("segments.json");
+    let targets: Vec<std::path::PathBuf> = plan.names.iter().map(|n| out.join(n)).chain(std::iter::once(index_file.clone())).collect();
+    if !force {
+        let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
+        if !existing.is_empty() {
+            return Err(format!(
+                "{} of the files to write already exist{} (use --force to overwrite): {}",
+                existing.len(),
+                if existing.len() == targets.len() { "" } else { ", nothing was written" },
+                existing.iter().take(3).cloned().collect::<Vec<_>>().join(", ")
+            ));
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    for (p, path) in plan.pieces.iter().zip(&targets) {
+        std::fs::write(path, source.write(p)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    }
+    let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
+    text.push('\n');
+    std::fs::write(&index_file, text).map_err(|e| format!("cannot write {}: {e}", index_file.display()))?;
+    Ok(targets)
+}
+
 /// File name of a piece: `<stem>_<NN>_<first>-<last>.<ext>` with the first and last source
 /// frames written (inclusive) and `NN` the segment number, zero-padded to the count's width.
 pub fn piece_name(stem: &str, piece: &Piece, count: usize, ext: &str) -> String {

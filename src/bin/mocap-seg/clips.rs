@@ -3,7 +3,7 @@
 use super::{InputArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, Analysis};
-use bevy_mocap_seg::cut::{self, Piece, Source};
+use bevy_mocap_seg::cut::{self, Source};
 use bevy_mocap_seg::motion::bvh::Bvh;
 use bevy_mocap_seg::motion::{self, Format, asf};
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
@@ -108,56 +108,23 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             (frames, super::params_json(&a, 0))
         }
     };
-    let mut bounds = bounds;
-    bounds.dedup();
-    let bounds = cut::merge_short(&bounds, n, secs_to_frames(cmd.min_length, fps, "--min-length")?);
-    let pieces = cut::plan(&bounds, n, secs_to_frames(cmd.handles, fps, "--handles")?);
-    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
-    let names: Vec<String> = pieces.iter().map(|p| cut::piece_name(stem, p, pieces.len(), source.extension())).collect();
-    let index_file = cmd.out.join("segments.json");
-    let plan = json!({
-        "source": { "path": file.display().to_string(), "format": clip.format.name(), "frames": n, "fps": fps },
-        "params": params,
-        "output_format": source.extension(),
-        "boundaries": bounds.iter().map(|&f| json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
-        "pieces": pieces.iter().zip(&names).map(|(p, name)| piece_json(p, name, fps)).collect::<Vec<_>>(),
-    });
-    let mut text = serde_json::to_string_pretty(&plan)?;
+    let plan = cut::make_plan(
+        file,
+        clip.format,
+        fps,
+        n,
+        &bounds,
+        secs_to_frames(cmd.min_length, fps, "--min-length")?,
+        secs_to_frames(cmd.handles, fps, "--handles")?,
+        source.extension(),
+        params,
+    );
+    let mut text = serde_json::to_string_pretty(&plan.index)?;
     text.push('\n');
-    if cmd.dry_run {
-        return write_output(None, false, &text);
+    if !cmd.dry_run {
+        cut::write_plan(&plan, &source, &cmd.out, cmd.force).map_err(anyhow::Error::msg)?;
     }
-    let targets: Vec<PathBuf> = names.iter().map(|n| cmd.out.join(n)).chain(std::iter::once(index_file.clone())).collect();
-    if !cmd.force {
-        let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
-        if !existing.is_empty() {
-            bail!(
-                "{} of the files to write already exist{} (use --force to overwrite): {}",
-                existing.len(),
-                if existing.len() == targets.len() { "" } else { ", nothing was written" },
-                existing.iter().take(3).cloned().collect::<Vec<_>>().join(", ")
-            );
-        }
-    }
-    std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;
-    for (p, path) in pieces.iter().zip(&targets) {
-        std::fs::write(path, source.write(p)).with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    std::fs::write(&index_file, &text).with_context(|| format!("cannot write {}", index_file.display()))?;
     write_output(None, false, &text)
-}
-
-fn piece_json(p: &Piece, name: &str, fps: f64) -> serde_json::Value {
-    json!({
-        "index": p.index,
-        "file": name,
-        "start_frame": p.start,
-        "end_frame": p.end,
-        "segment_start_frame": p.seg_start,
-        "segment_end_frame": p.seg_end,
-        "start_time": p.start as f64 / fps,
-        "end_time": p.end as f64 / fps,
-    })
 }
 
 /// Converts an AMC (with its ASF), a glTF animation or a BVH to BVH.

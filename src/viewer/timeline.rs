@@ -1,0 +1,212 @@
+//! The timeline panel: one lane per level (coarse above fine) with the smoothed novelty,
+//! the threshold, boundaries, segment bands in the avatar's colours and the playhead. A
+//! click or drag seeks; hovering names the segment. Plain egui: testable without a window.
+
+use crate::analysis::Analysis;
+use crate::palette::segment_color;
+use egui_plot::{HLine, Line, Plot, PlotPoints, Polygon, VLine};
+
+/// One level's lane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lane {
+    /// Label (window and filter).
+    pub label: String,
+    /// Smoothed novelty as `(seconds, value)`.
+    pub curve: Vec<[f64; 2]>,
+    /// Boundary times in seconds.
+    pub boundaries: Vec<f64>,
+    /// Segments as `(index, start s, end s)`.
+    pub segments: Vec<(usize, f64, f64)>,
+    /// Threshold (drawn when positive).
+    pub theta: f64,
+}
+
+/// What the timeline shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TimelineModel {
+    /// Clip duration in seconds.
+    pub duration: f64,
+    /// Playhead in seconds.
+    pub time: f64,
+    /// Lanes, coarse (longest window) first.
+    pub lanes: Vec<Lane>,
+}
+
+impl TimelineModel {
+    /// The lanes of an analysis (it needs its curves), sorted coarse first.
+    pub fn from_analysis(a: &Analysis, time: f64) -> Self {
+        let fps = a.fps;
+        let mut levels: Vec<_> = a.levels.iter().collect();
+        levels.sort_by(|x, y| y.params.n_nov.cmp(&x.params.n_nov));
+        TimelineModel {
+            duration: a.frames.saturating_sub(1) as f64 / fps,
+            time,
+            lanes: levels
+                .into_iter()
+                .map(|l| Lane {
+                    label: format!(
+                        "window {:.2} s, filter {:.2} s, theta {}",
+                        l.params.n_nov as f64 / fps,
+                        l.params.n_filt as f64 / fps,
+                        l.params.theta
+                    ),
+                    curve: l
+                        .curve
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(c, v)| v.map(|v| [c as f64 / fps, v]))
+                        .collect(),
+                    boundaries: l.boundaries.iter().map(|b| b.time).collect(),
+                    segments: l.segments.iter().map(|s| (s.index, s.start_time, s.end_time)).collect(),
+                    theta: l.params.theta,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// What the user did with the timeline, and where its lanes are.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TimelineOutput {
+    /// The screen rectangle of each lane's plot.
+    pub lane_rects: Vec<egui::Rect>,
+    /// A time clicked or dragged to.
+    pub seek: Option<f64>,
+    /// Hovered `(lane, segment index, start s, end s)`.
+    pub hovered: Option<(usize, usize, f64, f64)>,
+}
+
+fn color32(index: usize, alpha: u8) -> egui::Color32 {
+    let [r, g, b] = segment_color(index);
+    egui::Color32::from_rgba_unmultiplied(r, g, b, alpha)
+}
+
+/// Draws the lanes into `ui`, each `lane_height` points tall.
+pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -> TimelineOutput {
+    let mut out = TimelineOutput::default();
+    let duration = model.duration.max(1e-3);
+    for (k, lane) in model.lanes.iter().enumerate() {
+        ui.label(&lane.label);
+        let (lo, hi) = lane
+            .curve
+            .iter()
+            .fold((0.0f64, lane.theta.max(1e-9)), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
+        let hi = hi + 0.05 * (hi - lo);
+        let resp = Plot::new(("timeline_lane", k))
+            .height(lane_height)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .allow_boxed_zoom(false)
+            .allow_double_click_reset(false)
+            .show_y(false)
+            .y_axis_min_width(40.0)
+            .link_axis("timeline_x", [true, false])
+            .show(ui, |p| {
+                p.set_plot_bounds_x(0.0..=duration);
+                p.set_plot_bounds_y(lo..=hi);
+                for &(index, a, b) in &lane.segments {
+                    p.polygon(
+                        Polygon::new(format!("segment {index}"), PlotPoints::new(vec![[a, lo], [b, lo], [b, hi], [a, hi]]))
+                            .fill_color(color32(index, 90))
+                            .stroke(egui::Stroke::NONE),
+                    );
+                }
+                if lane.theta > 0.0 {
+                    p.add(HLine::new("theta", lane.theta).color(egui::Color32::from_rgb(220, 40, 40)).width(1.5));
+                }
+                for (i, &b) in lane.boundaries.iter().enumerate() {
+                    p.add(VLine::new(format!("boundary {}", i + 1), b).color(egui::Color32::from_gray(110)).width(1.0));
+                }
+                p.line(Line::new("novelty", PlotPoints::new(lane.curve.clone())).color(egui::Color32::from_gray(20)).width(1.5));
+                p.add(VLine::new("playhead", model.time).color(egui::Color32::from_rgb(255, 255, 255)).width(2.5));
+            });
+        let r = &resp.response;
+        out.lane_rects.push(r.rect);
+        let to_time = |pos: egui::Pos2| resp.transform.value_from_position(pos).x.clamp(0.0, duration);
+        if r.clicked() || r.dragged() {
+            if let Some(pos) = r.interact_pointer_pos() {
+                out.seek = Some(to_time(pos));
+            }
+        }
+        if let Some(pos) = r.hover_pos() {
+            let t = to_time(pos);
+            if let Some(&(index, a, b)) = lane.segments.iter().find(|s| s.1 <= t && t < s.2) {
+                out.hovered = Some((k, index, a, b));
+                r.clone().on_hover_text_at_pointer(format!("segment {index}: {a:.2} s to {b:.2} s ({:.2} s)", b - a));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> TimelineModel {
+        TimelineModel {
+            duration: 10.0,
+            time: 2.0,
+            lanes: vec![
+                Lane {
+                    label: "coarse".into(),
+                    curve: (0..=100).map(|i| [i as f64 * 0.1, (i as f64 * 0.2).sin().abs()]).collect(),
+                    boundaries: vec![4.0],
+                    segments: vec![(0, 0.0, 4.0), (1, 4.0, 10.0)],
+                    theta: 0.0,
+                },
+                Lane {
+                    label: "fine".into(),
+                    curve: (0..=100).map(|i| [i as f64 * 0.1, 0.5]).collect(),
+                    boundaries: vec![2.0, 4.0, 7.0],
+                    segments: vec![(0, 0.0, 2.0), (1, 2.0, 4.0), (2, 4.0, 7.0), (3, 7.0, 10.0)],
+                    theta: 0.3,
+                },
+            ],
+        }
+    }
+
+    /// Runs one frame of the timeline in a 1000 x 600 screen with the given input events.
+    fn frame(ctx: &egui::Context, events: Vec<egui::Event>) -> TimelineOutput {
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, egui::vec2(1000.0, 600.0))),
+            events,
+            ..Default::default()
+        };
+        let mut out = TimelineOutput::default();
+        let _ = ctx.run_ui(input, |ui| {
+            egui::CentralPanel::default().show_inside(ui, |ui| out = timeline_ui(ui, &model(), 120.0));
+        });
+        out
+    }
+
+    #[test]
+    fn lanes_are_stacked_and_a_click_seeks_to_its_time() {
+        let ctx = egui::Context::default();
+        let first = frame(&ctx, vec![]);
+        assert_eq!(first.lane_rects.len(), 2);
+        let (a, b) = (first.lane_rects[0], first.lane_rects[1]);
+        assert!(a.bottom() <= b.top(), "coarse lane above the fine one: {a:?} {b:?}");
+        assert!((a.height() - 120.0).abs() < 1.0);
+        assert!((a.left() - b.left()).abs() < 1.0 && (a.right() - b.right()).abs() < 1.0, "same time axis");
+        assert_eq!(first.seek, None);
+        // click 3/4 of the way along the fine lane's plot area
+        let pos = egui::pos2(b.left() + 0.75 * b.width(), b.center().y);
+        let press = |pressed| egui::Event::PointerButton {
+            pos,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        };
+        frame(&ctx, vec![egui::Event::PointerMoved(pos)]);
+        frame(&ctx, vec![press(true)]);
+        let out = frame(&ctx, vec![press(false)]);
+        let t = out.seek.expect("a click seeks");
+        // the plot area sits inside the lane rectangle with small margins: about 7.5 s
+        assert!((t - 7.5).abs() < 0.6, "seek to {t}");
+        let hovered = out.hovered.expect("hovering names the segment");
+        assert_eq!(hovered.0, 1);
+        assert_eq!(hovered.1, if t >= 7.0 { 3 } else { 2 });
+    }
+}
