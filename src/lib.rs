@@ -13,7 +13,8 @@
 //! - `plot` (feature `cli`): novelty plots as PNG;
 //! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
-//! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons.
+//! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons;
+//! - `viewer` (feature `viewer`): the egui timeline viewer.
 #![warn(missing_docs)]
 
 pub mod analysis;
@@ -27,3 +28,5 @@ pub mod plot;
 pub mod segment;
 #[cfg(feature = "bevy")]
 pub mod plugin;
+#[cfg(feature = "viewer")]
+pub mod viewer;

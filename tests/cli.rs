@@ -20,8 +20,28 @@ fn json(out: &Output) -> Value {
 }
 
 #[test]
-fn no_arguments_segments_the_bundled_clip_with_the_defaults() {
-    let v = json(&run(&[]));
+fn no_arguments_open_the_viewer_or_say_why_not() {
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if cfg!(feature = "viewer") {
+        // no window can open here: one clear line, not a panic
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(stderr.starts_with("error: no display to open the viewer on"), "{stderr}");
+        assert!(!stderr.contains("panicked"));
+    } else {
+        // built without the viewer, the bundled clip is segmented and printed
+        assert!(json(&out)["boundaries"].is_array());
+    }
+}
+
+#[test]
+fn the_bundled_clip_segments_with_the_defaults() {
+    let v = json(&run(&["segment", "assets/86_01.amc"]));
     assert_eq!(v["source"]["format"], "amc");
     assert_eq!(v["source"]["frames"], 4579);
     assert_eq!(v["source"]["fps"], 120.0);

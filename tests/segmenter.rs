@@ -101,7 +101,7 @@ fn random_walk(m: usize, dim: usize, seed: u64) -> Vec<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
     fn online_equals_a_naive_reference(
@@ -110,6 +110,9 @@ proptest! {
         dist in prop_oneof![Just(Distance::Euclidean), Just(Distance::Cityblock), Just(Distance::Cosine)],
         theta in prop_oneof![Just(0.0), 0.0f64..0.5],
     ) {
+        // in one dimension the cosine distance is only 0, 1 or 2 (same sign or not): the
+        // novelty then has exact ties, which summation order breaks either way
+        prop_assume!(!(dist == Distance::Cosine && dim == 1));
         let n_nov = 2 * half;
         let m = n_nov + extra;
         let p = SegmentParams::new(n_nov, filt, theta).unwrap().with_distance(dist).unwrap();

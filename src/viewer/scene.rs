@@ -52,7 +52,7 @@ pub fn setup_scene(mut commands: Commands) {
     commands.spawn((
         DirectionalLight {
             illuminance: 9000.0,
-            shadows_enabled: true,
+            shadow_maps_enabled: true,
             ..default()
         },
         Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
@@ -76,7 +76,6 @@ pub fn orbit_controls(
     let ui_has_pointer = egui.as_ref().is_some_and(|e| e.is_pointer_over_area() || e.is_using_pointer());
     let ui_has_keys = egui.as_ref().is_some_and(|e| e.wants_keyboard_input());
     for (mut orbit, mut transform) in &mut cams {
-        let before = *orbit;
         if !ui_has_keys && keys.just_pressed(KeyCode::KeyR) {
             *orbit = OrbitCamera::default();
         }
@@ -89,9 +88,8 @@ pub fn orbit_controls(
                 orbit.distance = (orbit.distance * (1.0 - 0.1 * scroll.delta.y.clamp(-5.0, 5.0))).clamp(0.5, 60.0);
             }
         }
-        if *orbit != before {
-            *transform = orbit.transform();
-        }
+        // always: the target follows the avatar
+        *transform = orbit.transform();
     }
 }
 
@@ -191,7 +189,7 @@ pub fn update_solid_parts(
             *t = Transform {
                 translation: (pa + pb) / 2.0,
                 rotation,
-                scale: Vec3::new(solid.radius * 0.55, len.max(1e-6), solid.radius * 0.55),
+                scale: Vec3::new(solid.radius * 0.6, len.max(1e-6), solid.radius * 0.6),
             };
         }
     }

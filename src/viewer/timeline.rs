@@ -4,6 +4,7 @@
 
 use crate::analysis::Analysis;
 use crate::palette::segment_color;
+use bevy_egui::egui;
 use egui_plot::{HLine, Line, Plot, PlotPoints, Polygon, VLine};
 
 /// One level's lane.
@@ -116,10 +117,10 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                     p.add(HLine::new("theta", lane.theta).color(egui::Color32::from_rgb(220, 40, 40)).width(1.5));
                 }
                 for (i, &b) in lane.boundaries.iter().enumerate() {
-                    p.add(VLine::new(format!("boundary {}", i + 1), b).color(egui::Color32::from_gray(110)).width(1.0));
+                    p.add(VLine::new(format!("boundary {}", i + 1), b).color(egui::Color32::from_gray(150)).width(1.0));
                 }
-                p.line(Line::new("novelty", PlotPoints::new(lane.curve.clone())).color(egui::Color32::from_gray(20)).width(1.5));
-                p.add(VLine::new("playhead", model.time).color(egui::Color32::from_rgb(255, 255, 255)).width(2.5));
+                p.line(Line::new("novelty", PlotPoints::new(lane.curve.clone())).color(egui::Color32::from_gray(235)).width(1.5));
+                p.add(VLine::new("playhead", model.time).color(egui::Color32::from_rgb(255, 220, 60)).width(2.5));
             });
         let r = &resp.response;
         out.lane_rects.push(r.rect);
@@ -175,9 +176,11 @@ mod tests {
             ..Default::default()
         };
         let mut out = TimelineOutput::default();
-        let _ = ctx.run_ui(input, |ui| {
-            egui::CentralPanel::default().show_inside(ui, |ui| out = timeline_ui(ui, &model(), 120.0));
+        let mut full = ctx.run_ui(input, |ui| {
+            egui::CentralPanel::default().show(ui, |ui| out = timeline_ui(ui, &model(), 120.0));
         });
+        // no renderer here to take the font textures
+        full.textures_delta.clear();
         out
     }
 
@@ -188,7 +191,8 @@ mod tests {
         assert_eq!(first.lane_rects.len(), 2);
         let (a, b) = (first.lane_rects[0], first.lane_rects[1]);
         assert!(a.bottom() <= b.top(), "coarse lane above the fine one: {a:?} {b:?}");
-        assert!((a.height() - 120.0).abs() < 1.0);
+        // the plot area: the lane's height less its time axis
+        assert!(a.height() > 80.0 && a.height() <= 120.0, "{a:?}");
         assert!((a.left() - b.left()).abs() < 1.0 && (a.right() - b.right()).abs() < 1.0, "same time axis");
         assert_eq!(first.seek, None);
         // click 3/4 of the way along the fine lane's plot area
@@ -203,7 +207,7 @@ mod tests {
         frame(&ctx, vec![press(true)]);
         let out = frame(&ctx, vec![press(false)]);
         let t = out.seek.expect("a click seeks");
-        // the plot area sits inside the lane rectangle with small margins: about 7.5 s
+        // the rectangle is the plot area (0 to 10 s, small margins): about 7.5 s
         assert!((t - 7.5).abs() < 0.6, "seek to {t}");
         let hovered = out.hovered.expect("hovering names the segment");
         assert_eq!(hovered.0, 1);

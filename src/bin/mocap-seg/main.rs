@@ -19,7 +19,8 @@ use std::process::ExitCode;
 
 /// Cut motion capture into segments with Mendoza's online novelty algorithm.
 ///
-/// Without a command, segments the bundled CMU clip (assets/86_01.amc) and prints the result.
+/// Without a command, opens the viewer on the bundled CMU clip (assets/86_01.amc); built
+/// without the viewer, segments it and prints the result.
 #[derive(Parser, Debug)]
 #[command(name = "mocap-seg", version, about, long_about)]
 struct Cli {
@@ -43,6 +44,90 @@ enum Command {
     Batch(batch::BatchCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
+    /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
+    #[cfg(feature = "viewer")]
+    View(ViewCmd),
+}
+
+/// `mocap-seg view`.
+#[cfg(feature = "viewer")]
+#[derive(Args, Debug)]
+struct ViewCmd {
+    /// Motion file [default: the bundled CMU clip].
+    file: Option<PathBuf>,
+    #[command(flatten)]
+    seg: SegArgs,
+    /// ASF skeleton of an AMC file.
+    #[arg(long, value_name = "ASF")]
+    skeleton: Option<PathBuf>,
+    /// glTF animation by name or index.
+    #[arg(long, value_name = "NAME|INDEX")]
+    animation: Option<String>,
+    /// Source frame rate (CSV without time column, AMC, glTF sampling).
+    #[arg(long, value_name = "F")]
+    source_fps: Option<f64>,
+    /// Points to use (names or glob patterns).
+    #[arg(long, value_name = "LIST")]
+    points: Option<String>,
+    /// Render one frame to this PNG and exit (prints a JSON line with the segment shown).
+    #[arg(long, value_name = "PNG")]
+    screenshot: Option<PathBuf>,
+    /// Clip time of the screenshot, in seconds.
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
+    at: f64,
+    /// Window size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720")]
+    size: String,
+    /// Overwrite the screenshot file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+#[cfg(feature = "viewer")]
+fn view(cmd: &ViewCmd) -> Result<ExitCode> {
+    use bevy_mocap_seg::viewer::{ScreenshotRequest, ViewerOptions};
+    let (w, h) = cmd
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
+        .with_context(|| format!("--size must be WIDTHxHEIGHT between 200 and 8192, got '{}'", cmd.size))?;
+    if let Some(p) = &cmd.screenshot {
+        if p.exists() && !cmd.force {
+            bail!("{} already exists (use --force to overwrite)", p.display());
+        }
+        if !(cmd.at.is_finite() && cmd.at >= 0.0) {
+            bail!("--at must be a time in seconds, got {}", cmd.at);
+        }
+    }
+    // winit panics without a display: say so instead
+    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+        bail!(
+            "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); run it in a desktop \
+             session or under xvfb-run, or use `mocap-seg segment FILE` for the results as JSON"
+        );
+    }
+    let analysis = cmd.seg.options(cmd.points.clone(), true)?;
+    for l in &analysis.levels {
+        l.resolve(analysis.fps)?;
+    }
+    let opts = ViewerOptions {
+        file: Some(cmd.file.clone().unwrap_or_else(bundled_clip)),
+        load: LoadOptions {
+            skeleton: cmd.skeleton.clone(),
+            animation: cmd.animation.as_deref().map(|a| a.parse().expect("infallible")),
+            source_fps: cmd.source_fps,
+            end_sites: false,
+        },
+        analysis,
+        screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
+        size: (w, h),
+    };
+    let exit = bevy_mocap_seg::viewer::run(opts);
+    Ok(match exit {
+        bevy::app::AppExit::Success => ExitCode::SUCCESS,
+        bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
+    })
 }
 
 /// How to read the input file.
@@ -260,6 +345,11 @@ fn main() -> ExitCode {
         Some(Command::Plot(cmd)) => ok(clips::plot(&cmd)),
         Some(Command::Batch(cmd)) => batch::batch(&cmd),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
+        #[cfg(feature = "viewer")]
+        Some(Command::View(cmd)) => view(&cmd),
+        #[cfg(feature = "viewer")]
+        None => view(&ViewCmd::parse_defaults()),
+        #[cfg(not(feature = "viewer"))]
         None => {
             let cmd = SegmentCmd::parse_defaults(bundled_clip());
             ok(segment(&cmd))
@@ -275,6 +365,18 @@ fn main() -> ExitCode {
     }
 }
 
+#[cfg(feature = "viewer")]
+impl ViewCmd {
+    /// `mocap-seg view` with every default.
+    fn parse_defaults() -> ViewCmd {
+        match Cli::parse_from(["mocap-seg", "view"]).command {
+            Some(Command::View(cmd)) => cmd,
+            _ => unreachable!("parsed a view command"),
+        }
+    }
+}
+
+#[cfg(not(feature = "viewer"))]
 impl SegmentCmd {
     /// `mocap-seg segment FILE` with every default.
     fn parse_defaults(file: PathBuf) -> SegmentCmd {

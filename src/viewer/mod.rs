@@ -1,0 +1,792 @@
+//! The viewer: plays a clip, colours the avatar by segment, shows the segments on an egui
+//! timeline, re-segments live from sliders, exports and cuts. `mocap-seg view` and
+//! `cargo run` open it; `--screenshot` renders one frame to a PNG and exits.
+//!
+//! - [`timeline`]: the timeline lanes (plain egui, tested without a window);
+//! - [`scene`]: camera, orbit controls, ground, solid skeleton bodies;
+//! - this module: the viewer state, file loading, playback, the control panel, screenshots.
+
+pub mod scene;
+pub mod timeline;
+
+use crate::analysis::{self, Analysis, AnalysisOptions};
+use crate::cut::{self, Source};
+use crate::export::{self, SourceInfo};
+use crate::motion::skeleton::PosedSkeleton;
+use crate::motion::{self, Clip, Format, LoadOptions, asf, bvh, gltf as core_gltf};
+use crate::plugin::asset::build_clip;
+use crate::plugin::{ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, SegmentTrack, Segments, SkeletonJoints};
+use crate::segment::{SegmentOptions, Width};
+use bevy::animation::RepeatAnimation;
+use bevy::asset::UnapprovedPathMode;
+use bevy::gltf::{Gltf, GltfAssetLabel};
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
+use bevy::window::{FileDragAndDrop, WindowResolution};
+use bevy::world_serialization::WorldAssetRoot;
+use bevy_egui::input::EguiWantsInput;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use scene::{OrbitCamera, SolidParts, SolidSkeleton};
+use std::path::{Path, PathBuf};
+use timeline::{TimelineModel, timeline_ui};
+
+/// Render one frame at a clip time to a PNG, print a JSON line, exit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScreenshotRequest {
+    /// PNG file to write.
+    pub path: PathBuf,
+    /// Clip time in seconds.
+    pub at: f64,
+}
+
+/// How the viewer starts.
+#[derive(Clone, Debug)]
+pub struct ViewerOptions {
+    /// File to open.
+    pub file: Option<PathBuf>,
+    /// How to read it.
+    pub load: LoadOptions,
+    /// Segmentation settings (the same defaults as `mocap-seg segment`).
+    pub analysis: AnalysisOptions,
+    /// Screenshot mode.
+    pub screenshot: Option<ScreenshotRequest>,
+    /// Window size in pixels.
+    pub size: (u32, u32),
+}
+
+/// Runs the viewer until its window closes (or the screenshot is written).
+pub fn run(opts: ViewerOptions) -> AppExit {
+    let mut analysis = opts.analysis.clone();
+    analysis.curves = true;
+    let (w, h) = opts.size;
+    App::new()
+        .add_plugins(
+            DefaultPlugins
+                .set(WindowPlugin {
+                    primary_window: Some(Window {
+                        title: "bevy_mocap_seg".into(),
+                        resolution: WindowResolution::new(w, h),
+                        ..default()
+                    }),
+                    ..default()
+                })
+                .set(AssetPlugin {
+                    // files are opened from anywhere on disk, by argument or drag and drop
+                    unapproved_path_mode: UnapprovedPathMode::Allow,
+                    ..default()
+                }),
+        )
+        .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
+        .insert_resource(Viewer::new(opts.file, opts.load, analysis, opts.screenshot))
+        .run()
+}
+
+/// The viewer's systems.
+pub struct ViewerPlugin;
+
+impl Plugin for ViewerPlugin {
+    fn build(&self, app: &mut App) {
+        app.add_systems(Startup, scene::setup_scene)
+            .add_systems(
+                Update,
+                (
+                    file_drops,
+                    open_pending,
+                    finish_gltf_avatar,
+                    resegment,
+                    keyboard,
+                    apply_playback,
+                    follow_avatar,
+                    scene::orbit_controls,
+                    scene::spawn_solid_parts,
+                )
+                    .chain()
+                    .after(crate::plugin::MocapSegSystems::Setup),
+            )
+            .add_systems(
+                PostUpdate,
+                (scene::update_solid_parts, scene::draw_ground, follow_time, screenshot_driver)
+                    .chain()
+                    .after(crate::plugin::MocapSegSystems::Present),
+            )
+            .add_systems(EguiPrimaryContextPass, ui);
+    }
+}
+
+/// What is loaded.
+struct Loaded {
+    path: PathBuf,
+    clip: Clip,
+    analysis: Analysis,
+    avatar: Entity,
+    duration: f64,
+}
+
+/// Screenshot progress.
+#[derive(Clone, Debug)]
+struct ShotState {
+    request: ScreenshotRequest,
+    /// Frames since the avatar was posed at the requested time.
+    settled: u32,
+    /// Frames since the capture was requested.
+    capturing: Option<u32>,
+    /// Frames waited overall (for the timeout).
+    frames: u32,
+}
+
+/// The viewer state.
+#[derive(Resource)]
+pub struct Viewer {
+    load: LoadOptions,
+    opts: AnalysisOptions,
+    pending_open: Option<PathBuf>,
+    loaded: Option<Loaded>,
+    error: Option<String>,
+    message: Option<String>,
+    playing: bool,
+    speed: f32,
+    looping: bool,
+    time: f64,
+    seek: Option<f64>,
+    window_s: f64,
+    filter_s: f64,
+    theta: f64,
+    all_levels: bool,
+    dirty: bool,
+    shot: Option<ShotState>,
+}
+
+impl Viewer {
+    fn new(file: Option<PathBuf>, load: LoadOptions, opts: AnalysisOptions, shot: Option<ScreenshotRequest>) -> Self {
+        let first = opts.levels.first().cloned().unwrap_or_default();
+        let secs = |w: Width| match w {
+            Width::Seconds(s) => s,
+            Width::Frames(n) => n as f64 / opts.fps,
+        };
+        let window_s = secs(first.window);
+        Viewer {
+            filter_s: first.filter.map_or(window_s / 4.0, secs),
+            window_s,
+            theta: first.theta,
+            all_levels: opts.levels.len() > 1,
+            load,
+            opts,
+            pending_open: file,
+            loaded: None,
+            error: None,
+            message: None,
+            playing: shot.is_none(),
+            speed: 1.0,
+            looping: true,
+            time: 0.0,
+            seek: None,
+            dirty: false,
+            shot: shot.map(|request| ShotState {
+                request,
+                settled: 0,
+                capturing: None,
+                frames: 0,
+            }),
+        }
+    }
+
+    /// The levels the sliders describe: the slider level first (it colours the avatar),
+    /// then, with "all levels", the coarse and fine presets.
+    fn slider_levels(&self) -> Vec<SegmentOptions> {
+        let base = self.opts.levels.first().cloned().unwrap_or_default();
+        let level = |window: f64, filter: Option<f64>| SegmentOptions {
+            window: Width::Seconds(window),
+            filter: filter.map(Width::Seconds),
+            theta: self.theta,
+            ..base.clone()
+        };
+        let mut levels = vec![level(self.window_s, Some(self.filter_s))];
+        if self.all_levels {
+            for g in [Granularity::Coarse, Granularity::Fine] {
+                levels.push(level(g.window_seconds(), None));
+            }
+        }
+        levels
+    }
+}
+
+/// The plugin's per-entity segments from an analysis (a known clip).
+fn segments_of(a: &Analysis) -> Segments {
+    Segments {
+        known_clip: true,
+        fps: a.fps,
+        levels: a
+            .levels
+            .iter()
+            .map(|l| SegmentTrack {
+                params: l.params,
+                boundaries: l.boundaries.clone(),
+                segments: l.segments.clone(),
+                curve: l.curve.clone(),
+            })
+            .collect(),
+    }
+}
+
+/// Where to put an avatar: the axis along which the body is tallest becomes up (+Y), it is
+/// scaled to 1.7 m, stands on the ground and starts at the origin.
+fn framing(clip: &Clip) -> Transform {
+    let n = clip.points();
+    let step = (clip.frames / 50).max(1);
+    let mut spread = [0.0f64; 3];
+    let mut samples = 0.0f64;
+    for f in (0..clip.frames).step_by(step) {
+        for (axis, s) in spread.iter_mut().enumerate() {
+            let vals = (0..n).map(|p| clip.point(f, p)[axis]).filter(|v| v.is_finite() && *v != 0.0);
+            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+            if hi > lo {
+                *s += hi - lo;
+            }
+        }
+        samples += 1.0;
+    }
+    let up = (0..3).max_by(|&a, &b| spread[a].total_cmp(&spread[b])).unwrap_or(1);
+    let height = (spread[up] / samples.max(1.0)).max(1e-9);
+    let rotation = match up {
+        0 => Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
+        2 => Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2),
+        _ => Quat::IDENTITY,
+    };
+    let scale = (1.7 / height) as f32;
+    // ground: lowest point over the clip; start: first frame's centre
+    let mut lowest = f32::INFINITY;
+    let mut centre = Vec3::ZERO;
+    let mut count = 0.0;
+    for f in (0..clip.frames).step_by(step) {
+        for p in 0..n {
+            let v = clip.point(f, p);
+            if v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0) {
+                let w = rotation * Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32) * scale;
+                lowest = lowest.min(w.y);
+                if f == 0 {
+                    centre += w;
+                    count += 1.0;
+                }
+            }
+        }
+    }
+    let centre = if count > 0.0 { centre / count } else { Vec3::ZERO };
+    let lowest = if lowest.is_finite() { lowest } else { 0.0 };
+    Transform {
+        translation: Vec3::new(-centre.x, -lowest, -centre.z),
+        rotation,
+        scale: Vec3::splat(scale),
+    }
+}
+
+/// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH and AMC;
+/// markers (gaps filled) as unconnected points.
+fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Result<PosedSkeleton, String> {
+    match format {
+        Format::Bvh => Ok(bvh::read(path).map_err(|e| e.to_string())?.posed(load.end_sites)),
+        Format::Amc => {
+            let skel_path = match &load.skeleton {
+                Some(p) => p.clone(),
+                None => asf::find_skeleton(path).map_err(|e| e.to_string())?,
+            };
+            let skel = asf::read_asf(&skel_path).map_err(|e| e.to_string())?;
+            let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let amc = skel.parse_amc(&text).map_err(|e| e.in_file(path).to_string())?;
+            Ok(skel.posed(&amc, clip.fps))
+        }
+        _ => {
+            let mut c = clip.clone();
+            let dim = c.dim();
+            if format.is_markers() {
+                motion::gaps::fill_gaps(&mut c.positions, dim);
+            }
+            Ok(PosedSkeleton {
+                names: c.names.clone(),
+                parents: vec![None; c.points()],
+                fps: c.fps,
+                frames: c.frames,
+                rotations: vec![glam::DQuat::IDENTITY; c.frames * c.points()],
+                positions: c.positions.chunks_exact(3).map(|p| glam::DVec3::new(p[0], p[1], p[2])).collect(),
+                format,
+            })
+        }
+    }
+}
+
+/// A glTF avatar waiting for its scene: the animation to play once its player exists.
+#[derive(Component, Clone, Debug)]
+struct PendingGltf {
+    gltf: Handle<Gltf>,
+    animation: usize,
+}
+
+fn file_drops(mut drops: MessageReader<FileDragAndDrop>, mut viewer: ResMut<Viewer>) {
+    for d in drops.read() {
+        if let FileDragAndDrop::DroppedFile { path_buf, .. } = d {
+            viewer.pending_open = Some(path_buf.clone());
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn open_pending(
+    mut commands: Commands,
+    mut viewer: ResMut<Viewer>,
+    assets: Res<AssetServer>,
+    mut motions: ResMut<Assets<MotionAsset>>,
+    mut clips: ResMut<Assets<AnimationClip>>,
+    parts: Query<&SolidParts>,
+) {
+    let Some(path) = viewer.pending_open.take() else { return };
+    match open(&path, &mut viewer, &mut commands, &assets, &mut motions, &mut clips) {
+        Ok(loaded) => {
+            if let Some(old) = viewer.loaded.take() {
+                if let Ok(p) = parts.get(old.avatar) {
+                    p.entities().for_each(|e| commands.entity(e).despawn());
+                }
+                commands.entity(old.avatar).despawn();
+            }
+            viewer.error = None;
+            viewer.message = Some(format!("opened {}", path.display()));
+            viewer.time = 0.0;
+            viewer.loaded = Some(loaded);
+        }
+        // the viewer keeps running with what it had
+        Err(e) => viewer.error = Some(e),
+    }
+}
+
+fn open(
+    path: &Path,
+    viewer: &mut Viewer,
+    commands: &mut Commands,
+    assets: &AssetServer,
+    motions: &mut Assets<MotionAsset>,
+    clips: &mut Assets<AnimationClip>,
+) -> Result<Loaded, String> {
+    let format = Format::from_path(path).ok_or_else(|| format!("{}: not a motion file (.bvh, .amc, .gltf/.glb, .tsv, .csv)", path.display()))?;
+    let clip = motion::load(path, &viewer.load).map_err(|e| e.to_string())?;
+    let analysis = analysis::analyze(&clip, &viewer.opts).map_err(|e| format!("{}: {e}", path.display()))?;
+    let frame = framing(&clip);
+    let segments = segments_of(&analysis);
+    let duration = clip.duration();
+    let abs = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
+    let avatar = if format == Format::Gltf {
+        let rig = core_gltf::read(path).map_err(|e| e.to_string())?;
+        let animation = rig.animation_index(viewer.load.animation.as_ref()).map_err(|e| e.in_file(path).to_string())?;
+        let asset_path = abs.to_string_lossy().to_string();
+        let scene = assets.load(GltfAssetLabel::Scene(0).from_asset(asset_path.clone()));
+        commands
+            .spawn((
+                WorldAssetRoot(scene),
+                frame,
+                PendingGltf {
+                    gltf: assets.load(asset_path),
+                    animation,
+                },
+                segments,
+                CurrentSegment::default(),
+            ))
+            .id()
+    } else {
+        let posed = posed_for(path, format, &clip, &viewer.load)?;
+        let (anim, targets, dur) = build_clip(&posed);
+        let motion = MotionAsset {
+            skeleton: posed,
+            clip: clips.add(anim),
+            targets,
+            duration: dur,
+        };
+        commands
+            .spawn((
+                MotionClipRoot(motions.add(motion)),
+                frame,
+                segments,
+                CurrentSegment::default(),
+                // body parts live in world space, where the avatar is 1.7 m tall
+                SolidSkeleton { radius: 0.03 },
+            ))
+            .id()
+    };
+    Ok(Loaded {
+        path: path.to_path_buf(),
+        clip,
+        analysis,
+        avatar,
+        duration,
+    })
+}
+
+/// Plays the chosen animation of a glTF avatar once its scene is in, and follows its clock.
+fn finish_gltf_avatar(
+    mut commands: Commands,
+    mut viewer: ResMut<Viewer>,
+    pending: Query<(Entity, &PendingGltf)>,
+    clocks: Query<(Entity, &ClipClock), With<WorldAssetRoot>>,
+    children: Query<&Children>,
+    mut players: Query<&mut AnimationPlayer>,
+    gltfs: Res<Assets<Gltf>>,
+    mut graphs: ResMut<Assets<AnimationGraph>>,
+    assets: Res<AssetServer>,
+) {
+    // a scene respawns its instance while its file finishes loading: follow the new player
+    for (e, clock) in &clocks {
+        if players.get(clock.player).is_err() {
+            if let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e) {
+                let animation = core_gltf::read(&l.path).ok().and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok()).unwrap_or(0);
+                let gltf = assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
+                commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });
+            }
+        }
+    }
+    for (e, p) in &pending {
+        if let Some(bevy::asset::LoadState::Failed(err)) = assets.get_load_state(&p.gltf) {
+            viewer.error = Some(format!("{err}"));
+            commands.entity(e).remove::<PendingGltf>();
+            continue;
+        }
+        let Some(gltf) = gltfs.get(&p.gltf) else { continue };
+        let Some(player) = children.iter_descendants(e).find(|c| players.get(*c).is_ok()) else { continue };
+        let Some(clip) = gltf.animations.get(p.animation).cloned() else { continue };
+        let (graph, node) = AnimationGraph::from_clip(clip);
+        let Ok(mut pl) = players.get_mut(player) else { continue };
+        pl.play(node).repeat();
+        let duration = viewer.loaded.as_ref().map_or(0.0, |l| l.duration) as f32;
+        commands.entity(player).insert(AnimationGraphHandle(graphs.add(graph)));
+        commands.entity(e).remove::<PendingGltf>().insert(ClipClock { player, node, duration });
+    }
+}
+
+/// Re-segments the clip when the sliders change (offline: the whole clip at once).
+fn resegment(mut commands: Commands, mut viewer: ResMut<Viewer>) {
+    if !viewer.dirty {
+        return;
+    }
+    viewer.dirty = false;
+    let levels = viewer.slider_levels();
+    let mut opts = viewer.opts.clone();
+    opts.levels = levels;
+    let Some(loaded) = viewer.loaded.as_ref() else {
+        viewer.opts = opts;
+        return;
+    };
+    match analysis::analyze(&loaded.clip, &opts) {
+        Ok(a) => {
+            commands.entity(loaded.avatar).insert(segments_of(&a));
+            if let Some(l) = viewer.loaded.as_mut() {
+                l.analysis = a;
+            }
+            viewer.opts = opts;
+            viewer.error = None;
+        }
+        Err(e) => viewer.error = Some(e.to_string()),
+    }
+}
+
+/// Space plays or pauses, the arrows step to the previous / next boundary.
+fn keyboard(keys: Res<ButtonInput<KeyCode>>, mut viewer: ResMut<Viewer>, egui: Option<Res<EguiWantsInput>>) {
+    if egui.is_some_and(|e| e.wants_keyboard_input()) || viewer.shot.is_some() {
+        return;
+    }
+    if keys.just_pressed(KeyCode::Space) {
+        viewer.playing = !viewer.playing;
+    }
+    let step = if keys.just_pressed(KeyCode::ArrowRight) {
+        1
+    } else if keys.just_pressed(KeyCode::ArrowLeft) {
+        -1
+    } else {
+        0
+    };
+    if step != 0 {
+        if let Some(t) = viewer.loaded.as_ref().and_then(|l| neighbour_boundary(&l.analysis, viewer.time, step)) {
+            viewer.seek = Some(t);
+        }
+    }
+}
+
+/// The first level's boundary after (`step > 0`) or before `time`, or the clip's start.
+fn neighbour_boundary(a: &Analysis, time: f64, step: i32) -> Option<f64> {
+    let bounds: Vec<f64> = a.levels.first()?.boundaries.iter().map(|b| b.time).collect();
+    let eps = 0.5 / a.fps;
+    if step > 0 {
+        bounds.into_iter().find(|&b| b > time + eps)
+    } else {
+        Some(bounds.into_iter().rev().find(|&b| b < time - eps).unwrap_or(0.0))
+    }
+}
+
+/// Applies play / pause, speed, looping and seeks to the avatar's animation.
+fn apply_playback(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, mut players: Query<&mut AnimationPlayer>) {
+    let Some(avatar) = viewer.loaded.as_ref().map(|l| l.avatar) else { return };
+    let Ok(clock) = clocks.get(avatar) else { return };
+    let Ok(mut player) = players.get_mut(clock.player) else { return };
+    let Some(anim) = player.animation_mut(clock.node) else { return };
+    if let Some(t) = viewer.seek.take() {
+        anim.seek_to(t as f32);
+        viewer.time = t;
+    }
+    let repeat = if viewer.looping { RepeatAnimation::Forever } else { RepeatAnimation::Never };
+    if anim.repeat_mode() != repeat {
+        anim.set_repeat(repeat);
+    }
+    if anim.is_finished() && viewer.playing {
+        if viewer.looping {
+            anim.replay();
+        } else {
+            viewer.playing = false;
+        }
+    }
+    if viewer.playing && anim.is_paused() {
+        anim.resume();
+    } else if !viewer.playing && !anim.is_paused() {
+        anim.pause();
+    }
+    if (anim.speed() - viewer.speed).abs() > 1e-6 {
+        anim.set_speed(viewer.speed);
+    }
+}
+
+/// Keeps the camera's target on the avatar (the centroid of its points at the playhead),
+/// easing towards it so the view does not jitter.
+fn follow_avatar(viewer: Res<Viewer>, avatars: Query<&Transform, Without<OrbitCamera>>, mut cams: Query<&mut OrbitCamera>) {
+    let Some(l) = viewer.loaded.as_ref() else { return };
+    let Ok(frame) = avatars.get(l.avatar) else { return };
+    let clip = &l.clip;
+    if clip.frames == 0 {
+        return;
+    }
+    let f = ((viewer.time * clip.fps).round() as usize).min(clip.frames - 1);
+    let (mut sum, mut count) = (Vec3::ZERO, 0.0);
+    for p in 0..clip.points() {
+        let v = clip.point(f, p);
+        if v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0) {
+            sum += frame.transform_point(Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32));
+            count += 1.0;
+        }
+    }
+    if count == 0.0 {
+        return;
+    }
+    let c = sum / count;
+    let goal = Vec3::new(c.x, 0.9, c.z);
+    for mut cam in &mut cams {
+        if cam.target.distance(goal) > 1e-3 {
+            let t = cam.target;
+            cam.target = t + (goal - t) * 0.15;
+        }
+    }
+}
+
+/// Reads the playhead from the animation.
+fn follow_time(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, players: Query<&AnimationPlayer>) {
+    let Some(avatar) = viewer.loaded.as_ref().map(|l| l.avatar) else { return };
+    let Ok(clock) = clocks.get(avatar) else { return };
+    if let Some(t) = players.get(clock.player).ok().and_then(|p| clock.clip_time(p)) {
+        viewer.time = t as f64;
+    }
+}
+
+/// A file name beside `path` that does not exist yet: `<stem><suffix>.<ext>`, then `-2`, `-3`...
+fn fresh_path(path: &Path, suffix: &str, ext: &str) -> PathBuf {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut k = 1;
+    loop {
+        let name = if k == 1 { format!("{stem}{suffix}{ext}") } else { format!("{stem}{suffix}-{k}{ext}") };
+        let p = dir.join(name);
+        if !p.exists() {
+            return p;
+        }
+        k += 1;
+    }
+}
+
+fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
+    let l = viewer.loaded.as_ref().ok_or("nothing is open")?;
+    let (text, out) = if csv {
+        (export::to_csv(&l.analysis), fresh_path(&l.path, ".segments", ".csv"))
+    } else {
+        let src = SourceInfo {
+            path: l.path.display().to_string(),
+            format: l.clip.format,
+        };
+        let mut s = serde_json::to_string_pretty(&export::to_json(&src, &l.analysis)).map_err(|e| e.to_string())?;
+        s.push('\n');
+        (s, fresh_path(&l.path, ".segments", ".json"))
+    };
+    std::fs::write(&out, text).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    Ok(out)
+}
+
+fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
+    let l = viewer.loaded.as_ref().ok_or("nothing is open")?;
+    let format = l.clip.format;
+    let fps_amc = viewer.load.source_fps.unwrap_or(asf::CMU_FPS);
+    let source = Source::read(&l.path, format, viewer.load.skeleton.as_deref(), fps_amc).map_err(|e| e.to_string())?;
+    let level = l.analysis.levels.first().ok_or("no segmentation")?;
+    let bounds: Vec<usize> = level.boundaries.iter().map(|b| b.source_frame).collect();
+    let plan = cut::make_plan(
+        &l.path,
+        format,
+        l.clip.fps,
+        l.clip.frames,
+        &bounds,
+        0,
+        0,
+        source.extension(),
+        export::params_json(&l.analysis, level),
+    );
+    let out = fresh_path(&l.path, "_clips", "");
+    cut::write_plan(&plan, &source, &out, false)?;
+    Ok(out)
+}
+
+/// The control panel and the timeline.
+fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cams: Query<&mut OrbitCamera>) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let mut root = egui::Ui::new(
+        ctx.clone(),
+        "root".into(),
+        egui::UiBuilder::new().layer_id(egui::LayerId::background()).max_rect(ctx.viewport_rect()),
+    );
+    let v = &mut *viewer;
+    egui::Panel::top("controls").show(&mut root, |ui| {
+        ui.horizontal_wrapped(|ui| {
+            let name = v.loaded.as_ref().and_then(|l| l.path.file_name()).map(|n| n.to_string_lossy().to_string());
+            ui.strong(name.unwrap_or_else(|| "drop a motion file on the window".into()));
+            if ui.button(if v.playing { "⏸ pause" } else { "▶ play" }).clicked() {
+                v.playing = !v.playing;
+            }
+            ui.label("speed");
+            ui.add(egui::Slider::new(&mut v.speed, 0.1..=3.0).step_by(0.05));
+            ui.checkbox(&mut v.looping, "loop");
+            if ui.button("reset view (R)").clicked() {
+                cams.iter_mut().for_each(|mut c| *c = OrbitCamera::default());
+            }
+            ui.separator();
+            let before = (v.window_s, v.filter_s, v.theta, v.all_levels);
+            ui.label("preset");
+            for g in [Granularity::Coarse, Granularity::Medium, Granularity::Fine] {
+                let w = g.window_seconds();
+                if ui.selectable_label((v.window_s - w).abs() < 1e-9, format!("{g:?}")).clicked() {
+                    v.window_s = w;
+                    v.filter_s = w / 4.0;
+                }
+            }
+            ui.label("window s");
+            let w_changed = ui.add(egui::Slider::new(&mut v.window_s, 0.2..=20.0).logarithmic(true)).changed();
+            if w_changed {
+                v.filter_s = v.window_s / 4.0;
+            }
+            ui.label("filter s");
+            ui.add(egui::Slider::new(&mut v.filter_s, 0.0..=10.0));
+            ui.label("theta");
+            ui.add(egui::Slider::new(&mut v.theta, 0.0..=50.0).logarithmic(true));
+            ui.checkbox(&mut v.all_levels, "coarse and fine lanes");
+            if before != (v.window_s, v.filter_s, v.theta, v.all_levels) {
+                v.dirty = true;
+            }
+            ui.separator();
+            if ui.button("export JSON").clicked() {
+                v.message = Some(export(v, false).map_or_else(|e| e, |p| format!("wrote {}", p.display())));
+            }
+            if ui.button("export CSV").clicked() {
+                v.message = Some(export(v, true).map_or_else(|e| e, |p| format!("wrote {}", p.display())));
+            }
+            if ui.button("cut clips").clicked() {
+                v.message = Some(cut_clips(v).map_or_else(|e| e, |p| format!("wrote clips to {}", p.display())));
+            }
+        });
+        if let Some(e) = &v.error {
+            ui.colored_label(egui::Color32::from_rgb(255, 110, 110), e);
+        } else if let Some(m) = &v.message {
+            ui.label(m);
+        }
+    });
+    egui::Panel::bottom("timeline").show(&mut root, |ui| {
+        let Some(l) = v.loaded.as_ref() else {
+            ui.label("no clip");
+            return;
+        };
+        let model = TimelineModel::from_analysis(&l.analysis, v.time);
+        let lanes = model.lanes.len().max(1) as f32;
+        let lane_height = (150.0 / lanes).clamp(60.0, 130.0);
+        let first = &l.analysis.levels[0];
+        let current = first.boundaries.partition_point(|b| b.time <= v.time + 0.5 / l.analysis.fps);
+        ui.horizontal(|ui| {
+            ui.label(format!("{:.2} s / {:.2} s", v.time, l.duration));
+            let [r, g, b] = crate::palette::segment_color(current);
+            ui.colored_label(egui::Color32::from_rgb(r, g, b), format!("segment {current} of {}", first.segments.len()));
+            ui.label("Space: play/pause   Left/Right: previous/next boundary   drag: orbit   wheel: zoom   R: reset view");
+        });
+        let out = timeline_ui(ui, &model, lane_height);
+        if let Some(t) = out.seek {
+            v.seek = Some(t);
+        }
+    });
+    Ok(())
+}
+
+/// Screenshot mode: once the clip is posed at the requested time and has rendered a few
+/// frames, capture the window, print one JSON line and exit.
+fn screenshot_driver(
+    mut commands: Commands,
+    mut viewer: ResMut<Viewer>,
+    avatars: Query<(&CurrentSegment, &ClipClock, Option<&SkeletonJoints>, Option<&SolidParts>)>,
+    capturing: Query<(), With<Capturing>>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    let v = &mut *viewer;
+    let Some(shot) = v.shot.as_mut() else { return };
+    shot.frames += 1;
+    if shot.frames > 3000 {
+        eprintln!("error: timed out before the screenshot could be taken");
+        exit.write(AppExit::from_code(2));
+        return;
+    }
+    if let Some(e) = &v.error {
+        if v.loaded.is_none() || v.pending_open.is_none() {
+            eprintln!("error: {e}");
+            exit.write(AppExit::from_code(2));
+            return;
+        }
+    }
+    let Some(loaded) = v.loaded.as_ref() else { return };
+    let Ok((current, _, joints, parts)) = avatars.get(loaded.avatar) else { return };
+    if joints.is_some() && parts.is_none() {
+        return; // the solid body is not spawned yet
+    }
+    let at = shot.request.at.clamp(0.0, loaded.duration);
+    if shot.settled == 0 {
+        v.playing = false;
+        v.seek = Some(at);
+    }
+    shot.settled += 1;
+    // a few frames for the pose, the colour and the render to catch up
+    if shot.settled < 12 {
+        return;
+    }
+    match shot.capturing {
+        None => {
+            commands.spawn(Screenshot::primary_window()).observe(save_to_disk(shot.request.path.clone()));
+            shot.capturing = Some(0);
+        }
+        Some(k) => {
+            shot.capturing = Some(k + 1);
+            let written = std::fs::metadata(&shot.request.path).is_ok_and(|m| m.len() > 0);
+            if k > 2 && capturing.is_empty() && written {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "screenshot": shot.request.path.display().to_string(),
+                        "time": at,
+                        "segment": current.index,
+                        "segment_color": current.srgb(),
+                    })
+                );
+                exit.write(AppExit::Success);
+            }
+        }
+    }
+}

@@ -1,0 +1,114 @@
+//! The viewer in a real window (Xvfb + Mesa's software Vulkan): screenshots at two times in
+//! different segments, checked as a person would look at them.
+
+mod common;
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+/// Decodes a PNG into (width, height, RGB rows).
+fn read_png(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    let px = buf[..info.buffer_size()].chunks(channels).map(|c| [c[0], c[1], c[2]]).collect();
+    (info.width as usize, info.height as usize, px)
+}
+
+/// Hue in degrees and saturation of an sRGB colour.
+fn hue_sat(c: [u8; 3]) -> (f64, f64) {
+    let [r, g, b] = c.map(|v| v as f64 / 255.0);
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    let d = max - min;
+    if d < 1e-9 {
+        return (0.0, 0.0);
+    }
+    let h = if max == r {
+        60.0 * (((g - b) / d).rem_euclid(6.0))
+    } else if max == g {
+        60.0 * ((b - r) / d + 2.0)
+    } else {
+        60.0 * ((r - g) / d + 4.0)
+    };
+    (h, d / max)
+}
+
+fn hue_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).abs() % 360.0;
+    d.min(360.0 - d)
+}
+
+fn xvfb_available() -> bool {
+    Command::new("xvfb-run").arg("--help").output().is_ok()
+}
+
+fn shoot(path: &Path, at: f64) -> Value {
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .arg(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--screenshot"])
+        .arg(path)
+        .args(["--at", &at.to_string(), "--size", "1280x720"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let line = String::from_utf8(out.stdout).unwrap();
+    serde_json::from_str(line.trim()).unwrap_or_else(|e| panic!("{e}: {line}"))
+}
+
+#[test]
+fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
+    if !xvfb_available() {
+        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
+            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
+        }
+        eprintln!("SKIPPED viewer screenshots: xvfb-run not found");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // the bundled clip with the default settings: walking at 3 s, a later segment at 20 s
+    let shots: Vec<(Value, Vec<[u8; 3]>)> = [3.0, 20.0]
+        .iter()
+        .map(|&at| {
+            let png = dir.join(format!("at_{at}.png"));
+            let _ = std::fs::remove_file(&png);
+            let v = shoot(&png, at);
+            assert_eq!(v["time"].as_f64(), Some(at));
+            let (w, h, px) = read_png(&png);
+            assert_eq!((w, h), (1280, 720));
+            (v, px)
+        })
+        .collect();
+    let color = |v: &Value| -> [u8; 3] {
+        let c = v["segment_color"].as_array().unwrap();
+        [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8)
+    };
+    let (a, b) = (&shots[0].0, &shots[1].0);
+    assert_ne!(a["segment"], b["segment"], "the two times are in different segments");
+    assert_ne!(color(a), color(b), "different segments, different colours");
+    for (v, px) in &shots {
+        let c = color(v);
+        assert_eq!(c, bevy_mocap_seg::palette::segment_color(v["segment"].as_u64().unwrap() as usize));
+        // the 3-D view (between the control panel and the timeline): the avatar's body is
+        // drawn unlit, so its pixels are exactly the segment colour
+        let body = px[1280 * 70..1280 * 540].iter().filter(|p| **p == c).count();
+        assert!(body > 3000, "only {body} pixels of the segment colour {c:?} in the 3-D view");
+        // the timeline (bottom 130 rows): segment bands in at least four palette hues, one of
+        // them the current segment's
+        let timeline = &px[1280 * 590..];
+        let hues: Vec<f64> = bevy_mocap_seg::palette::PALETTE.iter().map(|&p| hue_sat(p)).filter(|h| h.1 > 0.2).map(|h| h.0).collect();
+        let counts: Vec<usize> = hues
+            .iter()
+            .map(|&h| timeline.iter().filter(|&&p| { let (ph, ps) = hue_sat(p); ps > 0.18 && hue_distance(ph, h) < 5.0 }).count())
+            .collect();
+        assert!(counts.iter().filter(|&&n| n > 500).count() >= 4, "band hues in the timeline: {counts:?}");
+        let (ch, _) = hue_sat(c);
+        let current = timeline.iter().filter(|&&p| { let (ph, ps) = hue_sat(p); ps > 0.18 && hue_distance(ph, ch) < 5.0 }).count();
+        assert!(current > 500, "the current segment's band is not in the timeline");
+    }
+}
