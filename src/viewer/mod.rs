@@ -228,8 +228,9 @@ fn segments_of(a: &Analysis) -> Segments {
     }
 }
 
-/// Where to put an avatar: the axis along which the body is tallest becomes up (+Y), it is
-/// scaled to 1.7 m, stands on the ground and starts at the origin.
+/// Where to put an avatar: scaled so its largest extent is 1.7 m, standing on the ground,
+/// starting at the origin. BVH, AMC and glTF are Y-up by convention; for marker tables
+/// (Qualisys exports are Z-up) the axis along which the body is tallest becomes up.
 fn framing(clip: &Clip) -> Transform {
     let n = clip.points();
     let step = (clip.frames / 50).max(1);
@@ -245,8 +246,9 @@ fn framing(clip: &Clip) -> Transform {
         }
         samples += 1.0;
     }
-    let up = (0..3).max_by(|&a, &b| spread[a].total_cmp(&spread[b])).unwrap_or(1);
-    let height = (spread[up] / samples.max(1.0)).max(1e-9);
+    let largest = (0..3).max_by(|&a, &b| spread[a].total_cmp(&spread[b])).unwrap_or(1);
+    let up = if clip.format.is_markers() { largest } else { 1 };
+    let height = (spread[largest] / samples.max(1.0)).max(1e-9);
     let rotation = match up {
         0 => Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
         2 => Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2),
