@@ -7,16 +7,7 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
-/// Decodes a PNG into (width, height, RGB rows).
-fn read_png(path: &Path) -> (usize, usize, Vec<[u8; 3]>) {
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let channels = info.color_type.samples();
-    let px = buf[..info.buffer_size()].chunks(channels).map(|c| [c[0], c[1], c[2]]).collect();
-    (info.width as usize, info.height as usize, px)
-}
+use common::read_png;
 
 /// Hue in degrees and saturation of an sRGB colour.
 fn hue_sat(c: [u8; 3]) -> (f64, f64) {

@@ -87,8 +87,8 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     }
     let file = &cmd.input.file;
     let clip = cmd.input.load()?;
-    let amc_fps = cmd.input.source_fps.unwrap_or(asf::CMU_FPS);
-    let source = Source::read(file, clip.format, cmd.input.skeleton.as_deref(), amc_fps)?;
+    let amc_fps = cmd.input.read.source_fps.unwrap_or(asf::CMU_FPS);
+    let source = Source::read(file, clip.format, cmd.input.read.skeleton.as_deref(), amc_fps)?;
     if source.frames() != clip.frames {
         bail!("{}: {} frames to cut but {} analysed", file.display(), source.frames(), clip.frames);
     }
@@ -101,7 +101,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             (frames, json!({ "boundaries_file": path.display().to_string() }))
         }
         None => {
-            let opts = cmd.seg.options(cmd.input.points.clone(), false)?;
+            let opts = cmd.seg.options(cmd.input.read.points.clone(), false)?;
             let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
             let level = &a.levels[0];
             let frames = level.boundaries.iter().map(|b| b.source_frame).filter(|&f| f > 0 && f < n).collect();
@@ -137,16 +137,16 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
     let bvh = match format {
         Format::Bvh => motion::bvh::read(file)?,
         Format::Amc => {
-            let amc_fps = cmd.input.source_fps.unwrap_or(asf::CMU_FPS);
-            match Source::read(file, format, cmd.input.skeleton.as_deref(), amc_fps)? {
+            let amc_fps = cmd.input.read.source_fps.unwrap_or(asf::CMU_FPS);
+            match Source::read(file, format, cmd.input.read.skeleton.as_deref(), amc_fps)? {
                 Source::Bvh(b) => b,
                 Source::Table { .. } => unreachable!("an AMC reads as a skeleton"),
             }
         }
         Format::Gltf => {
             let rig = motion::gltf::read(file)?;
-            let choice = cmd.input.animation.as_deref().map(|a| a.parse().expect("infallible"));
-            let fps = cmd.input.source_fps.unwrap_or(motion::gltf::DEFAULT_SAMPLE_FPS);
+            let choice = cmd.input.read.animation.as_deref().map(|a| a.parse().expect("infallible"));
+            let fps = cmd.input.read.source_fps.unwrap_or(motion::gltf::DEFAULT_SAMPLE_FPS);
             let posed = rig.posed(choice.as_ref(), fps).map_err(|e| e.in_file(file))?;
             Bvh::from_posed(&posed)
         }
@@ -162,7 +162,7 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
     if cmd.output.exists() && !cmd.force {
         bail!("{} already exists (use --force to overwrite)", cmd.output.display());
     }
-    let opts = cmd.seg.options(cmd.input.points.clone(), true)?;
+    let opts = cmd.seg.options(cmd.input.read.points.clone(), true)?;
     let clip = cmd.input.load()?;
     let a: Analysis = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
     let name = cmd.input.file.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();

@@ -57,18 +57,8 @@ struct ViewCmd {
     file: Option<PathBuf>,
     #[command(flatten)]
     seg: SegArgs,
-    /// ASF skeleton of an AMC file.
-    #[arg(long, value_name = "ASF")]
-    skeleton: Option<PathBuf>,
-    /// glTF animation by name or index.
-    #[arg(long, value_name = "NAME|INDEX")]
-    animation: Option<String>,
-    /// Source frame rate (CSV without time column, AMC, glTF sampling).
-    #[arg(long, value_name = "F")]
-    source_fps: Option<f64>,
-    /// Points to use (names or glob patterns).
-    #[arg(long, value_name = "LIST")]
-    points: Option<String>,
+    #[command(flatten)]
+    read: ReadArgs,
     /// Render one frame to this PNG and exit (prints a JSON line with the segment shown).
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
@@ -107,18 +97,13 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
              session or under xvfb-run, or use `mocap-seg segment FILE` for the results as JSON"
         );
     }
-    let analysis = cmd.seg.options(cmd.points.clone(), true)?;
+    let analysis = cmd.seg.options(cmd.read.points.clone(), true)?;
     for l in &analysis.levels {
         l.resolve(analysis.fps)?;
     }
     let opts = ViewerOptions {
         file: Some(cmd.file.clone().unwrap_or_else(bundled_clip)),
-        load: LoadOptions {
-            skeleton: cmd.skeleton.clone(),
-            animation: cmd.animation.as_deref().map(|a| a.parse().expect("infallible")),
-            source_fps: cmd.source_fps,
-            end_sites: false,
-        },
+        load: cmd.read.load_options(),
         analysis,
         screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
         size: (w, h),
@@ -130,11 +115,9 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     })
 }
 
-/// How to read the input file.
+/// How to read a motion file (everything but its path).
 #[derive(Args, Debug, Clone)]
-struct InputArgs {
-    /// Motion file: .bvh, .amc (with its .asf), .gltf/.glb, .tsv (Qualisys) or .csv.
-    file: PathBuf,
+struct ReadArgs {
     /// ASF skeleton of an AMC file [default: the .asf beside it, e.g. 86_01.amc -> 86.asf].
     #[arg(long, value_name = "ASF")]
     skeleton: Option<PathBuf>,
@@ -154,15 +137,29 @@ struct InputArgs {
     points: Option<String>,
 }
 
-impl InputArgs {
-    fn load(&self) -> Result<Clip> {
-        let opts = LoadOptions {
+impl ReadArgs {
+    fn load_options(&self) -> LoadOptions {
+        LoadOptions {
             skeleton: self.skeleton.clone(),
             animation: self.animation.as_deref().map(|a| a.parse::<AnimationChoice>().expect("infallible")),
             source_fps: self.source_fps,
             end_sites: self.end_sites,
-        };
-        Ok(motion::load(&self.file, &opts)?)
+        }
+    }
+}
+
+/// The input file and how to read it.
+#[derive(Args, Debug, Clone)]
+struct InputArgs {
+    /// Motion file: .bvh, .amc (with its .asf), .gltf/.glb, .tsv (Qualisys) or .csv.
+    file: PathBuf,
+    #[command(flatten)]
+    read: ReadArgs,
+}
+
+impl InputArgs {
+    fn load(&self) -> Result<Clip> {
+        Ok(motion::load(&self.file, &self.read.load_options())?)
     }
 }
 
@@ -389,7 +386,7 @@ impl SegmentCmd {
 }
 
 fn segment(cmd: &SegmentCmd) -> Result<()> {
-    let opts = cmd.seg.options(cmd.input.points.clone(), cmd.curves)?;
+    let opts = cmd.seg.options(cmd.input.read.points.clone(), cmd.curves)?;
     let clip = cmd.input.load()?;
     let a = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
     let source = SourceInfo {
@@ -409,7 +406,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
 
 fn positions(cmd: &PositionsCmd) -> Result<()> {
     let clip = cmd.input.load()?;
-    let mut clip = match &cmd.input.points {
+    let mut clip = match &cmd.input.read.points {
         Some(list) => {
             let idx = motion::select::select_indices(&clip.names, list)
                 .map_err(anyhow::Error::msg)
