@@ -14,7 +14,8 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_mocap_seg::analysis::DEFAULT_FPS;
 use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::plugin::{
-    FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, PlayOnce, SegmentBoundary, Segmenter,
+    FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, PlayOnce, SegmentBoundary,
+    Segmenter,
 };
 use bevy_mocap_seg::segment::{SegmentOptions, Width};
 use std::path::PathBuf;
@@ -55,19 +56,13 @@ fn run() -> Result<(), String> {
     let file = file.canonicalize().map_err(|e| format!("{}: {e}", file.display()))?;
     let dir = file.parent().ok_or("no folder")?.to_path_buf();
     let name = file.file_name().ok_or("no file name")?.to_string_lossy().to_string();
-    let segmenter = Segmenter {
-        levels: vec![level],
-        ..Default::default()
-    };
+    let segmenter = Segmenter { levels: vec![level], ..Default::default() };
     segmenter.params().map_err(|e| e.to_string())?;
 
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin {
-            file_path: dir.to_string_lossy().to_string(),
-            ..default()
-        },
+        AssetPlugin { file_path: dir.to_string_lossy().to_string(), ..default() },
         TransformPlugin,
         AnimationPlugin,
         MocapSegPlugin,

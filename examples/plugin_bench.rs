@@ -10,7 +10,9 @@
 use bevy::animation::AnimationPlugin;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
-use bevy_mocap_seg::plugin::{LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback, Segmenter};
+use bevy_mocap_seg::plugin::{
+    LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback, Segmenter,
+};
 use std::time::{Duration, Instant};
 
 fn main() {
@@ -28,10 +30,7 @@ fn run(n: usize, segment: bool) -> (f64, usize) {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin {
-            file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/assets").to_string(),
-            ..default()
-        },
+        AssetPlugin { file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/assets").to_string(), ..default() },
         TransformPlugin,
         AnimationPlugin,
         MocapSegPlugin,

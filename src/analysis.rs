@@ -71,12 +71,7 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
     } else {
         0
     };
-    Ok(Prepared {
-        clip: selected.resampled(fps),
-        source_fps: clip.fps,
-        source_frames: clip.frames,
-        gaps_filled,
-    })
+    Ok(Prepared { clip: selected.resampled(fps), source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 
 /// A boundary with its times.
@@ -156,17 +151,17 @@ pub struct Analysis {
 
 /// Segments a clip: [`prepare`], features, then every level.
 pub fn analyze(clip: &Clip, opts: &AnalysisOptions) -> Result<Analysis, ParamError> {
-    let levels: Vec<SegmentParams> = opts
-        .levels
-        .iter()
-        .map(|l| l.resolve(opts.fps))
-        .collect::<Result<_, _>>()?;
+    let levels: Vec<SegmentParams> = opts.levels.iter().map(|l| l.resolve(opts.fps)).collect::<Result<_, _>>()?;
     let prepared = prepare(clip, opts.points.as_deref(), opts.fps)?;
     analyze_prepared(&prepared, &levels, opts)
 }
 
 /// Segments an already prepared clip with resolved levels.
-pub fn analyze_prepared(p: &Prepared, levels: &[SegmentParams], opts: &AnalysisOptions) -> Result<Analysis, ParamError> {
+pub fn analyze_prepared(
+    p: &Prepared,
+    levels: &[SegmentParams],
+    opts: &AnalysisOptions,
+) -> Result<Analysis, ParamError> {
     let clip = &p.clip;
     if let Some(l) = levels.iter().find(|l| l.n_nov > clip.frames) {
         l.check_clip_len(clip.frames, opts.fps)?;
@@ -216,12 +211,7 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
 pub fn boundary_info(frame: usize, novelty: f64, fps: f64, source_fps: f64, source_frames: usize) -> BoundaryInfo {
     let time = frame as f64 / fps;
     let source_frame = ((time * source_fps).round() as usize).min(source_frames.saturating_sub(1));
-    BoundaryInfo {
-        frame,
-        time,
-        source_frame,
-        novelty,
-    }
+    BoundaryInfo { frame, time, source_frame, novelty }
 }
 
 /// Segments between ascending boundary frames over `frames` frames.

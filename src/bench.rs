@@ -21,15 +21,15 @@ pub struct PaperSetting {
     pub paper_ratio: f64,
 }
 
-const fn row(label: &'static str, markers: usize, n_nov: usize, n_filt: usize, theta: f64, paper_ratio: f64) -> PaperSetting {
-    PaperSetting {
-        label,
-        markers,
-        n_nov,
-        n_filt,
-        theta,
-        paper_ratio,
-    }
+const fn row(
+    label: &'static str,
+    markers: usize,
+    n_nov: usize,
+    n_filt: usize,
+    theta: f64,
+    paper_ratio: f64,
+) -> PaperSetting {
+    PaperSetting { label, markers, n_nov, n_filt, theta, paper_ratio }
 }
 
 /// Table 1 of the paper, as quoted in ALGORITHM.md section 6.

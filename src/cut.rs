@@ -87,7 +87,12 @@ pub enum Source {
 
 impl Source {
     /// Reads a source for cutting. AMC needs its skeleton (`asf`) and frame rate.
-    pub fn read(path: &Path, format: Format, asf_path: Option<&Path>, amc_fps: f64) -> Result<Source, crate::motion::LoadError> {
+    pub fn read(
+        path: &Path,
+        format: Format,
+        asf_path: Option<&Path>,
+        amc_fps: f64,
+    ) -> Result<Source, crate::motion::LoadError> {
         match format {
             Format::Bvh => Ok(Source::Bvh(bvh::read(path)?)),
             Format::Amc => {
@@ -168,7 +173,9 @@ fn split_table(text: &str, format: Format) -> Result<Source, ParseError> {
         }
         .trim()
         .trim_matches('"');
-        let numeric = first.parse::<f64>().is_ok() || first.eq_ignore_ascii_case("nan") || (format == Format::Csv && first.is_empty());
+        let numeric = first.parse::<f64>().is_ok()
+            || first.eq_ignore_ascii_case("nan")
+            || (format == Format::Csv && first.is_empty());
         if numeric && (format == Format::Tsv || !header.is_empty()) {
             rows.push(line.to_string());
         } else if rows.is_empty() {
@@ -236,7 +243,8 @@ pub fn make_plan(
 /// an error unless `force`, checked before anything is written.
 pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<std::path::PathBuf>, String> {
     let index_file = out.join("segments.json");
-    let targets: Vec<std::path::PathBuf> = plan.names.iter().map(|n| out.join(n)).chain(std::iter::once(index_file.clone())).collect();
+    let targets: Vec<std::path::PathBuf> =
+        plan.names.iter().map(|n| out.join(n)).chain(std::iter::once(index_file.clone())).collect();
     if !force {
         let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
         if !existing.is_empty() {
@@ -271,20 +279,19 @@ pub fn piece_name(stem: &str, piece: &Piece, count: usize, ext: &str) -> String 
 /// `time` column is used).
 pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadError> {
     let t = text::read_text(path)?;
-    let err = |line: Option<usize>, m: String| crate::motion::LoadError {
-        path: path.to_path_buf(),
-        line,
-        message: m,
-    };
+    let err = |line: Option<usize>, m: String| crate::motion::LoadError { path: path.to_path_buf(), line, message: m };
     let trimmed = t.trim_start();
     let mut times = Vec::new();
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
-        let v: serde_json::Value = serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
         let list = if v.is_array() {
             v.as_array().cloned().unwrap_or_default()
         } else if let Some(b) = v.get("boundaries").and_then(|b| b.as_array()) {
             b.clone()
-        } else if let Some(b) = v.get("levels").and_then(|l| l.get(0)).and_then(|l| l.get("boundaries")).and_then(|b| b.as_array()) {
+        } else if let Some(b) =
+            v.get("levels").and_then(|l| l.get(0)).and_then(|l| l.get("boundaries")).and_then(|b| b.as_array())
+        {
             b.clone()
         } else {
             return Err(err(None, "JSON has no 'boundaries' list".into()));

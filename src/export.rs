@@ -33,11 +33,8 @@ pub fn to_json(source: &SourceInfo, a: &Analysis) -> Value {
             obj.insert(k, v);
         }
     } else {
-        let levels: Vec<Value> = a
-            .levels
-            .iter()
-            .map(|l| Value::Object(level_json(a, l).into_iter().collect()))
-            .collect();
+        let levels: Vec<Value> =
+            a.levels.iter().map(|l| Value::Object(level_json(a, l).into_iter().collect())).collect();
         obj.insert("levels".into(), Value::Array(levels));
     }
     obj.insert(

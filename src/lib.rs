@@ -25,8 +25,8 @@ pub mod motion;
 pub mod palette;
 #[cfg(feature = "cli")]
 pub mod plot;
-pub mod segment;
 #[cfg(feature = "bevy")]
 pub mod plugin;
+pub mod segment;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -32,10 +32,7 @@ pub struct PlotSize {
 
 impl Default for PlotSize {
     fn default() -> Self {
-        PlotSize {
-            width: 1400,
-            panel_height: 320,
-        }
+        PlotSize { width: 1400, panel_height: 320 }
     }
 }
 
@@ -50,8 +47,7 @@ pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize) -> Resul
     let e = |e: DrawingAreaErrorKind<_>| format!("cannot draw {}: {e}", path.display());
     root.fill(&WHITE).map_err(e)?;
     let (top, body) = root.split_vertically(60);
-    top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK)))
-        .map_err(e)?;
+    top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK))).map_err(e)?;
     let panels = body.split_evenly((a.levels.len(), 1));
     for (panel, level) in panels.iter().zip(&a.levels) {
         draw_level(panel, a, level).map_err(e)?;
@@ -60,7 +56,11 @@ pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize) -> Resul
     Ok(())
 }
 
-fn draw_level<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, a: &Analysis, l: &LevelAnalysis) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+fn draw_level<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    a: &Analysis,
+    l: &LevelAnalysis,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let fps = a.fps;
     let duration = (a.frames.max(2) - 1) as f64 / fps;
     let points: Vec<(f64, f64)> = l

@@ -32,7 +32,8 @@ fn bad_input_gives_one_clear_error_line_and_exit_code_2() {
             && !stderr.contains("panicked")
             && out.stdout.is_empty();
         if !ok {
-            failures.push(format!("{file} {args}: exit {:?}, stderr {stderr:?}, expected {expected:?}", out.status.code()));
+            failures
+                .push(format!("{file} {args}: exit {:?}, stderr {stderr:?}, expected {expected:?}", out.status.code()));
         }
         count += 1;
     }

@@ -92,8 +92,10 @@ fn levels_give_one_result_each_coarse_to_fine() {
     assert!(counts[0] <= counts[1] && counts[1] <= counts[2], "finer levels find more: {counts:?}");
     // one level of the set equals the same level alone
     let alone = json(&run(&["segment", "assets/86_01.amc", "--window", "4"]));
-    assert_eq!(levels[1]["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>(),
-               alone["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>());
+    assert_eq!(
+        levels[1]["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>(),
+        alone["boundaries"].as_array().unwrap().iter().map(|b| &b["frame"]).collect::<Vec<_>>()
+    );
 }
 
 #[test]

@@ -4,8 +4,8 @@ mod common;
 
 use bevy_mocap_seg::motion::{LoadOptions, bvh, load};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+use std::process::Output;
 
 use common::{read_png, run};
 
@@ -29,7 +29,13 @@ fn pieces(plan: &Value) -> Vec<(String, usize, usize, usize, usize)> {
         .iter()
         .map(|p| {
             let u = |k: &str| p[k].as_u64().unwrap() as usize;
-            (p["file"].as_str().unwrap().to_string(), u("start_frame"), u("end_frame"), u("segment_start_frame"), u("segment_end_frame"))
+            (
+                p["file"].as_str().unwrap().to_string(),
+                u("start_frame"),
+                u("end_frame"),
+                u("segment_start_frame"),
+                u("segment_end_frame"),
+            )
         })
         .collect()
 }
@@ -38,7 +44,15 @@ fn pieces(plan: &Value) -> Vec<(String, usize, usize, usize, usize)> {
 fn cut_bvh_pieces_concatenate_to_the_source_exactly() {
     let out = temp("cut-bvh");
     let src = common::asset("test_mocapbank.bvh");
-    let plan: Value = serde_json::from_str(&ok(&run(&["cut", src.to_str().unwrap(), "--window", "2", "--out", out.to_str().unwrap()]))).unwrap();
+    let plan: Value = serde_json::from_str(&ok(&run(&[
+        "cut",
+        src.to_str().unwrap(),
+        "--window",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ])))
+    .unwrap();
     let original = bvh::read(&src).unwrap();
     let list = pieces(&plan);
     assert!(list.len() >= 4, "{list:?}");
@@ -81,7 +95,16 @@ fn handles_overlap_min_length_merges_and_given_boundaries_are_used() {
     assert!(!out.join("segments.json").exists(), "a dry run writes nothing");
     // --min-length 1 merges the 0.5 s piece into its shorter neighbour (0-60 is shorter than 75-270)
     let plan: Value = serde_json::from_str(&ok(&run(&[
-        "cut", s, "--out", o, "--boundaries", times.to_str().unwrap(), "--min-length", "1", "--handles", "0.2",
+        "cut",
+        s,
+        "--out",
+        o,
+        "--boundaries",
+        times.to_str().unwrap(),
+        "--min-length",
+        "1",
+        "--handles",
+        "0.2",
     ])))
     .unwrap();
     let list = pieces(&plan);
@@ -100,8 +123,11 @@ fn handles_overlap_min_length_merges_and_given_boundaries_are_used() {
     // the JSON of `segment` works as a boundaries file too
     let seg = out.join("seg.json");
     std::fs::write(&seg, ok(&run(&["segment", s, "--window", "2"]))).unwrap();
-    let from_json: Value = serde_json::from_str(&ok(&run(&["cut", s, "--out", o, "--boundaries", seg.to_str().unwrap(), "--dry-run"]))).unwrap();
-    let computed: Value = serde_json::from_str(&ok(&run(&["cut", s, "--out", o, "--window", "2", "--dry-run"]))).unwrap();
+    let from_json: Value =
+        serde_json::from_str(&ok(&run(&["cut", s, "--out", o, "--boundaries", seg.to_str().unwrap(), "--dry-run"])))
+            .unwrap();
+    let computed: Value =
+        serde_json::from_str(&ok(&run(&["cut", s, "--out", o, "--window", "2", "--dry-run"]))).unwrap();
     assert_eq!(from_json["boundaries"], computed["boundaries"]);
 }
 
@@ -109,7 +135,15 @@ fn handles_overlap_min_length_merges_and_given_boundaries_are_used() {
 fn cut_amc_gives_bvh_pieces_with_the_same_motion() {
     let out = temp("cut-amc");
     let src = common::asset("86_01.amc");
-    let plan: Value = serde_json::from_str(&ok(&run(&["cut", src.to_str().unwrap(), "--window", "8", "--out", out.to_str().unwrap()]))).unwrap();
+    let plan: Value = serde_json::from_str(&ok(&run(&[
+        "cut",
+        src.to_str().unwrap(),
+        "--window",
+        "8",
+        "--out",
+        out.to_str().unwrap(),
+    ])))
+    .unwrap();
     assert_eq!(plan["output_format"], "bvh");
     let amc = load(&src, &LoadOptions::default()).unwrap();
     let mut f = 0;
@@ -135,11 +169,21 @@ fn cut_marker_tables_keeps_their_rows_verbatim() {
     let out = temp("cut-tsv");
     let src = data.join("mendoza/man_heaven_six.tsv");
     let plan: Value = serde_json::from_str(&ok(&run(&[
-        "cut", src.to_str().unwrap(), "--window", "4.8", "--filter", "1.2", "--theta", "6", "--out", out.to_str().unwrap(),
+        "cut",
+        src.to_str().unwrap(),
+        "--window",
+        "4.8",
+        "--filter",
+        "1.2",
+        "--theta",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
     ])))
     .unwrap();
     let text = std::fs::read_to_string(&src).unwrap();
-    let data_rows: Vec<&str> = text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit() || c == '-')).collect();
+    let data_rows: Vec<&str> =
+        text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit() || c == '-')).collect();
     let mut rows = Vec::new();
     let list = pieces(&plan);
     assert_eq!(list.len(), 7);
@@ -148,7 +192,9 @@ fn cut_marker_tables_keeps_their_rows_verbatim() {
         assert!(piece_text.contains(&format!("NO_OF_FRAMES\t{}\n", end - start)));
         let clip = load(&out.join(file), &LoadOptions::default()).unwrap();
         assert_eq!((clip.frames, clip.points(), clip.fps), (end - start, 27, 60.0));
-        rows.extend(piece_text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit() || c == '-')).map(str::to_string));
+        rows.extend(
+            piece_text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit() || c == '-')).map(str::to_string),
+        );
     }
     assert_eq!(rows, data_rows);
 }
@@ -157,7 +203,9 @@ fn cut_marker_tables_keeps_their_rows_verbatim() {
 fn convert_writes_bvh_from_amc_and_gltf() {
     let Some(data) = common::shared_data("convert") else { return };
     let out = temp("convert");
-    for (src, extra) in [(common::asset("86_01.amc"), vec![]), (data.join("gltf/CesiumMan.glb"), vec!["--source-fps", "60"])] {
+    for (src, extra) in
+        [(common::asset("86_01.amc"), vec![]), (data.join("gltf/CesiumMan.glb"), vec!["--source-fps", "60"])]
+    {
         let bvh_path = out.join("out.bvh");
         let _ = std::fs::remove_file(&bvh_path);
         let mut args = vec!["convert", src.to_str().unwrap(), "-o", bvh_path.to_str().unwrap()];
@@ -166,7 +214,10 @@ fn convert_writes_bvh_from_amc_and_gltf() {
         let fps = if extra.is_empty() { None } else { Some(60.0) };
         let original = load(&src, &LoadOptions { source_fps: fps, ..Default::default() }).unwrap();
         let converted = load(&bvh_path, &LoadOptions::default()).unwrap();
-        assert_eq!((converted.frames, converted.points(), converted.fps), (original.frames, original.points(), original.fps));
+        assert_eq!(
+            (converted.frames, converted.points(), converted.fps),
+            (original.frames, original.points(), original.fps)
+        );
         // BVH writes joints depth-first: compare point by name
         let mut worst = 0.0f64;
         for (p, name) in original.names.iter().enumerate() {
@@ -180,7 +231,6 @@ fn convert_writes_bvh_from_amc_and_gltf() {
         assert_eq!(run(&args).status.code(), Some(2), "never overwrites");
     }
 }
-
 
 #[test]
 fn plot_draws_curve_boundaries_and_shaded_segments_per_level() {
@@ -202,7 +252,11 @@ fn plot_draws_curve_boundaries_and_shaded_segments_per_level() {
     // the curve is black, the boundaries grey
     assert!(px.iter().filter(|p| **p == [0, 0, 0]).count() > 3000);
     assert!(px.iter().filter(|p| **p == [90, 90, 90]).count() > 1000);
-    assert_eq!(run(&["plot", "assets/86_01.amc", "-o", fig.to_str().unwrap()]).status.code(), Some(2), "never overwrites");
+    assert_eq!(
+        run(&["plot", "assets/86_01.amc", "-o", fig.to_str().unwrap()]).status.code(),
+        Some(2),
+        "never overwrites"
+    );
 }
 
 #[test]
@@ -221,10 +275,14 @@ fn batch_processes_a_library_reports_failures_and_skips_up_to_date_results() {
     let summary = std::fs::read_to_string(results.join("summary.csv")).unwrap();
     let rows: Vec<&str> = summary.lines().collect();
     assert_eq!(rows.len(), 4, "{summary}");
-    assert!(rows.iter().any(|r| r.starts_with("\"broken.bvh\",failed,") && r.contains("no MOTION section")), "{summary}");
+    assert!(
+        rows.iter().any(|r| r.starts_with("\"broken.bvh\",failed,") && r.contains("no MOTION section")),
+        "{summary}"
+    );
     assert!(rows.iter().any(|r| r.starts_with("\"cmu/86_01.amc\",ok,38.158,4579,1145,")), "{summary}");
     let result: Value = serde_json::from_str(&std::fs::read_to_string(results.join("take.bvh.json")).unwrap()).unwrap();
-    let direct: Value = serde_json::from_str(&ok(&run(&["segment", lib.join("take.bvh").to_str().unwrap(), "--window", "4"]))).unwrap();
+    let direct: Value =
+        serde_json::from_str(&ok(&run(&["segment", lib.join("take.bvh").to_str().unwrap(), "--window", "4"]))).unwrap();
     assert_eq!(result["boundaries"], direct["boundaries"]);
     // a second run skips what is up to date, and --force or other settings redo it
     let second = run(&["batch", l, "--out", r, "--window", "4"]);
@@ -235,5 +293,8 @@ fn batch_processes_a_library_reports_failures_and_skips_up_to_date_results() {
     // nothing that can run: exit code 2
     let bad = temp("batch-bad");
     std::fs::write(bad.join("a.bvh"), "nope").unwrap();
-    assert_eq!(run(&["batch", bad.to_str().unwrap(), "--out", results.join("bad").to_str().unwrap()]).status.code(), Some(2));
+    assert_eq!(
+        run(&["batch", bad.to_str().unwrap(), "--out", results.join("bad").to_str().unwrap()]).status.code(),
+        Some(2)
+    );
 }

@@ -12,7 +12,8 @@ fn check(golden_file: &str, mode: Mode) {
     let Some(data) = common::shared_data(golden_file) else { return };
     let clip = load(&data.join("mendoza/man_heaven_six.tsv"), &LoadOptions::default()).expect("load tsv");
     assert_eq!((clip.frames, clip.points(), clip.fps), (3150, 27, 60.0));
-    let golden: Value = serde_json::from_str(&std::fs::read_to_string(data.join("mendoza").join(golden_file)).unwrap()).unwrap();
+    let golden: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("mendoza").join(golden_file)).unwrap()).unwrap();
     for key in ["144_35_6", "74_19_0"] {
         let g = &golden[key];
         let n_nov = g["n_nov"].as_u64().unwrap() as usize;
@@ -50,7 +51,10 @@ fn check(golden_file: &str, mode: Mode) {
         }
         assert!(compared > 1500);
         assert_eq!(got, want, "{golden_file} {key}: boundaries");
-        eprintln!("{golden_file} {key}: {} boundaries equal, {compared} curve values within 1e-9 relative or the file's 10 decimals", got.len());
+        eprintln!(
+            "{golden_file} {key}: {} boundaries equal, {compared} curve values within 1e-9 relative or the file's 10 decimals",
+            got.len()
+        );
     }
 }
 

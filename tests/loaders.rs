@@ -209,8 +209,16 @@ fn gltf_animation_samples_hit_the_keys() {
     let rig = bevy_mocap_seg::motion::gltf::read(&path).unwrap();
     let names: Vec<_> = rig.animations.iter().map(|a| a.name.clone().unwrap_or_default()).collect();
     assert_eq!(names, vec!["Survey", "Walk", "Run"]);
-    let walk = load(&path, &LoadOptions { animation: Some("Walk".parse().unwrap()), source_fps: Some(30.0), ..Default::default() }).unwrap();
-    let by_index = load(&path, &LoadOptions { animation: Some("1".parse().unwrap()), source_fps: Some(30.0), ..Default::default() }).unwrap();
+    let walk = load(
+        &path,
+        &LoadOptions { animation: Some("Walk".parse().unwrap()), source_fps: Some(30.0), ..Default::default() },
+    )
+    .unwrap();
+    let by_index = load(
+        &path,
+        &LoadOptions { animation: Some("1".parse().unwrap()), source_fps: Some(30.0), ..Default::default() },
+    )
+    .unwrap();
     assert_eq!(walk, by_index);
     let dur = rig.animations[1].duration;
     assert_eq!(walk.frames, (dur * 30.0 + 1e-9).floor() as usize + 1);

@@ -11,7 +11,7 @@ use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
-    CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, ClipClock,
+    ClipClock, CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot,
     PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
@@ -31,10 +31,7 @@ fn headless_app() -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin {
-            file_path: common::asset("").to_string_lossy().to_string(),
-            ..default()
-        },
+        AssetPlugin { file_path: common::asset("").to_string_lossy().to_string(), ..default() },
         TransformPlugin,
         AnimationPlugin,
         MocapSegPlugin,
@@ -90,11 +87,7 @@ fn analysis_frames(file: &str) -> usize {
 /// The core's boundaries (analysis frames) for a bundled clip.
 fn core_boundaries(file: &str, window: f64, mode: Mode) -> Vec<usize> {
     let clip = load(&common::asset(file), &LoadOptions::default()).unwrap();
-    let opts = AnalysisOptions {
-        mode,
-        levels: vec![SegmentOptions::window_seconds(window)],
-        ..Default::default()
-    };
+    let opts = AnalysisOptions { mode, levels: vec![SegmentOptions::window_seconds(window)], ..Default::default() };
     analyze(&clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect()
 }
 
@@ -227,18 +220,8 @@ fn gltf_app(dir: &std::path::Path) -> App {
     let mut app = App::new();
     app.add_plugins(
         DefaultPlugins
-            .set(RenderPlugin {
-                render_creation: WgpuSettings {
-                    backends: None,
-                    ..default()
-                }
-                .into(),
-                ..default()
-            })
-            .set(AssetPlugin {
-                file_path: dir.to_string_lossy().to_string(),
-                ..default()
-            })
+            .set(RenderPlugin { render_creation: WgpuSettings { backends: None, ..default() }.into(), ..default() })
+            .set(AssetPlugin { file_path: dir.to_string_lossy().to_string(), ..default() })
             .set(WindowPlugin {
                 primary_window: None,
                 exit_condition: bevy::window::ExitCondition::DontExit,
@@ -316,7 +299,8 @@ fn a_gltf_avatar_is_segmented_from_its_skinned_meshes() {
     app.world_mut().trigger(FinishSegmentation { entity: avatar });
     app.update();
     let live = live_frames(&app, avatar);
-    let opts = AnalysisOptions { mode: Mode::Online, levels: vec![SegmentOptions::window_seconds(0.8)], ..Default::default() };
+    let opts =
+        AnalysisOptions { mode: Mode::Online, levels: vec![SegmentOptions::window_seconds(0.8)], ..Default::default() };
     let core: Vec<usize> = analyze(&core_clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
     assert!(!core.is_empty());
     // the scene is scaled by 0.01 and may be turned: positions relative to the avatar keep

@@ -44,7 +44,11 @@ fn naive_online(features: &[f64], dim: usize, p: SegmentParams) -> (Vec<usize>, 
     let filt = if p.n_filt >= 3 { kernel::filter_kernel(p.n_filt, p.alpha_filt) } else { vec![1.0] };
     let flush = n / 2 + if p.n_filt >= 3 { p.n_filt.div_ceil(2) } else { 0 } + 1;
     let frame = |t: isize| -> Vec<f64> {
-        if t < 0 || t as usize >= m { vec![0.0; dim] } else { features[t as usize * dim..(t as usize + 1) * dim].to_vec() }
+        if t < 0 || t as usize >= m {
+            vec![0.0; dim]
+        } else {
+            features[t as usize * dim..(t as usize + 1) * dim].to_vec()
+        }
     };
     let mut novelty = Vec::new();
     let mut smoothed = Vec::new();
@@ -206,7 +210,9 @@ fn online_equals_offline_on_the_interior_of_real_clips() {
                 compared += 1;
             }
             assert!(compared > m / 3, "{file}: only {compared} of {m} frames compared");
-            let ib = |r: &segment::LevelResult| frames_of(r).into_iter().filter(|&c| interior(c) && clean(c)).collect::<Vec<_>>();
+            let ib = |r: &segment::LevelResult| {
+                frames_of(r).into_iter().filter(|&c| interior(c) && clean(c)).collect::<Vec<_>>()
+            };
             assert_eq!(ib(&on), ib(&off), "{file} {n_nov}/{n_filt}");
         }
     }

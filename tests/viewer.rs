@@ -92,14 +92,29 @@ fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
         // the timeline (bottom 130 rows): segment bands in at least four palette hues, one of
         // them the current segment's
         let timeline = &px[1280 * 590..];
-        let hues: Vec<f64> = bevy_mocap_seg::palette::PALETTE.iter().map(|&p| hue_sat(p)).filter(|h| h.1 > 0.2).map(|h| h.0).collect();
+        let hues: Vec<f64> =
+            bevy_mocap_seg::palette::PALETTE.iter().map(|&p| hue_sat(p)).filter(|h| h.1 > 0.2).map(|h| h.0).collect();
         let counts: Vec<usize> = hues
             .iter()
-            .map(|&h| timeline.iter().filter(|&&p| { let (ph, ps) = hue_sat(p); ps > 0.18 && hue_distance(ph, h) < 5.0 }).count())
+            .map(|&h| {
+                timeline
+                    .iter()
+                    .filter(|&&p| {
+                        let (ph, ps) = hue_sat(p);
+                        ps > 0.18 && hue_distance(ph, h) < 5.0
+                    })
+                    .count()
+            })
             .collect();
         assert!(counts.iter().filter(|&&n| n > 500).count() >= 4, "band hues in the timeline: {counts:?}");
         let (ch, _) = hue_sat(c);
-        let current = timeline.iter().filter(|&&p| { let (ph, ps) = hue_sat(p); ps > 0.18 && hue_distance(ph, ch) < 5.0 }).count();
+        let current = timeline
+            .iter()
+            .filter(|&&p| {
+                let (ph, ps) = hue_sat(p);
+                ps > 0.18 && hue_distance(ph, ch) < 5.0
+            })
+            .count();
         assert!(current > 500, "the current segment's band is not in the timeline");
     }
 }

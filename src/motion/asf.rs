@@ -8,8 +8,8 @@
 //! length`. Lengths are scaled to metres by `0.0254 / length_unit` (`:units length 0.45`
 //! in CMU files: inches times 0.45). AMC files carry no frame rate; CMU captured at 120 fps.
 
-use super::text::{finite, read_text, shorten};
 use super::skeleton::PosedSkeleton;
+use super::text::{finite, read_text, shorten};
 use super::{Clip, Format, LoadError, ParseError};
 use glam::{DQuat, DVec3};
 use std::path::{Path, PathBuf};
@@ -147,9 +147,7 @@ fn axis_rotation(axis: usize, radians: f64) -> DQuat {
 
 /// Rotation applying the axes in `order`, the first one first.
 fn ordered_rotation(angles: [f64; 3], order: [usize; 3], to_rad: f64) -> DQuat {
-    order
-        .iter()
-        .fold(DQuat::IDENTITY, |q, &a| axis_rotation(a, angles[a] * to_rad) * q)
+    order.iter().fold(DQuat::IDENTITY, |q, &a| axis_rotation(a, angles[a] * to_rad) * q)
 }
 
 /// Parses the text of an ASF file.
@@ -219,7 +217,10 @@ pub fn parse_asf(text: &str) -> Result<Asf, ParseError> {
                         Some("deg") | Some("degrees") => true,
                         Some("rad") | Some("radians") => false,
                         other => {
-                            return Err(ParseError::at(ln, format!("angle unit must be deg or rad, got {:?}", other.unwrap_or(""))));
+                            return Err(ParseError::at(
+                                ln,
+                                format!("angle unit must be deg or rad, got {:?}", other.unwrap_or("")),
+                            ));
                         }
                     }
                 }
@@ -229,7 +230,10 @@ pub fn parse_asf(text: &str) -> Result<Asf, ParseError> {
                 "order" => {
                     asf.root_order = toks[1..]
                         .iter()
-                        .map(|t| Dof::parse(t).ok_or_else(|| ParseError::at(ln, format!("unknown root channel '{}'", shorten(t)))))
+                        .map(|t| {
+                            Dof::parse(t)
+                                .ok_or_else(|| ParseError::at(ln, format!("unknown root channel '{}'", shorten(t))))
+                        })
                         .collect::<Result<_, _>>()?;
                 }
                 "axis" => asf.root_axis_order = axis_order(toks.get(1).copied().unwrap_or(""), ln)?,
@@ -282,7 +286,10 @@ pub fn parse_asf(text: &str) -> Result<Asf, ParseError> {
                             .iter()
                             .map(|t| match Dof::parse(t) {
                                 Some(d @ (Dof::Rx | Dof::Ry | Dof::Rz)) => Ok(d),
-                                _ => Err(ParseError::at(ln, format!("unsupported bone dof '{}' (rx, ry, rz)", shorten(t)))),
+                                _ => Err(ParseError::at(
+                                    ln,
+                                    format!("unsupported bone dof '{}' (rx, ry, rz)", shorten(t)),
+                                )),
                             })
                             .collect::<Result<_, _>>()?;
                     }
@@ -316,7 +323,12 @@ pub fn parse_asf(text: &str) -> Result<Asf, ParseError> {
                 "begin" | "end" => {}
                 _ => children.push((toks[0].to_string(), toks[1..].iter().map(|s| s.to_string()).collect(), ln)),
             },
-            Section::None => return Err(ParseError::at(ln, format!("expected a ':keyword' line, found '{}': not an ASF file", shorten(toks[0])))),
+            Section::None => {
+                return Err(ParseError::at(
+                    ln,
+                    format!("expected a ':keyword' line, found '{}': not an ASF file", shorten(toks[0])),
+                ));
+            }
             Section::Other => {}
         }
     }
@@ -331,13 +343,17 @@ pub fn parse_asf(text: &str) -> Result<Asf, ParseError> {
     let index = |name: &str| names.iter().position(|b| b == name);
     let mut attached = vec![false; asf.bones.len()];
     for (parent, kids, ln) in &children {
-        let p = if parent == "root" {
-            None
-        } else {
-            Some(index(parent).ok_or_else(|| ParseError::at(*ln, format!("hierarchy names unknown bone '{}'", shorten(parent))))?)
-        };
+        let p =
+            if parent == "root" {
+                None
+            } else {
+                Some(index(parent).ok_or_else(|| {
+                    ParseError::at(*ln, format!("hierarchy names unknown bone '{}'", shorten(parent)))
+                })?)
+            };
         for k in kids {
-            let c = index(k).ok_or_else(|| ParseError::at(*ln, format!("hierarchy names unknown bone '{}'", shorten(k))))?;
+            let c = index(k)
+                .ok_or_else(|| ParseError::at(*ln, format!("hierarchy names unknown bone '{}'", shorten(k))))?;
             if attached[c] {
                 return Err(ParseError::at(*ln, format!("bone '{k}' has two parents")));
             }
@@ -463,20 +479,24 @@ impl Asf {
                 continue;
             }
             if frames == 0 {
-                return Err(ParseError::at(ln, format!("expected a frame number, found '{}': not an AMC file", shorten(toks[0]))));
+                return Err(ParseError::at(
+                    ln,
+                    format!("expected a frame number, found '{}': not an AMC file", shorten(toks[0])),
+                ));
             }
             let (slot, first, count) = if toks[0] == "root" {
                 (0, 0, self.root_order.len())
             } else {
-                let b = self
-                    .bones
-                    .iter()
-                    .position(|b| b.name == toks[0])
-                    .ok_or_else(|| ParseError::at(ln, format!("unknown bone '{}' (not in the skeleton)", shorten(toks[0]))))?;
+                let b = self.bones.iter().position(|b| b.name == toks[0]).ok_or_else(|| {
+                    ParseError::at(ln, format!("unknown bone '{}' (not in the skeleton)", shorten(toks[0])))
+                })?;
                 (b + 1, start[b], self.bones[b].dof.len())
             };
             if toks.len() - 1 != count {
-                return Err(ParseError::at(ln, format!("'{}' has {} values, the skeleton gives it {count}", toks[0], toks.len() - 1)));
+                return Err(ParseError::at(
+                    ln,
+                    format!("'{}' has {} values, the skeleton gives it {count}", toks[0], toks.len() - 1),
+                ));
             }
             if filled[slot] {
                 return Err(ParseError::at(ln, format!("'{}' appears twice in frame {frames}", toks[0])));
@@ -491,12 +511,7 @@ impl Asf {
             return Err(ParseError::whole("no frames"));
         }
         check_complete(&filled, frame_line)?;
-        Ok(Amc {
-            radians,
-            values,
-            frames,
-            stride,
-        })
+        Ok(Amc { radians, values, frames, stride })
     }
 
     /// World positions (metres) of `root` and every bone end for each frame.
@@ -559,15 +574,7 @@ impl Asf {
             rotations.push(root_rot);
             rotations.extend_from_slice(&rot);
         }
-        PosedSkeleton {
-            names,
-            parents,
-            fps,
-            frames: amc.frames,
-            rotations,
-            positions,
-            format: Format::Amc,
-        }
+        PosedSkeleton { names, parents, fps, frames: amc.frames, rotations, positions, format: Format::Amc }
     }
 }
 
@@ -580,19 +587,15 @@ pub fn find_skeleton(amc: &Path) -> Result<PathBuf, LoadError> {
     if let Some((subject, _)) = stem.split_once('_') {
         candidates.push(dir.join(format!("{subject}.asf")));
     }
-    candidates
-        .iter()
-        .find(|p| p.is_file())
-        .cloned()
-        .ok_or_else(|| {
-            LoadError::new(
-                amc,
-                format!(
-                    "no skeleton found (looked for {}); give the .asf with --skeleton",
-                    candidates.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
-                ),
-            )
-        })
+    candidates.iter().find(|p| p.is_file()).cloned().ok_or_else(|| {
+        LoadError::new(
+            amc,
+            format!(
+                "no skeleton found (looked for {}); give the .asf with --skeleton",
+                candidates.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+            ),
+        )
+    })
 }
 
 /// Reads and parses an ASF file.

@@ -5,8 +5,8 @@
 //! no line numbers. This parser keeps names whole, accepts any channel order and position
 //! channels on any joint, and returns a line-numbered error for every malformed input.
 
-use super::text::{finite, read_text, shorten};
 use super::skeleton::PosedSkeleton;
+use super::text::{finite, read_text, shorten};
 use super::{Clip, Format, LoadError, ParseError, snap_fps};
 use glam::{DQuat, DVec3};
 use std::fmt::Write as _;
@@ -185,7 +185,8 @@ impl Bvh {
     /// the same numbers; the frame time is written as it was read.
     pub fn write(&self, range: std::ops::Range<usize>) -> String {
         let mut s = String::from("HIERARCHY\n");
-        let children = |p: Option<usize>| self.joints.iter().enumerate().filter(move |(_, j)| j.parent == p).map(|(i, _)| i);
+        let children =
+            |p: Option<usize>| self.joints.iter().enumerate().filter(move |(_, j)| j.parent == p).map(|(i, _)| i);
         fn joint(b: &Bvh, s: &mut String, i: usize, depth: usize, children: &dyn Fn(Option<usize>) -> Vec<usize>) {
             let j = &b.joints[i];
             let pad = "  ".repeat(depth);
@@ -201,7 +202,8 @@ impl Bvh {
                 joint(b, s, c, depth + 1, children);
             }
             for e in &j.end_sites {
-                let _ = writeln!(s, "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {} {} {}\n{pad}  }}", e[0], e[1], e[2]);
+                let _ =
+                    writeln!(s, "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {} {} {}\n{pad}  }}", e[0], e[1], e[2]);
             }
             let _ = writeln!(s, "{pad}}}");
         }
@@ -268,13 +270,7 @@ impl Bvh {
             }
         }
         let frame_time = 1.0 / s.fps;
-        Bvh {
-            joints,
-            frame_time,
-            frame_time_text: frame_time.to_string(),
-            frames: s.frames,
-            motion,
-        }
+        Bvh { joints, frame_time, frame_time_text: frame_time.to_string(), frames: s.frames, motion }
     }
 }
 
@@ -366,14 +362,13 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
             }
         }
     }
-    let mut t = Tokens {
-        toks,
-        pos: 0,
-        last_line: motion_line.max(1),
-    };
+    let mut t = Tokens { toks, pos: 0, last_line: motion_line.max(1) };
     let first = t.peek().ok_or_else(|| ParseError::at(1, "expected 'HIERARCHY' at the start of the file"))?;
     if !first.0.eq_ignore_ascii_case("HIERARCHY") {
-        return Err(ParseError::at(first.1, format!("expected 'HIERARCHY', found '{}': not a BVH file", shorten(first.0))));
+        return Err(ParseError::at(
+            first.1,
+            format!("expected 'HIERARCHY', found '{}': not a BVH file", shorten(first.0)),
+        ));
     }
     t.pos += 1;
     let mut joints: Vec<Joint> = Vec::new();
@@ -425,20 +420,20 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
         }
         let got = motion.len() - before;
         if got != channels {
-            return Err(ParseError::at(ln, format!("frame {} has {got} values, the hierarchy has {channels} channels", count + 1)));
+            return Err(ParseError::at(
+                ln,
+                format!("frame {} has {got} values, the hierarchy has {channels} channels", count + 1),
+            ));
         }
         count += 1;
     }
     if count < frames {
-        return Err(ParseError::at(last_line, format!("truncated: 'Frames:' declares {frames} frames, the file has {count}")));
+        return Err(ParseError::at(
+            last_line,
+            format!("truncated: 'Frames:' declares {frames} frames, the file has {count}"),
+        ));
     }
-    Ok(Bvh {
-        joints,
-        frame_time,
-        frame_time_text: ft_text.to_string(),
-        frames,
-        motion,
-    })
+    Ok(Bvh { joints, frame_time, frame_time_text: ft_text.to_string(), frames, motion })
 }
 
 fn header_value<'a>(line: &'a str, key: &str, ln: usize) -> Result<&'a str, ParseError> {
@@ -503,8 +498,9 @@ fn parse_joint(
                 let mut list = Vec::with_capacity(n);
                 for _ in 0..n {
                     let (c, cl) = t.next("a channel name")?;
-                    let ch = Channel::parse(c)
-                        .ok_or_else(|| ParseError::at(cl, format!("unknown channel '{}' (CHANNELS lists {n})", shorten(c))))?;
+                    let ch = Channel::parse(c).ok_or_else(|| {
+                        ParseError::at(cl, format!("unknown channel '{}' (CHANNELS lists {n})", shorten(c)))
+                    })?;
                     if list.contains(&ch) {
                         return Err(ParseError::at(cl, format!("channel {c} listed twice")));
                     }
@@ -528,7 +524,12 @@ fn parse_joint(
                 joints[index].end_sites.push(e);
             }
             "}" => break,
-            _ => return Err(ParseError::at(ln, format!("unexpected '{}' in joint '{}'", shorten(tok), joints[index].name))),
+            _ => {
+                return Err(ParseError::at(
+                    ln,
+                    format!("unexpected '{}' in joint '{}'", shorten(tok), joints[index].name),
+                ));
+            }
         }
     }
     if !has_offset {
@@ -579,12 +580,36 @@ mod tests {
     fn malformed_inputs_have_lines() {
         let cases: &[(&str, usize, &str)] = &[
             ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 x\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n\n", 4, "expected a number"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Wrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n", 5, "unknown channel"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1\n", 10, "truncated"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0\n1\n", 9, "positive"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2\n", 10, "has 2 values"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n", 7, "expected 'ROOT'"),
-            ("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n", 5, "end of the hierarchy"),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Wrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n",
+                5,
+                "unknown channel",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1\n",
+                10,
+                "truncated",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0\n1\n",
+                9,
+                "positive",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2\n",
+                10,
+                "has 2 values",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n",
+                7,
+                "expected 'ROOT'",
+            ),
+            (
+                "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 1 Xrotation\nMOTION\nFrames: 1\nFrame Time: 0.1\n1\n",
+                5,
+                "end of the hierarchy",
+            ),
         ];
         for (text, line, msg) in cases {
             let e = parse(text).unwrap_err();

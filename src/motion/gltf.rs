@@ -5,8 +5,8 @@
 //! animation (LINEAR with slerp for rotations, STEP, CUBICSPLINE) at any rate. Reading is
 //! wrapped so that a panic inside the `gltf` crate on a malformed file becomes an error.
 
-use super::text::read_bytes;
 use super::skeleton::PosedSkeleton;
+use super::text::read_bytes;
 use super::{AnimationChoice, Clip, Format, LoadError, ParseError};
 use glam::{DMat4, DQuat, DVec3};
 use std::path::Path;
@@ -149,9 +149,9 @@ fn read_bytes_rig(bytes: &[u8], base: Option<&Path>) -> Result<GltfRig, ParseErr
         for (k, j) in skin.joints().enumerate() {
             if !joints.contains(&j.index()) {
                 joints.push(j.index());
-                inverse_bind.push(ibms.get(k).map_or(DMat4::IDENTITY, |m| {
-                    DMat4::from_cols_array_2d(&m.map(|c| c.map(f64::from)))
-                }));
+                inverse_bind.push(
+                    ibms.get(k).map_or(DMat4::IDENTITY, |m| DMat4::from_cols_array_2d(&m.map(|c| c.map(f64::from)))),
+                );
             }
         }
     }
@@ -204,8 +204,12 @@ fn read_bytes_rig(bytes: &[u8], base: Option<&Path>) -> Result<GltfRig, ParseErr
                 .read_outputs()
                 .ok_or_else(|| ParseError::whole(format!("{}: values cannot be read", what())))?
             {
-                gltf::animation::util::ReadOutputs::Translations(it) => it.map(|v| [v[0], v[1], v[2], 0.0].map(f64::from)).collect(),
-                gltf::animation::util::ReadOutputs::Scales(it) => it.map(|v| [v[0], v[1], v[2], 0.0].map(f64::from)).collect(),
+                gltf::animation::util::ReadOutputs::Translations(it) => {
+                    it.map(|v| [v[0], v[1], v[2], 0.0].map(f64::from)).collect()
+                }
+                gltf::animation::util::ReadOutputs::Scales(it) => {
+                    it.map(|v| [v[0], v[1], v[2], 0.0].map(f64::from)).collect()
+                }
                 gltf::animation::util::ReadOutputs::Rotations(r) => r.into_f32().map(|v| v.map(f64::from)).collect(),
                 gltf::animation::util::ReadOutputs::MorphTargetWeights(_) => continue,
             };
@@ -228,30 +232,12 @@ fn read_bytes_rig(bytes: &[u8], base: Option<&Path>) -> Result<GltfRig, ParseErr
                     times.len() * per_key
                 )));
             }
-            tracks.push(Track {
-                node: ch.target().node().index(),
-                property,
-                interp,
-                times,
-                values,
-            });
+            tracks.push(Track { node: ch.target().node().index(), property, interp, times, values });
         }
         let duration = tracks.iter().filter_map(|t| t.times.last().copied()).fold(0.0, f64::max);
-        animations.push(Animation {
-            name: anim.name().map(str::to_string),
-            tracks,
-            duration,
-        });
+        animations.push(Animation { name: anim.name().map(str::to_string), tracks, duration });
     }
-    Ok(GltfRig {
-        node_parent,
-        node_rest,
-        joints,
-        names,
-        parents,
-        inverse_bind,
-        animations,
-    })
+    Ok(GltfRig { node_parent, node_rest, joints, names, parents, inverse_bind, animations })
 }
 
 /// Samples one track at time `t`; rotations come back normalised.
@@ -344,7 +330,9 @@ impl GltfRig {
         match choice {
             None => Ok(0),
             Some(AnimationChoice::Index(i)) if *i < self.animations.len() => Ok(*i),
-            Some(AnimationChoice::Index(i)) => Err(ParseError::whole(format!("no animation {i} (animations are {})", list()))),
+            Some(AnimationChoice::Index(i)) => {
+                Err(ParseError::whole(format!("no animation {i} (animations are {})", list())))
+            }
             Some(AnimationChoice::Name(n)) => self
                 .animations
                 .iter()
@@ -404,13 +392,7 @@ mod tests {
     use super::*;
 
     fn track(interp: Interp, property: Property, times: &[f64], values: &[[f64; 4]]) -> Track {
-        Track {
-            node: 0,
-            property,
-            interp,
-            times: times.to_vec(),
-            values: values.to_vec(),
-        }
+        Track { node: 0, property, interp, times: times.to_vec(), values: values.to_vec() }
     }
 
     #[test]

@@ -50,11 +50,8 @@ pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
                     freq = Some(f);
                 }
                 "MARKER_NAMES" => {
-                    let list: Vec<String> = fields[1..]
-                        .iter()
-                        .map(|s| s.trim().to_string())
-                        .filter(|s| !s.is_empty())
-                        .collect();
+                    let list: Vec<String> =
+                        fields[1..].iter().map(|s| s.trim().to_string()).filter(|s| !s.is_empty()).collect();
                     names = Some(list);
                 }
                 _ if key.eq_ignore_ascii_case("frame") => {
@@ -68,9 +65,7 @@ pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
             }
             continue;
         }
-        let names = names
-            .as_ref()
-            .ok_or_else(|| ParseError::at(ln, "data before the MARKER_NAMES header line"))?;
+        let names = names.as_ref().ok_or_else(|| ParseError::at(ln, "data before the MARKER_NAMES header line"))?;
         first_data_line.get_or_insert(ln);
         let expected = lead_cols + 3 * names.len();
         // exporters often end rows with a tab
@@ -100,10 +95,7 @@ pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
     }
     if let Some(n) = declared_markers {
         if n != names.len() {
-            return Err(ParseError::whole(format!(
-                "NO_OF_MARKERS says {n} but MARKER_NAMES lists {}",
-                names.len()
-            )));
+            return Err(ParseError::whole(format!("NO_OF_MARKERS says {n} but MARKER_NAMES lists {}", names.len())));
         }
     }
     if frames == 0 {
@@ -121,14 +113,7 @@ pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
         .or(freq)
         .ok_or_else(|| ParseError::whole("no FREQUENCY header line; give the frame rate with --source-fps"))?;
     check_unique(&names)?;
-    Ok(Clip {
-        parents: vec![None; names.len()],
-        names,
-        fps,
-        frames,
-        positions: values,
-        format: Format::Tsv,
-    })
+    Ok(Clip { parents: vec![None; names.len()], names, fps, frames, positions: values, format: Format::Tsv })
 }
 
 fn header_int(value: &str, ln: usize, key: &str) -> Result<usize, ParseError> {
@@ -217,9 +202,9 @@ pub fn parse_csv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
     let mut index = Vec::with_capacity(points.len() * 3);
     for (name, slots) in &points {
         for (a, s) in slots.iter().enumerate() {
-            index.push(s.ok_or_else(|| {
-                ParseError::at(hln, format!("point '{name}' has no {} column", ["x", "y", "z"][a]))
-            })?);
+            index.push(
+                s.ok_or_else(|| ParseError::at(hln, format!("point '{name}' has no {} column", ["x", "y", "z"][a])))?,
+            );
         }
     }
     let mut values = Vec::new();
@@ -248,14 +233,7 @@ pub fn parse_csv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
     };
     let names: Vec<String> = points.into_iter().map(|(n, _)| n).collect();
     check_unique(&names)?;
-    Ok(Clip {
-        parents: vec![None; names.len()],
-        names,
-        fps,
-        frames,
-        positions: values,
-        format: Format::Csv,
-    })
+    Ok(Clip { parents: vec![None; names.len()], names, fps, frames, positions: values, format: Format::Csv })
 }
 
 /// Splits `Name.x` / `Name_X` / `Name:x` / `Name x` into the name and the axis 0..3.
@@ -290,7 +268,9 @@ fn fps_from_times(times: &[(f64, usize)]) -> Result<f64, ParseError> {
         if (step - dt).abs() > 0.01 * dt {
             return Err(ParseError::at(
                 w[1].1,
-                format!("time column is not uniform (step {step:.6} s, mean {dt:.6} s); give --source-fps to ignore it"),
+                format!(
+                    "time column is not uniform (step {step:.6} s, mean {dt:.6} s); give --source-fps to ignore it"
+                ),
             ));
         }
     }

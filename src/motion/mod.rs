@@ -161,20 +161,12 @@ impl fmt::Display for LoadError {
 impl LoadError {
     /// An error about the file as a whole.
     pub fn new(path: &Path, message: impl Into<String>) -> Self {
-        LoadError {
-            path: path.to_path_buf(),
-            line: None,
-            message: message.into(),
-        }
+        LoadError { path: path.to_path_buf(), line: None, message: message.into() }
     }
 
     /// An error at a 1-based line.
     pub fn at(path: &Path, line: usize, message: impl Into<String>) -> Self {
-        LoadError {
-            path: path.to_path_buf(),
-            line: Some(line),
-            message: message.into(),
-        }
+        LoadError { path: path.to_path_buf(), line: Some(line), message: message.into() }
     }
 }
 
@@ -190,27 +182,17 @@ pub struct ParseError {
 impl ParseError {
     /// An error at a 1-based line.
     pub fn at(line: usize, message: impl Into<String>) -> Self {
-        ParseError {
-            line: Some(line),
-            message: message.into(),
-        }
+        ParseError { line: Some(line), message: message.into() }
     }
 
     /// An error with no particular line.
     pub fn whole(message: impl Into<String>) -> Self {
-        ParseError {
-            line: None,
-            message: message.into(),
-        }
+        ParseError { line: None, message: message.into() }
     }
 
     /// Attaches the file.
     pub fn in_file(self, path: &Path) -> LoadError {
-        LoadError {
-            path: path.to_path_buf(),
-            line: self.line,
-            message: self.message,
-        }
+        LoadError { path: path.to_path_buf(), line: self.line, message: self.message }
     }
 }
 

@@ -15,9 +15,8 @@ pub fn select_indices(names: &[String], list: &str) -> Result<Vec<usize>, String
         // an exact name wins, so names holding glob characters need no escaping
         let exact: Vec<usize> = (0..names.len()).filter(|&i| names[i] == p).collect();
         let hits: Vec<usize> = if exact.is_empty() {
-            let matcher: GlobMatcher = Glob::new(p)
-                .map_err(|e| format!("bad point pattern '{p}': {e}"))?
-                .compile_matcher();
+            let matcher: GlobMatcher =
+                Glob::new(p).map_err(|e| format!("bad point pattern '{p}': {e}"))?.compile_matcher();
             (0..names.len()).filter(|&i| matcher.is_match(&names[i])).collect()
         } else {
             exact

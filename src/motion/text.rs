@@ -5,7 +5,8 @@ use std::path::Path;
 
 /// Reads a whole file as bytes; missing, unreadable and empty files are errors.
 pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, LoadError> {
-    let bytes = std::fs::read(path).map_err(|e| LoadError::new(path, format!("cannot read file: {}", io_reason(&e))))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| LoadError::new(path, format!("cannot read file: {}", io_reason(&e))))?;
     if bytes.is_empty() {
         return Err(LoadError::new(path, "file is empty"));
     }
@@ -48,9 +49,5 @@ pub(crate) fn finite(tok: &str, line: usize, what: &str) -> Result<f64, ParseErr
 
 /// Shortens a token for an error message.
 pub(crate) fn shorten(tok: &str) -> String {
-    if tok.chars().count() > 24 {
-        format!("{}...", tok.chars().take(24).collect::<String>())
-    } else {
-        tok.to_string()
-    }
+    if tok.chars().count() > 24 { format!("{}...", tok.chars().take(24).collect::<String>()) } else { tok.to_string() }
 }

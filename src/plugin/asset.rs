@@ -65,10 +65,7 @@ impl AssetLoader for MotionAssetLoader {
         let path = ctx.path().clone();
         let name = path.to_string();
         let mut bytes = Vec::new();
-        reader
-            .read_to_end(&mut bytes)
-            .await
-            .map_err(|e| MotionLoadError(format!("{name}: cannot read: {e}")))?;
+        reader.read_to_end(&mut bytes).await.map_err(|e| MotionLoadError(format!("{name}: cannot read: {e}")))?;
         let text = text::text_from_bytes(&bytes).map_err(|e| fail(&name, e))?;
         let ext = path.path().extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
         let skeleton = match ext.as_str() {
@@ -96,12 +93,7 @@ impl AssetLoader for MotionAssetLoader {
         };
         let (clip, targets, duration) = build_clip(&skeleton);
         let clip = ctx.add_labeled_asset("clip", clip);
-        Ok(MotionAsset {
-            skeleton,
-            clip,
-            targets,
-            duration,
-        })
+        Ok(MotionAsset { skeleton, clip, targets, duration })
     }
 
     fn extensions(&self) -> &[&str] {

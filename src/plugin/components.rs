@@ -48,22 +48,14 @@ pub struct Segmenter {
 
 impl Default for Segmenter {
     fn default() -> Self {
-        Segmenter {
-            levels: vec![SegmentOptions::default()],
-            fps: DEFAULT_FPS,
-            derivative: 1,
-            points: None,
-        }
+        Segmenter { levels: vec![SegmentOptions::default()], fps: DEFAULT_FPS, derivative: 1, points: None }
     }
 }
 
 impl Segmenter {
     /// One level with the given window in seconds (filter = window / 4, theta 0).
     pub fn window_seconds(seconds: f64) -> Self {
-        Segmenter {
-            levels: vec![SegmentOptions::window_seconds(seconds)],
-            ..Default::default()
-        }
+        Segmenter { levels: vec![SegmentOptions::window_seconds(seconds)], ..Default::default() }
     }
 
     /// One level at a granularity preset.
@@ -73,10 +65,7 @@ impl Segmenter {
 
     /// Several levels at once, sharing one window (coarse first colours the avatar).
     pub fn levels(levels: impl IntoIterator<Item = SegmentOptions>) -> Self {
-        Segmenter {
-            levels: levels.into_iter().collect(),
-            ..Default::default()
-        }
+        Segmenter { levels: levels.into_iter().collect(), ..Default::default() }
     }
 
     /// The same settings with a joint selection (names or glob patterns).
@@ -221,10 +210,6 @@ pub struct MocapSegSettings {
 
 impl Default for MocapSegSettings {
     fn default() -> Self {
-        MocapSegSettings {
-            draw_skeletons: true,
-            tint_avatars: true,
-            joint_radius: 0.012,
-        }
+        MocapSegSettings { draw_skeletons: true, tint_avatars: true, joint_radius: 0.012 }
     }
 }

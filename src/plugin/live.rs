@@ -6,7 +6,9 @@
 //! [`ClipClock`] (every [`MotionClipRoot`](super::MotionClipRoot) has one),
 //! and the app's virtual time otherwise, so frame-rate changes do not move boundaries.
 
-use super::components::{CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints};
+use super::components::{
+    CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints,
+};
 use super::spawn::ClipClock;
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
@@ -163,15 +165,9 @@ pub fn find_skinned_joints(
                 None
             })
             .collect();
-        let names_of = joints
-            .iter()
-            .map(|&j| names.get(j).map_or_else(|_| format!("{j}"), |n| n.as_str().to_string()))
-            .collect();
-        commands.entity(avatar).insert(SkeletonJoints {
-            joints,
-            parents: parents_of,
-            names: names_of,
-        });
+        let names_of =
+            joints.iter().map(|&j| names.get(j).map_or_else(|_| format!("{j}"), |n| n.as_str().to_string())).collect();
+        commands.entity(avatar).insert(SkeletonJoints { joints, parents: parents_of, names: names_of });
     }
 }
 
@@ -223,13 +219,7 @@ pub fn start_live_segmentation(
 #[allow(clippy::type_complexity)]
 pub fn sample_live_segmentation(
     time: Res<Time>,
-    mut q: Query<(
-        Entity,
-        &GlobalTransform,
-        &mut LiveSegmentation,
-        Option<&mut Segments>,
-        Option<&ClipClock>,
-    )>,
+    mut q: Query<(Entity, &GlobalTransform, &mut LiveSegmentation, Option<&mut Segments>, Option<&ClipClock>)>,
     players: Query<&AnimationPlayer>,
     joints: Query<&GlobalTransform>,
     mut writer: MessageWriter<SegmentBoundary>,
@@ -284,15 +274,15 @@ pub fn sample_live_segmentation(
 }
 
 /// Builds the event and, for live tracks, records the boundary.
-fn emit(entity: Entity, level: usize, index: usize, b: Boundary, fps: f64, segments: Option<&mut Segments>) -> SegmentBoundary {
-    let ev = SegmentBoundary {
-        entity,
-        level,
-        index,
-        frame: b.frame,
-        time: b.frame as f64 / fps,
-        novelty: b.novelty,
-    };
+fn emit(
+    entity: Entity,
+    level: usize,
+    index: usize,
+    b: Boundary,
+    fps: f64,
+    segments: Option<&mut Segments>,
+) -> SegmentBoundary {
+    let ev = SegmentBoundary { entity, level, index, frame: b.frame, time: b.frame as f64 / fps, novelty: b.novelty };
     if let Some(s) = segments.filter(|s| !s.known_clip) {
         if let Some(track) = s.levels.get_mut(level) {
             track.boundaries.push(boundary_info(b.frame, b.novelty, fps, fps, usize::MAX));

@@ -24,12 +24,7 @@ pub fn segment_known_clip(s: &PosedSkeleton, seg: &Segmenter) -> Result<Segments
         levels: a
             .levels
             .into_iter()
-            .map(|l| SegmentTrack {
-                params: l.params,
-                boundaries: l.boundaries,
-                segments: l.segments,
-                curve: l.curve,
-            })
+            .map(|l| SegmentTrack { params: l.params, boundaries: l.boundaries, segments: l.segments, curve: l.curve })
             .collect(),
     })
 }
@@ -39,14 +34,7 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
     for (level, track) in segments.levels.iter().enumerate() {
         for (i, b) in track.boundaries.iter().enumerate() {
             let time = b.time as f32;
-            clip.add_event(
-                time,
-                SegmentMarker {
-                    level,
-                    index: i + 1,
-                    time,
-                },
-            );
+            clip.add_event(time, SegmentMarker { level, index: i + 1, time });
         }
     }
 }

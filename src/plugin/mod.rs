@@ -66,9 +66,7 @@ impl Plugin for MocapSegPlugin {
             .init_resource::<MocapSegSettings>()
             .configure_sets(
                 PostUpdate,
-                (MocapSegSystems::Segment, MocapSegSystems::Present)
-                    .chain()
-                    .after(TransformSystems::Propagate),
+                (MocapSegSystems::Segment, MocapSegSystems::Present).chain().after(TransformSystems::Propagate),
             )
             .add_systems(
                 Update,
@@ -93,16 +91,12 @@ impl Plugin for MocapSegPlugin {
             if app.is_plugin_added::<GizmoPlugin>() {
                 app.init_gizmo_group::<draw::SkeletonGizmos>().add_systems(
                     PostUpdate,
-                    draw::draw_skeletons
-                        .after(live::update_current_segment)
-                        .in_set(MocapSegSystems::Present),
+                    draw::draw_skeletons.after(live::update_current_segment).in_set(MocapSegSystems::Present),
                 );
             }
             app.add_systems(
                 PostUpdate,
-                draw::tint_avatars
-                    .after(live::update_current_segment)
-                    .in_set(MocapSegSystems::Present),
+                draw::tint_avatars.after(live::update_current_segment).in_set(MocapSegSystems::Present),
             );
         }
         let _ = app;

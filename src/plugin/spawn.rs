@@ -123,16 +123,8 @@ pub fn spawn_motion_clips(
             player,
             AnimationGraphHandle(graphs.add(graph)),
             MotionPlayback { clip, started: false },
-            ClipClock {
-                player: entity,
-                node,
-                duration: motion.duration,
-            },
-            SkeletonJoints {
-                joints,
-                parents: s.parents.clone(),
-                names: s.names.clone(),
-            },
+            ClipClock { player: entity, node, duration: motion.duration },
+            SkeletonJoints { joints, parents: s.parents.clone(), names: s.names.clone() },
         ));
     }
 }

@@ -38,14 +38,7 @@ impl Derivative {
         if dim == 0 {
             return Err(ParamError("no points selected: feature frames would be empty".into()));
         }
-        Ok(Derivative {
-            order,
-            dim,
-            seen: 0,
-            prev: vec![0.0; dim],
-            prev_diff: vec![0.0; dim],
-            out: vec![0.0; dim],
-        })
+        Ok(Derivative { order, dim, seen: 0, prev: vec![0.0; dim], prev_diff: vec![0.0; dim], out: vec![0.0; dim] })
     }
 
     /// The derivative order.
@@ -84,12 +77,7 @@ impl Derivative {
 pub fn distance(kind: Distance, a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     match kind {
-        Distance::Euclidean => a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| (x - y) * (x - y))
-            .sum::<f64>()
-            .sqrt(),
+        Distance::Euclidean => a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt(),
         Distance::Cityblock => a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum(),
         Distance::Cosine => {
             let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);

@@ -56,9 +56,7 @@ pub fn segment_levels(
         return Err(ParamError("at least one level is needed".into()));
     }
     match mode {
-        Mode::Online if levels.len() == 1 => {
-            Ok(vec![segment_online(features, dim, levels[0], want_curve)?])
-        }
+        Mode::Online if levels.len() == 1 => Ok(vec![segment_online(features, dim, levels[0], want_curve)?]),
         Mode::Online => segment_online_multi(features, dim, levels, want_curve),
         Mode::Offline => {
             let m = features.len() / dim.max(1);

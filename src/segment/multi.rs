@@ -21,9 +21,7 @@ pub struct MultiSegmenter {
 impl MultiSegmenter {
     /// A segmenter for the given levels (any order; all must use the same distance).
     pub fn new(levels: &[SegmentParams], dim: usize) -> Result<Self, ParamError> {
-        let first = levels
-            .first()
-            .ok_or_else(|| ParamError("at least one level is needed".into()))?;
+        let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
         if levels.iter().any(|p| p.distance != first.distance) {
             return Err(ParamError("all levels must use the same distance".into()));
         }
@@ -37,14 +35,7 @@ impl MultiSegmenter {
             dim,
             data_frames: 0,
             zeros: vec![0.0; dim],
-            steps: vec![
-                Step {
-                    frame: 0,
-                    smoothed: 0.0,
-                    boundary: None
-                };
-                levels.len()
-            ],
+            steps: vec![Step { frame: 0, smoothed: 0.0, boundary: None }; levels.len()],
         })
     }
 

@@ -127,16 +127,8 @@ pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_cur
             }
         }
     }
-    let curve = if want_curve {
-        (0..m).map(|c| smoothed.get(c + shift).copied()).collect()
-    } else {
-        Vec::new()
-    };
-    LevelResult {
-        params,
-        boundaries,
-        curve,
-    }
+    let curve = if want_curve { (0..m).map(|c| smoothed.get(c + shift).copied()).collect() } else { Vec::new() };
+    LevelResult { params, boundaries, curve }
 }
 
 /// `y[i] = sum_k x[i - k] * k[k]`, length `x.len() + k.len() - 1`.

@@ -50,14 +50,7 @@ pub(crate) struct Window {
 
 impl Window {
     pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
-        Window {
-            n,
-            dim,
-            distance,
-            frames: vec![0.0; n * dim],
-            dist: vec![0.0; n * n],
-            head: 0,
-        }
+        Window { n, dim, distance, frames: vec![0.0; n * dim], dist: vec![0.0; n * n], head: 0 }
     }
 
     pub(crate) fn reset(&mut self) {
@@ -74,11 +67,7 @@ impl Window {
         self.head = (s + 1) % n;
         let new = &self.frames[s * dim..(s + 1) * dim];
         for t in 0..n {
-            let d = if t == s {
-                0.0
-            } else {
-                distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim])
-            };
+            let d = if t == s { 0.0 } else { distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim]) };
             self.dist[s * n + t] = d;
             self.dist[t * n + s] = d;
         }
@@ -131,11 +120,7 @@ pub(crate) struct Level {
 
 impl Level {
     pub(crate) fn new(params: SegmentParams) -> Self {
-        let filter = if params.has_filter() {
-            filter_kernel(params.n_filt, params.alpha_filt)
-        } else {
-            Vec::new()
-        };
+        let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
             kernel: UpperKernel::shared(params.n_nov, params.alpha_nov),
             nov: vec![0.0; filter.len()],
@@ -178,18 +163,11 @@ impl Level {
         // the middle value is the first maximum of P
         let boundary = if p0 < p1 && p1 >= p2 && p1 >= self.params.theta {
             let frame = t - lag - 1;
-            (frame > 0).then_some(Boundary {
-                frame: frame as usize,
-                novelty: p1,
-            })
+            (frame > 0).then_some(Boundary { frame: frame as usize, novelty: p1 })
         } else {
             None
         };
-        Step {
-            frame: t - lag,
-            smoothed,
-            boundary,
-        }
+        Step { frame: t - lag, smoothed, boundary }
     }
 }
 
@@ -331,11 +309,7 @@ pub fn segment_online(
         record(seg.push_step(frame));
     }
     seg.finish_steps(&mut record);
-    Ok(LevelResult {
-        params,
-        boundaries,
-        curve,
-    })
+    Ok(LevelResult { params, boundaries, curve })
 }
 
 pub(crate) fn clip_too_short(params: &SegmentParams, m: usize) -> ParamError {

@@ -42,9 +42,7 @@ impl std::str::FromStr for Distance {
             "euclidean" => Ok(Distance::Euclidean),
             "cityblock" | "manhattan" => Ok(Distance::Cityblock),
             "cosine" => Ok(Distance::Cosine),
-            _ => Err(ParamError(format!(
-                "unknown distance '{s}' (expected euclidean, cityblock or cosine)"
-            ))),
+            _ => Err(ParamError(format!("unknown distance '{s}' (expected euclidean, cityblock or cosine)"))),
         }
     }
 }
@@ -108,10 +106,7 @@ impl Default for SegmentOptions {
 impl SegmentOptions {
     /// Options with the given window in seconds and the other settings at their defaults.
     pub fn window_seconds(seconds: f64) -> Self {
-        SegmentOptions {
-            window: Width::Seconds(seconds),
-            ..Default::default()
-        }
+        SegmentOptions { window: Width::Seconds(seconds), ..Default::default() }
     }
 
     /// Frame widths for the analysis rate `fps`, with every value checked.
@@ -195,9 +190,7 @@ impl SegmentParams {
     /// `n_filt` of 0 or 1 means no filter.
     pub fn new(n_nov: usize, n_filt: usize, theta: f64) -> Result<Self, ParamError> {
         if n_nov < 4 {
-            return err(format!(
-                "the novelty kernel width must be at least 4 frames, got {n_nov}"
-            ));
+            return err(format!("the novelty kernel width must be at least 4 frames, got {n_nov}"));
         }
         if n_nov % 2 == 1 {
             return err(format!("the novelty kernel width must be even, got {n_nov} frames"));
@@ -275,11 +268,7 @@ mod tests {
     use super::*;
 
     fn secs(w: f64, f: Option<f64>) -> SegmentOptions {
-        SegmentOptions {
-            window: Width::Seconds(w),
-            filter: f.map(Width::Seconds),
-            ..Default::default()
-        }
+        SegmentOptions { window: Width::Seconds(w), filter: f.map(Width::Seconds), ..Default::default() }
     }
 
     #[test]
@@ -309,9 +298,7 @@ mod tests {
     fn default_filter_is_a_quarter_window() {
         let p = SegmentOptions::default().resolve(30.0).unwrap();
         assert_eq!((p.n_nov, p.n_filt, p.theta), (240, 59, 0.0));
-        let p = SegmentOptions { window: Width::Frames(144), ..Default::default() }
-            .resolve(30.0)
-            .unwrap();
+        let p = SegmentOptions { window: Width::Frames(144), ..Default::default() }.resolve(30.0).unwrap();
         assert_eq!(p.n_filt, 35);
     }
 
@@ -337,9 +324,7 @@ mod tests {
         assert!(secs(1.0, Some(-0.5)).resolve(30.0).is_err());
         assert!(secs(1.0, None).resolve(0.0).is_err());
         assert!(SegmentParams::new(16, 3, 0.0).unwrap().with_alphas(0.0, 2.5).is_err());
-        let e = SegmentOptions { window: Width::Frames(75), ..Default::default() }
-            .resolve(30.0)
-            .unwrap_err();
+        let e = SegmentOptions { window: Width::Frames(75), ..Default::default() }.resolve(30.0).unwrap_err();
         assert!(e.0.contains("even") && e.0.contains("74"), "{e}");
         let p = SegmentParams::new(240, 59, 0.0).unwrap();
         assert!(p.check_clip_len(239, 30.0).is_err());

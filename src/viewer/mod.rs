@@ -15,7 +15,10 @@ use crate::export::{self, SourceInfo};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{self, Clip, Format, LoadOptions, asf, bvh, gltf as core_gltf};
 use crate::plugin::asset::build_clip;
-use crate::plugin::{ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, SegmentTrack, Segments, SkeletonJoints};
+use crate::plugin::{
+    ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, SegmentTrack, Segments,
+    SkeletonJoints,
+};
 use crate::segment::{SegmentOptions, Width};
 use bevy::animation::RepeatAnimation;
 use bevy::asset::UnapprovedPathMode;
@@ -181,12 +184,7 @@ impl Viewer {
             time: 0.0,
             seek: None,
             dirty: false,
-            shot: shot.map(|request| ShotState {
-                request,
-                settled: 0,
-                capturing: None,
-                frames: 0,
-            }),
+            shot: shot.map(|request| ShotState { request, settled: 0, capturing: None, frames: 0 }),
         }
     }
 
@@ -274,11 +272,7 @@ fn framing(clip: &Clip) -> Transform {
     }
     let centre = if count > 0.0 { centre / count } else { Vec3::ZERO };
     let lowest = if lowest.is_finite() { lowest } else { 0.0 };
-    Transform {
-        translation: Vec3::new(-centre.x, -lowest, -centre.z),
-        rotation,
-        scale: Vec3::splat(scale),
-    }
+    Transform { translation: Vec3::new(-centre.x, -lowest, -centre.z), rotation, scale: Vec3::splat(scale) }
 }
 
 /// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH and AMC;
@@ -366,7 +360,8 @@ fn open(
     motions: &mut Assets<MotionAsset>,
     clips: &mut Assets<AnimationClip>,
 ) -> Result<Loaded, String> {
-    let format = Format::from_path(path).ok_or_else(|| format!("{}: not a motion file (.bvh, .amc, .gltf/.glb, .tsv, .csv)", path.display()))?;
+    let format = Format::from_path(path)
+        .ok_or_else(|| format!("{}: not a motion file (.bvh, .amc, .gltf/.glb, .tsv, .csv)", path.display()))?;
     let clip = motion::load(path, &viewer.load).map_err(|e| e.to_string())?;
     let analysis = analysis::analyze(&clip, &viewer.opts).map_err(|e| format!("{}: {e}", path.display()))?;
     let frame = framing(&clip);
@@ -382,10 +377,7 @@ fn open(
             .spawn((
                 WorldAssetRoot(scene),
                 frame,
-                PendingGltf {
-                    gltf: assets.load(asset_path),
-                    animation,
-                },
+                PendingGltf { gltf: assets.load(asset_path), animation },
                 segments,
                 CurrentSegment::default(),
             ))
@@ -393,12 +385,7 @@ fn open(
     } else {
         let posed = posed_for(path, format, &clip, &viewer.load)?;
         let (anim, targets, dur) = build_clip(&posed);
-        let motion = MotionAsset {
-            skeleton: posed,
-            clip: clips.add(anim),
-            targets,
-            duration: dur,
-        };
+        let motion = MotionAsset { skeleton: posed, clip: clips.add(anim), targets, duration: dur };
         commands
             .spawn((
                 MotionClipRoot(motions.add(motion)),
@@ -410,13 +397,7 @@ fn open(
             ))
             .id()
     };
-    Ok(Loaded {
-        path: path.to_path_buf(),
-        clip,
-        analysis,
-        avatar,
-        duration,
-    })
+    Ok(Loaded { path: path.to_path_buf(), clip, analysis, avatar, duration })
 }
 
 /// Plays the chosen animation of a glTF avatar once its scene is in, and follows its clock.
@@ -435,8 +416,12 @@ fn finish_gltf_avatar(
     for (e, clock) in &clocks {
         if players.get(clock.player).is_err() {
             if let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e) {
-                let animation = core_gltf::read(&l.path).ok().and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok()).unwrap_or(0);
-                let gltf = assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
+                let animation = core_gltf::read(&l.path)
+                    .ok()
+                    .and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok())
+                    .unwrap_or(0);
+                let gltf =
+                    assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
                 commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });
             }
         }
@@ -551,7 +536,11 @@ fn apply_playback(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, mut pla
 
 /// Keeps the camera's target on the avatar (the centroid of its points at the playhead),
 /// easing towards it so the view does not jitter.
-fn follow_avatar(viewer: Res<Viewer>, avatars: Query<&Transform, Without<OrbitCamera>>, mut cams: Query<&mut OrbitCamera>) {
+fn follow_avatar(
+    viewer: Res<Viewer>,
+    avatars: Query<&Transform, Without<OrbitCamera>>,
+    mut cams: Query<&mut OrbitCamera>,
+) {
     let Some(l) = viewer.loaded.as_ref() else { return };
     let Ok(frame) = avatars.get(l.avatar) else { return };
     let clip = &l.clip;
@@ -609,10 +598,7 @@ fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
     let (text, out) = if csv {
         (export::to_csv(&l.analysis), fresh_path(&l.path, ".segments", ".csv"))
     } else {
-        let src = SourceInfo {
-            path: l.path.display().to_string(),
-            format: l.clip.format,
-        };
+        let src = SourceInfo { path: l.path.display().to_string(), format: l.clip.format };
         let mut s = serde_json::to_string_pretty(&export::to_json(&src, &l.analysis)).map_err(|e| e.to_string())?;
         s.push('\n');
         (s, fresh_path(&l.path, ".segments", ".json"))
@@ -719,8 +705,13 @@ fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cams: Query<&m
         ui.horizontal(|ui| {
             ui.label(format!("{:.2} s / {:.2} s", v.time, l.duration));
             let [r, g, b] = crate::palette::segment_color(current);
-            ui.colored_label(egui::Color32::from_rgb(r, g, b), format!("segment {current} of {}", first.segments.len()));
-            ui.label("Space: play/pause   Left/Right: previous/next boundary   drag: orbit   wheel: zoom   R: reset view");
+            ui.colored_label(
+                egui::Color32::from_rgb(r, g, b),
+                format!("segment {current} of {}", first.segments.len()),
+            );
+            ui.label(
+                "Space: play/pause   Left/Right: previous/next boundary   drag: orbit   wheel: zoom   R: reset view",
+            );
         });
         let out = timeline_ui(ui, &model, lane_height);
         if let Some(t) = out.seek {

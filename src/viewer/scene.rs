@@ -22,12 +22,7 @@ pub struct OrbitCamera {
 
 impl Default for OrbitCamera {
     fn default() -> Self {
-        OrbitCamera {
-            target: Vec3::new(0.0, 0.9, 0.0),
-            distance: 4.2,
-            yaw: 0.5,
-            pitch: 0.22,
-        }
+        OrbitCamera { target: Vec3::new(0.0, 0.9, 0.0), distance: 4.2, yaw: 0.5, pitch: 0.22 }
     }
 }
 
@@ -50,17 +45,10 @@ pub fn setup_scene(mut commands: Commands) {
         orbit,
     ));
     commands.spawn((
-        DirectionalLight {
-            illuminance: 9000.0,
-            shadow_maps_enabled: true,
-            ..default()
-        },
+        DirectionalLight { illuminance: 9000.0, shadow_maps_enabled: true, ..default() },
         Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
-    commands.insert_resource(GlobalAmbientLight {
-        brightness: 400.0,
-        ..default()
-    });
+    commands.insert_resource(GlobalAmbientLight { brightness: 400.0, ..default() });
     commands.insert_resource(ClearColor(Color::srgb(0.12, 0.13, 0.15)));
 }
 
@@ -146,7 +134,11 @@ pub fn spawn_solid_parts(
             .iter()
             .map(|_| {
                 commands
-                    .spawn((Mesh3d(sphere.clone()), MeshMaterial3d(material.clone()), Transform::from_scale(Vec3::splat(solid.radius))))
+                    .spawn((
+                        Mesh3d(sphere.clone()),
+                        MeshMaterial3d(material.clone()),
+                        Transform::from_scale(Vec3::splat(solid.radius)),
+                    ))
                     .id()
             })
             .collect();
@@ -155,7 +147,13 @@ pub fn spawn_solid_parts(
             .iter()
             .enumerate()
             .filter_map(|(k, p)| p.map(|p| (k, p)))
-            .map(|(k, p)| (commands.spawn((Mesh3d(rod.clone()), MeshMaterial3d(material.clone()), Transform::default())).id(), k, p))
+            .map(|(k, p)| {
+                (
+                    commands.spawn((Mesh3d(rod.clone()), MeshMaterial3d(material.clone()), Transform::default())).id(),
+                    k,
+                    p,
+                )
+            })
             .collect();
         commands.entity(e).insert(SolidParts { joints, bones, material });
     }
@@ -194,4 +192,3 @@ pub fn update_solid_parts(
         }
     }
 }
-

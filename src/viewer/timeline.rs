@@ -51,12 +51,7 @@ impl TimelineModel {
                         l.params.n_filt as f64 / fps,
                         l.params.theta
                     ),
-                    curve: l
-                        .curve
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(c, v)| v.map(|v| [c as f64 / fps, v]))
-                        .collect(),
+                    curve: l.curve.iter().enumerate().filter_map(|(c, v)| v.map(|v| [c as f64 / fps, v])).collect(),
                     boundaries: l.boundaries.iter().map(|b| b.time).collect(),
                     segments: l.segments.iter().map(|s| (s.index, s.start_time, s.end_time)).collect(),
                     theta: l.params.theta,
@@ -88,10 +83,8 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
     let duration = model.duration.max(1e-3);
     for (k, lane) in model.lanes.iter().enumerate() {
         ui.label(&lane.label);
-        let (lo, hi) = lane
-            .curve
-            .iter()
-            .fold((0.0f64, lane.theta.max(1e-9)), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
+        let (lo, hi) =
+            lane.curve.iter().fold((0.0f64, lane.theta.max(1e-9)), |(lo, hi), p| (lo.min(p[1]), hi.max(p[1])));
         let hi = hi + 0.05 * (hi - lo);
         let resp = Plot::new(("timeline_lane", k))
             .height(lane_height)
@@ -108,9 +101,12 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                 p.set_plot_bounds_y(lo..=hi);
                 for &(index, a, b) in &lane.segments {
                     p.polygon(
-                        Polygon::new(format!("segment {index}"), PlotPoints::new(vec![[a, lo], [b, lo], [b, hi], [a, hi]]))
-                            .fill_color(color32(index, 90))
-                            .stroke(egui::Stroke::NONE),
+                        Polygon::new(
+                            format!("segment {index}"),
+                            PlotPoints::new(vec![[a, lo], [b, lo], [b, hi], [a, hi]]),
+                        )
+                        .fill_color(color32(index, 90))
+                        .stroke(egui::Stroke::NONE),
                     );
                 }
                 if lane.theta > 0.0 {
@@ -119,7 +115,11 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                 for (i, &b) in lane.boundaries.iter().enumerate() {
                     p.add(VLine::new(format!("boundary {}", i + 1), b).color(egui::Color32::from_gray(150)).width(1.0));
                 }
-                p.line(Line::new("novelty", PlotPoints::new(lane.curve.clone())).color(egui::Color32::from_gray(235)).width(1.5));
+                p.line(
+                    Line::new("novelty", PlotPoints::new(lane.curve.clone()))
+                        .color(egui::Color32::from_gray(235))
+                        .width(1.5),
+                );
                 p.add(VLine::new("playhead", model.time).color(egui::Color32::from_rgb(255, 220, 60)).width(2.5));
             });
         let r = &resp.response;

@@ -187,10 +187,7 @@ fn process(
             return o;
         }
     }
-    let load = LoadOptions {
-        source_fps: cmd.source_fps,
-        ..Default::default()
-    };
+    let load = LoadOptions { source_fps: cmd.source_fps, ..Default::default() };
     let clip = match motion::load(file, &load) {
         Ok(c) => c,
         Err(e) => return failed(rel, e.to_string()),
@@ -199,13 +196,7 @@ fn process(
         Ok(a) => a,
         Err(e) => return failed(rel, format!("{}: {e}", file.display())),
     };
-    let mut doc = export::to_json(
-        &SourceInfo {
-            path: file.display().to_string(),
-            format: clip.format,
-        },
-        &a,
-    );
+    let mut doc = export::to_json(&SourceInfo { path: file.display().to_string(), format: clip.format }, &a);
     doc["batch_settings"] = json!(settings_key);
     let write = result_path
         .parent()
@@ -283,6 +274,7 @@ fn write_summary(out: &Path, outcomes: &[Outcome]) -> Result<()> {
         })
         .collect();
     std::fs::write(out.join("summary.csv"), csv).context("cannot write summary.csv")?;
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&json)?).context("cannot write summary.json")?;
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&json)?)
+        .context("cannot write summary.json")?;
     Ok(())
 }

@@ -97,7 +97,8 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     let (bounds, params) = match &cmd.boundaries {
         Some(path) => {
             let times = cut::read_boundary_times(path)?;
-            let frames: Vec<usize> = times.iter().map(|t| (t * fps).round() as usize).filter(|&f| f > 0 && f < n).collect();
+            let frames: Vec<usize> =
+                times.iter().map(|t| (t * fps).round() as usize).filter(|&f| f > 0 && f < n).collect();
             (frames, json!({ "boundaries_file": path.display().to_string() }))
         }
         None => {
@@ -175,10 +176,7 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
         a.derivative,
         a.levels[0].params.distance
     );
-    let size = PlotSize {
-        width: cmd.width.clamp(300, 10_000),
-        panel_height: cmd.panel_height.clamp(100, 4000),
-    };
+    let size = PlotSize { width: cmd.width.clamp(300, 10_000), panel_height: cmd.panel_height.clamp(100, 4000) };
     plot_png(&a, &title, Path::new(&cmd.output), size).map_err(anyhow::Error::msg)?;
     eprintln!("wrote {}", cmd.output.display());
     Ok(())

@@ -268,9 +268,8 @@ impl SegArgs {
             (Some(list), _, _) => {
                 let mut v = Vec::new();
                 for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-                    let s: f64 = item
-                        .parse()
-                        .with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
+                    let s: f64 =
+                        item.parse().with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
                     v.push(level(Width::Seconds(s)));
                 }
                 if v.is_empty() {
@@ -324,11 +323,7 @@ struct BenchCmd {
 /// The bundled clip `mocap-seg` segments when run without a command.
 fn bundled_clip() -> PathBuf {
     let here = PathBuf::from("assets/86_01.amc");
-    if here.is_file() {
-        here
-    } else {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/86_01.amc")
-    }
+    if here.is_file() { here } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/86_01.amc") }
 }
 
 fn main() -> ExitCode {
@@ -389,10 +384,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
     let opts = cmd.seg.options(cmd.input.read.points.clone(), cmd.curves)?;
     let clip = cmd.input.load()?;
     let a = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
-    let source = SourceInfo {
-        path: cmd.input.file.display().to_string(),
-        format: clip.format,
-    };
+    let source = SourceInfo { path: cmd.input.file.display().to_string(), format: clip.format };
     let text = match cmd.format {
         OutFormat::Json => {
             let mut s = serde_json::to_string_pretty(&export::to_json(&source, &a))?;
@@ -457,10 +449,7 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     if cfg!(debug_assertions) {
         eprintln!("note: this is a debug build; run `cargo run --release -- bench` for real figures");
     }
-    println!(
-        "Table 1 settings, {:.0} s of synthetic motion each at 30 fps (velocity, euclidean)",
-        cmd.seconds
-    );
+    println!("Table 1 settings, {:.0} s of synthetic motion each at 30 fps (velocity, euclidean)", cmd.seconds);
     println!(
         "{:<4} {:>7} {:>5} {:>6} {:>5} {:>14} {:>14} {:>12} {:>10}",
         "seq", "markers", "n_nov", "n_filt", "theta", "online T/T", "offline T/T", "paper T/T", "online/paper"
@@ -471,7 +460,15 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
         let off = r.data_seconds / r.offline_seconds;
         println!(
             "{:<4} {:>7} {:>5} {:>6} {:>5} {:>14.0} {:>14.0} {:>12.1} {:>10.0}x",
-            s.label, s.markers, s.n_nov, s.n_filt, s.theta, on, off, s.paper_ratio, on / s.paper_ratio
+            s.label,
+            s.markers,
+            s.n_nov,
+            s.n_filt,
+            s.theta,
+            on,
+            off,
+            s.paper_ratio,
+            on / s.paper_ratio
         );
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
