@@ -141,15 +141,17 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
     write_summary(&cmd.out, &outcomes)?;
     let failed = outcomes.iter().filter(|o| o.error.is_some()).count();
     let done = outcomes.len() - failed;
-    let hours: f64 = outcomes.iter().filter(|o| o.status == "ok").filter_map(|o| o.duration).sum::<f64>() / 3600.0;
+    // (an empty f64 sum is -0.0: start from +0.0)
+    let hours: f64 =
+        outcomes.iter().filter(|o| o.status == "ok").filter_map(|o| o.duration).fold(0.0, |a, d| a + d) / 3600.0;
     let processed = outcomes.iter().filter(|o| o.status == "ok").count();
     eprintln!(
         "{} files: {} segmented, {} up to date, {failed} failed in {wall:.1} s ({:.1} files/min, {:.2} mocap hours/min); summary in {}",
         outcomes.len(),
         processed,
         done - processed,
-        processed as f64 / wall * 60.0,
-        hours / wall * 60.0,
+        processed as f64 / wall.max(1e-9) * 60.0,
+        hours / wall.max(1e-9) * 60.0,
         cmd.out.join("summary.csv").display()
     );
     Ok(if failed == 0 {
