@@ -4,7 +4,7 @@
 //! short segments into a neighbour.
 
 use crate::motion::bvh::Bvh;
-use crate::motion::{Format, ParseError, asf, bvh, text};
+use crate::motion::{Format, ParseError, asf, bvh, gltf, text};
 use std::path::Path;
 
 /// One clip to write: source frames `start..end` (handles included), holding segment
@@ -83,16 +83,31 @@ pub enum Source {
         /// TSV or CSV.
         format: Format,
     },
+    /// A glTF file: its pieces become animations of one GLB.
+    Gltf {
+        /// The file's bytes.
+        bytes: Vec<u8>,
+        /// Its folder (for external buffers).
+        base: Option<std::path::PathBuf>,
+        /// The animation cut.
+        animation: usize,
+        /// Sampling rate (frames of the pieces).
+        fps: f64,
+        /// Frames of the animation at that rate.
+        frames: usize,
+    },
 }
 
 impl Source {
-    /// Reads a source for cutting. AMC needs its skeleton (`asf`) and frame rate.
+    /// Reads a source for cutting, with the options it was loaded with (AMC skeleton and
+    /// rate, glTF animation and sampling rate).
     pub fn read(
         path: &Path,
         format: Format,
-        asf_path: Option<&Path>,
-        amc_fps: f64,
+        opts: &crate::motion::LoadOptions,
     ) -> Result<Source, crate::motion::LoadError> {
+        let asf_path = opts.skeleton.as_deref();
+        let amc_fps = opts.source_fps.unwrap_or(asf::CMU_FPS);
         match format {
             Format::Bvh => Ok(Source::Bvh(bvh::read(path)?)),
             Format::Amc => {
@@ -109,10 +124,19 @@ impl Source {
                 let t = text::read_text(path)?;
                 split_table(&t, format).map_err(|e| e.in_file(path))
             }
-            Format::Gltf => Err(crate::motion::LoadError::new(
-                path,
-                "cutting glTF files is not supported yet; convert to BVH first (mocap-seg convert)",
-            )),
+            Format::Gltf => {
+                let rig = gltf::read(path)?;
+                let animation = rig.animation_index(opts.animation.as_ref()).map_err(|e| e.in_file(path))?;
+                let fps = opts.source_fps.unwrap_or(gltf::DEFAULT_SAMPLE_FPS);
+                let frames = gltf::frames_at(rig.animations[animation].duration, fps);
+                Ok(Source::Gltf {
+                    bytes: text::read_bytes(path)?,
+                    base: path.parent().map(Path::to_path_buf),
+                    animation,
+                    fps,
+                    frames,
+                })
+            }
         }
     }
 
@@ -121,6 +145,7 @@ impl Source {
         match self {
             Source::Bvh(b) => b.frames,
             Source::Table { rows, .. } => rows.len(),
+            Source::Gltf { frames, .. } => *frames,
         }
     }
 
@@ -130,12 +155,15 @@ impl Source {
             Source::Bvh(_) => "bvh",
             Source::Table { format: Format::Tsv, .. } => "tsv",
             Source::Table { .. } => "csv",
+            Source::Gltf { .. } => "glb",
         }
     }
 
-    /// The text of a piece.
+    /// The text of a piece (BVH and marker tables; a glTF source is written whole by
+    /// [`write_plan`]).
     pub fn write(&self, piece: &Piece) -> String {
         match self {
+            Source::Gltf { .. } => String::new(),
             Source::Bvh(b) => b.write(piece.start..piece.end),
             Source::Table { header, rows, format } => {
                 let mut s = String::new();
@@ -219,15 +247,19 @@ pub fn make_plan(
     let b = merge_short(&b, frames, min_len);
     let pieces = plan(&b, frames, handles);
     let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
-    let names: Vec<String> = pieces.iter().map(|p| piece_name(stem, p, pieces.len(), ext)).collect();
+    // glTF pieces are animations of one GLB, named as the files of other formats would be
+    let clip_names: Vec<String> = pieces.iter().map(|p| piece_name(stem, p, pieces.len(), ext)).collect();
+    let names: Vec<String> =
+        if ext == "glb" { vec![format!("{stem}_segments.glb"); pieces.len()] } else { clip_names.clone() };
     let index = serde_json::json!({
         "source": { "path": file.display().to_string(), "format": format.name(), "frames": frames, "fps": fps },
         "params": params,
         "output_format": ext,
         "boundaries": b.iter().map(|&f| serde_json::json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
-        "pieces": pieces.iter().zip(&names).map(|(p, name)| serde_json::json!({
+        "pieces": pieces.iter().zip(&names).zip(&clip_names).map(|((p, name), clip)| serde_json::json!({
             "index": p.index,
             "file": name,
+            "animation": if ext == "glb" { serde_json::json!(clip.trim_end_matches(".glb")) } else { serde_json::Value::Null },
             "start_frame": p.start,
             "end_frame": p.end,
             "segment_start_frame": p.seg_start,
@@ -257,8 +289,23 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
         }
     }
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    for (p, path) in plan.pieces.iter().zip(&targets) {
-        std::fs::write(path, source.write(p)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+    if let Source::Gltf { bytes, base, animation, fps, .. } = source {
+        let pieces: Vec<gltf::CutAnimation> = plan
+            .pieces
+            .iter()
+            .zip(plan.index["pieces"].as_array().into_iter().flatten())
+            .map(|(p, j)| gltf::CutAnimation {
+                start: p.start,
+                end: p.end,
+                name: j["animation"].as_str().unwrap_or("segment").to_string(),
+            })
+            .collect();
+        let glb = gltf::cut_glb(bytes, base.as_deref(), *animation, *fps, &pieces).map_err(|e| e.message)?;
+        std::fs::write(&targets[0], glb).map_err(|e| format!("cannot write {}: {e}", targets[0].display()))?;
+    } else {
+        for (p, path) in plan.pieces.iter().zip(&targets) {
+            std::fs::write(path, source.write(p)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        }
     }
     let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
     text.push('\n');

@@ -298,3 +298,47 @@ fn batch_processes_a_library_reports_failures_and_skips_up_to_date_results() {
         Some(2)
     );
 }
+
+#[test]
+fn cut_gltf_gives_one_glb_with_an_animation_per_segment() {
+    let Some(data) = common::shared_data("cut_gltf") else { return };
+    let out = temp("cut-gltf");
+    let src = data.join("gltf/Fox.glb");
+    let plan: Value = serde_json::from_str(&ok(&run(&[
+        "cut",
+        src.to_str().unwrap(),
+        "--animation",
+        "Survey",
+        "--window",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ])))
+    .unwrap();
+    assert_eq!(plan["output_format"], "glb");
+    let glb = out.join("Fox_segments.glb");
+    let rig = bevy_mocap_seg::motion::gltf::read(&glb).unwrap();
+    let list = plan["pieces"].as_array().unwrap();
+    assert!(list.len() >= 3);
+    assert_eq!(rig.animations.len(), list.len());
+    assert_eq!(rig.joints.len(), 24, "the skin is kept");
+    let source = load(&src, &LoadOptions { animation: Some("Survey".parse().unwrap()), ..Default::default() }).unwrap();
+    let scale = source.positions.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut next = 0;
+    for p in list {
+        let name = p["animation"].as_str().unwrap();
+        let (start, end) = (p["start_frame"].as_u64().unwrap() as usize, p["end_frame"].as_u64().unwrap() as usize);
+        assert_eq!(start, next);
+        next = end;
+        let piece = load(&glb, &LoadOptions { animation: Some(name.parse().unwrap()), ..Default::default() }).unwrap();
+        assert_eq!(piece.frames, end - start, "{name}");
+        for k in 0..piece.frames {
+            for j in 0..piece.points() {
+                let (a, b) = (piece.point(k, j), source.point(start + k, j));
+                let d = (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max);
+                assert!(d <= 1e-5 * scale, "{name} frame {k} joint {j}: {a:?} vs {b:?}");
+            }
+        }
+    }
+    assert_eq!(next, source.frames, "the pieces cover the animation");
+}

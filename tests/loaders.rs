@@ -221,7 +221,8 @@ fn gltf_animation_samples_hit_the_keys() {
     .unwrap();
     assert_eq!(walk, by_index);
     let dur = rig.animations[1].duration;
-    assert_eq!(walk.frames, (dur * 30.0 + 1e-9).floor() as usize + 1);
+    assert_eq!(walk.frames, bevy_mocap_seg::motion::gltf::frames_at(dur, 30.0));
+    assert!((walk.frames - 1) as f64 / 30.0 <= dur + 1e-4);
     // joints move in the walk, and the sampled positions are finite
     assert!(walk.positions.iter().all(|v| v.is_finite()));
     let moved = (0..walk.points()).filter(|&p| dist(walk.point(0, p), walk.point(walk.frames / 2, p)) > 1e-3).count();

@@ -5,7 +5,7 @@ use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, Analysis};
 use bevy_mocap_seg::cut::{self, Source};
 use bevy_mocap_seg::motion::bvh::Bvh;
-use bevy_mocap_seg::motion::{self, Format, asf};
+use bevy_mocap_seg::motion::{self, Format};
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
 use clap::Args;
 use serde_json::json;
@@ -87,8 +87,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     }
     let file = &cmd.input.file;
     let clip = cmd.input.load()?;
-    let amc_fps = cmd.input.read.source_fps.unwrap_or(asf::CMU_FPS);
-    let source = Source::read(file, clip.format, cmd.input.read.skeleton.as_deref(), amc_fps)?;
+    let source = Source::read(file, clip.format, &cmd.input.read.load_options())?;
     if source.frames() != clip.frames {
         bail!("{}: {} frames to cut but {} analysed", file.display(), source.frames(), clip.frames);
     }
@@ -137,13 +136,10 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
     let format = Format::from_path(file).with_context(|| format!("{}: unsupported file type", file.display()))?;
     let bvh = match format {
         Format::Bvh => motion::bvh::read(file)?,
-        Format::Amc => {
-            let amc_fps = cmd.input.read.source_fps.unwrap_or(asf::CMU_FPS);
-            match Source::read(file, format, cmd.input.read.skeleton.as_deref(), amc_fps)? {
-                Source::Bvh(b) => b,
-                Source::Table { .. } => unreachable!("an AMC reads as a skeleton"),
-            }
-        }
+        Format::Amc => match Source::read(file, format, &cmd.input.read.load_options())? {
+            Source::Bvh(b) => b,
+            _ => unreachable!("an AMC reads as a skeleton"),
+        },
         Format::Gltf => {
             let rig = motion::gltf::read(file)?;
             let choice = cmd.input.read.animation.as_deref().map(|a| a.parse().expect("infallible"));
