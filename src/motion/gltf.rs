@@ -111,10 +111,26 @@ pub struct GltfRig {
 pub fn read(path: &Path) -> Result<GltfRig, LoadError> {
     let bytes = read_bytes(path)?;
     let base = path.parent();
-    // the gltf crate indexes buffers itself; a malformed file must not take the process down
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_bytes_rig(&bytes, base)))
+    guarded(|| {
+        let (g, buffers) = parse(&bytes, base)?;
+        rig_from(&g.document, &buffers)
+    })
+    .map_err(|e| e.in_file(path))
+}
+
+/// Runs `f`, turning a panic inside the `gltf` crate (it indexes buffers itself) into an
+/// error: a malformed file must not take the process down.
+fn guarded<T>(f: impl FnOnce() -> Result<T, ParseError>) -> Result<T, ParseError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f))
         .unwrap_or_else(|_| Err(ParseError::whole("malformed glTF: its data could not be read")))
-        .map_err(|e| e.in_file(path))
+}
+
+/// The validated document and its buffers.
+fn parse(bytes: &[u8], base: Option<&Path>) -> Result<(gltf::Gltf, Vec<gltf::buffer::Data>), ParseError> {
+    let g = gltf::Gltf::from_slice(bytes).map_err(|e| ParseError::whole(format!("not a valid glTF file: {e}")))?;
+    let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
+        .map_err(|e| ParseError::whole(format!("cannot read the glTF buffers: {e}")))?;
+    Ok((g, buffers))
 }
 
 /// Loads a glTF animation as joint world positions sampled at `fps`.
@@ -122,11 +138,7 @@ pub fn load(path: &Path, animation: Option<&AnimationChoice>, fps: f64) -> Resul
     read(path)?.clip(animation, fps).map_err(|e| e.in_file(path))
 }
 
-fn read_bytes_rig(bytes: &[u8], base: Option<&Path>) -> Result<GltfRig, ParseError> {
-    let g = gltf::Gltf::from_slice(bytes).map_err(|e| ParseError::whole(format!("not a valid glTF file: {e}")))?;
-    let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
-        .map_err(|e| ParseError::whole(format!("cannot read the glTF buffers: {e}")))?;
-    let doc = &g.document;
+fn rig_from(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Result<GltfRig, ParseError> {
     let n = doc.nodes().len();
     let mut node_parent = vec![None; n];
     for node in doc.nodes() {
@@ -455,11 +467,10 @@ pub fn cut_glb(
     fps: f64,
     pieces: &[CutAnimation],
 ) -> Result<Vec<u8>, ParseError> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cut_glb_inner(bytes, base, animation, fps, pieces)))
-        .unwrap_or_else(|_| Err(ParseError::whole("malformed glTF: its data could not be read")))
+    guarded(|| cut_glb_unguarded(bytes, base, animation, fps, pieces))
 }
 
-fn cut_glb_inner(
+fn cut_glb_unguarded(
     bytes: &[u8],
     base: Option<&Path>,
     animation: usize,
@@ -467,11 +478,9 @@ fn cut_glb_inner(
     pieces: &[CutAnimation],
 ) -> Result<Vec<u8>, ParseError> {
     use gltf::json::{self, Index, validation::Checked::Valid, validation::USize64};
-    let rig = read_bytes_rig(bytes, base)?;
+    let (g, buffers) = parse(bytes, base)?;
+    let rig = rig_from(&g.document, &buffers)?;
     let anim = rig.animations.get(animation).ok_or_else(|| ParseError::whole(format!("no animation {animation}")))?;
-    let g = gltf::Gltf::from_slice(bytes).map_err(|e| ParseError::whole(format!("not a valid glTF file: {e}")))?;
-    let buffers = gltf::import_buffers(&g.document, base, g.blob.clone())
-        .map_err(|e| ParseError::whole(format!("cannot read the glTF buffers: {e}")))?;
     let mut root = g.document.into_json();
     let pad = |v: &mut Vec<u8>| v.resize(v.len().div_ceil(4) * 4, 0);
     // every buffer goes into the one binary chunk of the GLB
