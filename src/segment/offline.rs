@@ -5,7 +5,7 @@
 //! that is all that is computed and stored: memory `O(m * n_nov)`, not `O(m^2)`.
 
 use super::features::distance;
-use super::kernel::{filter_kernel, novelty_kernel};
+use super::kernel::{UpperKernel, filter_kernel, novelty_kernel};
 use super::online::{Boundary, LevelResult, clip_too_short};
 use super::params::{Distance, ParamError, SegmentParams};
 
@@ -100,7 +100,21 @@ pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_cur
     };
     // nov[w] = sum(K .* T[w..w+n, w..w+n]) / 2 for w = 0..=m, then nov[m + 1] = 0
     let mut nov = vec![0.0; m + 2];
+    let upper_kernel = UpperKernel::shared(n, params.alpha_nov);
     for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
+        if w >= h && w + n <= h + m {
+            // the window lies inside the clip: T is S there, read straight from the band
+            // (its diagonal is 0), one contiguous dot product per kernel row
+            let a = w - h;
+            let mut upper = 0.0;
+            for i in 0..n - 1 {
+                let krow = upper_kernel.row(i);
+                let start = (a + i) * band.width + 1;
+                upper += krow.iter().zip(&band.band[start..start + krow.len()]).map(|(k, d)| k * d).sum::<f64>();
+            }
+            *out = upper.max(0.0);
+            continue;
+        }
         let mut diag = 0.0;
         let mut upper = 0.0;
         for i in 0..n {
