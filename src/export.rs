@@ -55,7 +55,7 @@ fn finite_or_null(v: f64) -> Value {
 /// The `params` object of one level.
 pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
     let p = &l.params;
-    json!({
+    let mut v = json!({
                 "mode": a.mode.name(),
                 "n_nov": p.n_nov,
                 "n_filt": p.n_filt,
@@ -66,7 +66,19 @@ pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
                 "distance": p.distance.name(),
                 "alpha_nov": p.alpha_nov,
                 "alpha_filt": p.alpha_filt,
-    })
+                "features": a.features.name(),
+                "peaks": match &a.peaks { Some(r) => json!({
+                    "rule": "prominent",
+                    "min_segment_seconds": r.min_length.unwrap_or(p.n_nov as f64 / a.fps / 4.0),
+                    "min_prominence": r.min_prominence,
+                    "min_strength": r.min_strength,
+                    "horizon_windows": r.horizon,
+                }), None => json!({ "rule": "all" }) },
+    });
+    if let Some(c) = &a.window_choice {
+        v["window_auto"] = json!({ "chosen_seconds": c.chosen, "candidates": c.candidates, "note": c.note });
+    }
+    v
 }
 
 fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
@@ -82,13 +94,13 @@ fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
     out
 }
 
-/// CSV with one row per boundary: `level,index,frame,time,source_frame,novelty`
+/// CSV with one row per boundary: `level,index,frame,time,source_frame,novelty,strength`
 /// (`level` counts from 0 in the order the levels were given).
 pub fn to_csv(a: &Analysis) -> String {
-    let mut s = String::from("level,index,frame,time,source_frame,novelty\n");
+    let mut s = String::from("level,index,frame,time,source_frame,novelty,strength\n");
     for (li, l) in a.levels.iter().enumerate() {
         for (bi, b) in l.boundaries.iter().enumerate() {
-            let _ = writeln!(s, "{li},{bi},{},{},{},{}", b.frame, b.time, b.source_frame, b.novelty);
+            let _ = writeln!(s, "{li},{bi},{},{},{},{},{}", b.frame, b.time, b.source_frame, b.novelty, b.strength);
         }
     }
     s

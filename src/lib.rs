@@ -20,6 +20,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod cut;
+pub mod eval;
 pub mod export;
 pub mod motion;
 pub mod palette;

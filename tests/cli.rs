@@ -59,6 +59,19 @@ fn the_bundled_clip_segments_with_the_defaults() {
     }
     assert!(v["timing"]["realtime_factor"].as_f64().unwrap() > 1.0);
     assert!(v.get("curves").is_none());
+    // the window was chosen from the clip, among the ladder's widths, and says so
+    let auto = &p["window_auto"];
+    let chosen = auto["chosen_seconds"].as_f64().unwrap();
+    assert_eq!(p["window_seconds"].as_f64(), Some(chosen));
+    let cands = auto["candidates"].as_array().unwrap();
+    assert_eq!(cands.len(), 9);
+    let best = cands.iter().map(|c| c["mean_strength"].as_f64().unwrap()).fold(0.0, f64::max);
+    assert!(cands.iter().any(|c| c["window"].as_f64() == Some(chosen) && c["mean_strength"].as_f64() == Some(best)));
+    assert_eq!((p["features"].as_str(), p["peaks"]["rule"].as_str()), (Some("body"), Some("prominent")));
+    for bd in b {
+        let s = bd["strength"].as_f64().unwrap();
+        assert!(s >= p["peaks"]["min_strength"].as_f64().unwrap() && s <= 1.0, "{s}");
+    }
 }
 
 #[test]
@@ -78,7 +91,7 @@ fn online_mode_curves_and_csv() {
     let out = run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--mode", "online", "--format", "csv"]);
     let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<&str> = text.lines().collect();
-    assert_eq!(rows[0], "level,index,frame,time,source_frame,novelty");
+    assert_eq!(rows[0], "level,index,frame,time,source_frame,novelty,strength");
     assert_eq!(rows.len() - 1, v["boundaries"].as_array().unwrap().len());
 }
 
@@ -111,9 +124,10 @@ fn positions_round_trip_through_the_csv_loader() {
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("already exists"));
     assert!(run(&["positions", "assets/test_mocapbank.bvh", "-o", csv_s, "--force"]).status.success());
-    // the CSV segments exactly as the BVH it came from (fps from its time column)
-    let a = json(&run(&["segment", "assets/test_mocapbank.bvh", "--window", "2"]));
-    let b = json(&run(&["segment", csv_s, "--window", "2"]));
+    // the CSV segments exactly as the BVH it came from (fps from its time column), with the
+    // paper's world features (the body features know a skeleton's hips, not a CSV's)
+    let a = json(&run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--method", "paper"]));
+    let b = json(&run(&["segment", csv_s, "--window", "2", "--method", "paper"]));
     assert_eq!(b["source"]["format"], "csv");
     assert_eq!(a["boundaries"], b["boundaries"]);
     std::fs::remove_dir_all(&dir).unwrap();

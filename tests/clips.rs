@@ -177,6 +177,8 @@ fn cut_marker_tables_keeps_their_rows_verbatim() {
         "1.2",
         "--theta",
         "6",
+        "--method",
+        "paper",
         "--out",
         out.to_str().unwrap(),
     ])))
@@ -311,6 +313,8 @@ fn cut_gltf_gives_one_glb_with_an_animation_per_segment() {
         "Survey",
         "--window",
         "1",
+        "--method",
+        "paper",
         "--out",
         out.to_str().unwrap(),
     ])))

@@ -28,7 +28,7 @@ fn check(golden_file: &str, mode: Mode) {
                 theta,
                 ..Default::default()
             }],
-            ..Default::default()
+            ..AnalysisOptions::paper()
         };
         let a = analyze(&clip, &opts).expect("analyze");
         assert_eq!(a.frames, g["frames"].as_u64().unwrap() as usize);

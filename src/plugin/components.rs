@@ -140,6 +140,26 @@ pub struct Segments {
     pub levels: Vec<SegmentTrack>,
 }
 
+impl Segments {
+    /// The segments of a clip known in advance, from its analysis.
+    pub fn from_analysis(a: &crate::analysis::Analysis) -> Self {
+        Segments {
+            known_clip: true,
+            fps: a.fps,
+            levels: a
+                .levels
+                .iter()
+                .map(|l| SegmentTrack {
+                    params: l.params,
+                    boundaries: l.boundaries.clone(),
+                    segments: l.segments.clone(),
+                    curve: l.curve.clone(),
+                })
+                .collect(),
+        }
+    }
+}
+
 /// The segment the entity is in now (first level), and its colour.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct CurrentSegment {

@@ -1,7 +1,7 @@
 //! Clips known in advance: segmented offline with the entity's [`Segmenter`] settings,
 //! their boundaries added to the `AnimationClip` as [`SegmentMarker`] events.
 
-use super::components::{SegmentMarker, SegmentTrack, Segmenter, Segments};
+use super::components::{SegmentMarker, Segmenter, Segments};
 use crate::analysis::{AnalysisOptions, analyze};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::segment::{Mode, ParamError};
@@ -16,17 +16,9 @@ pub fn segment_known_clip(s: &PosedSkeleton, seg: &Segmenter) -> Result<Segments
         levels: seg.levels.clone(),
         points: seg.points.clone(),
         curves: true,
+        ..AnalysisOptions::paper()
     };
-    let a = analyze(&s.to_clip(), &opts)?;
-    Ok(Segments {
-        known_clip: true,
-        fps: a.fps,
-        levels: a
-            .levels
-            .into_iter()
-            .map(|l| SegmentTrack { params: l.params, boundaries: l.boundaries, segments: l.segments, curve: l.curve })
-            .collect(),
-    })
+    Ok(Segments::from_analysis(&analyze(&s.to_clip(), &opts)?))
 }
 
 /// Adds one [`SegmentMarker`] per boundary of every level to a clip.

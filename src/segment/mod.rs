@@ -7,12 +7,14 @@
 //! - [`multi`]: several granularities sharing one window (section 7);
 //! - [`params`]: parameters in seconds or frames (sections 2 and 6).
 
+pub mod body;
 pub mod features;
 pub mod kernel;
 pub mod multi;
 pub mod offline;
 pub mod online;
 pub mod params;
+pub mod peaks;
 
 pub use features::{Derivative, distance, features};
 pub use multi::{MultiSegmenter, segment_online_multi};

@@ -54,6 +54,9 @@ pub enum Width {
     Seconds(f64),
     /// Analysis frames, used as given (they must already satisfy the parity rule).
     Frames(usize),
+    /// Chosen from the clip (`analysis::granularity`), then multiplied by this factor
+    /// (1 medium, above 1 coarser, below 1 finer). Only a clip can resolve it.
+    Auto(f64),
 }
 
 /// An invalid parameter, with a message meant for the user.
@@ -87,6 +90,9 @@ pub struct SegmentOptions {
 
 /// Default window length in seconds (`mocap-seg segment` without `--window`).
 pub const DEFAULT_WINDOW_SECONDS: f64 = 8.0;
+/// Widest kernel or filter accepted, in frames (a 2.3-hour window at 120 fps): wider ones
+/// would only exhaust memory.
+pub const MAX_WIDTH_FRAMES: usize = 1_000_000;
 /// Default alpha for both kernels.
 pub const DEFAULT_ALPHA: f64 = 2.5;
 
@@ -119,10 +125,16 @@ impl SegmentOptions {
                 if !(s.is_finite() && s > 0.0) {
                     return err(format!("window must be a positive number of seconds, got {s}"));
                 }
+                if s * fps > MAX_WIDTH_FRAMES as f64 {
+                    return err(format!("window must be at most {MAX_WIDTH_FRAMES} frames, got {s} s at {fps} fps"));
+                }
                 let n = (s * fps).round() as usize;
                 if n % 2 == 1 { n + 1 } else { n }
             }
             Width::Frames(n) => {
+                if n > MAX_WIDTH_FRAMES {
+                    return err(format!("the novelty kernel width must be at most {MAX_WIDTH_FRAMES} frames, got {n}"));
+                }
                 if n % 2 == 1 {
                     return err(format!(
                         "the novelty kernel width must be even, got {n} frames (use {} or {})",
@@ -132,15 +144,25 @@ impl SegmentOptions {
                 }
                 n
             }
+            Width::Auto(_) => {
+                return err("an automatic window is chosen from a clip: resolve it with analysis::analyze");
+            }
         };
         let n_filt = match self.filter {
             Some(Width::Seconds(s)) => {
                 if !(s.is_finite() && s >= 0.0) {
                     return err(format!("filter must be zero or a positive number of seconds, got {s}"));
                 }
+                if s * fps > MAX_WIDTH_FRAMES as f64 {
+                    return err(format!("filter must be at most {MAX_WIDTH_FRAMES} frames, got {s} s at {fps} fps"));
+                }
                 filter_frames_from_seconds(s, fps)
             }
+            Some(Width::Auto(_)) => return err("the filter width cannot be automatic"),
             Some(Width::Frames(n)) => {
+                if n > MAX_WIDTH_FRAMES {
+                    return err(format!("the filter width must be at most {MAX_WIDTH_FRAMES} frames, got {n}"));
+                }
                 if n > 1 && n % 2 == 0 {
                     return err(format!(
                         "the filter width must be odd, got {n} frames (use {} or {}, or 0 for no filter)",
@@ -152,7 +174,7 @@ impl SegmentOptions {
             }
             None => match self.window {
                 Width::Seconds(s) => filter_frames_from_seconds(s / 4.0, fps),
-                Width::Frames(n) => filter_frames_from_seconds(n as f64 / 4.0, 1.0),
+                Width::Frames(_) | Width::Auto(_) => filter_frames_from_seconds(n_nov as f64 / 4.0, 1.0),
             },
         };
         SegmentParams::new(n_nov, n_filt, self.theta)?

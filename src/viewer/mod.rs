@@ -165,6 +165,7 @@ impl Viewer {
         let secs = |w: Width| match w {
             Width::Seconds(s) => s,
             Width::Frames(n) => n as f64 / opts.fps,
+            Width::Auto(f) => 8.0 * f,
         };
         let window_s = secs(first.window);
         Viewer {
@@ -205,24 +206,6 @@ impl Viewer {
             }
         }
         levels
-    }
-}
-
-/// The plugin's per-entity segments from an analysis (a known clip).
-fn segments_of(a: &Analysis) -> Segments {
-    Segments {
-        known_clip: true,
-        fps: a.fps,
-        levels: a
-            .levels
-            .iter()
-            .map(|l| SegmentTrack {
-                params: l.params,
-                boundaries: l.boundaries.clone(),
-                segments: l.segments.clone(),
-                curve: l.curve.clone(),
-            })
-            .collect(),
     }
 }
 
@@ -365,7 +348,7 @@ fn open(
     let clip = motion::load(path, &viewer.load).map_err(|e| e.to_string())?;
     let analysis = analysis::analyze(&clip, &viewer.opts).map_err(|e| format!("{}: {e}", path.display()))?;
     let frame = framing(&clip);
-    let segments = segments_of(&analysis);
+    let segments = Segments::from_analysis(&analysis);
     let duration = clip.duration();
     let abs = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
     let avatar = if format == Format::Gltf {
@@ -459,7 +442,7 @@ fn resegment(mut commands: Commands, mut viewer: ResMut<Viewer>) {
     };
     match analysis::analyze(&loaded.clip, &opts) {
         Ok(a) => {
-            commands.entity(loaded.avatar).insert(segments_of(&a));
+            commands.entity(loaded.avatar).insert(Segments::from_analysis(&a));
             if let Some(l) = viewer.loaded.as_mut() {
                 l.analysis = a;
             }

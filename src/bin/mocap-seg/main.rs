@@ -3,16 +3,18 @@
 //! A thin layer over the library: argument parsing, file output and error reporting.
 //! Every failure prints one `error:` line and exits with code 2.
 
+mod args;
 mod batch;
 mod clips;
+mod eval;
 
 use anyhow::{Context, Result, bail};
-use bevy_mocap_seg::analysis::{self, AnalysisOptions, DEFAULT_FPS};
+pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};
+use bevy_mocap_seg::analysis;
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, run_setting};
 use bevy_mocap_seg::export::{self, SourceInfo};
-use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions};
-use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use bevy_mocap_seg::motion::{self, Clip};
+use clap::{Args, Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -22,7 +24,7 @@ use std::process::ExitCode;
 /// Without a command, opens the viewer on the bundled CMU clip (assets/86_01.amc); built
 /// without the viewer, segments it and prints the result.
 #[derive(Parser, Debug)]
-#[command(name = "mocap-seg", version, about, long_about)]
+#[command(name = "mocap-seg", version, about, long_about, args_override_self = true)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -42,6 +44,8 @@ enum Command {
     Plot(clips::PlotCmd),
     /// Segment every motion file under a folder, in parallel, with a summary.
     Batch(batch::BatchCmd),
+    /// Score boundaries (a result file or a motion file segmented now) against human labels.
+    Eval(eval::EvalCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -115,73 +119,6 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     })
 }
 
-/// How to read a motion file (everything but its path).
-#[derive(Args, Debug, Clone)]
-struct ReadArgs {
-    /// ASF skeleton of an AMC file [default: the .asf beside it, e.g. 86_01.amc -> 86.asf].
-    #[arg(long, value_name = "ASF")]
-    skeleton: Option<PathBuf>,
-    /// glTF animation by name or 0-based index [default: the first].
-    #[arg(long, value_name = "NAME|INDEX")]
-    animation: Option<String>,
-    /// Source frame rate: needed for CSV without a time column; overrides AMC's 120 fps and
-    /// TSV's FREQUENCY; for glTF the rate the animation is sampled at [default glTF: 30].
-    #[arg(long, value_name = "F")]
-    source_fps: Option<f64>,
-    /// Add BVH End Sites as extra points.
-    #[arg(long)]
-    end_sites: bool,
-    /// Points to use: comma-separated names or glob patterns, e.g. 'Left*,Right*,Hips'
-    /// [default: all].
-    #[arg(long, value_name = "LIST")]
-    points: Option<String>,
-}
-
-impl ReadArgs {
-    fn load_options(&self) -> LoadOptions {
-        LoadOptions {
-            skeleton: self.skeleton.clone(),
-            animation: self.animation.as_deref().map(|a| a.parse::<AnimationChoice>().expect("infallible")),
-            source_fps: self.source_fps,
-            end_sites: self.end_sites,
-        }
-    }
-}
-
-/// The input file and how to read it.
-#[derive(Args, Debug, Clone)]
-struct InputArgs {
-    /// Motion file: .bvh, .amc (with its .asf), .gltf/.glb, .tsv (Qualisys) or .csv.
-    file: PathBuf,
-    #[command(flatten)]
-    read: ReadArgs,
-}
-
-impl InputArgs {
-    fn load(&self) -> Result<Clip> {
-        Ok(motion::load(&self.file, &self.read.load_options())?)
-    }
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum OutFormat {
-    Json,
-    Csv,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum ModeArg {
-    Offline,
-    Online,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum DistanceArg {
-    Euclidean,
-    Cityblock,
-    Cosine,
-}
-
 #[derive(Args, Debug)]
 struct SegmentCmd {
     #[command(flatten)]
@@ -200,99 +137,6 @@ struct SegmentCmd {
     /// Overwrite the output file if it exists.
     #[arg(long)]
     force: bool,
-}
-
-/// Segmentation settings, shared by the commands that segment.
-#[derive(Args, Debug, Clone)]
-struct SegArgs {
-    /// Analysis frame rate.
-    #[arg(long, default_value_t = DEFAULT_FPS)]
-    fps: f64,
-    /// Novelty kernel width in seconds [default: 8]. Odd frame counts round up to even.
-    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["n_nov", "levels"], allow_negative_numbers = true)]
-    window: Option<f64>,
-    /// Novelty kernel width in analysis frames (even).
-    #[arg(long, value_name = "FRAMES", conflicts_with = "levels")]
-    n_nov: Option<usize>,
-    /// Smoothing filter width in seconds [default: window / 4]; 0 for none.
-    #[arg(long, value_name = "SECONDS", conflicts_with = "n_filt", allow_negative_numbers = true)]
-    filter: Option<f64>,
-    /// Smoothing filter width in analysis frames (odd; 0 or 1 for none).
-    #[arg(long, value_name = "FRAMES")]
-    n_filt: Option<usize>,
-    /// Peak threshold theta, in feature units per frame (e.g. mm/frame for TSV).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    theta: f64,
-    /// Offline (whole clip, no edge artefacts) or online (frame by frame, then flushed).
-    #[arg(long, value_enum, default_value = "offline")]
-    mode: ModeArg,
-    /// Feature derivative order: 0 position, 1 velocity, 2 acceleration.
-    #[arg(long, default_value_t = 1)]
-    derivative: u8,
-    /// Distance between feature frames.
-    #[arg(long, value_enum, default_value = "euclidean")]
-    distance: DistanceArg,
-    /// Gaussian taper of the novelty kernel.
-    #[arg(long, default_value_t = 2.5)]
-    alpha_nov: f64,
-    /// Gaussian shape of the smoothing filter.
-    #[arg(long, default_value_t = 2.5)]
-    alpha_filt: f64,
-    /// Several granularities in one pass: window lengths in seconds, e.g. "10,4,1.5"
-    /// (each with filter = window / 4 unless --filter/--n-filt is given).
-    #[arg(long, value_name = "LIST")]
-    levels: Option<String>,
-}
-
-impl SegArgs {
-    fn options(&self, points: Option<String>, curves: bool) -> Result<AnalysisOptions> {
-        let filter = match (self.filter, self.n_filt) {
-            (Some(s), _) => Some(Width::Seconds(s)),
-            (None, Some(n)) => Some(Width::Frames(n)),
-            (None, None) => None,
-        };
-        let distance = match self.distance {
-            DistanceArg::Euclidean => Distance::Euclidean,
-            DistanceArg::Cityblock => Distance::Cityblock,
-            DistanceArg::Cosine => Distance::Cosine,
-        };
-        let level = |window: Width| SegmentOptions {
-            window,
-            filter,
-            theta: self.theta,
-            alpha_nov: self.alpha_nov,
-            alpha_filt: self.alpha_filt,
-            distance,
-        };
-        let levels = match (&self.levels, self.window, self.n_nov) {
-            (Some(list), _, _) => {
-                let mut v = Vec::new();
-                for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-                    let s: f64 =
-                        item.parse().with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
-                    v.push(level(Width::Seconds(s)));
-                }
-                if v.is_empty() {
-                    bail!("--levels: no window lengths given");
-                }
-                v
-            }
-            (None, Some(s), _) => vec![level(Width::Seconds(s))],
-            (None, None, Some(n)) => vec![level(Width::Frames(n))],
-            (None, None, None) => vec![level(SegmentOptions::default().window)],
-        };
-        Ok(AnalysisOptions {
-            fps: self.fps,
-            derivative: self.derivative,
-            mode: match self.mode {
-                ModeArg::Offline => Mode::Offline,
-                ModeArg::Online => Mode::Online,
-            },
-            levels,
-            points,
-            curves,
-        })
-    }
 }
 
 #[derive(Args, Debug)]
@@ -336,6 +180,7 @@ fn main() -> ExitCode {
         Some(Command::Convert(cmd)) => ok(clips::convert(&cmd)),
         Some(Command::Plot(cmd)) => ok(clips::plot(&cmd)),
         Some(Command::Batch(cmd)) => batch::batch(&cmd),
+        Some(Command::Eval(cmd)) => eval::eval(&cmd),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         #[cfg(feature = "viewer")]
         Some(Command::View(cmd)) => view(&cmd),

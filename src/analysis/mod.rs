@@ -1,0 +1,438 @@
+//! The pipeline from a loaded [`Clip`] to segments: point selection, gap filling (markers),
+//! resampling to the analysis rate, feature frames, and one or several segmentation levels.
+
+pub mod granularity;
+
+use crate::motion::{Clip, gaps};
+use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
+use crate::segment::peaks::{PeakOptions, pick_peaks};
+use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use granularity::{WindowChoice, choose_window};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Default analysis rate (frames per second), as in the paper.
+pub const DEFAULT_FPS: f64 = 30.0;
+
+/// Everything that decides a segmentation, apart from the motion itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnalysisOptions {
+    /// Analysis frame rate (default 30).
+    pub fps: f64,
+    /// Derivative order of the features: 0 position, 1 velocity (default), 2 acceleration.
+    pub derivative: u8,
+    /// Offline (default) or online processing of the whole clip.
+    pub mode: Mode,
+    /// One entry per granularity level, coarse or fine in any order (default: one level
+    /// with the default window of 8 s).
+    pub levels: Vec<SegmentOptions>,
+    /// Comma-separated point names or glob patterns; `None` uses every point.
+    pub points: Option<String>,
+    /// Whether to keep the smoothed novelty curves.
+    pub curves: bool,
+    /// Which feature frames are compared (default: body-centric).
+    pub features: FeatureKind,
+    /// Weights and window of the body-centric features.
+    pub body: BodyOptions,
+    /// Peak selection by prominence; `None` keeps every local maximum above theta (the paper).
+    pub peaks: Option<PeakRule>,
+}
+
+/// Peak selection in the terms users think in: seconds, and values relative to the curve.
+/// See [`crate::segment::peaks`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PeakRule {
+    /// Minimum segment length (and distance between boundaries), seconds; `None` is a
+    /// quarter of the window (the filter's width), so it follows the granularity.
+    pub min_length: Option<f64>,
+    /// How far on each side a peak's prominence is measured, as a fraction of the window.
+    pub horizon: f64,
+    /// Minimum prominence as a multiple of the curve's running mean.
+    pub min_prominence: f64,
+    /// Minimum strength (prominence / height), 0..1.
+    pub min_strength: f64,
+}
+
+impl Default for PeakRule {
+    fn default() -> Self {
+        PeakRule { min_length: None, horizon: 0.5, min_prominence: 0.5, min_strength: 0.2 }
+    }
+}
+
+impl PeakRule {
+    /// The frame-based settings for a level of kernel width `n_nov` at `fps`.
+    pub fn resolve(&self, n_nov: usize, fps: f64) -> Result<PeakOptions, ParamError> {
+        let bad = |name: &str, v: f64| ParamError(format!("{name} must be a number >= 0, got {v}"));
+        let min_length = self.min_length.unwrap_or(n_nov as f64 / fps / 4.0);
+        for (name, v) in
+            [("min length", min_length), ("peak horizon", self.horizon), ("min prominence", self.min_prominence)]
+        {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(name, v));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.min_strength) {
+            return Err(ParamError(format!("min strength must be between 0 and 1, got {}", self.min_strength)));
+        }
+        if min_length > 3600.0 || self.horizon > 10.0 {
+            return Err(ParamError("min length is at most 3600 s and the peak horizon at most 10 windows".into()));
+        }
+        Ok(PeakOptions {
+            gap: ((min_length * fps).round() as usize).max(1),
+            horizon: ((self.horizon * n_nov as f64).round() as usize).max(1),
+            min_prominence: self.min_prominence,
+            min_strength: self.min_strength,
+            warm: n_nov,
+        })
+    }
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        AnalysisOptions {
+            fps: DEFAULT_FPS,
+            derivative: 1,
+            mode: Mode::Offline,
+            levels: vec![SegmentOptions { window: Width::Auto(1.0), ..Default::default() }],
+            points: None,
+            curves: false,
+            features: FeatureKind::Body,
+            body: BodyOptions::default(),
+            peaks: Some(PeakRule::default()),
+        }
+    }
+}
+
+impl AnalysisOptions {
+    /// The paper's method exactly: world velocity features and every local maximum of the
+    /// smoothed novelty at or above theta (reproduces the author's script).
+    pub fn paper() -> Self {
+        AnalysisOptions {
+            features: FeatureKind::World,
+            peaks: None,
+            levels: vec![SegmentOptions::default()],
+            ..Default::default()
+        }
+    }
+}
+
+/// A clip ready for the segmenter: selected points, gaps filled, at the analysis rate.
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The clip at the analysis rate.
+    pub clip: Clip,
+    /// Frame rate of the source.
+    pub source_fps: f64,
+    /// Number of source frames.
+    pub source_frames: usize,
+    /// Number of gap values filled (markers only).
+    pub gaps_filled: usize,
+}
+
+/// Selects points, fills marker gaps and resamples to `fps`.
+pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, ParamError> {
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(ParamError(format!("analysis rate must be positive, got {fps}")));
+    }
+    if clip.frames == 0 || clip.points() == 0 {
+        return Err(ParamError("the clip has no frames or no points".into()));
+    }
+    let mut selected = match points {
+        Some(list) => clip.with_points(&crate::motion::select::select_indices(&clip.names, list).map_err(ParamError)?),
+        None => clip.clone(),
+    };
+    let gaps_filled = if clip.format.is_markers() {
+        let dim = selected.dim();
+        gaps::fill_gaps(&mut selected.positions, dim)
+    } else {
+        0
+    };
+    Ok(Prepared { clip: selected.resampled(fps), source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
+}
+
+/// A boundary with its times.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BoundaryInfo {
+    /// Analysis frame of the first frame of the new segment.
+    pub frame: usize,
+    /// Seconds (`frame / fps`).
+    pub time: f64,
+    /// Source frame, `round(time * source_fps)`.
+    pub source_frame: usize,
+    /// Smoothed novelty at the peak.
+    pub novelty: f64,
+    /// How much the peak stands out, 0..1: its prominence over its height (1 when the curve
+    /// falls to zero on both sides within half a window).
+    pub strength: f64,
+}
+
+/// A segment: from one boundary (or the start) to the next (or the end), end exclusive.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Segment {
+    /// 0-based segment number.
+    pub index: usize,
+    /// First analysis frame.
+    pub start_frame: usize,
+    /// One past the last analysis frame.
+    pub end_frame: usize,
+    /// Start in seconds.
+    pub start_time: f64,
+    /// End in seconds (`end_frame / fps`).
+    pub end_time: f64,
+}
+
+/// One level's result with times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LevelAnalysis {
+    /// Parameters in frames.
+    pub params: SegmentParams,
+    /// Boundaries in ascending order.
+    pub boundaries: Vec<BoundaryInfo>,
+    /// Segments covering the whole clip.
+    pub segments: Vec<Segment>,
+    /// Smoothed novelty aligned to boundary frames (empty unless requested).
+    pub curve: Vec<Option<f64>>,
+}
+
+/// Timing of the segmentation, in the paper's terms.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Timing {
+    /// Duration of the source data, `frames / fps` (T_data).
+    pub data_seconds: f64,
+    /// Wall time of feature extraction and segmentation (T_comp).
+    pub compute_seconds: f64,
+    /// `data_seconds / compute_seconds`.
+    pub realtime_factor: f64,
+}
+
+/// The result of [`analyze`].
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// Analysis frame rate.
+    pub fps: f64,
+    /// Number of analysis frames.
+    pub frames: usize,
+    /// Source frame rate.
+    pub source_fps: f64,
+    /// Number of source frames.
+    pub source_frames: usize,
+    /// Number of points used.
+    pub points: usize,
+    /// Processing mode.
+    pub mode: Mode,
+    /// Derivative order.
+    pub derivative: u8,
+    /// One result per level, in the order requested.
+    pub levels: Vec<LevelAnalysis>,
+    /// How the automatic window was chosen, when a level asked for one.
+    pub window_choice: Option<WindowChoice>,
+    /// Feature frames used.
+    pub features: FeatureKind,
+    /// Peak selection used (`None`: every local maximum at or above theta).
+    pub peaks: Option<PeakRule>,
+    /// Timing.
+    pub timing: Timing,
+}
+
+/// Segments a clip: [`prepare`], features, the automatic window if asked for, then every
+/// level.
+pub fn analyze(clip: &Clip, opts: &AnalysisOptions) -> Result<Analysis, ParamError> {
+    // check what can be checked before any work
+    for l in opts.levels.iter().filter(|l| !matches!(l.window, Width::Auto(_))) {
+        l.resolve(opts.fps)?;
+    }
+    let prepared = prepare(clip, opts.points.as_deref(), opts.fps)?;
+    analyze_prepared(&prepared, opts)
+}
+
+/// Segments an already prepared clip.
+pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis, ParamError> {
+    let clip = &p.clip;
+    if opts.levels.is_empty() {
+        return Err(ParamError("at least one level is needed".into()));
+    }
+    let start = Instant::now();
+    let (features, dim) = feature_frames(clip, opts)?;
+    let mut window_choice = None;
+    let mut level_opts = opts.levels.clone();
+    if let Some(template) = opts.levels.iter().find(|l| matches!(l.window, Width::Auto(_))) {
+        for l in &opts.levels {
+            if let Width::Auto(f) = l.window {
+                if !(f.is_finite() && f > 0.0 && f <= 100.0) {
+                    return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {f}")));
+                }
+            }
+        }
+        let rule = opts.peaks.unwrap_or_default();
+        let choice = choose_window(&features, dim, opts.fps, template, &rule)?;
+        for l in &mut level_opts {
+            if let Width::Auto(f) = l.window {
+                l.window = Width::Seconds(choice.window_for(f, clip.frames, opts.fps));
+            }
+        }
+        window_choice = Some(choice);
+    }
+    let levels: Vec<SegmentParams> = level_opts.iter().map(|l| l.resolve(opts.fps)).collect::<Result<_, _>>()?;
+    if let Some(l) = levels.iter().find(|l| l.n_nov > clip.frames) {
+        l.check_clip_len(clip.frames, opts.fps)?;
+    }
+    let rules = match &opts.peaks {
+        Some(r) => levels.iter().map(|l| r.resolve(l.n_nov, opts.fps).map(Some)).collect::<Result<Vec<_>, _>>()?,
+        None => vec![None; levels.len()],
+    };
+    let mut results = segment::segment_levels(&features, dim, &levels, opts.mode, true)?;
+    for (r, rule) in results.iter_mut().zip(&rules) {
+        if let Some(rule) = rule {
+            r.boundaries = pick_peaks(&r.curve, *rule)
+                .into_iter()
+                .filter(|p| p.index > 0 && p.index < clip.frames)
+                .map(|p| Boundary { frame: p.index, novelty: p.value })
+                .collect();
+        }
+    }
+    let strengths: Vec<Vec<f64>> = results.iter().map(|r| strengths(r)).collect();
+    if !opts.curves {
+        results.iter_mut().for_each(|r| r.curve = Vec::new());
+    }
+    let compute_seconds = start.elapsed().as_secs_f64();
+    let data_seconds = p.source_frames as f64 / p.source_fps;
+    Ok(Analysis {
+        fps: opts.fps,
+        frames: clip.frames,
+        source_fps: p.source_fps,
+        source_frames: p.source_frames,
+        points: clip.points(),
+        mode: opts.mode,
+        derivative: opts.derivative,
+        window_choice,
+        features: opts.features,
+        peaks: opts.peaks,
+        levels: results
+            .into_iter()
+            .zip(strengths)
+            .map(|(r, st)| {
+                let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
+                l.boundaries.iter_mut().zip(st).for_each(|(b, s)| b.strength = s);
+                l
+            })
+            .collect(),
+        timing: Timing {
+            data_seconds,
+            compute_seconds,
+            realtime_factor: if compute_seconds > 0.0 { data_seconds / compute_seconds } else { f64::INFINITY },
+        },
+    })
+}
+
+/// The feature frames of a prepared clip and their width.
+pub fn feature_frames(clip: &Clip, opts: &AnalysisOptions) -> Result<(Vec<f64>, usize), ParamError> {
+    match opts.features {
+        FeatureKind::World => Ok((segment::features(&clip.positions, clip.dim(), opts.derivative)?, clip.dim())),
+        FeatureKind::Body => {
+            // the order is unused here, but a bad one is still a mistake worth reporting
+            segment::Derivative::new(opts.derivative, clip.dim())?;
+            let rig = body_rig(clip);
+            Ok((body_features(&clip.positions, &rig, opts.body, opts.fps)?, BodyFeatures::dim_for(clip.points())))
+        }
+    }
+}
+
+/// Where the body is: a skeleton's root and hips (Y up), or a marker set's centroid with
+/// the axis along which the body is tallest as up.
+pub fn body_rig(clip: &Clip) -> BodyRig {
+    if clip.format.is_markers() || clip.parents.iter().all(|p| p.is_none()) {
+        BodyRig::markers(clip.points(), tallest_axis(&clip.positions, clip.points()))
+    } else {
+        BodyRig::skeleton(&clip.parents, clip.frame(0))
+    }
+}
+
+/// Each boundary's strength: its prominence over its height on the level's curve, bases
+/// looked for within half a window on each side.
+fn strengths(r: &LevelResult) -> Vec<f64> {
+    let h = (r.params.n_nov / 2).max(1);
+    let at = |i: usize| r.curve.get(i).copied().flatten();
+    r.boundaries
+        .iter()
+        .map(|b| {
+            let Some(v) = at(b.frame).filter(|v| *v > 0.0) else { return 0.0 };
+            let base = |dir: i64| {
+                let mut lo = v;
+                for d in 1..=h as i64 {
+                    let i = b.frame as i64 + dir * d;
+                    let Some(x) = (i >= 0).then(|| at(i as usize)).flatten() else { break };
+                    if x > v {
+                        break;
+                    }
+                    lo = lo.min(x);
+                }
+                lo
+            };
+            ((v - base(-1).max(base(1))) / v).clamp(0.0, 1.0)
+        })
+        .collect()
+}
+
+/// Adds times, source frames and segments to a level's raw result.
+pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, source_frames: usize) -> LevelAnalysis {
+    let boundaries: Vec<BoundaryInfo> = r
+        .boundaries
+        .iter()
+        .map(|b: &Boundary| boundary_info(b.frame, b.novelty, fps, source_fps, source_frames))
+        .collect();
+    LevelAnalysis {
+        segments: segments_from(&boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), frames, fps),
+        params: r.params,
+        boundaries,
+        curve: r.curve,
+    }
+}
+
+/// A boundary's times: `time = frame / fps`, `source_frame = round(time * source_fps)`
+/// (kept inside the source clip).
+pub fn boundary_info(frame: usize, novelty: f64, fps: f64, source_fps: f64, source_frames: usize) -> BoundaryInfo {
+    let time = frame as f64 / fps;
+    let source_frame = ((time * source_fps).round() as usize).min(source_frames.saturating_sub(1));
+    BoundaryInfo { frame, time, source_frame, novelty, strength: 0.0 }
+}
+
+/// Segments between ascending boundary frames over `frames` frames.
+pub fn segments_from(boundaries: &[usize], frames: usize, fps: f64) -> Vec<Segment> {
+    let mut edges = Vec::with_capacity(boundaries.len() + 2);
+    edges.push(0);
+    edges.extend(boundaries.iter().copied().filter(|&b| b > 0 && b < frames));
+    edges.push(frames);
+    edges
+        .windows(2)
+        .enumerate()
+        .map(|(index, w)| Segment {
+            index,
+            start_frame: w[0],
+            end_frame: w[1],
+            start_time: w[0] as f64 / fps,
+            end_time: w[1] as f64 / fps,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_cover_the_clip() {
+        let s = segments_from(&[10, 25], 40, 10.0);
+        assert_eq!(s.len(), 3);
+        assert_eq!((s[0].start_frame, s[0].end_frame), (0, 10));
+        assert_eq!((s[2].start_frame, s[2].end_frame, s[2].end_time), (25, 40, 4.0));
+        assert_eq!(segments_from(&[], 5, 1.0).len(), 1);
+    }
+
+    #[test]
+    fn source_frames_round_and_clamp() {
+        let b = boundary_info(137, 1.0, 30.0, 120.0, 4579);
+        assert_eq!(b.source_frame, 548);
+        assert!((b.time - 4.566666666666666).abs() < 1e-12);
+        assert_eq!(boundary_info(10, 1.0, 30.0, 60.0, 15).source_frame, 14);
+    }
+}

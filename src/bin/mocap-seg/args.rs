@@ -1,0 +1,285 @@
+//! Options shared by the commands: how to read a file, and how to segment it.
+
+use anyhow::{Context, Result, bail};
+use bevy_mocap_seg::analysis::granularity::Granularity;
+use bevy_mocap_seg::analysis::{AnalysisOptions, DEFAULT_FPS, PeakRule};
+use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions};
+use bevy_mocap_seg::segment::body::{BodyOptions, FeatureKind};
+use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+/// How to read a motion file (everything but its path).
+#[derive(Args, Debug, Clone)]
+pub struct ReadArgs {
+    /// ASF skeleton of an AMC file [default: the .asf beside it, e.g. 86_01.amc -> 86.asf].
+    #[arg(long, value_name = "ASF")]
+    pub skeleton: Option<PathBuf>,
+    /// glTF animation by name or 0-based index [default: the first].
+    #[arg(long, value_name = "NAME|INDEX")]
+    pub animation: Option<String>,
+    /// Source frame rate: needed for CSV without a time column; overrides AMC's 120 fps and
+    /// TSV's FREQUENCY; for glTF the rate the animation is sampled at [default glTF: 30].
+    #[arg(long, value_name = "F")]
+    pub source_fps: Option<f64>,
+    /// Add BVH End Sites as extra points.
+    #[arg(long)]
+    pub end_sites: bool,
+    /// Points to use: comma-separated names or glob patterns, e.g. 'Left*,Right*,Hips'
+    /// [default: all].
+    #[arg(long, value_name = "LIST")]
+    pub points: Option<String>,
+}
+
+impl ReadArgs {
+    pub fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            skeleton: self.skeleton.clone(),
+            animation: self.animation.as_deref().map(|a| a.parse::<AnimationChoice>().expect("infallible")),
+            source_fps: self.source_fps,
+            end_sites: self.end_sites,
+        }
+    }
+}
+
+/// The input file and how to read it.
+#[derive(Args, Debug, Clone)]
+pub struct InputArgs {
+    /// Motion file: .bvh, .amc (with its .asf), .gltf/.glb, .tsv (Qualisys) or .csv.
+    pub file: PathBuf,
+    #[command(flatten)]
+    pub read: ReadArgs,
+}
+
+impl InputArgs {
+    pub fn load(&self) -> Result<Clip> {
+        Ok(motion::load(&self.file, &self.read.load_options())?)
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum OutFormat {
+    Json,
+    Csv,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ModeArg {
+    Offline,
+    Online,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum DistanceArg {
+    Euclidean,
+    Cityblock,
+    Cosine,
+}
+
+/// Segmentation settings, shared by the commands that segment.
+#[derive(Args, Debug, Clone)]
+pub struct SegArgs {
+    /// Analysis frame rate.
+    #[arg(long, default_value_t = DEFAULT_FPS)]
+    pub fps: f64,
+    /// Novelty kernel width in seconds [default: chosen from the clip; 8 with --method
+    /// paper]. Odd frame counts round up to even.
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["n_nov", "levels", "granularity"], allow_negative_numbers = true)]
+    pub window: Option<f64>,
+    /// Granularity relative to the window chosen from the clip: coarse (x2), medium, fine (x0.5).
+    #[arg(long, value_enum, conflicts_with_all = ["n_nov", "levels"])]
+    pub granularity: Option<GranularityArg>,
+    /// Novelty kernel width in analysis frames (even).
+    #[arg(long, value_name = "FRAMES", conflicts_with = "levels")]
+    pub n_nov: Option<usize>,
+    /// Smoothing filter width in seconds [default: window / 4]; 0 for none.
+    #[arg(long, value_name = "SECONDS", conflicts_with = "n_filt", allow_negative_numbers = true)]
+    pub filter: Option<f64>,
+    /// Smoothing filter width in analysis frames (odd; 0 or 1 for none).
+    #[arg(long, value_name = "FRAMES")]
+    pub n_filt: Option<usize>,
+    /// Peak threshold theta, in feature units per frame (e.g. mm/frame for TSV).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub theta: f64,
+    /// Offline (whole clip, no edge artefacts) or online (frame by frame, then flushed).
+    #[arg(long, value_enum, default_value = "offline")]
+    pub mode: ModeArg,
+    /// Feature derivative order: 0 position, 1 velocity, 2 acceleration.
+    #[arg(long, default_value_t = 1)]
+    pub derivative: u8,
+    /// Distance between feature frames.
+    #[arg(long, value_enum, default_value = "euclidean")]
+    pub distance: DistanceArg,
+    /// Gaussian taper of the novelty kernel.
+    #[arg(long, default_value_t = 2.5)]
+    pub alpha_nov: f64,
+    /// Gaussian shape of the smoothing filter.
+    #[arg(long, default_value_t = 2.5)]
+    pub alpha_filt: f64,
+    /// Several granularities in one pass: window lengths in seconds, e.g. "10,4,1.5"
+    /// (each with filter = window / 4 unless --filter/--n-filt is given).
+    #[arg(long, value_name = "LIST")]
+    pub levels: Option<String>,
+    /// Preset: `default` (body-centric features, prominent peaks) or `paper` (the author's
+    /// method exactly: world velocities, every peak above theta). Options below override it.
+    #[arg(long, value_enum, default_value = "default")]
+    pub method: MethodArg,
+    /// Feature frames: `body` (pose, energy and root groups in the body's frame) or `world`
+    /// (plain differences of world positions, at --derivative).
+    #[arg(long, value_enum)]
+    pub features: Option<FeaturesArg>,
+    /// Weight of the body pose group.
+    #[arg(long, value_name = "W")]
+    pub pose_weight: Option<f64>,
+    /// Weight of the body energy (RMS velocity) group.
+    #[arg(long, value_name = "W")]
+    pub energy_weight: Option<f64>,
+    /// Weight of the root group (travel speed, vertical velocity, turning rate).
+    #[arg(long, value_name = "W")]
+    pub root_weight: Option<f64>,
+    /// Averaging window of the body features, seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub feature_window: Option<f64>,
+    /// Peak selection: `prominent` (by prominence, scale-free) or `all` (every local maximum
+    /// at or above theta, the paper's rule).
+    #[arg(long, value_enum)]
+    pub peaks: Option<PeaksArg>,
+    /// Minimum segment length, seconds (prominent peaks).
+    #[arg(long, value_name = "SECONDS")]
+    pub min_segment: Option<f64>,
+    /// Minimum prominence of a boundary, times the novelty's running mean (prominent peaks).
+    #[arg(long, value_name = "X")]
+    pub min_prominence: Option<f64>,
+    /// Minimum strength of a boundary, prominence / height in 0..1 (prominent peaks).
+    #[arg(long, value_name = "X")]
+    pub min_strength: Option<f64>,
+    /// How far on each side a peak's prominence is measured, in windows (prominent peaks).
+    #[arg(long, value_name = "WINDOWS")]
+    pub peak_horizon: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GranularityArg {
+    Coarse,
+    Medium,
+    Fine,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    Default,
+    Paper,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FeaturesArg {
+    Body,
+    World,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PeaksArg {
+    Prominent,
+    All,
+}
+
+impl SegArgs {
+    pub fn options(&self, points: Option<String>, curves: bool) -> Result<AnalysisOptions> {
+        let filter = match (self.filter, self.n_filt) {
+            (Some(s), _) => Some(Width::Seconds(s)),
+            (None, Some(n)) => Some(Width::Frames(n)),
+            (None, None) => None,
+        };
+        let distance = match self.distance {
+            DistanceArg::Euclidean => Distance::Euclidean,
+            DistanceArg::Cityblock => Distance::Cityblock,
+            DistanceArg::Cosine => Distance::Cosine,
+        };
+        let level = |window: Width| SegmentOptions {
+            window,
+            filter,
+            theta: self.theta,
+            alpha_nov: self.alpha_nov,
+            alpha_filt: self.alpha_filt,
+            distance,
+        };
+        let levels = match (&self.levels, self.window, self.n_nov) {
+            (Some(list), _, _) => {
+                let mut v = Vec::new();
+                for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+                    let s: f64 =
+                        item.parse().with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
+                    v.push(level(Width::Seconds(s)));
+                }
+                if v.is_empty() {
+                    bail!("--levels: no window lengths given");
+                }
+                v
+            }
+            (None, Some(s), _) => vec![level(Width::Seconds(s))],
+            (None, None, Some(n)) => vec![level(Width::Frames(n))],
+            (None, None, None) => {
+                let g = match self.granularity {
+                    Some(GranularityArg::Coarse) => Some(Granularity::Coarse),
+                    Some(GranularityArg::Fine) => Some(Granularity::Fine),
+                    Some(GranularityArg::Medium) => Some(Granularity::Medium),
+                    None => None,
+                };
+                match (g, self.method) {
+                    (Some(g), _) => vec![level(g.width())],
+                    (None, MethodArg::Default) => vec![level(Width::Auto(1.0))],
+                    (None, MethodArg::Paper) => vec![level(SegmentOptions::default().window)],
+                }
+            }
+        };
+        let base = match self.method {
+            MethodArg::Default => AnalysisOptions::default(),
+            MethodArg::Paper => AnalysisOptions::paper(),
+        };
+        let features = match self.features {
+            Some(FeaturesArg::Body) => FeatureKind::Body,
+            Some(FeaturesArg::World) => FeatureKind::World,
+            None => base.features,
+        };
+        let b = base.body;
+        let body = BodyOptions {
+            pose: self.pose_weight.unwrap_or(b.pose),
+            energy: self.energy_weight.unwrap_or(b.energy),
+            root: self.root_weight.unwrap_or(b.root),
+            window: self.feature_window.unwrap_or(b.window),
+        };
+        let peak_flags = self.min_segment.is_some()
+            || self.min_prominence.is_some()
+            || self.min_strength.is_some()
+            || self.peak_horizon.is_some();
+        let peaks = match (self.peaks, base.peaks) {
+            (Some(PeaksArg::All), _) => None,
+            (Some(PeaksArg::Prominent), _) | (None, Some(_)) => Some(base.peaks.unwrap_or_default()),
+            (None, None) if peak_flags => Some(PeakRule::default()),
+            (None, None) => None,
+        };
+        if peaks.is_none() && peak_flags {
+            bail!("--min-segment, --min-prominence, --min-strength and --peak-horizon need --peaks prominent");
+        }
+        let peaks = peaks.map(|r| PeakRule {
+            min_length: self.min_segment.or(r.min_length),
+            min_prominence: self.min_prominence.unwrap_or(r.min_prominence),
+            min_strength: self.min_strength.unwrap_or(r.min_strength),
+            horizon: self.peak_horizon.unwrap_or(r.horizon),
+        });
+        Ok(AnalysisOptions {
+            features,
+            body,
+            peaks,
+            fps: self.fps,
+            derivative: self.derivative,
+            mode: match self.mode {
+                ModeArg::Offline => Mode::Offline,
+                ModeArg::Online => Mode::Online,
+            },
+            levels,
+            points,
+            curves,
+        })
+    }
+}

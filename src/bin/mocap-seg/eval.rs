@@ -1,0 +1,494 @@
+//! `eval`: score boundaries against human labels (../shared/docs/EVALUATION.md), for one
+//! take, a folder of takes, or a sweep of any segmentation option.
+
+use super::{ReadArgs, SegArgs, write_output};
+use anyhow::{Context, Result, bail};
+use bevy_mocap_seg::analysis::{self, AnalysisOptions};
+use bevy_mocap_seg::eval::labels::{DEFAULT_BLOCK_RATE, LabelFormat, Truth, ZHOU_RATE, read_labels, take_name};
+use bevy_mocap_seg::eval::{self, MeanScores, Scores};
+use bevy_mocap_seg::motion::{self, Format};
+use clap::{Args, ValueEnum};
+use rayon::prelude::*;
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// `mocap-seg eval`.
+#[derive(Args, Debug, Clone)]
+pub struct EvalCmd {
+    /// What to score: motion files (segmented now with the options below), result files
+    /// (`segment`/`cut` JSON, or CSV/text lists of boundary times), or folders of either.
+    #[arg(required = true)]
+    pub inputs: Vec<PathBuf>,
+    /// Human labels: a Zhou/HACA file, per-frame or per-block label files, lists of times,
+    /// or folders of `*labels*.txt` files (repeatable). `<take>_labels.txt` beside an input
+    /// is found without it.
+    #[arg(long, value_name = "FILE|DIR")]
+    pub labels: Vec<PathBuf>,
+    /// Layout of the label files [default: detected].
+    #[arg(long, value_enum, default_value = "auto")]
+    pub labels_format: LabelsFormatArg,
+    /// Labels per second of per-frame/per-block files (10 for the mocap6 labels), or frames
+    /// per second of a Zhou file's frame numbers (120).
+    #[arg(long, value_name = "HZ")]
+    pub label_rate: Option<f64>,
+    /// Take name to look up in the labels, for a single input whose file name differs.
+    #[arg(long)]
+    pub take: Option<String>,
+    /// Matching tolerances in seconds, comma-separated.
+    #[arg(long, value_name = "LIST", default_value = "0.5,1")]
+    pub tolerance: String,
+    /// Duration of a take whose labels and results give none (a plain list of times), seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
+    /// Score every value of an option: `NAME=START:END:STEP` or `NAME=V1,V2,...`, where NAME
+    /// is any segmentation option without dashes (window, theta, min-segment, ...).
+    /// Repeat for a grid.
+    #[arg(long, value_name = "NAME=VALUES")]
+    pub sweep: Vec<String>,
+    /// With --sweep: leave-one-take-out, each take scored with the values that do best on
+    /// the other takes (mean of F1 at the widest tolerance and covering), for an honest figure.
+    #[arg(long, requires = "sweep")]
+    pub loto: bool,
+    /// Print the summary as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the JSON summary to this file (never overwrites without --force).
+    #[arg(long, short = 'o', value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Overwrite the output file.
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub read: ReadArgs,
+    #[command(flatten)]
+    pub seg: SegArgs,
+}
+
+/// Label layouts for `--labels-format`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LabelsFormatArg {
+    Auto,
+    Zhou,
+    Blocks,
+    Times,
+}
+
+/// One input to score and its labels.
+struct Job {
+    input: PathBuf,
+    truth: Truth,
+}
+
+/// One take's result.
+struct TakeScore {
+    take: String,
+    input: PathBuf,
+    scores: Scores,
+    window: Option<f64>,
+}
+
+pub fn eval(cmd: &EvalCmd) -> Result<ExitCode> {
+    let tolerances = parse_list(&cmd.tolerance, "--tolerance")?;
+    if tolerances.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
+        bail!("--tolerance: every tolerance must be a number of seconds >= 0");
+    }
+    let jobs = find_jobs(cmd)?;
+    if cmd.sweep.is_empty() {
+        let opts = cmd.seg.options(cmd.read.points.clone(), false)?;
+        let takes = score_all(&jobs, cmd, &opts, &tolerances)?;
+        let mean = eval::mean(&takes.iter().map(|t| t.scores.clone()).collect::<Vec<_>>());
+        let doc = json!({
+            "tolerances": tolerances,
+            "takes": takes.iter().map(take_json).collect::<Vec<_>>(),
+            "mean": mean,
+        });
+        if cmd.json {
+            println!("{}", serde_json::to_string_pretty(&doc)?);
+        } else {
+            print!("{}", table(&takes, mean.as_ref(), &tolerances));
+        }
+        if let Some(p) = &cmd.output {
+            write_output(Some(p), cmd.force, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    // a sweep: re-read the command line with each value appended (later options win)
+    let grid = sweep_grid(&cmd.sweep)?;
+    let argv: Vec<String> = std::env::args().collect();
+    let base = strip_sweeps(&argv);
+    let mut rows = Vec::new();
+    let mut per_point: Vec<Vec<TakeScore>> = Vec::new();
+    let mut text = String::new();
+    for point in &grid {
+        let mut args = base.clone();
+        for (k, v) in point {
+            args.push(format!("--{k}"));
+            args.push(v.clone());
+        }
+        let sub = reparse(&args).with_context(|| format!("--sweep {}", describe(point)))?;
+        let opts = sub.seg.options(sub.read.points.clone(), false)?;
+        let takes = score_all(&jobs, &sub, &opts, &tolerances)?;
+        let mean = eval::mean(&takes.iter().map(|t| t.scores.clone()).collect::<Vec<_>>());
+        if let Some(m) = &mean {
+            let _ = writeln!(text, "{:<28} {}", describe(point), mean_cells(m));
+        }
+        rows.push(json!({ "values": point.iter().cloned().collect::<BTreeMap<_, _>>(), "mean": mean,
+            "takes": takes.iter().map(take_json).collect::<Vec<_>>() }));
+        per_point.push(takes);
+    }
+    let mut doc = json!({ "tolerances": tolerances, "sweep": rows });
+    if cmd.loto {
+        let (held, lines) = leave_one_out(&grid, &per_point);
+        let mean = eval::mean(&held.iter().map(|t| t.scores.clone()).collect::<Vec<_>>());
+        let _ = writeln!(text, "\nleave-one-take-out (each take with the values best on the others):");
+        text.push_str(&lines);
+        if let Some(m) = &mean {
+            let _ = writeln!(text, "{:<28} {}", "held-out mean", mean_cells(m));
+        }
+        doc["leave_one_take_out"] = json!({ "takes": held.iter().map(take_json).collect::<Vec<_>>(), "mean": mean });
+    }
+    if cmd.json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!("{:<28} {}", "values", mean_header(&tolerances));
+        print!("{text}");
+    }
+    if let Some(p) = &cmd.output {
+        write_output(Some(p), cmd.force, &(serde_json::to_string_pretty(&doc)? + "\n"))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The selection score of a set of takes: mean of F1 at the widest tolerance and covering.
+fn objective(takes: &[&TakeScore]) -> f64 {
+    let n = takes.len().max(1) as f64;
+    takes.iter().map(|t| (t.scores.matches.last().map_or(0.0, |m| m.f1) + t.scores.covering) / 2.0).sum::<f64>() / n
+}
+
+/// For each take, the grid point best on the other takes, and the take's scores with it.
+fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -> (Vec<TakeScore>, String) {
+    let mut held = Vec::new();
+    let mut text = String::new();
+    let takes = per_point.first().map_or(0, |p| p.len());
+    for k in 0..takes {
+        let mut best: Option<(usize, f64)> = None;
+        for (g, point) in per_point.iter().enumerate() {
+            let others: Vec<&TakeScore> = point.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, t)| t).collect();
+            let o = objective(&others);
+            // the first of equal scores: the grid's order decides ties
+            if best.is_none_or(|(_, b)| o > b + 1e-12) {
+                best = Some((g, o));
+            }
+        }
+        let (g, _) = best.expect("a grid point");
+        let t = &per_point[g][k];
+        let m = t.scores.matches.last();
+        let _ = writeln!(
+            text,
+            "  {:<10} with {:<28} F1 {:.3} covering {:.3}",
+            t.take,
+            describe(&grid[g]),
+            m.map_or(0.0, |m| m.f1),
+            t.scores.covering
+        );
+        held.push(TakeScore {
+            take: t.take.clone(),
+            input: t.input.clone(),
+            scores: t.scores.clone(),
+            window: t.window,
+        });
+    }
+    (held, text)
+}
+
+fn reparse(args: &[String]) -> Result<EvalCmd> {
+    use clap::Parser;
+    match super::Cli::try_parse_from(args)?.command {
+        Some(super::Command::Eval(c)) => Ok(c),
+        _ => bail!("not an eval command"),
+    }
+}
+
+/// The command line without its `--sweep` (and `--loto`) options.
+fn strip_sweeps(argv: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut skip = false;
+    for a in argv {
+        if skip {
+            skip = false;
+        } else if a == "--sweep" {
+            skip = true;
+        } else if !a.starts_with("--sweep=") && a != "--loto" {
+            out.push(a.clone());
+        }
+    }
+    out
+}
+
+/// Every combination of the sweeps' values, as (option, value) lists.
+fn sweep_grid(sweeps: &[String]) -> Result<Vec<Vec<(String, String)>>> {
+    let mut grid: Vec<Vec<(String, String)>> = vec![Vec::new()];
+    for s in sweeps {
+        let (name, spec) = s.split_once('=').with_context(|| format!("--sweep '{s}': expected NAME=VALUES"))?;
+        let name = name.trim().trim_start_matches("--").to_string();
+        let values = sweep_values(spec).with_context(|| format!("--sweep '{s}'"))?;
+        let mut next = Vec::with_capacity(grid.len() * values.len());
+        for p in &grid {
+            for v in &values {
+                let mut q = p.clone();
+                q.push((name.clone(), v.clone()));
+                next.push(q);
+            }
+        }
+        grid = next;
+    }
+    if grid.len() > 10_000 {
+        bail!("--sweep: {} combinations is too many (at most 10000)", grid.len());
+    }
+    Ok(grid)
+}
+
+/// `START:END:STEP` (inclusive, up to 1000 values) or a comma-separated list.
+fn sweep_values(spec: &str) -> Result<Vec<String>> {
+    let parts: Vec<&str> = spec.split(':').collect();
+    if parts.len() == 3 {
+        let n: Vec<f64> = parts
+            .iter()
+            .map(|p| p.trim().parse::<f64>().with_context(|| format!("'{p}' is not a number")))
+            .collect::<Result<_>>()?;
+        let (a, b, step) = (n[0], n[1], n[2]);
+        if !(step.is_finite() && step > 0.0 && a.is_finite() && b.is_finite() && b >= a) {
+            bail!("expected START:END:STEP with START <= END and STEP > 0");
+        }
+        let count = ((b - a) / step + 1e-9).floor() as usize + 1;
+        if count > 1000 {
+            bail!("{count} values is too many (at most 1000)");
+        }
+        return Ok((0..count).map(|i| format_num(a + i as f64 * step)).collect());
+    }
+    let v: Vec<String> = spec.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect();
+    if v.is_empty() {
+        bail!("no values");
+    }
+    Ok(v)
+}
+
+fn format_num(x: f64) -> String {
+    let r = (x * 1e9).round() / 1e9;
+    format!("{r}")
+}
+
+fn describe(point: &[(String, String)]) -> String {
+    point.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(" ")
+}
+
+fn parse_list(s: &str, what: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(|x| x.parse::<f64>().with_context(|| format!("{what}: '{x}' is not a number")))
+        .collect()
+}
+
+/// The inputs with their labels.
+fn find_jobs(cmd: &EvalCmd) -> Result<Vec<Job>> {
+    let format = match cmd.labels_format {
+        LabelsFormatArg::Auto => None,
+        LabelsFormatArg::Zhou => Some(LabelFormat::Zhou { rate: cmd.label_rate.unwrap_or(ZHOU_RATE) }),
+        LabelsFormatArg::Blocks => Some(LabelFormat::Blocks { rate: cmd.label_rate.unwrap_or(DEFAULT_BLOCK_RATE) }),
+        LabelsFormatArg::Times => Some(LabelFormat::Times),
+    };
+    if let Some(r) = cmd.label_rate {
+        if !(r.is_finite() && r > 0.0) {
+            bail!("--label-rate must be positive, got {r}");
+        }
+    }
+    let block_rate = cmd.label_rate.unwrap_or(DEFAULT_BLOCK_RATE);
+    let mut known: BTreeMap<String, Truth> = BTreeMap::new();
+    for l in &cmd.labels {
+        let files = if l.is_dir() { label_files(l) } else { vec![l.clone()] };
+        if files.is_empty() {
+            bail!("{}: no label files (*labels*.txt) in this folder", l.display());
+        }
+        for f in files {
+            for t in read_labels(&f, format, block_rate)? {
+                known.insert(t.take.clone(), t);
+            }
+        }
+    }
+    let mut inputs = Vec::new();
+    for i in &cmd.inputs {
+        if i.is_dir() {
+            let mut found = input_files(i);
+            if found.is_empty() {
+                bail!("{}: no motion or result files in this folder", i.display());
+            }
+            inputs.append(&mut found);
+        } else {
+            inputs.push(i.clone());
+        }
+    }
+    if cmd.take.is_some() && inputs.len() != 1 {
+        bail!("--take names the take of a single input");
+    }
+    let single = inputs.len() == 1;
+    let mut jobs = Vec::new();
+    for input in inputs {
+        let take = cmd.take.clone().unwrap_or_else(|| take_name(&input));
+        let truth = match known.get(&take) {
+            Some(t) => Some(t.clone()),
+            None => {
+                let beside = input.with_file_name(format!("{take}_labels.txt"));
+                if beside.is_file() && beside != input {
+                    read_labels(&beside, format, block_rate)?.into_iter().next()
+                } else {
+                    None
+                }
+            }
+        };
+        match truth {
+            Some(truth) => jobs.push(Job { input, truth }),
+            None if single => bail!("{}: no labels for take '{take}' (give --labels, or --take)", input.display()),
+            None => eprintln!("note: {}: no labels for take '{take}', skipped", input.display()),
+        }
+    }
+    if jobs.is_empty() {
+        bail!("no input has labels");
+    }
+    Ok(jobs)
+}
+
+/// `*labels*.txt` under a folder, sorted.
+fn label_files(dir: &Path) -> Vec<PathBuf> {
+    walk(dir, &|p| {
+        let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+        name.contains("labels") && name.ends_with(".txt")
+    })
+}
+
+/// Motion files and result JSON under a folder, sorted.
+fn input_files(dir: &Path) -> Vec<PathBuf> {
+    walk(dir, &|p| {
+        let Some(f) = Format::from_path(p) else {
+            return p.extension().is_some_and(|e| e == "json");
+        };
+        // a marker CSV is a motion file; label files are not inputs
+        !(f == Format::Csv && p.to_string_lossy().contains("labels"))
+    })
+}
+
+fn walk(dir: &Path, keep: &dyn Fn(&Path) -> bool) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    let mut seen = std::collections::HashSet::new();
+    while let Some(d) = stack.pop() {
+        // a symlink cycle is walked once
+        if !seen.insert(d.canonicalize().unwrap_or(d.clone())) {
+            continue;
+        }
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')) {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else if keep(&p) {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn score_all(jobs: &[Job], cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<Vec<TakeScore>> {
+    jobs.par_iter().map(|j| score_one(j, cmd, opts, tolerances)).collect()
+}
+
+fn score_one(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<TakeScore> {
+    let (predicted, pred_duration, window) = if Format::from_path(&job.input).is_some() {
+        let clip = motion::load(&job.input, &cmd.read.load_options())?;
+        let a = analysis::analyze(&clip, opts).with_context(|| job.input.display().to_string())?;
+        let l = &a.levels[0];
+        (
+            l.boundaries.iter().map(|b| b.time).collect(),
+            Some(a.frames as f64 / a.fps),
+            Some(l.params.n_nov as f64 / a.fps),
+        )
+    } else {
+        let t = read_labels(&job.input, Some(LabelFormat::Times), DEFAULT_BLOCK_RATE)?
+            .into_iter()
+            .next()
+            .context("no boundaries")?;
+        (t.boundaries, t.duration, None)
+    };
+    let duration = job.truth.duration.or(pred_duration).or(cmd.duration).with_context(|| {
+        format!("{}: the take's duration is unknown (give --duration SECONDS)", job.input.display())
+    })?;
+    Ok(TakeScore {
+        take: job.truth.take.clone(),
+        input: job.input.clone(),
+        scores: eval::score(&predicted, &job.truth.boundaries, duration, tolerances),
+        window,
+    })
+}
+
+fn take_json(t: &TakeScore) -> serde_json::Value {
+    json!({ "take": t.take, "input": t.input.display().to_string(), "window_seconds": t.window, "scores": t.scores })
+}
+
+fn mean_header(tolerances: &[f64]) -> String {
+    let mut s = String::new();
+    for t in tolerances {
+        let _ = write!(s, "{:>7} {:>7} {:>7}  ", format!("P@{t}"), format!("R@{t}"), format!("F1@{t}"));
+    }
+    let _ = write!(s, "{:>8} {:>6} {:>6}", "covering", "#pred", "#true");
+    s
+}
+
+fn mean_cells(m: &MeanScores) -> String {
+    let mut s = String::new();
+    for x in &m.matches {
+        let _ = write!(s, "{:>7.3} {:>7.3} {:>7.3}  ", x.precision, x.recall, x.f1);
+    }
+    let _ = write!(s, "{:>8.3} {:>6.1} {:>6.1}", m.covering, m.predicted_per_take, m.truth_per_take);
+    s
+}
+
+fn table(takes: &[TakeScore], mean: Option<&MeanScores>, tolerances: &[f64]) -> String {
+    let mut s = String::new();
+    let _ = write!(s, "{:<10} {:>7}", "take", "window");
+    for t in tolerances {
+        let _ = write!(s, " {:>7} {:>7} {:>7}", format!("P@{t}"), format!("R@{t}"), format!("F1@{t}"));
+    }
+    let _ = writeln!(s, " {:>8} {:>6} {:>6} {:>8}", "covering", "#pred", "#true", "offset");
+    for t in takes {
+        let w = t.window.map_or("-".to_string(), |w| format!("{w:.1}"));
+        let _ = write!(s, "{:<10} {:>7}", t.take, w);
+        for m in &t.scores.matches {
+            let _ = write!(s, " {:>7.3} {:>7.3} {:>7.3}", m.precision, m.recall, m.f1);
+        }
+        let off = t.scores.matches.last().and_then(|m| m.median_offset).map_or("-".to_string(), |o| format!("{o:+.2}"));
+        let _ = writeln!(
+            s,
+            " {:>8.3} {:>6} {:>6} {:>8}",
+            t.scores.covering,
+            t.scores.predicted.len(),
+            t.scores.truth.len(),
+            off
+        );
+    }
+    if let Some(m) = mean {
+        let _ = write!(s, "{:<10} {:>7}", "mean", "");
+        for x in &m.matches {
+            let _ = write!(s, " {:>7.3} {:>7.3} {:>7.3}", x.precision, x.recall, x.f1);
+        }
+        let _ = writeln!(s, " {:>8.3} {:>6.1} {:>6.1}", m.covering, m.predicted_per_take, m.truth_per_take);
+    }
+    s
+}
