@@ -79,13 +79,17 @@ fn draw_level<DB: DrawingBackend>(
     let pad = 0.05 * (hi - lo);
     lo -= if lo < 0.0 { pad } else { 0.0 };
     hi += pad;
+    let rule = match &a.peaks {
+        Some(r) => format!("{} features, prominent peaks (min strength {})", a.features.name(), r.min_strength),
+        None => format!("{} features, theta {}", a.features.name(), l.params.theta),
+    };
+    let auto = if a.window_choice.is_some() { " (auto)" } else { "" };
     let caption = format!(
-        "window {:.2} s ({} frames), filter {:.2} s ({} frames), theta {}: {} boundaries",
+        "window {:.2} s{auto} ({} frames), filter {:.2} s ({} frames), {rule}: {} boundaries",
         l.params.n_nov as f64 / fps,
         l.params.n_nov,
         l.params.n_filt as f64 / fps,
         l.params.n_filt,
-        l.params.theta,
         l.boundaries.len()
     );
     let mut chart = ChartBuilder::on(area)
@@ -113,7 +117,9 @@ fn draw_level<DB: DrawingBackend>(
         )))?;
     }
     for b in &l.boundaries {
-        chart.draw_series(LineSeries::new([(b.time, lo), (b.time, hi)], RGBColor(90, 90, 90).stroke_width(1)))?;
+        // a boundary's width shows its strength: 1 px for a ripple, 5 px when it stands alone
+        let width = 1 + (4.0 * b.strength.clamp(0.0, 1.0)).round() as u32;
+        chart.draw_series(LineSeries::new([(b.time, lo), (b.time, hi)], RGBColor(90, 90, 90).stroke_width(width)))?;
     }
     if l.params.theta > 0.0 {
         let t = l.params.theta;

@@ -87,8 +87,7 @@ fn analysis_frames(file: &str) -> usize {
 /// The core's boundaries (analysis frames) for a bundled clip.
 fn core_boundaries(file: &str, window: f64, mode: Mode) -> Vec<usize> {
     let clip = load(&common::asset(file), &LoadOptions::default()).unwrap();
-    let opts =
-        AnalysisOptions { mode, levels: vec![SegmentOptions::window_seconds(window)], ..AnalysisOptions::paper() };
+    let opts = AnalysisOptions { mode, levels: vec![SegmentOptions::window_seconds(window)], ..Default::default() };
     analyze(&clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect()
 }
 
@@ -300,11 +299,8 @@ fn a_gltf_avatar_is_segmented_from_its_skinned_meshes() {
     app.world_mut().trigger(FinishSegmentation { entity: avatar });
     app.update();
     let live = live_frames(&app, avatar);
-    let opts = AnalysisOptions {
-        mode: Mode::Online,
-        levels: vec![SegmentOptions::window_seconds(0.8)],
-        ..AnalysisOptions::paper()
-    };
+    let opts =
+        AnalysisOptions { mode: Mode::Online, levels: vec![SegmentOptions::window_seconds(0.8)], ..Default::default() };
     let core: Vec<usize> = analyze(&core_clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
     assert!(!core.is_empty());
     // the scene is scaled by 0.01 and may be turned: positions relative to the avatar keep

@@ -2,6 +2,7 @@
 //! resampling to the analysis rate, feature frames, and one or several segmentation levels.
 
 pub mod granularity;
+pub mod live;
 
 use crate::motion::{Clip, gaps};
 use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};

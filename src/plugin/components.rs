@@ -2,65 +2,73 @@
 //! maintains ([`Segments`], [`CurrentSegment`], [`SkeletonJoints`]) and what it emits
 //! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
 
-use crate::analysis::{BoundaryInfo, DEFAULT_FPS, Segment};
+use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment};
 use crate::palette::segment_color;
-use crate::segment::{ParamError, SegmentOptions, SegmentParams};
+use crate::segment::body::{BodyOptions, FeatureKind};
+use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use bevy::prelude::*;
 
-/// Granularity presets: window lengths that suit coarse, medium and fine cuts of human
-/// motion (filter = window / 4, theta 0).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Granularity {
-    /// Whole activities (10 s window).
-    Coarse,
-    /// Actions (4 s window).
-    Medium,
-    /// Single movements (1.5 s window).
-    Fine,
-}
+pub use crate::analysis::granularity::Granularity;
 
-impl Granularity {
-    /// The preset's window in seconds.
-    pub fn window_seconds(self) -> f64 {
-        match self {
-            Granularity::Coarse => 10.0,
-            Granularity::Medium => 4.0,
-            Granularity::Fine => 1.5,
-        }
-    }
-}
+/// Window used live for an automatic window when the clip is not known in advance (the
+/// median of the windows chosen on the labelled takes); a known clip uses the window its
+/// offline analysis chose.
+pub const LIVE_AUTO_WINDOW_SECONDS: f64 = 8.0;
 
 /// Segment this entity's skeleton: put it on a [`MotionClipRoot`](super::MotionClipRoot)
 /// entity, or on the root of a spawned glTF avatar (its joints are found from
 /// `SkinnedMesh`). Positions are taken relative to this entity, so where the avatar stands
-/// and how it is scaled do not change the result.
+/// and how it is scaled do not change the result. The default is the CLI's default method
+/// (body-centric features, prominent peaks, automatic window); [`Segmenter::paper`] is the
+/// paper's.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct Segmenter {
     /// One entry per level; the first level colours the avatar.
     pub levels: Vec<SegmentOptions>,
     /// Analysis frame rate (default 30).
     pub fps: f64,
-    /// Derivative order of the features (default 1, velocity).
+    /// Derivative order of world features (default 1, velocity).
     pub derivative: u8,
     /// Joint names or glob patterns, comma-separated (default: every joint).
     pub points: Option<String>,
+    /// Feature frames (default body-centric).
+    pub features: FeatureKind,
+    /// Weights and window of the body-centric features.
+    pub body: BodyOptions,
+    /// Peak selection (default by prominence; `None` is the paper's rule).
+    pub peaks: Option<PeakRule>,
 }
 
 impl Default for Segmenter {
     fn default() -> Self {
-        Segmenter { levels: vec![SegmentOptions::default()], fps: DEFAULT_FPS, derivative: 1, points: None }
+        let a = AnalysisOptions::default();
+        Segmenter {
+            levels: a.levels,
+            fps: a.fps,
+            derivative: a.derivative,
+            points: None,
+            features: a.features,
+            body: a.body,
+            peaks: a.peaks,
+        }
     }
 }
 
 impl Segmenter {
-    /// One level with the given window in seconds (filter = window / 4, theta 0).
+    /// One level with the given window in seconds (filter = window / 4).
     pub fn window_seconds(seconds: f64) -> Self {
         Segmenter { levels: vec![SegmentOptions::window_seconds(seconds)], ..Default::default() }
     }
 
-    /// One level at a granularity preset.
+    /// One level at a granularity relative to the automatic window.
     pub fn granularity(g: Granularity) -> Self {
-        Self::window_seconds(g.window_seconds())
+        Segmenter { levels: vec![SegmentOptions { window: g.width(), ..Default::default() }], ..Default::default() }
+    }
+
+    /// The paper's method exactly: world velocities, every peak above theta, an 8 s window.
+    pub fn paper() -> Self {
+        let a = AnalysisOptions::paper();
+        Segmenter { levels: a.levels, features: a.features, peaks: a.peaks, ..Default::default() }
     }
 
     /// Several levels at once, sharing one window (coarse first colours the avatar).
@@ -80,12 +88,35 @@ impl Segmenter {
         self
     }
 
-    /// The levels resolved to frames at the analysis rate.
+    /// The analysis options these settings stand for (as `mocap-seg segment` would use).
+    pub fn analysis_options(&self) -> AnalysisOptions {
+        AnalysisOptions {
+            fps: self.fps,
+            derivative: self.derivative,
+            mode: Mode::Offline,
+            levels: self.levels.clone(),
+            points: self.points.clone(),
+            curves: true,
+            features: self.features,
+            body: self.body,
+            peaks: self.peaks,
+        }
+    }
+
+    /// The levels resolved to frames at the analysis rate; an automatic window becomes
+    /// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.
     pub fn params(&self) -> Result<Vec<SegmentParams>, ParamError> {
         if self.levels.is_empty() {
             return Err(ParamError("a segmenter needs at least one level".into()));
         }
-        self.levels.iter().map(|l| l.resolve(self.fps)).collect()
+        self.levels
+            .iter()
+            .map(|l| match l.window {
+                Width::Auto(f) => SegmentOptions { window: Width::Seconds(LIVE_AUTO_WINDOW_SECONDS * f), ..l.clone() }
+                    .resolve(self.fps),
+                _ => l.resolve(self.fps),
+            })
+            .collect()
     }
 }
 
@@ -195,6 +226,8 @@ pub struct SegmentBoundary {
     pub time: f64,
     /// Smoothed novelty at the peak.
     pub novelty: f64,
+    /// How much the peak stands out, 0..1 (prominence over height; 0 with the paper's rule).
+    pub strength: f64,
 }
 
 /// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`

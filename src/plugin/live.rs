@@ -10,9 +10,10 @@ use super::components::{
     CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 use super::spawn::ClipClock;
+use crate::analysis::live::{LiveAnalyzer, LiveBoundary};
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
-use crate::segment::{Boundary, Derivative, MultiSegmenter, ParamError, SegmentParams};
+use crate::segment::{ParamError, SegmentParams};
 use bevy::mesh::skinning::SkinnedMesh;
 use bevy::prelude::*;
 
@@ -24,8 +25,7 @@ pub struct LiveSegmentation {
     pub joints: Vec<Entity>,
     params: Vec<SegmentParams>,
     fps: f64,
-    seg: MultiSegmenter,
-    diff: Derivative,
+    seg: LiveAnalyzer,
     prev: Vec<f64>,
     cur: Vec<f64>,
     tick: Vec<f64>,
@@ -38,19 +38,23 @@ pub struct LiveSegmentation {
     /// Boundaries found so far, per level.
     found: Vec<usize>,
     /// Boundaries confirmed this frame, waiting to be emitted (capacity kept between frames).
-    pending: Vec<(usize, Boundary)>,
+    pending: Vec<LiveBoundary>,
     /// A sampled joint no longer exists.
     lost: bool,
 }
 
 impl LiveSegmentation {
-    /// State for a segmenter sampling `joints`.
-    pub fn new(seg: &Segmenter, joints: Vec<Entity>) -> Result<Self, ParamError> {
-        let params = seg.params()?;
+    /// State for a segmenter sampling `joints` (whose parents, as indices into `joints`, give
+    /// the body frame), at `params` (the segmenter's, or those its known clip's analysis chose).
+    pub fn new(
+        seg: &Segmenter,
+        joints: Vec<Entity>,
+        parents: Vec<Option<usize>>,
+        params: Vec<SegmentParams>,
+    ) -> Result<Self, ParamError> {
         let dim = 3 * joints.len();
         Ok(LiveSegmentation {
-            seg: MultiSegmenter::new(&params, dim)?,
-            diff: Derivative::new(seg.derivative, dim)?,
+            seg: LiveAnalyzer::new(&seg.analysis_options(), &params, joints.len(), Some(parents))?,
             prev: vec![0.0; dim],
             cur: vec![0.0; dim],
             tick: vec![0.0; dim],
@@ -68,6 +72,12 @@ impl LiveSegmentation {
         })
     }
 
+    /// Analysis frames between a motion and the earliest moment a boundary at it can be
+    /// confirmed, per level.
+    pub fn latency(&self, level: usize) -> usize {
+        self.seg.latency(level)
+    }
+
     /// Analysis frames fed so far in this stream.
     pub fn frames(&self) -> u64 {
         self.next_tick
@@ -75,7 +85,7 @@ impl LiveSegmentation {
 
     /// Takes the sample in `self.cur` at stream time `t`, pushes every analysis tick up to
     /// `t` (interpolating from the previous sample) and reports confirmed boundaries.
-    fn advance(&mut self, t: f64, mut emit: impl FnMut(usize, Boundary)) {
+    fn advance(&mut self, t: f64, mut emit: impl FnMut(LiveBoundary)) {
         let dt = 1.0 / self.fps;
         // ticks within this much after a sample count as at it (f32 clocks drift)
         let eps = 1e-3 * dt;
@@ -93,11 +103,8 @@ impl LiveSegmentation {
             for ((o, a), b) in self.tick.iter_mut().zip(&self.prev).zip(&self.cur) {
                 *o = a + w * (b - a);
             }
-            let feature = self.diff.push(&self.tick);
-            for (level, s) in self.seg.push(feature).iter().enumerate() {
-                if let Some(b) = s.boundary {
-                    emit(level, b);
-                }
+            for &b in self.seg.push(&self.tick) {
+                emit(b);
             }
             self.next_tick += 1;
         }
@@ -107,9 +114,6 @@ impl LiveSegmentation {
 
     fn restart(&mut self, t: f64) {
         self.seg.reset();
-        if let Ok(d) = Derivative::new(self.diff.order(), self.prev.len()) {
-            self.diff = d;
-        }
         self.prev.copy_from_slice(&self.cur);
         self.prev_time = t;
         self.start_time = t;
@@ -118,9 +122,9 @@ impl LiveSegmentation {
         self.found.iter_mut().for_each(|c| *c = 0);
     }
 
-    /// Ends the stream: flushes the segmenter, returns its last boundaries `(level,
-    /// boundary)`, and starts afresh at the next sample.
-    pub fn finish(&mut self) -> Vec<(usize, Boundary)> {
+    /// Ends the stream: flushes the segmenter, returns its last boundaries, and starts
+    /// afresh at the next sample.
+    pub fn finish(&mut self) -> Vec<LiveBoundary> {
         let out = self.seg.finish();
         self.started = false;
         self.elapsed = 0.0;
@@ -181,9 +185,29 @@ pub fn start_live_segmentation(
             Some(list) => select_indices(&sk.names, list),
             None => Ok((0..sk.joints.len()).collect()),
         };
-        let state = indices
-            .map_err(ParamError)
-            .and_then(|idx| LiveSegmentation::new(seg, idx.iter().map(|&i| sk.joints[i]).collect()));
+        // a known clip's analysis chose the windows: live uses the same
+        let params = match segments.filter(|s| s.known_clip) {
+            Some(s) => Ok(s.levels.iter().map(|l| l.params).collect()),
+            None => seg.params(),
+        };
+        let state = indices.map_err(ParamError).and_then(|idx| {
+            let joints = idx.iter().map(|&i| sk.joints[i]).collect();
+            let parents = idx
+                .iter()
+                .map(|&i| {
+                    // the nearest selected ancestor
+                    let mut p = sk.parents.get(i).copied().flatten();
+                    while let Some(q) = p {
+                        if let Some(k) = idx.iter().position(|&x| x == q) {
+                            return Some(k);
+                        }
+                        p = sk.parents.get(q).copied().flatten();
+                    }
+                    None
+                })
+                .collect();
+            LiveSegmentation::new(seg, joints, parents, params?)
+        });
         match state {
             Ok(state) => {
                 let mut e = commands.entity(entity);
@@ -249,7 +273,7 @@ pub fn sample_live_segmentation(
             }
         };
         let mut pending = std::mem::take(&mut live.pending);
-        live.advance(t, |level, b| pending.push((level, b)));
+        live.advance(t, |b| pending.push(b));
         live.pending = pending;
     });
     for (entity, _, mut live, mut segments, _) in &mut q {
@@ -263,9 +287,9 @@ pub fn sample_live_segmentation(
             continue;
         }
         let live = &mut *live;
-        for &(level, b) in &live.pending {
-            live.found[level] += 1;
-            let ev = emit(entity, level, live.found[level], b, live.fps, segments.as_deref_mut());
+        for &b in &live.pending {
+            live.found[b.level] += 1;
+            let ev = emit(entity, live.found[b.level], b, live.fps, segments.as_deref_mut());
             writer.write(ev);
             commands.trigger(ev);
         }
@@ -274,18 +298,21 @@ pub fn sample_live_segmentation(
 }
 
 /// Builds the event and, for live tracks, records the boundary.
-fn emit(
-    entity: Entity,
-    level: usize,
-    index: usize,
-    b: Boundary,
-    fps: f64,
-    segments: Option<&mut Segments>,
-) -> SegmentBoundary {
-    let ev = SegmentBoundary { entity, level, index, frame: b.frame, time: b.frame as f64 / fps, novelty: b.novelty };
+fn emit(entity: Entity, index: usize, b: LiveBoundary, fps: f64, segments: Option<&mut Segments>) -> SegmentBoundary {
+    let ev = SegmentBoundary {
+        entity,
+        level: b.level,
+        index,
+        frame: b.frame,
+        time: b.frame as f64 / fps,
+        novelty: b.novelty,
+        strength: b.strength,
+    };
     if let Some(s) = segments.filter(|s| !s.known_clip) {
-        if let Some(track) = s.levels.get_mut(level) {
-            track.boundaries.push(boundary_info(b.frame, b.novelty, fps, fps, usize::MAX));
+        if let Some(track) = s.levels.get_mut(b.level) {
+            let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
+            info.strength = b.strength;
+            track.boundaries.push(info);
             let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
             track.segments = segments_from(&frames, b.frame + 1, fps);
         }
@@ -304,9 +331,9 @@ pub fn on_finish_segmentation(
     let Ok((mut live, mut segments)) = q.get_mut(entity) else { return };
     let fps = live.fps;
     let mut found = live.found.clone();
-    for (level, b) in live.finish() {
-        found[level] += 1;
-        let e = emit(entity, level, found[level], b, fps, segments.as_deref_mut());
+    for b in live.finish() {
+        found[b.level] += 1;
+        let e = emit(entity, found[b.level], b, fps, segments.as_deref_mut());
         writer.write(e);
         commands.trigger(e);
     }

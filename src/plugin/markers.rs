@@ -2,23 +2,14 @@
 //! their boundaries added to the `AnimationClip` as [`SegmentMarker`] events.
 
 use super::components::{SegmentMarker, Segmenter, Segments};
-use crate::analysis::{AnalysisOptions, analyze};
+use crate::analysis::analyze;
 use crate::motion::skeleton::PosedSkeleton;
-use crate::segment::{Mode, ParamError};
+use crate::segment::ParamError;
 use bevy::prelude::*;
 
 /// Segments a posed skeleton offline with a segmenter's settings.
 pub fn segment_known_clip(s: &PosedSkeleton, seg: &Segmenter) -> Result<Segments, ParamError> {
-    let opts = AnalysisOptions {
-        fps: seg.fps,
-        derivative: seg.derivative,
-        mode: Mode::Offline,
-        levels: seg.levels.clone(),
-        points: seg.points.clone(),
-        curves: true,
-        ..AnalysisOptions::paper()
-    };
-    Ok(Segments::from_analysis(&analyze(&s.to_clip(), &opts)?))
+    Ok(Segments::from_analysis(&analyze(&s.to_clip(), &seg.analysis_options())?))
 }
 
 /// Adds one [`SegmentMarker`] per boundary of every level to a clip.

@@ -151,9 +151,12 @@ pub struct Viewer {
     looping: bool,
     time: f64,
     seek: Option<f64>,
+    /// Automatic window at this factor (a preset), or `None` for the slider's window.
+    auto: Option<f64>,
     window_s: f64,
     filter_s: f64,
     theta: f64,
+    min_strength: f64,
     all_levels: bool,
     dirty: bool,
     shot: Option<ShotState>,
@@ -169,9 +172,14 @@ impl Viewer {
         };
         let window_s = secs(first.window);
         Viewer {
+            auto: match first.window {
+                Width::Auto(f) => Some(f),
+                _ => None,
+            },
             filter_s: first.filter.map_or(window_s / 4.0, secs),
             window_s,
             theta: first.theta,
+            min_strength: opts.peaks.map_or(0.0, |p| p.min_strength),
             all_levels: opts.levels.len() > 1,
             load,
             opts,
@@ -189,23 +197,45 @@ impl Viewer {
         }
     }
 
-    /// The levels the sliders describe: the slider level first (it colours the avatar),
-    /// then, with "all levels", the coarse and fine presets.
+    /// The levels the controls describe: the slider level (or the preset's automatic
+    /// window) first, as it colours the avatar; then, with "all levels", coarse and fine.
     fn slider_levels(&self) -> Vec<SegmentOptions> {
         let base = self.opts.levels.first().cloned().unwrap_or_default();
-        let level = |window: f64, filter: Option<f64>| SegmentOptions {
-            window: Width::Seconds(window),
+        let level = |window: Width, filter: Option<f64>| SegmentOptions {
+            window,
             filter: filter.map(Width::Seconds),
             theta: self.theta,
             ..base.clone()
         };
-        let mut levels = vec![level(self.window_s, Some(self.filter_s))];
+        let mut levels = vec![match self.auto {
+            Some(f) => level(Width::Auto(f), None),
+            None => level(Width::Seconds(self.window_s), Some(self.filter_s)),
+        }];
         if self.all_levels {
             for g in [Granularity::Coarse, Granularity::Fine] {
-                levels.push(level(g.window_seconds(), None));
+                levels.push(level(g.width(), None));
             }
         }
         levels
+    }
+
+    /// After an analysis: the sliders show the windows it used (an automatic one included).
+    fn show_params(&mut self) {
+        if let Some(l) = self.loaded.as_ref() {
+            let p = l.analysis.levels[0].params;
+            self.window_s = p.n_nov as f64 / l.analysis.fps;
+            self.filter_s = p.n_filt as f64 / l.analysis.fps;
+        }
+    }
+
+    /// Text describing the first level's window, e.g. "window 8.0 s (auto)".
+    fn window_text(&self) -> String {
+        let note = self.loaded.as_ref().and_then(|l| l.analysis.window_choice.as_ref()).and_then(|c| c.note.clone());
+        match (self.auto, note) {
+            (Some(f), Some(n)) => format!("window {:.1} s (auto x{f}; {n})", self.window_s),
+            (Some(f), None) => format!("window {:.1} s (auto x{f})", self.window_s),
+            (None, _) => format!("window {:.1} s", self.window_s),
+        }
     }
 }
 
@@ -329,6 +359,7 @@ fn open_pending(
             viewer.message = Some(format!("opened {}", path.display()));
             viewer.time = 0.0;
             viewer.loaded = Some(loaded);
+            viewer.show_params();
         }
         // the viewer keeps running with what it had
         Err(e) => viewer.error = Some(e),
@@ -436,6 +467,9 @@ fn resegment(mut commands: Commands, mut viewer: ResMut<Viewer>) {
     let levels = viewer.slider_levels();
     let mut opts = viewer.opts.clone();
     opts.levels = levels;
+    if let Some(p) = opts.peaks.as_mut() {
+        p.min_strength = viewer.min_strength;
+    }
     let Some(loaded) = viewer.loaded.as_ref() else {
         viewer.opts = opts;
         return;
@@ -448,6 +482,7 @@ fn resegment(mut commands: Commands, mut viewer: ResMut<Viewer>) {
             }
             viewer.opts = opts;
             viewer.error = None;
+            viewer.show_params();
         }
         Err(e) => viewer.error = Some(e.to_string()),
     }
@@ -635,26 +670,32 @@ fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cams: Query<&m
                 cams.iter_mut().for_each(|mut c| *c = OrbitCamera::default());
             }
             ui.separator();
-            let before = (v.window_s, v.filter_s, v.theta, v.all_levels);
+            let before = (v.auto, v.window_s, v.filter_s, v.theta, v.min_strength, v.all_levels);
             ui.label("preset");
             for g in [Granularity::Coarse, Granularity::Medium, Granularity::Fine] {
-                let w = g.window_seconds();
-                if ui.selectable_label((v.window_s - w).abs() < 1e-9, format!("{g:?}")).clicked() {
-                    v.window_s = w;
-                    v.filter_s = w / 4.0;
+                if ui.selectable_label(v.auto == Some(g.factor()), g.name()).clicked() {
+                    v.auto = Some(g.factor());
                 }
             }
-            ui.label("window s");
+            ui.label(v.window_text());
             let w_changed = ui.add(egui::Slider::new(&mut v.window_s, 0.2..=20.0).logarithmic(true)).changed();
             if w_changed {
+                v.auto = None;
                 v.filter_s = v.window_s / 4.0;
             }
             ui.label("filter s");
-            ui.add(egui::Slider::new(&mut v.filter_s, 0.0..=10.0));
-            ui.label("theta");
-            ui.add(egui::Slider::new(&mut v.theta, 0.0..=50.0).logarithmic(true));
+            if ui.add(egui::Slider::new(&mut v.filter_s, 0.0..=10.0)).changed() {
+                v.auto = None;
+            }
+            if v.opts.peaks.is_some() {
+                ui.label("min strength");
+                ui.add(egui::Slider::new(&mut v.min_strength, 0.0..=0.95));
+            } else {
+                ui.label("theta");
+                ui.add(egui::Slider::new(&mut v.theta, 0.0..=50.0).logarithmic(true));
+            }
             ui.checkbox(&mut v.all_levels, "coarse and fine lanes");
-            if before != (v.window_s, v.filter_s, v.theta, v.all_levels) {
+            if before != (v.auto, v.window_s, v.filter_s, v.theta, v.min_strength, v.all_levels) {
                 v.dirty = true;
             }
             ui.separator();

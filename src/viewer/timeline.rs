@@ -16,6 +16,8 @@ pub struct Lane {
     pub curve: Vec<[f64; 2]>,
     /// Boundary times in seconds.
     pub boundaries: Vec<f64>,
+    /// Each boundary's strength in 0..1 (drawn as the line's width).
+    pub strengths: Vec<f64>,
     /// Segments as `(index, start s, end s)`.
     pub segments: Vec<(usize, f64, f64)>,
     /// Threshold (drawn when positive).
@@ -45,14 +47,24 @@ impl TimelineModel {
             lanes: levels
                 .into_iter()
                 .map(|l| Lane {
-                    label: format!(
-                        "window {:.2} s, filter {:.2} s, theta {}",
-                        l.params.n_nov as f64 / fps,
-                        l.params.n_filt as f64 / fps,
-                        l.params.theta
-                    ),
+                    label: match &a.peaks {
+                        Some(r) => format!(
+                            "window {:.2} s, filter {:.2} s, {} features, prominent peaks (min strength {})",
+                            l.params.n_nov as f64 / fps,
+                            l.params.n_filt as f64 / fps,
+                            a.features.name(),
+                            r.min_strength
+                        ),
+                        None => format!(
+                            "window {:.2} s, filter {:.2} s, theta {}",
+                            l.params.n_nov as f64 / fps,
+                            l.params.n_filt as f64 / fps,
+                            l.params.theta
+                        ),
+                    },
                     curve: l.curve.iter().enumerate().filter_map(|(c, v)| v.map(|v| [c as f64 / fps, v])).collect(),
                     boundaries: l.boundaries.iter().map(|b| b.time).collect(),
+                    strengths: l.boundaries.iter().map(|b| b.strength).collect(),
                     segments: l.segments.iter().map(|s| (s.index, s.start_time, s.end_time)).collect(),
                     theta: l.params.theta,
                 })
@@ -113,7 +125,12 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                     p.add(HLine::new("theta", lane.theta).color(egui::Color32::from_rgb(220, 40, 40)).width(1.5));
                 }
                 for (i, &b) in lane.boundaries.iter().enumerate() {
-                    p.add(VLine::new(format!("boundary {}", i + 1), b).color(egui::Color32::from_gray(150)).width(1.0));
+                    // stronger boundaries are drawn wider and brighter
+                    let s = lane.strengths.get(i).copied().unwrap_or(0.0).clamp(0.0, 1.0);
+                    let line = VLine::new(format!("boundary {} (strength {s:.2})", i + 1), b)
+                        .color(egui::Color32::from_gray(130 + (100.0 * s) as u8))
+                        .width(1.0 + 3.0 * s as f32);
+                    p.add(line);
                 }
                 p.line(
                     Line::new("novelty", PlotPoints::new(lane.curve.clone()))
@@ -154,6 +171,7 @@ mod tests {
                     label: "coarse".into(),
                     curve: (0..=100).map(|i| [i as f64 * 0.1, (i as f64 * 0.2).sin().abs()]).collect(),
                     boundaries: vec![4.0],
+                    strengths: vec![0.5],
                     segments: vec![(0, 0.0, 4.0), (1, 4.0, 10.0)],
                     theta: 0.0,
                 },
@@ -161,6 +179,7 @@ mod tests {
                     label: "fine".into(),
                     curve: (0..=100).map(|i| [i as f64 * 0.1, 0.5]).collect(),
                     boundaries: vec![2.0, 4.0, 7.0],
+                    strengths: vec![0.2, 0.9, 0.5],
                     segments: vec![(0, 0.0, 2.0), (1, 2.0, 4.0), (2, 4.0, 7.0), (3, 7.0, 10.0)],
                     theta: 0.3,
                 },

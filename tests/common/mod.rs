@@ -11,6 +11,9 @@ pub fn shared_data(test: &str) -> Option<PathBuf> {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
     if dir.is_dir() {
         Some(dir)
+    } else if std::env::var_os("MOCAP_SEG_REQUIRE_SHARED").is_some() {
+        // CI must check what these tests check, not skip it
+        panic!("{test}: shared data folder {} not found and MOCAP_SEG_REQUIRE_SHARED is set", dir.display());
     } else {
         eprintln!("SKIPPED {test}: shared data folder {} not found (set MOCAP_SEG_SHARED_DATA)", dir.display());
         None

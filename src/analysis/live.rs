@@ -1,0 +1,219 @@
+//! The whole pipeline as a stream: position frames at the analysis rate in, boundaries out
+//! as soon as they are confirmed. Feature frames (world differences or the body-centric
+//! groups), the online segmenter at every level, and the peak selection, each streaming,
+//! so a live stream gives what [`analyze`](super::analyze) gives for the same frames in
+//! online mode (the same boundaries on the interior, the flush included after `finish`).
+
+use super::{AnalysisOptions, PeakRule};
+use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
+use crate::segment::peaks::PeakPicker;
+use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentParams, Step};
+
+/// A boundary confirmed live.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LiveBoundary {
+    /// Level (index into the levels given).
+    pub level: usize,
+    /// Analysis frame of the stream where the new segment starts (frame 0 is the first frame).
+    pub frame: usize,
+    /// Smoothed novelty at the peak.
+    pub novelty: f64,
+    /// Prominence over height, 0..1 (0 with the paper's rule, which decides before the
+    /// curve's fall after the peak is known).
+    pub strength: f64,
+}
+
+enum Stage {
+    World(Derivative),
+    Body(Option<BodyFeatures>),
+}
+
+/// Streaming segmentation of position frames (`3 * points` values each, at the analysis
+/// rate). No allocation per frame once the first frame has been seen.
+pub struct LiveAnalyzer {
+    opts: AnalysisOptions,
+    params: Vec<SegmentParams>,
+    points: usize,
+    parents: Option<Vec<Option<usize>>>,
+    stage: Stage,
+    seg: MultiSegmenter,
+    pickers: Option<Vec<PeakPicker>>,
+    out: Vec<LiveBoundary>,
+    frames: usize,
+}
+
+impl LiveAnalyzer {
+    /// A stream of `points` points with the analysis settings `opts` (fps, features, body
+    /// weights, peak rule) at the already resolved `params`; `parents` gives a skeleton's
+    /// hierarchy (for the body frame), `None` a marker set.
+    pub fn new(
+        opts: &AnalysisOptions,
+        params: &[SegmentParams],
+        points: usize,
+        parents: Option<Vec<Option<usize>>>,
+    ) -> Result<Self, ParamError> {
+        if points == 0 {
+            return Err(ParamError("no points selected: feature frames would be empty".into()));
+        }
+        let dim = match opts.features {
+            FeatureKind::World => 3 * points,
+            FeatureKind::Body => BodyFeatures::dim_for(points),
+        };
+        let pickers = match &opts.peaks {
+            Some(rule) => Some(pickers_for(rule, params, opts.fps)?),
+            None => None,
+        };
+        let mut a = LiveAnalyzer {
+            stage: Stage::World(Derivative::new(opts.derivative, 3 * points)?),
+            seg: MultiSegmenter::new(params, dim)?,
+            opts: opts.clone(),
+            params: params.to_vec(),
+            points,
+            parents,
+            pickers,
+            out: Vec::with_capacity(4 * params.len().max(1)),
+            frames: 0,
+        };
+        a.reset();
+        Ok(a)
+    }
+
+    /// The levels' parameters.
+    pub fn params(&self) -> &[SegmentParams] {
+        &self.params
+    }
+
+    /// Frames pushed since the stream started.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// Frames between a frame going in and the earliest step that can confirm a boundary
+    /// at it, per level (the features' window, half the kernel and filter, the peak test).
+    pub fn latency(&self, level: usize) -> usize {
+        let p = &self.params[level];
+        let features = match self.opts.features {
+            FeatureKind::World => 0,
+            FeatureKind::Body => (self.opts.body.window * self.opts.fps / 2.0).round() as usize,
+        };
+        let picker = self.pickers.as_ref().map_or(1, |v| v[level].lag());
+        features + p.lag() + picker
+    }
+
+    /// Starts a new stream.
+    pub fn reset(&mut self) {
+        self.seg.reset();
+        self.stage = match self.opts.features {
+            FeatureKind::World => match Derivative::new(self.opts.derivative, 3 * self.points) {
+                Ok(d) => Stage::World(d),
+                Err(_) => unreachable!("checked in new"),
+            },
+            FeatureKind::Body => Stage::Body(None),
+        };
+        if let Some(p) = &mut self.pickers {
+            p.iter_mut().for_each(PeakPicker::reset);
+        }
+        self.out.clear();
+        self.frames = 0;
+    }
+
+    /// Takes the next position frame; returns the boundaries it confirms.
+    pub fn push(&mut self, frame: &[f64]) -> &[LiveBoundary] {
+        assert_eq!(frame.len(), 3 * self.points, "position frame length");
+        self.out.clear();
+        self.frames += 1;
+        if let Stage::Body(None) = self.stage {
+            let rig = match &self.parents {
+                Some(p) if p.iter().any(|x| x.is_some()) => BodyRig::skeleton(p, frame),
+                _ => BodyRig::markers(self.points, tallest_axis(frame, self.points)),
+            };
+            match BodyFeatures::new(rig, self.opts.body, self.opts.fps) {
+                Ok(b) => self.stage = Stage::Body(Some(b)),
+                Err(_) => unreachable!("weights are checked by analyze's options"),
+            }
+        }
+        let feature = match &mut self.stage {
+            Stage::World(d) => Some(d.push(frame)),
+            Stage::Body(Some(b)) => b.push(frame),
+            Stage::Body(None) => None,
+        };
+        if let Some(f) = feature {
+            let steps = self.seg.push(f);
+            route(steps.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+        }
+        &self.out
+    }
+
+    /// Ends the stream: the feature frames still owed, the segmenter's flush and the last
+    /// peak decisions; returns their boundaries and starts a new stream.
+    pub fn finish(&mut self) -> Vec<LiveBoundary> {
+        let mut out = Vec::new();
+        if let Stage::Body(Some(b)) = &mut self.stage {
+            let rest = b.finish();
+            for f in rest.chunks_exact(self.seg_dim()) {
+                let steps = self.seg.push(f);
+                route(steps.iter().copied().enumerate(), &mut self.pickers, &mut out);
+            }
+        }
+        let frames = self.frames;
+        let mut flushed: Vec<(usize, Step)> = Vec::new();
+        // values past the clip's end are not part of its curve
+        self.seg.finish_steps(|i, s| {
+            if s.frame < frames as i64 {
+                flushed.push((i, s));
+            }
+        });
+        route(flushed.into_iter(), &mut self.pickers, &mut out);
+        if let Some(p) = &mut self.pickers {
+            for (level, picker) in p.iter_mut().enumerate() {
+                out.extend(picker.finish().into_iter().map(|k| LiveBoundary {
+                    level,
+                    frame: k.index,
+                    novelty: k.value,
+                    strength: k.strength,
+                }));
+            }
+        }
+        out.retain(|b| b.frame > 0 && b.frame < frames);
+        self.reset();
+        out
+    }
+
+    fn seg_dim(&self) -> usize {
+        match self.opts.features {
+            FeatureKind::World => 3 * self.points,
+            FeatureKind::Body => BodyFeatures::dim_for(self.points),
+        }
+    }
+}
+
+fn pickers_for(rule: &PeakRule, params: &[SegmentParams], fps: f64) -> Result<Vec<PeakPicker>, ParamError> {
+    params.iter().map(|p| Ok(PeakPicker::new(rule.resolve(p.n_nov, fps)?))).collect()
+}
+
+/// Hands each level's step to its peak picker (or takes the paper's boundary as it is).
+fn route(
+    steps: impl Iterator<Item = (usize, Step)>,
+    pickers: &mut Option<Vec<PeakPicker>>,
+    out: &mut Vec<LiveBoundary>,
+) {
+    for (level, s) in steps {
+        match pickers {
+            Some(p) => {
+                // values belong to frames from 0 on; earlier steps fill the window
+                if s.frame >= 0 {
+                    if let Some(k) = p[level].push(s.smoothed) {
+                        if k.index > 0 {
+                            out.push(LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength });
+                        }
+                    }
+                }
+            }
+            None => {
+                if let Some(b) = s.boundary {
+                    out.push(LiveBoundary { level, frame: b.frame, novelty: b.novelty, strength: 0.0 });
+                }
+            }
+        }
+    }
+}

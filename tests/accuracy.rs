@@ -1,0 +1,244 @@
+//! The default method: its accuracy on the labelled takes, its invariances, live = whole
+//! clip, and `mocap-seg eval` on every label format with hand-computed scores.
+
+mod common;
+
+use bevy_mocap_seg::analysis::live::LiveAnalyzer;
+use bevy_mocap_seg::analysis::{AnalysisOptions, analyze, prepare};
+use bevy_mocap_seg::eval::labels::read_labels;
+use bevy_mocap_seg::eval::{self, DEFAULT_TOLERANCES};
+use bevy_mocap_seg::motion::{Clip, LoadOptions, load};
+use bevy_mocap_seg::segment::{Mode, SegmentOptions};
+use common::run;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn bundled() -> Clip {
+    load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap()
+}
+
+fn frames(a: &bevy_mocap_seg::analysis::Analysis) -> Vec<usize> {
+    a.levels[0].boundaries.iter().map(|b| b.frame).collect()
+}
+
+fn window(s: f64) -> AnalysisOptions {
+    AnalysisOptions { levels: vec![SegmentOptions::window_seconds(s)], ..Default::default() }
+}
+
+/// The four labelled takes of the shared data with their truth.
+fn labelled_takes(data: &Path) -> Vec<(PathBuf, eval::labels::Truth)> {
+    let cmu = data.join("cmu");
+    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
+    let take = |name: &str| zhou.iter().find(|t| t.take == name).unwrap().clone();
+    let blocks =
+        |name: &str| read_labels(&cmu.join(format!("mocap6/{name}_labels.txt")), None, 10.0).unwrap().remove(0);
+    vec![
+        (cmu.join("86_01.amc"), take("86_01")),
+        (cmu.join("86_09.amc"), take("86_09")),
+        (cmu.join("mocap6/13_30.amc"), blocks("13_30")),
+        (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
+    ]
+}
+
+#[test]
+fn the_defaults_agree_with_the_labels() {
+    let Some(data) = common::shared_data("defaults_agree_with_labels") else { return };
+    let load_opts = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
+    let mut all = Vec::new();
+    for (file, truth) in labelled_takes(&data) {
+        let clip = load(&file, &load_opts).unwrap();
+        let a = analyze(&clip, &AnalysisOptions::default()).unwrap();
+        let predicted: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
+        let s = eval::score(&predicted, &truth.boundaries, truth.duration.unwrap(), &DEFAULT_TOLERANCES);
+        eprintln!("{}: F1@1 {:.3} covering {:.3}", truth.take, s.matches[1].f1, s.covering);
+        all.push(s);
+    }
+    let m = eval::mean(&all).unwrap();
+    assert!(m.matches[1].f1 >= 0.85, "mean F1@1s {:.3}", m.matches[1].f1);
+    assert!(m.covering >= 0.80, "mean covering {:.3}", m.covering);
+    // the paper's method on the same takes, for contrast: far more boundaries than labels
+    let mut paper = Vec::new();
+    for (file, truth) in labelled_takes(&data) {
+        let a = analyze(&load(&file, &load_opts).unwrap(), &AnalysisOptions::paper()).unwrap();
+        let p: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
+        paper.push(eval::score(&p, &truth.boundaries, truth.duration.unwrap(), &DEFAULT_TOLERANCES));
+    }
+    let pm = eval::mean(&paper).unwrap();
+    assert!(pm.predicted_per_take > 2.0 * m.predicted_per_take, "{pm:?}");
+    assert!(pm.matches[1].f1 < m.matches[1].f1);
+}
+
+#[test]
+fn live_equals_the_whole_clip_in_online_mode() {
+    let clip = bundled();
+    for opts in [window(4.0), AnalysisOptions { levels: window(4.0).levels, ..AnalysisOptions::paper() }] {
+        let online = AnalysisOptions { mode: Mode::Online, ..opts.clone() };
+        let whole = analyze(&clip, &online).unwrap();
+        let prep = prepare(&clip, None, opts.fps).unwrap();
+        let params = vec![whole.levels[0].params];
+        let mut live = LiveAnalyzer::new(&opts, &params, prep.clip.points(), Some(prep.clip.parents.clone())).unwrap();
+        let mut got = Vec::new();
+        for f in 0..prep.clip.frames {
+            got.extend(live.push(prep.clip.frame(f)).iter().map(|b| (b.frame, b.novelty)));
+        }
+        got.extend(live.finish().iter().map(|b| (b.frame, b.novelty)));
+        let want: Vec<(usize, f64)> = whole.levels[0].boundaries.iter().map(|b| (b.frame, b.novelty)).collect();
+        assert!(!want.is_empty());
+        assert_eq!(got, want, "{:?}", opts.features);
+    }
+}
+
+#[test]
+fn online_equals_offline_on_the_interior_with_the_defaults() {
+    let clip = bundled();
+    for w in [4.0, 8.0] {
+        let off = analyze(&clip, &window(w)).unwrap();
+        let on = analyze(&clip, &AnalysisOptions { mode: Mode::Online, ..window(w) }).unwrap();
+        let p = off.levels[0].params;
+        // where the padding of the two modes no longer reaches: a window from the start (the
+        // running mean's warm-up) plus the decision's reach, half a window from the end
+        let lo = 2 * p.n_nov;
+        let hi = off.frames - p.n_nov;
+        let inner = |a: &bevy_mocap_seg::analysis::Analysis| -> Vec<usize> {
+            frames(a).into_iter().filter(|&f| f >= lo && f < hi).collect()
+        };
+        assert!(!inner(&off).is_empty());
+        assert_eq!(inner(&on), inner(&off), "window {w}");
+    }
+}
+
+#[test]
+fn body_features_ignore_where_the_take_happens_and_which_way_it_faces() {
+    let clip = bundled();
+    let mut moved = clip.clone();
+    let (c, s) = (0.9f64.cos(), 0.9f64.sin());
+    for p in moved.positions.chunks_exact_mut(3) {
+        // turn about the vertical (Y) axis and walk 3 m away
+        let (x, z) = (p[0], p[2]);
+        p[0] = c * x + s * z + 3.0;
+        p[2] = -s * x + c * z - 1.0;
+    }
+    for w in [4.0, 8.0] {
+        let a = analyze(&clip, &window(w)).unwrap();
+        let b = analyze(&moved, &window(w)).unwrap();
+        assert_eq!(frames(&a), frames(&b), "window {w}");
+    }
+    // units do not matter either: metres to millimetres
+    let mut mm = clip.clone();
+    mm.positions.iter_mut().for_each(|v| *v *= 1000.0);
+    assert_eq!(frames(&analyze(&clip, &window(4.0)).unwrap()), frames(&analyze(&mm, &window(4.0)).unwrap()));
+}
+
+#[test]
+fn a_short_clip_gets_a_window_that_fits() {
+    let clip = bundled();
+    let mut short = clip.clone();
+    let keep = 120 * 3; // 3 s at 120 fps
+    short.frames = keep;
+    short.positions.truncate(keep * clip.dim());
+    let a = analyze(&short, &AnalysisOptions::default()).unwrap();
+    let c = a.window_choice.as_ref().unwrap();
+    assert!(c.note.as_deref().unwrap().contains("shorter"), "{c:?}");
+    assert!(a.levels[0].params.n_nov <= a.frames);
+    // the paper's fixed 8 s window refuses it, with the reason
+    let e = analyze(&short, &AnalysisOptions::paper()).unwrap_err();
+    assert!(e.0.contains("longer than the clip"), "{e}");
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mocap-seg-acc-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn eval_json(args: &[&str]) -> Value {
+    let mut a = vec!["eval", "--json"];
+    a.extend_from_slice(args);
+    let out = run(&a);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+#[test]
+fn eval_scores_every_label_format_by_hand() {
+    let d = temp("formats");
+    let p = |n: &str| d.join(n).to_string_lossy().to_string();
+    // predictions: a segment JSON (30 s analysed) with boundaries 10.4 and 25
+    std::fs::write(
+        d.join("take_1.json"),
+        r#"{"analysis":{"fps":30.0,"frames":900},"boundaries":[{"frame":312,"time":10.4},{"frame":750,"time":25.0}]}"#,
+    )
+    .unwrap();
+    // truth 10 and 20 in a duration of 30 s, in three formats
+    std::fs::write(d.join("zhou.txt"), "7 01\nwalk 1100 1200 1300\nrun 2300 2400 2500\njump 3600 3600 3600\n").unwrap();
+    let blocks: Vec<String> = (0..300)
+        .map(|i| {
+            if i < 100 {
+                "1"
+            } else if i < 200 {
+                "2"
+            } else {
+                "3"
+            }
+            .into()
+        })
+        .collect();
+    std::fs::write(d.join("take_1_labels.txt"), blocks.join(" ")).unwrap();
+    std::fs::write(d.join("times.csv"), "time\n10\n20\n").unwrap();
+    // EVALUATION.md's hand-checked case: P = R = F1 = 0.5 at both tolerances, covering 0.700
+    let check = |v: &Value| {
+        let t = &v["takes"][0]["scores"];
+        for m in t["matches"].as_array().unwrap() {
+            assert_eq!((f(&m["precision"]), f(&m["recall"]), f(&m["f1"])), (0.5, 0.5, 0.5));
+            assert!((f(&m["median_offset"]) - 0.4).abs() < 1e-9);
+        }
+        let cov = (10.0 * (10.0 / 10.4) + 10.0 * (9.6 / 15.0) + 10.0 * 0.5) / 30.0;
+        assert!((f(&t["covering"]) - cov).abs() < 1e-9, "{t}");
+    };
+    check(&eval_json(&[&p("take_1.json"), "--labels", &p("zhou.txt"), "--take", "7_01"]));
+    // the block file beside the input is found by its name (10 labels per second)
+    check(&eval_json(&[&p("take_1.json")]));
+    check(&eval_json(&[&p("take_1.json"), "--labels", &p("times.csv"), "--take", "times"]));
+    // a plain list of predicted times needs the duration from the labels
+    std::fs::write(d.join("pred.txt"), "25\n10.4\n").unwrap();
+    check(&eval_json(&[&p("pred.txt"), "--labels", &p("take_1_labels.txt"), "--take", "take_1"]));
+    // one miss and one extra at the tolerance edge: 20.5 is matched at 0.5 s, 11.1 is not at 1 s
+    std::fs::write(d.join("edge.txt"), "11.0625\n20.5\n27\n").unwrap();
+    let v = eval_json(&[&p("edge.txt"), "--labels", &p("take_1_labels.txt"), "--take", "take_1"]);
+    let m = &v["takes"][0]["scores"]["matches"];
+    assert_eq!((m[0]["tp"].as_u64(), m[1]["tp"].as_u64()), (Some(1), Some(1)));
+    assert!((f(&m[1]["precision"]) - 1.0 / 3.0).abs() < 1e-12 && (f(&m[1]["recall"]) - 0.5).abs() < 1e-12);
+    // no labels for a take: one clear line, exit 2
+    let out = run(&["eval", &p("edge.txt"), "--labels", &p("zhou.txt")]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no labels for take 'edge'"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn eval_folders_and_sweeps_on_the_labelled_takes() {
+    let Some(data) = common::shared_data("eval_folders_and_sweeps") else { return };
+    let cmu = data.join("cmu");
+    let (c, asf, zhou) = (
+        cmu.to_string_lossy().to_string(),
+        cmu.join("86.asf").to_string_lossy().to_string(),
+        cmu.join("labels_86_zhou.txt").to_string_lossy().to_string(),
+    );
+    // the folder: four takes with labels (the Zhou file, and the block files beside the takes)
+    let v = eval_json(&[&c, "--labels", &zhou, "--skeleton", &asf]);
+    let takes: Vec<&str> = v["takes"].as_array().unwrap().iter().map(|t| t["take"].as_str().unwrap()).collect();
+    assert_eq!(takes, vec!["86_01", "86_09", "13_30", "14_14"]);
+    assert!(f(&v["mean"]["matches"][1]["f1"]) >= 0.85);
+    // a sweep re-segments per value; a 2 s window cuts far more than the labels
+    let s = eval_json(&[&c, "--labels", &zhou, "--skeleton", &asf, "--sweep", "window=2,8", "--loto"]);
+    let rows = s["sweep"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert!(f(&rows[0]["mean"]["predicted_per_take"]) > 2.0 * f(&rows[1]["mean"]["predicted_per_take"]));
+    assert_eq!(rows[1]["takes"][0]["window_seconds"], 8.0);
+    assert_eq!(s["leave_one_take_out"]["takes"].as_array().unwrap().len(), 4);
+}
