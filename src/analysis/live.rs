@@ -23,6 +23,7 @@ pub struct LiveBoundary {
     pub strength: f64,
 }
 
+#[derive(Debug)]
 enum Stage {
     World(Derivative),
     Body(Option<BodyFeatures>),
@@ -30,6 +31,7 @@ enum Stage {
 
 /// Streaming segmentation of position frames (`3 * points` values each, at the analysis
 /// rate). No allocation per frame once the first frame has been seen.
+#[derive(Debug)]
 pub struct LiveAnalyzer {
     opts: AnalysisOptions,
     params: Vec<SegmentParams>,

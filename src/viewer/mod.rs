@@ -16,8 +16,7 @@ use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{self, Clip, Format, LoadOptions, asf, bvh, gltf as core_gltf};
 use crate::plugin::asset::build_clip;
 use crate::plugin::{
-    ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, SegmentTrack, Segments,
-    SkeletonJoints,
+    ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, Segments, SkeletonJoints,
 };
 use crate::segment::{SegmentOptions, Width};
 use bevy::animation::RepeatAnimation;

@@ -86,7 +86,8 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
         bail!("{}: not a folder", cmd.dir.display());
     }
     let opts = cmd.seg.options(cmd.points.clone(), false)?;
-    for l in &opts.levels {
+    // fixed windows are checked now; an automatic one is chosen per clip
+    for l in opts.levels.iter().filter(|l| !matches!(l.window, bevy_mocap_seg::segment::Width::Auto(_))) {
         l.resolve(opts.fps)?;
     }
     std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;

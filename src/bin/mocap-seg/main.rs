@@ -102,7 +102,8 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         );
     }
     let analysis = cmd.seg.options(cmd.read.points.clone(), true)?;
-    for l in &analysis.levels {
+    // fixed windows are checked now; an automatic one is chosen per clip
+    for l in analysis.levels.iter().filter(|l| !matches!(l.window, bevy_mocap_seg::segment::Width::Auto(_))) {
         l.resolve(analysis.fps)?;
     }
     let opts = ViewerOptions {
