@@ -69,9 +69,24 @@ fn the_defaults_agree_with_the_labels() {
 }
 
 #[test]
+fn the_defaults_find_the_authors_boundaries_of_recording_1() {
+    let Some(data) = common::shared_data("authors_boundaries_of_recording_1") else { return };
+    let clip = load(&data.join("mendoza/man_heaven_six.tsv"), &LoadOptions::default()).unwrap();
+    let a = analyze(&clip, &AnalysisOptions::default()).unwrap();
+    let got: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
+    // the boundaries the author chose for this recording (setting 1a of the paper)
+    let authors = [12.5, 13.7, 15.0, 17.8, 33.9, 36.4];
+    let pairs = eval::match_pairs(&got, &authors, 1.0);
+    assert_eq!(pairs.len(), 6, "found {got:?}");
+    assert!(got.len() <= 6 + 3, "at most three others: {got:?}");
+}
+
+#[test]
 fn live_equals_the_whole_clip_in_online_mode() {
     let clip = bundled();
-    for opts in [window(4.0), AnalysisOptions { levels: window(4.0).levels, ..AnalysisOptions::paper() }] {
+    let mut averaged = window(4.0);
+    averaged.body.window = 0.5;
+    for opts in [window(4.0), averaged, AnalysisOptions { levels: window(4.0).levels, ..AnalysisOptions::paper() }] {
         let online = AnalysisOptions { mode: Mode::Online, ..opts.clone() };
         let whole = analyze(&clip, &online).unwrap();
         let prep = prepare(&clip, None, opts.fps).unwrap();

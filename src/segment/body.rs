@@ -7,9 +7,11 @@
 //!
 //! - **pose**: every point relative to the root (the skeleton's root joint, or the centroid of
 //!   a marker set), turned by the root's heading (from the two hip joints) so that turning
-//!   on the spot changes nothing, averaged over a short window, in units of the body's size;
+//!   on the spot changes nothing, optionally averaged over a short window, in units of the
+//!   body's size;
 //! - **energy**: the RMS over the same window of each point's velocity in that body frame
-//!   (which parts move, in which direction, how fast), in body sizes per second;
+//!   (which parts move, in which direction, how fast; without a window, the absolute
+//!   velocity), in body sizes per second;
 //! - **root**: the RMS of the root's horizontal speed, vertical velocity and turning rate,
 //!   as one separately weighted group (travel, jumps, turns).
 //!
@@ -52,13 +54,15 @@ pub struct BodyOptions {
     pub energy: f64,
     /// Weight of the root group.
     pub root: f64,
-    /// Width of the centred averaging window, seconds.
+    /// Width of the centred averaging window, seconds (default 0: each frame on its own,
+    /// energy is then the speed of each coordinate; the kernel's own width does the
+    /// averaging, and short segments, such as a one-second pause, stay visible).
     pub window: f64,
 }
 
 impl Default for BodyOptions {
     fn default() -> Self {
-        BodyOptions { pose: 1.0, energy: 1.0, root: 1.0, window: 1.0 }
+        BodyOptions { pose: 1.0, energy: 1.0, root: 1.0, window: 0.0 }
     }
 }
 

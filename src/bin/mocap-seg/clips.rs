@@ -7,6 +7,7 @@ use bevy_mocap_seg::cut::{self, Source};
 use bevy_mocap_seg::motion::bvh::Bvh;
 use bevy_mocap_seg::motion::{self, Format};
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
+use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -163,13 +164,16 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
     let clip = cmd.input.load()?;
     let a: Analysis = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
     let name = cmd.input.file.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+    let features = match a.features {
+        FeatureKind::World => format!("world features (derivative {})", a.derivative),
+        FeatureKind::Body => "body-centric features".to_string(),
+    };
     let title = format!(
-        "{name}: {} points, {:.1} s analysed at {} fps, {} mode, derivative {}, {} distance",
+        "{name}: {} points, {:.1} s analysed at {} fps, {} mode, {features}, {} distance",
         a.points,
         a.source_frames as f64 / a.source_fps,
         a.fps,
         a.mode.name(),
-        a.derivative,
         a.levels[0].params.distance
     );
     let size = PlotSize { width: cmd.width.clamp(300, 10_000), panel_height: cmd.panel_height.clamp(100, 4000) };
