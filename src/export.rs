@@ -75,6 +75,10 @@ pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
                     "horizon_windows": r.horizon,
                 }), None => json!({ "rule": "all" }) },
     });
+    if a.features == crate::segment::body::FeatureKind::Body {
+        v["body"] = json!({ "pose_weight": a.body.pose, "energy_weight": a.body.energy,
+            "root_weight": a.body.root, "window_seconds": a.body.window });
+    }
     if let Some(c) = &a.window_choice {
         v["window_auto"] = json!({ "chosen_seconds": c.chosen, "candidates": c.candidates, "note": c.note });
     }

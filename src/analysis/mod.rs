@@ -229,6 +229,8 @@ pub struct Analysis {
     pub window_choice: Option<WindowChoice>,
     /// Feature frames used.
     pub features: FeatureKind,
+    /// Weights and window of the body-centric features (when used).
+    pub body: BodyOptions,
     /// Peak selection used (`None`: every local maximum at or above theta).
     pub peaks: Option<PeakRule>,
     /// Timing.
@@ -307,6 +309,7 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         derivative: opts.derivative,
         window_choice,
         features: opts.features,
+        body: opts.body,
         peaks: opts.peaks,
         levels: results
             .into_iter()
