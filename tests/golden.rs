@@ -67,3 +67,39 @@ fn online_matches_the_authors_script() {
 fn offline_matches_the_authors_script() {
     check("golden_offline.json", Mode::Offline);
 }
+
+/// `--method paper` on the command line is the same method: the script's boundary frames.
+#[test]
+fn the_cli_method_paper_gives_the_scripts_boundaries() {
+    let Some(data) = common::shared_data("cli_method_paper") else { return };
+    let tsv = data.join("mendoza/man_heaven_six.tsv");
+    for (file, mode) in [("golden_online.json", "online"), ("golden_offline.json", "offline")] {
+        let golden: Value =
+            serde_json::from_str(&std::fs::read_to_string(data.join("mendoza").join(file)).unwrap()).unwrap();
+        for key in ["144_35_6", "74_19_0"] {
+            let g = &golden[key];
+            let (n, f, t) = (g["n_nov"].to_string(), g["n_filt"].to_string(), g["theta"].to_string());
+            let out = common::run(&[
+                "segment",
+                tsv.to_str().unwrap(),
+                "--method",
+                "paper",
+                "--mode",
+                mode,
+                "--n-nov",
+                &n,
+                "--n-filt",
+                &f,
+                "--theta",
+                &t,
+            ]);
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+            let got: Vec<u64> =
+                v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+            let want: Vec<u64> = g["boundaries"].as_array().unwrap().iter().map(|b| b.as_u64().unwrap()).collect();
+            assert_eq!(got, want, "{file} {key}");
+            assert_eq!(v["params"]["features"], "world");
+        }
+    }
+}
