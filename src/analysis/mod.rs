@@ -148,7 +148,8 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
     } else {
         0
     };
-    Ok(Prepared { clip: selected.resampled(fps), source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
+    let clip_at_fps = selected.try_resampled(fps).map_err(ParamError)?;
+    Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 
 /// A boundary with its times.

@@ -390,6 +390,7 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
         }
     }
     // MOTION: "Frames: N", "Frame Time: dt", then one row per frame
+    let rest_len: usize = lines.iter().skip(motion_line + 1).map(|l| l.len() + 1).sum();
     let mut rest = lines.iter().enumerate().skip(motion_line + 1).filter(|(_, l)| !l.trim().is_empty());
     let (fi, fl) = rest.next().ok_or_else(|| ParseError::at(motion_line + 1, "missing 'Frames:' after MOTION"))?;
     let frames = header_value(fl, "Frames:", fi + 1)?;
@@ -405,7 +406,8 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
     if frames == 0 {
         return Err(ParseError::at(fi + 1, "the file has zero frames"));
     }
-    let mut motion = Vec::with_capacity(frames * channels);
+    // what 'Frames:' declares is checked against what the file holds, not allocated
+    let mut motion = Vec::with_capacity(frames.saturating_mul(channels).min(rest_len / 2 + 1));
     let mut count = 0;
     let mut last_line = ti + 1;
     for (i, l) in rest {
@@ -438,11 +440,11 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
 
 fn header_value<'a>(line: &'a str, key: &str, ln: usize) -> Result<&'a str, ParseError> {
     let l = line.trim();
-    let matches = l.len() >= key.len() && l[..key.len()].eq_ignore_ascii_case(key);
-    if !matches {
-        return Err(ParseError::at(ln, format!("expected '{key}', found '{}'", shorten(l))));
+    // `get` rather than slicing: the line may hold multi-byte characters
+    match (l.get(..key.len()), l.get(key.len()..)) {
+        (Some(head), Some(tail)) if head.eq_ignore_ascii_case(key) => Ok(tail.trim()),
+        _ => Err(ParseError::at(ln, format!("expected '{key}', found '{}'", shorten(l)))),
     }
-    Ok(l[key.len()..].trim())
 }
 
 fn parse_joint(

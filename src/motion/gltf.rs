@@ -372,6 +372,9 @@ impl GltfRig {
         if anim.tracks.is_empty() {
             return Err(ParseError::whole("the animation has no transform channels"));
         }
+        let wanted = anim.duration * fps + 1.0;
+        super::check_size(wanted, 3 * self.joints.len(), &format!("the animation ({} s at {fps} fps)", anim.duration))
+            .map_err(ParseError::whole)?;
         let frames = frames_at(anim.duration, fps);
         let mut positions = Vec::with_capacity(frames * self.joints.len());
         let mut rotations = Vec::with_capacity(frames * self.joints.len());

@@ -238,7 +238,9 @@ pub fn parse_csv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
 
 /// Splits `Name.x` / `Name_X` / `Name:x` / `Name x` into the name and the axis 0..3.
 fn split_axis(col: &str) -> Option<(&str, usize)> {
-    let (base, last) = col.split_at(col.len().checked_sub(1)?);
+    // by character, not byte: a name may end in a multi-byte character
+    let last_start = col.char_indices().next_back()?.0;
+    let (base, last) = col.split_at(last_start);
     let axis = match last {
         "x" | "X" => 0,
         "y" | "Y" => 1,

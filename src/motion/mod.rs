@@ -84,6 +84,26 @@ pub(crate) fn snap_fps(fps: f64) -> f64 {
     if r > 0.0 && ((fps - r) / r).abs() < FPS_SNAP { r } else { fps }
 }
 
+/// Most frames a clip may have, at its own rate or after resampling (about 11.5 hours at
+/// 120 fps): a file or an option that implies more is refused before anything is allocated.
+pub const MAX_FRAMES: usize = 5_000_000;
+/// Most values (frames x points x 3) a clip may hold (2 GB of `f64`).
+pub const MAX_VALUES: usize = 250_000_000;
+
+/// Checks that `frames` frames of `dim` values fit the limits; the error names the limit.
+pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {
+    if !(frames.is_finite() && frames <= MAX_FRAMES as f64) {
+        return Err(format!("{what} would have {frames:.0} frames, more than the limit of {MAX_FRAMES}"));
+    }
+    if frames * dim as f64 > MAX_VALUES as f64 {
+        return Err(format!(
+            "{what} would hold {:.0} values ({frames:.0} frames x {dim}), more than the limit of {MAX_VALUES}",
+            frames * dim as f64
+        ));
+    }
+    Ok(())
+}
+
 /// File extensions the loaders accept, lower case.
 pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv"];
 

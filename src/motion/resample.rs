@@ -51,7 +51,25 @@ pub fn resample(data: &[f64], dim: usize, src_fps: f64, fps: f64) -> Vec<f64> {
 }
 
 impl Clip {
-    /// This clip resampled to `fps` (a copy when the rate is already `fps`).
+    /// This clip resampled to `fps`, or why it cannot be: a rate so low or a clip so long
+    /// that the result would pass [`MAX_FRAMES`](super::MAX_FRAMES) (checked before allocating).
+    pub fn try_resampled(&self, fps: f64) -> Result<Clip, String> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(format!("the resampling rate must be positive, got {fps}"));
+        }
+        if self.frames > 0 && self.fps != fps {
+            let last = (self.frames - 1) as f64 * fps / self.fps;
+            super::check_size(
+                last + 1.0,
+                self.dim(),
+                &format!("the clip resampled from {} fps to {fps} fps ({:.0} s)", self.fps, self.duration()),
+            )?;
+        }
+        Ok(self.resampled(fps))
+    }
+
+    /// This clip resampled to `fps` (a copy when the rate is already `fps`); see
+    /// [`Clip::try_resampled`] for input whose size is not yet checked.
     pub fn resampled(&self, fps: f64) -> Clip {
         let positions = resample(&self.positions, self.dim(), self.fps, fps);
         Clip {

@@ -129,32 +129,32 @@ pub struct SegArgs {
     #[arg(long, value_enum)]
     pub features: Option<FeaturesArg>,
     /// Weight of the body pose group.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub pose_weight: Option<f64>,
     /// Weight of the body energy (RMS velocity) group.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub energy_weight: Option<f64>,
     /// Weight of the root group (travel speed, vertical velocity, turning rate).
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub root_weight: Option<f64>,
     /// Averaging window of the body features, seconds.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub feature_window: Option<f64>,
     /// Peak selection: `prominent` (by prominence, scale-free) or `all` (every local maximum
     /// at or above theta, the paper's rule).
     #[arg(long, value_enum)]
     pub peaks: Option<PeaksArg>,
     /// Minimum segment length, seconds (prominent peaks).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub min_segment: Option<f64>,
     /// Minimum prominence of a boundary, times the novelty's running mean (prominent peaks).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub min_prominence: Option<f64>,
     /// Minimum strength of a boundary, prominence / height in 0..1 (prominent peaks).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub min_strength: Option<f64>,
     /// How far on each side a peak's prominence is measured, in windows (prominent peaks).
-    #[arg(long, value_name = "WINDOWS")]
+    #[arg(long, value_name = "WINDOWS", allow_negative_numbers = true)]
     pub peak_horizon: Option<f64>,
 }
 

@@ -261,7 +261,10 @@ fn positions(cmd: &PositionsCmd) -> Result<()> {
         if !(fps.is_finite() && fps > 0.0) {
             bail!("--fps must be positive, got {fps}");
         }
-        clip = clip.resampled(fps);
+        clip = clip
+            .try_resampled(fps)
+            .map_err(anyhow::Error::msg)
+            .with_context(|| cmd.input.file.display().to_string())?;
     }
     write_output(cmd.output.as_deref(), cmd.force, &positions_csv(&clip))
 }
