@@ -301,15 +301,18 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
             })
             .collect();
         let glb = gltf::cut_glb(bytes, base.as_deref(), *animation, *fps, &pieces).map_err(|e| e.message)?;
-        std::fs::write(&targets[0], glb).map_err(|e| format!("cannot write {}: {e}", targets[0].display()))?;
+        crate::export::write_file(&targets[0], &glb, force)
+            .map_err(|e| format!("cannot write {}: {e}", targets[0].display()))?;
     } else {
         for (p, path) in plan.pieces.iter().zip(&targets) {
-            std::fs::write(path, source.write(p)).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            crate::export::write_file(path, source.write(p).as_bytes(), force)
+                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         }
     }
     let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
     text.push('\n');
-    std::fs::write(&index_file, text).map_err(|e| format!("cannot write {}: {e}", index_file.display()))?;
+    crate::export::write_file(&index_file, text.as_bytes(), force)
+        .map_err(|e| format!("cannot write {}: {e}", index_file.display()))?;
     Ok(targets)
 }
 

@@ -5,6 +5,18 @@ use crate::motion::Format;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 
+/// Writes `bytes` to `path`. Without `overwrite` the file must not exist: it is created
+/// atomically with `create_new`, so a file that appears between a check and the write is
+/// never replaced either.
+pub fn write_file(path: &std::path::Path, bytes: &[u8], overwrite: bool) -> std::io::Result<()> {
+    use std::io::Write;
+    if overwrite {
+        return std::fs::write(path, bytes);
+    }
+    let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(path)?;
+    f.write_all(bytes)
+}
+
 /// Where the motion came from, for the `source` object.
 #[derive(Clone, Debug)]
 pub struct SourceInfo {

@@ -292,6 +292,19 @@ fn batch_processes_a_library_reports_failures_and_skips_up_to_date_results() {
     assert!(std::fs::read_to_string(results.join("summary.csv")).unwrap().contains("\"take.bvh\",up to date,"));
     run(&["batch", l, "--out", r, "--window", "3"]);
     assert!(std::fs::read_to_string(results.join("summary.csv")).unwrap().contains("\"take.bvh\",ok,"));
+    // a load option is a setting too: another --source-fps redoes the AMC
+    run(&["batch", l, "--out", r, "--window", "3", "--source-fps", "60"]);
+    let s = std::fs::read_to_string(results.join("summary.csv")).unwrap();
+    assert!(s.contains("\"cmu/86_01.amc\",ok,76.317,4579,2290,"), "{s}");
+    // a folder that links to itself is walked once
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(&lib, lib.join("cmu").join("loop")).unwrap();
+        let looped = run(&["batch", l, "--out", r, "--window", "3", "--source-fps", "60"]);
+        assert_eq!(looped.status.code(), Some(1));
+        let rows = std::fs::read_to_string(results.join("summary.csv")).unwrap();
+        assert_eq!(rows.matches("86_01.amc").count(), 1, "{rows}");
+    }
     // nothing that can run: exit code 2
     let bad = temp("batch-bad");
     std::fs::write(bad.join("a.bvh"), "nope").unwrap();

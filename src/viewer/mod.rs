@@ -620,7 +620,7 @@ fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
         s.push('\n');
         (s, fresh_path(&l.path, ".segments", ".json"))
     };
-    std::fs::write(&out, text).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+    export::write_file(&out, text.as_bytes(), false).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     Ok(out)
 }
 

@@ -55,7 +55,12 @@ struct Outcome {
 fn find_files(dir: &Path, skip: &Path) -> Vec<PathBuf> {
     let mut out = Vec::new();
     let mut stack = vec![dir.to_path_buf()];
+    let mut seen = std::collections::HashSet::new();
     while let Some(d) = stack.pop() {
+        // a symlink cycle is walked once
+        if !seen.insert(d.canonicalize().unwrap_or_else(|_| d.clone())) {
+            continue;
+        }
         let Ok(entries) = std::fs::read_dir(&d) else { continue };
         for e in entries.flatten() {
             let p = e.path();
@@ -96,7 +101,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
         bail!("{}: no motion files found", cmd.dir.display());
     }
     // the settings that decide a result: a result made with others is out of date
-    let settings_key = format!("{:?}", opts);
+    let settings_key = format!("{:?} source fps {:?}", opts, cmd.source_fps);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cmd.jobs.unwrap_or(0))
         .build()

@@ -333,12 +333,12 @@ fn params_json(a: &bevy_mocap_seg::analysis::Analysis, l: usize) -> serde_json::
 /// standard output.
 fn write_output(path: Option<&Path>, force: bool, text: &str) -> Result<()> {
     match path {
-        Some(p) => {
-            if p.exists() && !force {
-                bail!("{} already exists (use --force to overwrite)", p.display());
+        Some(p) => match export::write_file(p, text.as_bytes(), force) {
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                bail!("{} already exists (use --force to overwrite)", p.display())
             }
-            std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display()))
-        }
+            r => r.with_context(|| format!("cannot write {}", p.display())),
+        },
         None => {
             let mut out = std::io::stdout().lock();
             match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
