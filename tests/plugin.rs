@@ -127,7 +127,9 @@ fn live_boundaries_equal_the_core_online_run() {
     let live = play_once("86_01.amc", 4.0, &[1.0 / FPS]);
     let core = core_boundaries("86_01.amc", 4.0, Mode::Online);
     assert!(core.len() > 10);
-    assert_within_one(&live, &core, "86_01.amc at 30 Hz");
+    assert!(core.len() > 5);
+    // steps at the analysis rate: exactly the core's boundaries
+    assert_eq!(live, core, "86_01.amc at 30 Hz");
 }
 
 #[test]
@@ -307,4 +309,103 @@ fn a_gltf_avatar_is_segmented_from_its_skinned_meshes() {
     // the file's own frame, so the boundaries are the core's
     assert_within_one(&live, &core, "Fox Survey");
     assert!(app.world().get::<CurrentSegment>(avatar).is_some());
+}
+
+/// Updates `n` times at 30 Hz steps, returning the boundary events seen in them.
+fn run_frames(app: &mut App, e: Entity, n: usize) -> Vec<SegmentBoundary> {
+    let before = app.world().resource::<Seen>().boundaries.get(&e).map_or(0, |v| v.len());
+    for _ in 0..n {
+        app.update();
+    }
+    app.world().resource::<Seen>().boundaries.get(&e).map_or(vec![], |v| v[before..].to_vec())
+}
+
+fn seek(app: &mut App, e: Entity, t: f32) {
+    let node = app.world().get::<ClipClock>(e).unwrap().node;
+    let mut player = app.world_mut().get_mut::<AnimationPlayer>(e).unwrap();
+    player.animation_mut(node).unwrap().seek_to(t);
+}
+
+#[test]
+fn seeks_either_way_and_finishing_start_new_streams() {
+    let mut app = headless_app();
+    let (e, _) = spawn(&mut app, "86_01.amc", Segmenter::window_seconds(4.0), true);
+    wait_spawned(&mut app, e);
+    // 20 s of the take, then back to the start: the same stream again, numbered from 1
+    let first = run_frames(&mut app, e, 600);
+    assert!(first.len() >= 3, "{first:?}");
+    seek(&mut app, e, 0.0);
+    let again = run_frames(&mut app, e, 600);
+    // a new stream counts its frames from its first sample (here one frame into the clip)
+    let start = |app: &App| (app.world().get::<LiveSegmentation>(e).unwrap().stream_start() * FPS).round() as usize;
+    let shift = start(&app);
+    assert!(shift <= 1, "{shift}");
+    let frames = |v: &[SegmentBoundary], shift: usize| v.iter().map(|b| (b.index, b.frame + shift)).collect::<Vec<_>>();
+    let n = first.len() - 1;
+    assert_eq!(frames(&again, shift)[..n], frames(&first, 0)[..n], "after seeking back");
+    // a jump forward is not motion: a new stream starts at the new time
+    let before = app.world().get::<LiveSegmentation>(e).unwrap().frames();
+    seek(&mut app, e, 30.0);
+    let after_jump = run_frames(&mut app, e, 2);
+    assert!(after_jump.is_empty(), "no boundary from interpolating across the jump: {after_jump:?}");
+    let fed = app.world().get::<LiveSegmentation>(e).unwrap().frames();
+    assert!(fed < 5 && before > 500, "stream restarted: {before} -> {fed}");
+    // finishing flushes, and the next stream counts from 1 again
+    app.world_mut().trigger(FinishSegmentation { entity: e });
+    seek(&mut app, e, 0.0);
+    let fresh = run_frames(&mut app, e, 600);
+    assert_eq!(fresh.first().map(|b| b.index), Some(1));
+    let shift = start(&app);
+    assert_eq!(frames(&fresh, shift)[..n], frames(&first, 0)[..n], "after finishing");
+}
+
+#[test]
+fn a_changed_segmenter_applies_and_a_bad_one_is_kept_with_its_error() {
+    let mut app = headless_app();
+    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+    wait_spawned(&mut app, e);
+    run_frames(&mut app, e, 30);
+    let old_joint = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints[0];
+    // a new window: the clip is spawned again, segmented offline and live with it
+    app.world_mut().entity_mut(e).insert(Segmenter::window_seconds(1.0));
+    wait_spawned(&mut app, e);
+    let segs = app.world().get::<Segments>(e).unwrap();
+    assert_eq!(segs.levels[0].params.n_nov, 30);
+    assert_eq!(
+        segs.levels[0].boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(),
+        core_boundaries("test_mocapbank.bvh", 1.0, Mode::Offline)
+    );
+    assert!(app.world().get_entity(old_joint).is_err(), "the old skeleton is gone");
+    // an impossible window: the error is recorded, the user's component stays
+    app.world_mut().entity_mut(e).insert(Segmenter::window_seconds(-1.0));
+    for _ in 0..5 {
+        app.update();
+    }
+    assert!(app.world().get::<Segmenter>(e).is_some());
+    let err = app.world().get::<bevy_mocap_seg::plugin::SegmenterError>(e).expect("an error recorded");
+    assert!(err.0.contains("window must be a positive number"), "{}", err.0);
+    assert!(app.world().get::<LiveSegmentation>(e).is_none());
+    // fixed again: segmentation resumes
+    app.world_mut().entity_mut(e).insert(Segmenter::window_seconds(2.0));
+    wait_spawned(&mut app, e);
+    assert!(app.world().get::<bevy_mocap_seg::plugin::SegmenterError>(e).is_none());
+}
+
+#[test]
+fn a_despawned_joint_of_a_motion_clip_is_spawned_again() {
+    let mut app = headless_app();
+    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+    wait_spawned(&mut app, e);
+    run_frames(&mut app, e, 10);
+    let joints = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
+    app.world_mut().entity_mut(*joints.last().unwrap()).despawn();
+    app.update();
+    wait_spawned(&mut app, e);
+    let now = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
+    assert_eq!(now.len(), joints.len());
+    assert!(now.iter().all(|j| !joints.contains(j)), "a new skeleton");
+    assert!(now.iter().all(|&j| app.world().get_entity(j).is_ok()));
+    let fed = run_frames(&mut app, e, 90);
+    let _ = fed;
+    assert!(app.world().get::<LiveSegmentation>(e).unwrap().frames() >= 85);
 }

@@ -41,7 +41,18 @@ pub struct LiveSegmentation {
     pending: Vec<LiveBoundary>,
     /// A sampled joint no longer exists.
     lost: bool,
+    /// A new stream started since the last sequential pass (its live tracks start empty).
+    restarted: bool,
 }
+
+/// A clock that jumps forward by more than this (seconds) is a seek, not a slow frame: a new
+/// stream starts there instead of interpolating motion across the gap.
+pub const SEEK_GAP_SECONDS: f64 = 0.5;
+
+/// Put by the plugin on a [`Segmenter`] entity whose settings cannot be used (the message
+/// says why); removed when the [`Segmenter`] changes, so the user's component is never taken.
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct SegmenterError(pub String);
 
 impl LiveSegmentation {
     /// State for a segmenter sampling `joints` (whose parents, as indices into `joints`, give
@@ -66,6 +77,7 @@ impl LiveSegmentation {
             found: vec![0; params.len()],
             pending: Vec::with_capacity(4 * params.len()),
             lost: false,
+            restarted: false,
             fps: seg.fps,
             params,
             joints,
@@ -76,6 +88,12 @@ impl LiveSegmentation {
     /// confirmed, per level.
     pub fn latency(&self, level: usize) -> usize {
         self.seg.latency(level)
+    }
+
+    /// Clock time (seconds) of the current stream's frame 0: a stream restarted by a seek
+    /// counts its frames from its first sample.
+    pub fn stream_start(&self) -> f64 {
+        self.start_time
     }
 
     /// Analysis frames fed so far in this stream.
@@ -89,8 +107,8 @@ impl LiveSegmentation {
         let dt = 1.0 / self.fps;
         // ticks within this much after a sample count as at it (f32 clocks drift)
         let eps = 1e-3 * dt;
-        if !self.started || t < self.prev_time - eps {
-            // first sample, or the clock went back (a seek): a new stream starts here
+        if !self.started || t < self.prev_time - eps || t > self.prev_time + SEEK_GAP_SECONDS {
+            // first sample, or the clock jumped (a seek either way): a new stream starts here
             self.restart(t);
         }
         loop {
@@ -119,6 +137,7 @@ impl LiveSegmentation {
         self.start_time = t;
         self.next_tick = 0;
         self.started = true;
+        self.restarted = true;
         self.found.iter_mut().for_each(|c| *c = 0);
     }
 
@@ -178,7 +197,10 @@ pub fn find_skinned_joints(
 /// Creates the live state of every segmenter whose joints are known.
 pub fn start_live_segmentation(
     mut commands: Commands,
-    q: Query<(Entity, &Segmenter, &SkeletonJoints, Option<&Segments>), Without<LiveSegmentation>>,
+    q: Query<
+        (Entity, &Segmenter, &SkeletonJoints, Option<&Segments>),
+        (Without<LiveSegmentation>, Without<SegmenterError>),
+    >,
 ) {
     for (entity, seg, sk, segments) in &q {
         let indices: Result<Vec<usize>, String> = match &seg.points {
@@ -231,8 +253,8 @@ pub fn start_live_segmentation(
             }
             Err(e) => {
                 warn!("cannot segment {entity}: {e}");
-                // keep the entity from being retried every frame
-                commands.entity(entity).remove::<Segmenter>();
+                // not retried every frame, and the user's component stays
+                commands.entity(entity).insert(SegmenterError(e.to_string()));
             }
         }
     }
@@ -246,6 +268,8 @@ pub fn sample_live_segmentation(
     mut q: Query<(Entity, &GlobalTransform, &mut LiveSegmentation, Option<&mut Segments>, Option<&ClipClock>)>,
     players: Query<&AnimationPlayer>,
     joints: Query<&GlobalTransform>,
+    motion_clips: Query<(), With<super::MotionClipRoot>>,
+    skeletons: Query<&SkeletonJoints>,
     mut writer: MessageWriter<SegmentBoundary>,
     mut commands: Commands,
 ) {
@@ -278,10 +302,24 @@ pub fn sample_live_segmentation(
     });
     for (entity, _, mut live, mut segments, _) in &mut q {
         if live.lost {
-            // a joint is gone (a scene respawns its instance when its asset changes): find
-            // the joints again and start a new stream
-            commands.entity(entity).remove::<(LiveSegmentation, SkeletonJoints)>();
+            // a joint is gone (a scene respawns its instance when its asset changes, or the
+            // app despawned it): find or spawn the joints again and start a new stream
+            let mut e = commands.entity(entity);
+            if motion_clips.contains(entity) {
+                let all = skeletons.get(entity).map(|s| s.joints.clone()).unwrap_or_default();
+                super::spawn::unspawn_motion_clip(&mut e, &all);
+            }
+            e.remove::<(LiveSegmentation, SkeletonJoints)>();
             continue;
+        }
+        if std::mem::take(&mut live.restarted) {
+            // a new stream: its boundaries do not continue the old one's
+            if let Some(s) = segments.as_deref_mut().filter(|s| !s.known_clip) {
+                s.levels.iter_mut().for_each(|t| {
+                    t.boundaries.clear();
+                    t.segments.clear();
+                });
+            }
         }
         if live.pending.is_empty() {
             continue;
@@ -318,6 +356,27 @@ fn emit(entity: Entity, index: usize, b: LiveBoundary, fps: f64, segments: Optio
         }
     }
     ev
+}
+
+/// Applies a changed [`Segmenter`]: a motion clip is spawned again with the new settings
+/// (offline segments and markers included, playback from the start); a glTF avatar's live
+/// segmentation restarts. A [`SegmenterError`] is cleared so the new settings are tried.
+#[allow(clippy::type_complexity)]
+pub fn apply_changed_segmenters(
+    mut commands: Commands,
+    q: Query<(Entity, Has<super::MotionClipRoot>, Has<super::MotionPlayback>, Option<&Segments>), Changed<Segmenter>>,
+    joints: Query<&SkeletonJoints>,
+) {
+    for (entity, is_clip, spawned, segments) in &q {
+        let mut e = commands.entity(entity);
+        e.remove::<(LiveSegmentation, SegmenterError)>();
+        if is_clip && spawned {
+            let all = joints.get(entity).map(|s| s.joints.clone()).unwrap_or_default();
+            super::spawn::unspawn_motion_clip(&mut e, &all);
+        } else if !is_clip && segments.is_some_and(|s| !s.known_clip) {
+            e.remove::<Segments>();
+        }
+    }
 }
 
 /// Flushes a live segmentation on request.

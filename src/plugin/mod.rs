@@ -36,7 +36,7 @@ pub use components::{
     CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary, SegmentMarker, SegmentTrack,
     Segmenter, Segments, SkeletonJoints,
 };
-pub use live::LiveSegmentation;
+pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
 
 use bevy::prelude::*;
@@ -70,7 +70,13 @@ impl Plugin for MocapSegPlugin {
             )
             .add_systems(
                 Update,
-                (spawn::start_motion_playback, spawn::spawn_motion_clips, live::find_skinned_joints)
+                (
+                    live::apply_changed_segmenters,
+                    ApplyDeferred,
+                    spawn::start_motion_playback,
+                    spawn::spawn_motion_clips,
+                    live::find_skinned_joints,
+                )
                     .chain()
                     .in_set(MocapSegSystems::Setup),
             )

@@ -129,6 +129,23 @@ pub fn spawn_motion_clips(
     }
 }
 
+/// Takes back what [`spawn_motion_clips`] added to a motion clip's entity and despawns its
+/// remaining `joints`, so that it is spawned again, from the start, on the next update.
+pub fn unspawn_motion_clip(e: &mut EntityCommands<'_>, joints: &[Entity]) {
+    for &j in joints {
+        e.commands().entity(j).try_despawn();
+    }
+    e.remove::<(
+        MotionPlayback,
+        AnimationPlayer,
+        AnimationGraphHandle,
+        ClipClock,
+        super::Segments,
+        super::CurrentSegment,
+        SkeletonJoints,
+    )>();
+}
+
 /// Starts playback one frame after spawning (the spawn frame shows and samples frame 0).
 pub fn start_motion_playback(mut q: Query<(&mut AnimationPlayer, &mut MotionPlayback, &ClipClock)>) {
     for (mut player, mut playback, clock) in &mut q {
