@@ -142,12 +142,7 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
         Some(list) => clip.with_points(&crate::motion::select::select_indices(&clip.names, list).map_err(ParamError)?),
         None => clip.clone(),
     };
-    let gaps_filled = if clip.format.is_markers() {
-        let dim = selected.dim();
-        gaps::fill_gaps(&mut selected.positions, dim)
-    } else {
-        0
-    };
+    let gaps_filled = gaps::fill_clip_gaps(&mut selected);
     let clip_at_fps = selected.try_resampled(fps).map_err(ParamError)?;
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }

@@ -8,10 +8,27 @@ pub fn is_gap(v: f64) -> bool {
     v.is_nan() || v == 0.0
 }
 
-/// Fills the gaps of every column of a `frames x cols` row-major matrix in place.
-/// Returns the number of values filled (inside recorded ranges) plus those set to 0
-/// outside them.
+/// Fills the gaps (NaN or exactly 0) of every column of a `frames x cols` row-major matrix
+/// in place. Returns the number of values filled (inside recorded ranges) plus those set to
+/// 0 outside them.
 pub fn fill_gaps(data: &mut [f64], cols: usize) -> usize {
+    fill_gaps_where(data, cols, is_gap)
+}
+
+/// Fills the gaps of a clip by its format's convention: Qualisys TSV marks a missing marker
+/// with exact zeros (as the author's script assumes), CSV with empty cells (NaN), so a CSV's
+/// exact zeros, a joint at the origin say, are data.
+pub fn fill_clip_gaps(clip: &mut super::Clip) -> usize {
+    let dim = clip.dim();
+    match clip.format {
+        super::Format::Tsv => fill_gaps(&mut clip.positions, dim),
+        super::Format::Csv => fill_gaps_where(&mut clip.positions, dim, f64::is_nan),
+        _ => 0,
+    }
+}
+
+/// Fills the values for which `gap` holds, as [`fill_gaps`].
+pub fn fill_gaps_where(data: &mut [f64], cols: usize, gap: fn(f64) -> bool) -> usize {
     if cols == 0 {
         return 0;
     }
@@ -24,7 +41,7 @@ pub fn fill_gaps(data: &mut [f64], cols: usize) -> usize {
         ys.clear();
         for f in 0..frames {
             let v = data[f * cols + c];
-            if !is_gap(v) {
+            if !gap(v) {
                 xs.push(f as f64);
                 ys.push(v);
             }
@@ -35,7 +52,7 @@ pub fn fill_gaps(data: &mut [f64], cols: usize) -> usize {
         let pchip = Pchip::new(&xs, &ys);
         for f in 0..frames {
             let v = &mut data[f * cols + c];
-            if is_gap(*v) {
+            if gap(*v) {
                 *v = pchip.as_ref().map_or(0.0, |p| p.eval(f as f64));
                 filled += 1;
             }
@@ -171,5 +188,28 @@ mod tests {
         let mut two = vec![0.0, 7.0, f64::NAN, 8.0];
         fill_gaps(&mut two, 2);
         assert_eq!(two, vec![0.0, 7.0, 0.0, 8.0]);
+    }
+
+    #[test]
+    fn a_csvs_zeros_are_data_a_tsvs_are_gaps() {
+        let clip = |format| super::super::Clip {
+            names: vec!["a".into()],
+            parents: vec![None],
+            fps: 10.0,
+            frames: 3,
+            positions: vec![1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 3.0, 3.0, 3.0],
+            format,
+        };
+        let mut csv = clip(super::super::Format::Csv);
+        assert_eq!(fill_clip_gaps(&mut csv), 0);
+        assert_eq!(csv.positions[3..6], [0.0, 0.0, 0.0]);
+        let mut tsv = clip(super::super::Format::Tsv);
+        assert_eq!(fill_clip_gaps(&mut tsv), 3);
+        assert_eq!(tsv.positions[3..6], [2.0, 2.0, 2.0]);
+        // an empty CSV cell (NaN) is still a gap
+        let mut nan = clip(super::super::Format::Csv);
+        nan.positions[4] = f64::NAN;
+        assert_eq!(fill_clip_gaps(&mut nan), 1);
+        assert_eq!(nan.positions[4], 2.0);
     }
 }

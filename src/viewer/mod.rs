@@ -304,10 +304,7 @@ fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Re
         }
         _ => {
             let mut c = clip.clone();
-            let dim = c.dim();
-            if format.is_markers() {
-                motion::gaps::fill_gaps(&mut c.positions, dim);
-            }
+            motion::gaps::fill_clip_gaps(&mut c);
             Ok(PosedSkeleton {
                 names: c.names.clone(),
                 parents: vec![None; c.points()],

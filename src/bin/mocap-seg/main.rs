@@ -253,9 +253,8 @@ fn positions(cmd: &PositionsCmd) -> Result<()> {
         }
         None => clip,
     };
-    if cmd.fill_gaps && clip.format.is_markers() {
-        let dim = clip.dim();
-        motion::gaps::fill_gaps(&mut clip.positions, dim);
+    if cmd.fill_gaps {
+        motion::gaps::fill_clip_gaps(&mut clip);
     }
     if let Some(fps) = cmd.fps {
         if !(fps.is_finite() && fps > 0.0) {
