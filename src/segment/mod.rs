@@ -57,6 +57,9 @@ pub fn segment_levels(
     if levels.is_empty() {
         return Err(ParamError("at least one level is needed".into()));
     }
+    for p in levels {
+        p.validate()?;
+    }
     match mode {
         Mode::Online if levels.len() == 1 => Ok(vec![segment_online(features, dim, levels[0], want_curve)?]),
         Mode::Online => segment_online_multi(features, dim, levels, want_curve),

@@ -22,6 +22,9 @@ impl MultiSegmenter {
     /// A segmenter for the given levels (any order; all must use the same distance).
     pub fn new(levels: &[SegmentParams], dim: usize) -> Result<Self, ParamError> {
         let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
+        for p in levels {
+            p.validate()?;
+        }
         if levels.iter().any(|p| p.distance != first.distance) {
             return Err(ParamError("all levels must use the same distance".into()));
         }

@@ -66,6 +66,7 @@ pub fn segment_offline(
     params: SegmentParams,
     want_curve: bool,
 ) -> Result<LevelResult, ParamError> {
+    params.validate()?;
     let m = features.len() / dim.max(1);
     if m < params.n_nov {
         return Err(clip_too_short(&params, m));

@@ -200,6 +200,7 @@ pub struct OnlineSegmenter {
 impl OnlineSegmenter {
     /// A segmenter for feature frames of `dim` values. All memory is allocated here.
     pub fn new(params: SegmentParams, dim: usize) -> Result<Self, ParamError> {
+        params.validate()?;
         if dim == 0 {
             return Err(ParamError("feature frames must have at least one value".into()));
         }

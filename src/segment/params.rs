@@ -190,8 +190,11 @@ fn filter_frames_from_seconds(seconds: f64, fps: f64) -> usize {
     if n <= 1 { 0 } else { n }
 }
 
-/// Frame-based parameters of one segmentation level, validated.
+/// Frame-based parameters of one segmentation level, validated: made by
+/// [`SegmentParams::new`], [`SegmentOptions::resolve`] or deserialised (which checks too);
+/// the segmenters check fields set by hand ([`SegmentParams::validate`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawParams")]
 pub struct SegmentParams {
     /// Novelty kernel width in analysis frames (even, at least 4).
     pub n_nov: usize,
@@ -207,7 +210,41 @@ pub struct SegmentParams {
     pub distance: Distance,
 }
 
+/// [`SegmentParams`] as read, before its checks.
+#[derive(Deserialize)]
+struct RawParams {
+    n_nov: usize,
+    n_filt: usize,
+    theta: f64,
+    alpha_nov: f64,
+    alpha_filt: f64,
+    distance: Distance,
+}
+
+impl TryFrom<RawParams> for SegmentParams {
+    type Error = ParamError;
+    fn try_from(r: RawParams) -> Result<Self, ParamError> {
+        SegmentParams::new(r.n_nov, r.n_filt, r.theta)?
+            .with_alphas(r.alpha_nov, r.alpha_filt)?
+            .with_distance(r.distance)
+    }
+}
+
 impl SegmentParams {
+    /// The checks of [`SegmentParams::new`] and [`SegmentParams::with_alphas`] on these
+    /// values (for fields set by hand: a 2-frame kernel would be 0/0, silently).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.n_nov > MAX_WIDTH_FRAMES || self.n_filt > MAX_WIDTH_FRAMES {
+            return err(format!("kernel and filter widths must be at most {MAX_WIDTH_FRAMES} frames"));
+        }
+        let checked =
+            SegmentParams::new(self.n_nov, self.n_filt, self.theta)?.with_alphas(self.alpha_nov, self.alpha_filt)?;
+        if checked.n_filt != self.n_filt {
+            return err(format!("a filter width of {} frames means no filter: use 0", self.n_filt));
+        }
+        Ok(())
+    }
+
     /// Parameters with the given widths and threshold, alpha 2.5 and euclidean distance.
     /// `n_filt` of 0 or 1 means no filter.
     pub fn new(n_nov: usize, n_filt: usize, theta: f64) -> Result<Self, ParamError> {
@@ -332,6 +369,22 @@ mod tests {
         let p = SegmentParams::new(16, 0, 0.0).unwrap();
         assert_eq!(p.lag(), 7);
         assert_eq!(p.flush_len(), 9);
+    }
+
+    #[test]
+    fn deserialising_or_setting_fields_by_hand_is_checked() {
+        let ok = serde_json::to_string(&SegmentParams::new(16, 3, 0.0).unwrap()).unwrap();
+        assert!(serde_json::from_str::<SegmentParams>(&ok).is_ok());
+        let bad = ok.replace("\"n_nov\":16", "\"n_nov\":2");
+        let e = serde_json::from_str::<SegmentParams>(&bad).unwrap_err().to_string();
+        assert!(e.contains("at least 4 frames"), "{e}");
+        let mut p = SegmentParams::new(16, 3, 0.0).unwrap();
+        p.n_nov = 2;
+        assert!(p.validate().is_err());
+        p.n_nov = 16;
+        p.alpha_nov = f64::NAN;
+        assert!(p.validate().is_err());
+        assert!(crate::segment::OnlineSegmenter::new(p, 3).is_err());
     }
 
     #[test]
