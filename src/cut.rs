@@ -25,9 +25,12 @@ pub struct Piece {
 
 /// Removes boundaries until every segment of a clip of `frames` frames is at least
 /// `min_len` frames long (when the clip itself is): the shortest segment is merged into its
-/// shorter neighbour, again and again. `bounds` must be ascending, inside `1..frames`.
+/// shorter neighbour, again and again. Boundaries outside `1..frames` and repeats are
+/// dropped first, and the rest sorted.
 pub fn merge_short(bounds: &[usize], frames: usize, min_len: usize) -> Vec<usize> {
-    let mut b: Vec<usize> = bounds.to_vec();
+    let mut b: Vec<usize> = bounds.iter().copied().filter(|&x| x > 0 && x < frames).collect();
+    b.sort_unstable();
+    b.dedup();
     loop {
         let edges: Vec<usize> = std::iter::once(0).chain(b.iter().copied()).chain(std::iter::once(frames)).collect();
         let lens: Vec<usize> = edges.windows(2).map(|w| w[1] - w[0]).collect();

@@ -118,6 +118,15 @@ pub fn read(path: &Path) -> Result<GltfRig, LoadError> {
     .map_err(|e| e.in_file(path))
 }
 
+/// Reads a GLB (or a self-contained glTF) from memory: what [`read`] does for a file whose
+/// buffers are embedded.
+pub fn read_slice(bytes: &[u8]) -> Result<GltfRig, ParseError> {
+    guarded(|| {
+        let (g, buffers) = parse(bytes, None)?;
+        rig_from(&g.document, &buffers)
+    })
+}
+
 /// Runs `f`, turning a panic inside the `gltf` crate (it indexes buffers itself) into an
 /// error: a malformed file must not take the process down.
 fn guarded<T>(f: impl FnOnce() -> Result<T, ParseError>) -> Result<T, ParseError> {

@@ -45,6 +45,9 @@ impl Mode {
     }
 }
 
+/// Most distances the offline band may hold (frames x widest window; 2 GB of `f64`).
+pub const MAX_BAND_VALUES: usize = 250_000_000;
+
 /// Segments feature frames (`frames * dim`) at one or several levels. Offline levels
 /// share one distance band, online levels one window.
 pub fn segment_levels(
@@ -69,6 +72,13 @@ pub fn segment_levels(
                 return Err(online::clip_too_short(p, m));
             }
             let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
+            // the band is frames x width values: refuse what would not fit in memory
+            if (m as f64) * (width as f64) > MAX_BAND_VALUES as f64 {
+                return Err(ParamError(format!(
+                    "offline mode would keep {m} x {width} distances, more than the limit of {MAX_BAND_VALUES}: \
+                     use --mode online (memory grows with the window, not the clip) or a shorter window"
+                )));
+            }
             let mut out = Vec::with_capacity(levels.len());
             // one band per distance kind (levels normally share one)
             let mut bands: Vec<(Distance, DistanceBand)> = Vec::new();

@@ -71,6 +71,13 @@ pub fn segment_offline(
     if m < params.n_nov {
         return Err(clip_too_short(&params, m));
     }
+    if (m as f64) * (params.n_nov as f64) > super::MAX_BAND_VALUES as f64 {
+        return Err(ParamError(format!(
+            "offline mode would keep {m} x {} distances, more than the limit of {}",
+            params.n_nov,
+            super::MAX_BAND_VALUES
+        )));
+    }
     let band = DistanceBand::new(features, dim, params.n_nov, params.distance);
     Ok(segment_offline_band(&band, params, want_curve))
 }

@@ -90,9 +90,9 @@ pub struct SegmentOptions {
 
 /// Default window length in seconds (`mocap-seg segment` without `--window`).
 pub const DEFAULT_WINDOW_SECONDS: f64 = 8.0;
-/// Widest kernel or filter accepted, in frames (a 2.3-hour window at 120 fps): wider ones
-/// would only exhaust memory.
-pub const MAX_WIDTH_FRAMES: usize = 1_000_000;
+/// Widest kernel or filter accepted, in frames (4.5 minutes at 30 fps; the paper's widest is
+/// 540): the online window keeps a `width x width` distance matrix, 0.5 GB at this width.
+pub const MAX_WIDTH_FRAMES: usize = 8192;
 /// Default alpha for both kernels.
 pub const DEFAULT_ALPHA: f64 = 2.5;
 
