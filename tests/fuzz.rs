@@ -8,7 +8,8 @@
 //! CI runs every target for `MOCAP_SEG_FUZZ_SECONDS` (default 2) with a fixed seed
 //! (`MOCAP_SEG_FUZZ_SEED`); run longer by hand, e.g.
 //! `MOCAP_SEG_FUZZ_SECONDS=1800 cargo test --release --no-default-features --features cli --test fuzz -- --test-threads 1`.
-//! A failing input is written to `target/fuzz-failures/` and named in the failure.
+//! A failing input is written to `target/fuzz-failures/` and named in the failure; replay it
+//! with `MOCAP_SEG_FUZZ_REPLAY=FILE cargo test ... --test fuzz TARGET -- --nocapture`.
 
 mod common;
 
@@ -167,6 +168,14 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
     let seed: u64 = std::env::var("MOCAP_SEG_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0x5eed);
     let mut rng =
         Rng(seed ^ name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3)));
+    // replay one saved input with the panic message shown
+    if let Some(p) = std::env::var_os("MOCAP_SEG_FUZZ_REPLAY") {
+        let input = std::fs::read(&p).unwrap();
+        let t = Instant::now();
+        target(&input);
+        eprintln!("fuzz {name}: replayed {} in {:.2} s", Path::new(&p).display(), t.elapsed().as_secs_f64());
+        return;
+    }
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let start = Instant::now();
@@ -297,7 +306,7 @@ fn fuzz_segmenter_and_cut() {
         let clip = Clip {
             names: (0..points).map(|i| format!("p{i}")).collect(),
             parents: (0..points).map(|i| if i == 0 || r.below(2) == 0 { None } else { Some(r.below(i)) }).collect(),
-            fps: [30.0, 120.0, 7.5, 1e-3][r.below(4)],
+            fps: [30.0, 120.0, 7.5, 1e-4][r.below(4)],
             frames,
             positions,
             format: [Format::Bvh, Format::Csv, Format::Tsv][r.below(3)],

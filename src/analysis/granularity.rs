@@ -8,7 +8,7 @@
 //! ripples inside one activity, at too coarse a width they blur into their neighbours. A
 //! clip shorter than a width only tries the widths that fit, and a clip shorter than the
 //! whole ladder gets the widest window that fits, with a note saying so. The choice looks at
-//! the first [`CHOICE_SECONDS`] (20 minutes) of a longer take.
+//! the first [`CHOICE_SECONDS`] (5 minutes) of a longer take.
 
 use super::PeakRule;
 use crate::segment::peaks::pick_peaks;
@@ -16,7 +16,7 @@ use crate::segment::{self, Mode, ParamError, SegmentOptions, Width};
 use serde::Serialize;
 
 /// How much of a clip the choice looks at, seconds.
-pub const CHOICE_SECONDS: f64 = 1200.0;
+pub const CHOICE_SECONDS: f64 = 300.0;
 
 /// Widths tried, seconds (steps of a factor of about 1.26).
 pub const LADDER: [f64; 9] = [2.5, 3.2, 4.0, 5.0, 6.3, 8.0, 10.0, 12.6, 16.0];
@@ -98,8 +98,8 @@ pub fn choose_window(
     template: &SegmentOptions,
     rule: &PeakRule,
 ) -> Result<WindowChoice, ParamError> {
-    // the choice looks at the first 20 minutes at most: enough to judge the motion, and
-    // the ladder's band stays small for takes of hours
+    // the choice looks at the first 5 minutes at most: enough to judge the motion, and the
+    // ladder (nine kernels per frame) stays a few seconds for takes of hours
     let frames = (features.len() / dim.max(1)).min((CHOICE_SECONDS * fps) as usize);
     let features = &features[..frames * dim];
     let fits = |w: f64| (w * fps).round() as usize <= frames;
