@@ -39,11 +39,10 @@ pub fn merge_short(bounds: &[usize], frames: usize, min_len: usize) -> Vec<usize
             break;
         }
         // segment k lies between boundary k-1 (its start) and boundary k (its end)
+        // (the last segment, or a shorter-or-equal left neighbour: merge to the left)
         let remove = if k == 0 {
             0
-        } else if k == lens.len() - 1 {
-            k - 1
-        } else if lens[k - 1] <= lens[k + 1] {
+        } else if k == lens.len() - 1 || lens[k - 1] <= lens[k + 1] {
             k - 1
         } else {
             k

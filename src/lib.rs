@@ -11,11 +11,15 @@
 //! - [`export`]: JSON and CSV results;
 //! - [`cut`]: cutting takes into one clip per segment;
 //! - `plot` (feature `cli`): novelty plots as PNG;
-//! - [`bench`]: the paper's Table 1 settings and synthetic motion for speed figures;
+//! - [`bench`](mod@bench): the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
 //! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons;
 //! - `viewer` (feature `viewer`): the egui timeline viewer.
 #![warn(missing_docs)]
+// `!(x > 0.0)` is how NaN is refused along with the other bad values: kept on purpose
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// index loops over several parallel arrays read more plainly than zipped iterators
+#![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
 pub mod bench;

@@ -151,10 +151,11 @@ fn seeds(names: &[&str]) -> Vec<Vec<u8>> {
         for p in files {
             let name = p.file_name().unwrap().to_string_lossy().to_lowercase();
             let small = std::fs::metadata(&p).map(|m| m.len() < 2_000_000).unwrap_or(false);
-            if small && names.iter().any(|n| name.ends_with(n)) {
-                if let Ok(b) = std::fs::read(&p) {
-                    out.push(b);
-                }
+            if small
+                && names.iter().any(|n| name.ends_with(n))
+                && let Ok(b) = std::fs::read(&p)
+            {
+                out.push(b);
             }
         }
     }
@@ -262,10 +263,10 @@ fn fuzz_markers() {
 #[test]
 fn fuzz_gltf() {
     fuzz("gltf", &seeds(&[".glb", ".gltf"]), |b| {
-        if let Ok(rig) = gltf::read_slice(b) {
-            if let Ok(c) = rig.clip(None, 30.0) {
-                segment_small(&c);
-            }
+        if let Ok(rig) = gltf::read_slice(b)
+            && let Ok(c) = rig.clip(None, 30.0)
+        {
+            segment_small(&c);
         }
     });
 }

@@ -1,5 +1,6 @@
 //! Loaders and forward kinematics on the real files in `../shared/data`, checked against
 //! hand calculations and physical invariants.
+#![allow(clippy::needless_range_loop)]
 
 mod common;
 

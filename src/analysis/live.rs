@@ -203,12 +203,11 @@ fn route(
         match pickers {
             Some(p) => {
                 // values belong to frames from 0 on; earlier steps fill the window
-                if s.frame >= 0 {
-                    if let Some(k) = p[level].push(s.smoothed) {
-                        if k.index > 0 {
-                            out.push(LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength });
-                        }
-                    }
+                if s.frame >= 0
+                    && let Some(k) = p[level].push(s.smoothed)
+                    && k.index > 0
+                {
+                    out.push(LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength });
                 }
             }
             None => {

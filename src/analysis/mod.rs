@@ -256,10 +256,10 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
     let mut level_opts = opts.levels.clone();
     if let Some(template) = opts.levels.iter().find(|l| matches!(l.window, Width::Auto(_))) {
         for l in &opts.levels {
-            if let Width::Auto(f) = l.window {
-                if !(f.is_finite() && f > 0.0 && f <= 100.0) {
-                    return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {f}")));
-                }
+            if let Width::Auto(f) = l.window
+                && !(f.is_finite() && f > 0.0 && f <= 100.0)
+            {
+                return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {f}")));
             }
         }
         let rule = opts.peaks.unwrap_or_default();
@@ -289,7 +289,7 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
                 .collect();
         }
     }
-    let strengths: Vec<Vec<f64>> = results.iter().map(|r| strengths(r)).collect();
+    let strengths: Vec<Vec<f64>> = results.iter().map(strengths).collect();
     if !opts.curves {
         results.iter_mut().for_each(|r| r.curve = Vec::new());
     }

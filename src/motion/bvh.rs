@@ -385,7 +385,7 @@ pub fn parse(text: &str) -> Result<Bvh, ParseError> {
     }
     let mut seen = std::collections::HashMap::new();
     for j in &joints {
-        if let Some(_) = seen.insert(j.name.as_str(), ()) {
+        if seen.insert(j.name.as_str(), ()).is_some() {
             return Err(ParseError::whole(format!("joint name '{}' appears twice", j.name)));
         }
     }

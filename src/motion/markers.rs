@@ -93,21 +93,21 @@ pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError
     if names.is_empty() {
         return Err(ParseError::whole("MARKER_NAMES lists no markers"));
     }
-    if let Some(n) = declared_markers {
-        if n != names.len() {
-            return Err(ParseError::whole(format!("NO_OF_MARKERS says {n} but MARKER_NAMES lists {}", names.len())));
-        }
+    if let Some(n) = declared_markers
+        && n != names.len()
+    {
+        return Err(ParseError::whole(format!("NO_OF_MARKERS says {n} but MARKER_NAMES lists {}", names.len())));
     }
     if frames == 0 {
         return Err(ParseError::whole("no frames of data"));
     }
-    if let Some(n) = declared_frames {
-        if n != frames {
-            return Err(ParseError::whole(format!(
-                "NO_OF_FRAMES says {n} but the file has {frames} rows of data{}",
-                if frames < n { " (truncated?)" } else { "" }
-            )));
-        }
+    if let Some(n) = declared_frames
+        && n != frames
+    {
+        return Err(ParseError::whole(format!(
+            "NO_OF_FRAMES says {n} but the file has {frames} rows of data{}",
+            if frames < n { " (truncated?)" } else { "" }
+        )));
     }
     let fps = source_fps
         .or(freq)

@@ -252,10 +252,10 @@ pub struct LoadOptions {
 
 /// Loads a motion file, choosing the loader by extension.
 pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
-    if let Some(fps) = opts.source_fps {
-        if !(fps.is_finite() && fps > 0.0) {
-            return Err(LoadError::new(path, format!("source frame rate must be positive, got {fps}")));
-        }
+    if let Some(fps) = opts.source_fps
+        && !(fps.is_finite() && fps > 0.0)
+    {
+        return Err(LoadError::new(path, format!("source frame rate must be positive, got {fps}")));
     }
     let format = Format::from_path(path).ok_or_else(|| {
         LoadError::new(

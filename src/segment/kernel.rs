@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex, OnceLock, Weak};
 /// `n` must be even and at least 4 (checked by [`super::SegmentParams`]): at `n = 2` all four
 /// Gaussian values are equal, so subtracting the minimum leaves nothing to normalise.
 pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
-    debug_assert!(n >= 4 && n % 2 == 0);
+    debug_assert!(n >= 4 && n.is_multiple_of(2));
     // Half-integer grid: the paper's printed x = 1..n puts the centre off the corner.
     let centre = (n as f64 - 1.0) / 2.0;
     let sigma = (n as f64 - 1.0) / (2.0 * alpha);
@@ -63,7 +63,8 @@ impl UpperKernel {
 
     /// A shared copy for this width and alpha (built on first use, freed when unused).
     pub fn shared(n: usize, alpha: f64) -> Arc<Self> {
-        static CACHE: OnceLock<Mutex<HashMap<(usize, u64), Weak<UpperKernel>>>> = OnceLock::new();
+        type Cache = Mutex<HashMap<(usize, u64), Weak<UpperKernel>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
         let cache = CACHE.get_or_init(Default::default);
         // a poisoned lock only means another thread panicked mid-insert: the map is still valid
         let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -157,11 +158,11 @@ mod tests {
         // sum over the 4x4 grid: 4 corners, 8 edge cells, 4 centre cells
         let sum = 4.0 * (raw[0] - min) + 8.0 * (raw[1] - min) + 4.0 * (raw[2] - min);
         let centre = (raw[2] - min) / sum;
-        assert!((k[1 * 4 + 1] + centre).abs() < 1e-15);
-        assert!((k[1 * 4 + 2] - centre).abs() < 1e-15);
+        assert!((k[4 + 1] + centre).abs() < 1e-15);
+        assert!((k[4 + 2] - centre).abs() < 1e-15);
         let edge = (raw[1] - min) / sum;
-        assert!((k[0 * 4 + 1] + edge).abs() < 1e-15);
-        assert!((k[0 * 4 + 2] - edge).abs() < 1e-15);
+        assert!((k[1] + edge).abs() < 1e-15);
+        assert!((k[2] - edge).abs() < 1e-15);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The segmenter: ALGORITHM.md made code, free of Bevy and of file formats.
 //!
 //! - [`kernel`]: the checkerboard and filter kernels (section 2);
-//! - [`features`]: derivative feature frames and distances (section 1);
+//! - [`features`](mod@features): derivative feature frames and distances (section 1);
 //! - [`online`]: the incremental online algorithm (sections 3 and 4);
 //! - [`offline`]: the whole-clip variant with corner-average padding (section 5);
 //! - [`multi`]: several granularities sharing one window (section 7);

@@ -143,10 +143,12 @@ pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_cur
     let mut boundaries = Vec::new();
     for i in 1..smoothed.len().saturating_sub(1) {
         let x = smoothed[i];
-        if smoothed[i - 1] < x && x > smoothed[i + 1] && x >= params.theta {
-            if let Some(frame) = i.checked_sub(shift).filter(|&f| f > 0 && f < m) {
-                boundaries.push(Boundary { frame, novelty: x });
-            }
+        if smoothed[i - 1] < x
+            && x > smoothed[i + 1]
+            && x >= params.theta
+            && let Some(frame) = i.checked_sub(shift).filter(|&f| f > 0 && f < m)
+        {
+            boundaries.push(Boundary { frame, novelty: x });
         }
     }
     let curve = if want_curve { (0..m).map(|c| smoothed.get(c + shift).copied()).collect() } else { Vec::new() };

@@ -1,7 +1,7 @@
 //! The online algorithm (ALGORITHM.md section 3, the paper's Algorithms 1 and 2): one
 //! feature frame in, at most one boundary out, constant work and no allocation per frame.
 //!
-//! [`Window`] holds the last `n_nov` feature frames and their distance matrix; [`Level`]
+//! `Window` holds the last `n_nov` feature frames and their distance matrix; `Level`
 //! holds one granularity's kernel, filter and peak test. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 

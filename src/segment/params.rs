@@ -186,7 +186,7 @@ impl SegmentOptions {
 /// `round(seconds * fps)`, an even result decreased by 1, and `<= 1` meaning no filter (0).
 fn filter_frames_from_seconds(seconds: f64, fps: f64) -> usize {
     let n = (seconds * fps).round() as usize;
-    let n = if n % 2 == 0 && n > 0 { n - 1 } else { n };
+    let n = if n.is_multiple_of(2) && n > 0 { n - 1 } else { n };
     if n <= 1 { 0 } else { n }
 }
 

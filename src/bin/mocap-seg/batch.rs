@@ -190,10 +190,10 @@ fn process(
     settings_key: &str,
     cmd: &BatchCmd,
 ) -> Outcome {
-    if !cmd.force {
-        if let Some(o) = up_to_date(file, rel, result_path, settings_key) {
-            return o;
-        }
+    if !cmd.force
+        && let Some(o) = up_to_date(file, rel, result_path, settings_key)
+    {
+        return o;
     }
     let load = LoadOptions { source_fps: cmd.source_fps, ..Default::default() };
     let clip = match motion::load(file, &load) {

@@ -301,10 +301,10 @@ fn find_jobs(cmd: &EvalCmd) -> Result<Vec<Job>> {
         LabelsFormatArg::Blocks => Some(LabelFormat::Blocks { rate: cmd.label_rate.unwrap_or(DEFAULT_BLOCK_RATE) }),
         LabelsFormatArg::Times => Some(LabelFormat::Times),
     };
-    if let Some(r) = cmd.label_rate {
-        if !(r.is_finite() && r > 0.0) {
-            bail!("--label-rate must be positive, got {r}");
-        }
+    if let Some(r) = cmd.label_rate
+        && !(r.is_finite() && r > 0.0)
+    {
+        bail!("--label-rate must be positive, got {r}");
     }
     let block_rate = cmd.label_rate.unwrap_or(DEFAULT_BLOCK_RATE);
     let mut known: BTreeMap<String, Truth> = BTreeMap::new();
