@@ -307,7 +307,9 @@ fn fuzz_segmenter_and_cut() {
         let clip = Clip {
             names: (0..points).map(|i| format!("p{i}")).collect(),
             parents: (0..points).map(|i| if i == 0 || r.below(2) == 0 { None } else { Some(r.below(i)) }).collect(),
-            fps: [30.0, 120.0, 7.5, 1e-4][r.below(4)],
+            // 1e-6 fps makes a clip past the frame limit (refused); long but legal clips are
+            // slow, not wrong, and are left out
+            fps: [30.0, 120.0, 7.5, 1e-6][r.below(4)],
             frames,
             positions,
             format: [Format::Bvh, Format::Csv, Format::Tsv][r.below(3)],
@@ -336,6 +338,9 @@ fn fuzz_segmenter_and_cut() {
                 min_prominence: f(&mut r),
                 min_strength: f(&mut r) / 100.0,
             };
+        }
+        if std::env::var_os("MOCAP_SEG_FUZZ_REPLAY").is_some() {
+            eprintln!("{} frames at {} fps, {points} points, {:?}, {opts:?}", clip.frames, clip.fps, clip.format);
         }
         if let Ok(a) = analyze(&clip, &opts) {
             let bounds: Vec<usize> = a.levels[0].boundaries.iter().map(|b| b.frame).collect();

@@ -326,6 +326,11 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
 
 /// The feature frames of a prepared clip and their width.
 pub fn feature_frames(clip: &Clip, opts: &AnalysisOptions) -> Result<(Vec<f64>, usize), ParamError> {
+    let dim = match opts.features {
+        FeatureKind::World => clip.dim(),
+        FeatureKind::Body => BodyFeatures::dim_for(clip.points()),
+    };
+    crate::motion::check_size(clip.frames as f64, dim, "the feature frames").map_err(ParamError)?;
     match opts.features {
         FeatureKind::World => Ok((segment::features(&clip.positions, clip.dim(), opts.derivative)?, clip.dim())),
         FeatureKind::Body => {

@@ -87,8 +87,9 @@ pub(crate) fn snap_fps(fps: f64) -> f64 {
 /// Most frames a clip may have, at its own rate or after resampling (about 11.5 hours at
 /// 120 fps): a file or an option that implies more is refused before anything is allocated.
 pub const MAX_FRAMES: usize = 5_000_000;
-/// Most values (frames x points x 3) a clip may hold (2 GB of `f64`).
-pub const MAX_VALUES: usize = 250_000_000;
+/// Most values (frames x points x 3, or feature values) a clip may hold (800 MB of `f64`,
+/// so that no single allocation passes 1 GiB).
+pub const MAX_VALUES: usize = 100_000_000;
 
 /// Checks that `frames` frames of `dim` values fit the limits; the error names the limit.
 pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {

@@ -45,8 +45,8 @@ impl Mode {
     }
 }
 
-/// Most distances the offline band may hold (frames x widest window; 2 GB of `f64`).
-pub const MAX_BAND_VALUES: usize = 250_000_000;
+/// Most distances the offline band may hold (frames x widest window; 800 MB of `f64`).
+pub const MAX_BAND_VALUES: usize = 100_000_000;
 
 /// Segments feature frames (`frames * dim`) at one or several levels. Offline levels
 /// share one distance band, online levels one window.
