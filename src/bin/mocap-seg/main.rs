@@ -94,8 +94,10 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
             bail!("--at must be a time in seconds, got {}", cmd.at);
         }
     }
-    // winit panics without a display: say so instead
-    if std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
+    // winit panics without a display: say so instead. Only where the check is exact (X11 and
+    // Wayland desktops set one of these); macOS and Windows always have a window server.
+    let unix_desktop = cfg!(all(unix, not(target_os = "macos"), not(target_os = "ios"), not(target_os = "android")));
+    if unix_desktop && std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
         bail!(
             "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); run it in a desktop \
              session or under xvfb-run, or use `mocap-seg segment FILE` for the results as JSON"
