@@ -1,6 +1,6 @@
 //! Plays a motion clip in a headless Bevy app (no window) at a fixed time step equal to the
 //! analysis rate, segments it live with the plugin, and prints one JSON line per boundary
-//! (`{"frame": N, "time": T, "novelty": V}`, analysis frames), then a summary line.
+//! (`{"frame": N, "time": T, "novelty": V, "strength": S}`, analysis frames), then a summary line.
 //!
 //! ```text
 //! cargo run --example headless_live -- [FILE.bvh|FILE.amc] [--window S] [--filter S] [--theta X]
@@ -71,7 +71,10 @@ fn run() -> Result<(), String> {
     .init_resource::<Found>()
     .add_observer(|b: On<SegmentBoundary>, mut found: ResMut<Found>| {
         found.0 += 1;
-        println!("{}", serde_json::json!({"frame": b.frame, "time": b.time, "novelty": b.novelty}));
+        println!(
+            "{}",
+            serde_json::json!({"frame": b.frame, "time": b.time, "novelty": b.novelty, "strength": b.strength})
+        );
     });
     let handle: Handle<MotionAsset> = app.world().resource::<AssetServer>().load(name.clone());
     let entity = app.world_mut().spawn((MotionClipRoot(handle.clone()), segmenter, PlayOnce)).id();
