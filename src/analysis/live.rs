@@ -7,7 +7,95 @@
 use super::{AnalysisOptions, PeakRule};
 use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
 use crate::segment::peaks::PeakPicker;
-use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentParams, Step};
+use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Width};
+
+/// Window used live for an automatic window when the clip is not known in advance (the
+/// median of the windows chosen on the labelled takes).
+pub const LIVE_AUTO_WINDOW_SECONDS: f64 = 8.0;
+
+/// The levels of `opts` resolved for a live stream: an automatic window becomes
+/// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.
+pub fn live_params(opts: &AnalysisOptions) -> Result<Vec<SegmentParams>, ParamError> {
+    if opts.levels.is_empty() {
+        return Err(ParamError("at least one level is needed".into()));
+    }
+    opts.levels
+        .iter()
+        .map(|l| match l.window {
+            Width::Auto(f) => {
+                SegmentOptions { window: Width::Seconds(LIVE_AUTO_WINDOW_SECONDS * f), ..l.clone() }.resolve(opts.fps)
+            }
+            _ => l.resolve(opts.fps),
+        })
+        .collect()
+}
+
+/// Samples at the analysis rate from frames at arbitrary times: linear interpolation at
+/// `start + k / fps` between the two samples around each tick.
+#[derive(Clone, Debug)]
+pub struct Resampler {
+    fps: f64,
+    prev: Vec<f64>,
+    tick: Vec<f64>,
+    prev_time: f64,
+    start: f64,
+    next: u64,
+    started: bool,
+}
+
+impl Resampler {
+    /// A resampler to `fps` for frames of `dim` values.
+    pub fn new(fps: f64, dim: usize) -> Self {
+        Resampler {
+            fps,
+            prev: vec![0.0; dim],
+            tick: vec![0.0; dim],
+            prev_time: 0.0,
+            start: 0.0,
+            next: 0,
+            started: false,
+        }
+    }
+
+    /// Starts again at the next frame.
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.next = 0;
+    }
+
+    /// Ticks emitted since the start.
+    pub fn ticks(&self) -> u64 {
+        self.next
+    }
+
+    /// Takes a frame at time `t` (after the previous one) and hands every analysis tick up
+    /// to `t` to `emit`.
+    pub fn push(&mut self, t: f64, frame: &[f64], mut emit: impl FnMut(&[f64])) {
+        let dt = 1.0 / self.fps;
+        let eps = 1e-3 * dt;
+        if !self.started {
+            self.started = true;
+            self.start = t;
+            self.prev_time = t;
+            self.prev.copy_from_slice(frame);
+        }
+        loop {
+            let tick_t = self.start + self.next as f64 * dt;
+            if tick_t > t + eps {
+                break;
+            }
+            let span = t - self.prev_time;
+            let w = if span > eps { ((tick_t - self.prev_time) / span).clamp(0.0, 1.0) } else { 1.0 };
+            for ((o, a), b) in self.tick.iter_mut().zip(&self.prev).zip(frame) {
+                *o = a + w * (b - a);
+            }
+            emit(&self.tick);
+            self.next += 1;
+        }
+        self.prev.copy_from_slice(frame);
+        self.prev_time = t;
+    }
+}
 
 /// A boundary confirmed live.
 #[derive(Clone, Copy, Debug, PartialEq)]

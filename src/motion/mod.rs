@@ -14,6 +14,7 @@ pub mod markers;
 pub mod resample;
 pub mod select;
 pub mod skeleton;
+pub mod stream;
 pub(crate) mod text;
 
 use serde::{Deserialize, Serialize};

@@ -5,15 +5,12 @@
 use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment};
 use crate::palette::segment_color;
 use crate::segment::body::{BodyOptions, FeatureKind};
-use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams};
 use bevy::prelude::*;
 
 pub use crate::analysis::granularity::Granularity;
 
-/// Window used live for an automatic window when the clip is not known in advance (the
-/// median of the windows chosen on the labelled takes); a known clip uses the window its
-/// offline analysis chose.
-pub const LIVE_AUTO_WINDOW_SECONDS: f64 = 8.0;
+pub use crate::analysis::live::LIVE_AUTO_WINDOW_SECONDS;
 
 /// Segment this entity's skeleton: put it on a [`MotionClipRoot`](super::MotionClipRoot)
 /// entity, or on the root of a spawned glTF avatar (its joints are found from
@@ -109,14 +106,7 @@ impl Segmenter {
         if self.levels.is_empty() {
             return Err(ParamError("a segmenter needs at least one level".into()));
         }
-        self.levels
-            .iter()
-            .map(|l| match l.window {
-                Width::Auto(f) => SegmentOptions { window: Width::Seconds(LIVE_AUTO_WINDOW_SECONDS * f), ..l.clone() }
-                    .resolve(self.fps),
-                _ => l.resolve(self.fps),
-            })
-            .collect()
+        crate::analysis::live::live_params(&self.analysis_options())
     }
 }
 

@@ -7,6 +7,7 @@ mod args;
 mod batch;
 mod clips;
 mod eval;
+mod live;
 
 use anyhow::{Context, Result, bail};
 pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};
@@ -46,6 +47,8 @@ enum Command {
     Batch(batch::BatchCmd),
     /// Score boundaries (a result file or a motion file segmented now) against human labels.
     Eval(eval::EvalCmd),
+    /// Segment frames as they arrive (CSV rows or a BVH stream, from standard input or TCP).
+    Live(live::LiveCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -184,6 +187,7 @@ fn main() -> ExitCode {
         Some(Command::Plot(cmd)) => ok(clips::plot(&cmd)),
         Some(Command::Batch(cmd)) => batch::batch(&cmd),
         Some(Command::Eval(cmd)) => eval::eval(&cmd),
+        Some(Command::Live(cmd)) => ok(live::live(&cmd)),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         #[cfg(feature = "viewer")]
         Some(Command::View(cmd)) => view(&cmd),

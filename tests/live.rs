@@ -1,0 +1,109 @@
+//! `mocap-seg live`: frames from standard input or a loopback socket give the boundaries of
+//! the same frames segmented as a file (online mode), faults are reported and skipped.
+
+mod common;
+
+use serde_json::Value;
+use std::io::{Read, Write};
+use std::process::{Command, Stdio};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_mocap-seg"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+fn frames_of_lines(text: &str) -> Vec<u64> {
+    text.lines().map(|l| serde_json::from_str::<Value>(l).unwrap()["frame"].as_u64().unwrap()).collect()
+}
+
+/// The bundled take's positions at 30 fps as CSV, and its online boundaries as a file.
+fn positions_and_file_boundaries(window: &str, tag: &str) -> (String, Vec<u64>) {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-live-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("p.csv");
+    let out = common::run(&["positions", "assets/86_01.amc", "--fps", "30", "-o", csv.to_str().unwrap(), "--force"]);
+    assert!(out.status.success());
+    let seg = common::run(&["segment", csv.to_str().unwrap(), "--window", window, "--mode", "online"]);
+    let v: Value = serde_json::from_slice(&seg.stdout).unwrap();
+    let want = v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    (text, want)
+}
+
+#[test]
+fn standard_input_gives_the_files_online_boundaries() {
+    let (csv, want) = positions_and_file_boundaries("4", "stdin");
+    assert!(want.len() > 3);
+    let mut child = bin().args(["live", "--window", "4"]).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(frames_of_lines(&text), want);
+    // each line says how late it came: half the window and filter plus the peak decision
+    let first: Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert!(first["latency_frames"].as_u64().unwrap() >= 60, "{first}");
+}
+
+#[test]
+fn a_loopback_socket_with_faults_gives_the_same_boundaries_and_reports_each_fault() {
+    let (csv, want) = positions_and_file_boundaries("4", "tcp");
+    let mut child = bin()
+        .args(["live", "--listen", "127.0.0.1:0", "--once", "--window", "4"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the first stderr line names the port
+    let mut stderr = child.stderr.take().unwrap();
+    let mut head = Vec::new();
+    let mut byte = [0u8; 1];
+    while stderr.read(&mut byte).unwrap() == 1 && byte[0] != b'\n' {
+        head.push(byte[0]);
+    }
+    let head = String::from_utf8(head).unwrap();
+    let addr = head.strip_prefix("listening on ").unwrap_or_else(|| panic!("{head}")).to_string();
+    let mut lines: Vec<String> = csv.lines().map(str::to_string).collect();
+    // faults that add lines but take none of the frames away
+    lines.insert(50, "garbage,not,a,row".into());
+    let repeated = lines[40].clone();
+    lines.insert(120, repeated); // an old time again: out of order
+    // a row between two frames whose first coordinate is NaN
+    let row = lines[200].clone();
+    let mut cells: Vec<&str> = row.split(',').collect();
+    let t: f64 = cells[0].parse().unwrap();
+    let late = format!("{}", t + 0.001);
+    cells[0] = &late;
+    cells[1] = "nan";
+    let nan_line = cells.join(",");
+    lines.insert(201, nan_line);
+    let mut s = std::net::TcpStream::connect(&addr).unwrap();
+    s.write_all((lines.join("\n") + "\n").as_bytes()).unwrap();
+    drop(s);
+    let out = child.wait_with_output().unwrap();
+    let mut rest = String::new();
+    stderr.read_to_string(&mut rest).unwrap();
+    assert!(out.status.success(), "{rest}");
+    assert_eq!(frames_of_lines(&String::from_utf8(out.stdout).unwrap()), want);
+    assert!(rest.contains(":51: "), "the garbage line is reported by number: {rest}");
+    assert!(rest.contains("is not after"), "{rest}");
+    assert!(rest.contains("non-finite values"), "{rest}");
+    assert!(rest.contains("(3 faults reported)"), "{rest}");
+}
+
+#[test]
+fn a_bvh_stream_is_read_after_its_hierarchy() {
+    let bvh = std::fs::read_to_string(common::asset("test_mocapbank.bvh")).unwrap();
+    let mut child = bin().args(["live", "--window", "2"]).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(bvh.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let got = frames_of_lines(&String::from_utf8(out.stdout).unwrap());
+    let seg = common::run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--mode", "online"]);
+    let v: Value = serde_json::from_slice(&seg.stdout).unwrap();
+    let want: Vec<u64> = v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+    assert!(!want.is_empty());
+    assert_eq!(got, want);
+}
