@@ -51,36 +51,6 @@ struct Outcome {
     error: Option<String>,
 }
 
-/// Every supported motion file under `dir` (skipping `skip` and hidden folders), sorted.
-fn find_files(dir: &Path, skip: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    let mut seen = std::collections::HashSet::new();
-    while let Some(d) = stack.pop() {
-        // a symlink cycle is walked once
-        if !seen.insert(d.canonicalize().unwrap_or_else(|_| d.clone())) {
-            continue;
-        }
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            let hidden = p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.'));
-            if hidden {
-                continue;
-            }
-            if p.is_dir() {
-                if p.canonicalize().ok() != skip.canonicalize().ok() {
-                    stack.push(p);
-                }
-            } else if Format::from_path(&p).is_some() {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 fn mtime(p: &Path) -> Option<SystemTime> {
     std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
@@ -96,7 +66,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
         l.resolve(opts.fps)?;
     }
     std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;
-    let files = find_files(&cmd.dir, &cmd.out);
+    let files = super::walk::walk_files(&cmd.dir, Some(&cmd.out), &|p| Format::from_path(p).is_some());
     if files.is_empty() {
         bail!("{}: no motion files found", cmd.dir.display());
     }

@@ -1,6 +1,7 @@
 //! `eval`: score boundaries against human labels (../shared/docs/EVALUATION.md), for one
 //! take, a folder of takes, or a sweep of any segmentation option.
 
+use super::walk::walk_files;
 use super::{ReadArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, AnalysisOptions};
@@ -363,7 +364,7 @@ fn find_jobs(cmd: &EvalCmd) -> Result<Vec<Job>> {
 
 /// `*labels*.txt` under a folder, sorted.
 fn label_files(dir: &Path) -> Vec<PathBuf> {
-    walk(dir, &|p| {
+    walk_files(dir, None, &|p| {
         let name = p.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
         name.contains("labels") && name.ends_with(".txt")
     })
@@ -371,39 +372,13 @@ fn label_files(dir: &Path) -> Vec<PathBuf> {
 
 /// Motion files and result JSON under a folder, sorted.
 fn input_files(dir: &Path) -> Vec<PathBuf> {
-    walk(dir, &|p| {
+    walk_files(dir, None, &|p| {
         let Some(f) = Format::from_path(p) else {
             return p.extension().is_some_and(|e| e == "json");
         };
         // a marker CSV is a motion file; label files are not inputs
         !(f == Format::Csv && p.to_string_lossy().contains("labels"))
     })
-}
-
-fn walk(dir: &Path, keep: &dyn Fn(&Path) -> bool) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    let mut seen = std::collections::HashSet::new();
-    while let Some(d) = stack.pop() {
-        // a symlink cycle is walked once
-        if !seen.insert(d.canonicalize().unwrap_or(d.clone())) {
-            continue;
-        }
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')) {
-                continue;
-            }
-            if p.is_dir() {
-                stack.push(p);
-            } else if keep(&p) {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 fn score_all(jobs: &[Job], cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<Vec<TakeScore>> {

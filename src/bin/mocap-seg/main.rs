@@ -8,6 +8,7 @@ mod batch;
 mod clips;
 mod eval;
 mod live;
+mod walk;
 
 use anyhow::{Context, Result, bail};
 pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};
