@@ -6,7 +6,7 @@ pub mod live;
 
 use crate::motion::{Clip, gaps};
 use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
-use crate::segment::peaks::{PeakOptions, pick_peaks};
+use crate::segment::peaks::{PeakOptions, pick_peaks, prominence};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, choose_window};
 use serde::Serialize;
@@ -361,19 +361,7 @@ fn strengths(r: &LevelResult) -> Vec<f64> {
         .iter()
         .map(|b| {
             let Some(v) = at(b.frame).filter(|v| *v > 0.0) else { return 0.0 };
-            let base = |dir: i64| {
-                let mut lo = v;
-                for d in 1..=h as i64 {
-                    let i = b.frame as i64 + dir * d;
-                    let Some(x) = (i >= 0).then(|| at(i as usize)).flatten() else { break };
-                    if x > v {
-                        break;
-                    }
-                    lo = lo.min(x);
-                }
-                lo
-            };
-            ((v - base(-1).max(base(1))) / v).clamp(0.0, 1.0)
+            (prominence(v, b.frame, h, at) / v).clamp(0.0, 1.0)
         })
         .collect()
 }

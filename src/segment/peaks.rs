@@ -155,41 +155,42 @@ impl PeakPicker {
                 return None;
             }
         }
-        // bases: the lowest value on each side before a higher one, within the horizon
-        let h = self.opts.horizon.max(1);
-        let mut left = v;
-        for d in 1..=h {
-            if c < d || !known(c - d) {
-                break;
-            }
-            let x = self.get(c - d);
-            if x > v {
-                break;
-            }
-            if x.is_finite() {
-                left = left.min(x);
-            }
-        }
-        let mut right = v;
-        for d in 1..=h {
-            if !known(c + d) {
-                break;
-            }
-            let x = self.get(c + d);
-            if x > v {
-                break;
-            }
-            if x.is_finite() {
-                right = right.min(x);
-            }
-        }
-        let prominence = (v - left.max(right)).max(0.0);
+        let prominence = prominence(v, c, self.opts.horizon, |i| known(i).then(|| self.get(i)));
         let strength = (prominence / v).clamp(0.0, 1.0);
         if prominence < self.opts.min_prominence * self.scale() || strength < self.opts.min_strength {
             return None;
         }
         Some(Peak { index: c, value: v, prominence, strength })
     }
+}
+
+/// The prominence of the value `v` at index `c` of a curve: how far the curve falls from it on
+/// each side, within `horizon` indices, before rising above it; the higher of the two bases
+/// counts. `value_at(i)` is the curve at `i`, `None` where it is not known (the search on that
+/// side stops there); NaN values are passed over.
+pub fn prominence(v: f64, c: usize, horizon: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
+    let base = |left: bool| {
+        let mut lo = v;
+        for d in 1..=horizon.max(1) {
+            let i = if left {
+                match c.checked_sub(d) {
+                    Some(i) => i,
+                    None => break,
+                }
+            } else {
+                c + d
+            };
+            let Some(x) = value_at(i) else { break };
+            if x > v {
+                break;
+            }
+            if x.is_finite() {
+                lo = lo.min(x);
+            }
+        }
+        lo
+    };
+    (v - base(true).max(base(false))).max(0.0)
 }
 
 /// The kept peaks of a whole curve (`None` entries have no value).
