@@ -107,3 +107,21 @@ fn a_bvh_stream_is_read_after_its_hierarchy() {
     assert!(!want.is_empty());
     assert_eq!(got, want);
 }
+
+#[test]
+fn settings_that_cannot_work_are_one_error_line_not_a_panic() {
+    let csv = "time,A.x,A.y,A.z\n0,1,2,3\n0.1,1,2,4\n";
+    let mut child = bin()
+        .args(["live", "--pose-weight", "-1"])
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: stdin: the pose weight must be zero or positive"), "{err}");
+}

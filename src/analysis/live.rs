@@ -57,15 +57,24 @@ impl Resampler {
         }
     }
 
-    /// Starts again at the next frame.
+    /// Starts again at the next frame (whose time becomes tick 0).
     pub fn reset(&mut self) {
         self.started = false;
-        self.next = 0;
     }
 
-    /// Ticks emitted since the start.
+    /// Ticks emitted since the stream's first frame.
     pub fn ticks(&self) -> u64 {
         self.next
+    }
+
+    /// Time of tick 0 (the first frame's time).
+    pub fn start(&self) -> f64 {
+        self.start
+    }
+
+    /// Time of the last frame taken, `None` before the first one (or after a reset).
+    pub fn last_time(&self) -> Option<f64> {
+        self.started.then_some(self.prev_time)
     }
 
     /// Takes a frame at time `t` (after the previous one) and hands every analysis tick up
@@ -75,6 +84,7 @@ impl Resampler {
         let eps = 1e-3 * dt;
         if !self.started {
             self.started = true;
+            self.next = 0;
             self.start = t;
             self.prev_time = t;
             self.prev.copy_from_slice(frame);
@@ -130,6 +140,17 @@ pub struct LiveAnalyzer {
     pickers: Option<Vec<PeakPicker>>,
     out: Vec<LiveBoundary>,
     frames: usize,
+    /// Values per feature frame.
+    dim: usize,
+}
+
+/// The feature stage at the start of a stream (body features wait for the first frame,
+/// which places the rig).
+fn fresh_stage(opts: &AnalysisOptions, points: usize) -> Result<Stage, ParamError> {
+    Ok(match opts.features {
+        FeatureKind::World => Stage::World(Derivative::new(opts.derivative, 3 * points)?),
+        FeatureKind::Body => Stage::Body(None),
+    })
 }
 
 impl LiveAnalyzer {
@@ -147,14 +168,18 @@ impl LiveAnalyzer {
         }
         let dim = match opts.features {
             FeatureKind::World => 3 * points,
-            FeatureKind::Body => BodyFeatures::dim_for(points),
+            FeatureKind::Body => {
+                // the weights and window are checked now, not at the first frame
+                BodyFeatures::new(BodyRig::markers(points, 1), opts.body, opts.fps)?;
+                BodyFeatures::dim_for(points)
+            }
         };
         let pickers = match &opts.peaks {
             Some(rule) => Some(pickers_for(rule, params, opts.fps)?),
             None => None,
         };
-        let mut a = LiveAnalyzer {
-            stage: Stage::World(Derivative::new(opts.derivative, 3 * points)?),
+        Ok(LiveAnalyzer {
+            stage: fresh_stage(opts, points)?,
             seg: MultiSegmenter::new(params, dim)?,
             opts: opts.clone(),
             params: params.to_vec(),
@@ -163,9 +188,8 @@ impl LiveAnalyzer {
             pickers,
             out: Vec::with_capacity(4 * params.len().max(1)),
             frames: 0,
-        };
-        a.reset();
-        Ok(a)
+            dim,
+        })
     }
 
     /// The levels' parameters.
@@ -193,13 +217,7 @@ impl LiveAnalyzer {
     /// Starts a new stream.
     pub fn reset(&mut self) {
         self.seg.reset();
-        self.stage = match self.opts.features {
-            FeatureKind::World => match Derivative::new(self.opts.derivative, 3 * self.points) {
-                Ok(d) => Stage::World(d),
-                Err(_) => unreachable!("checked in new"),
-            },
-            FeatureKind::Body => Stage::Body(None),
-        };
+        self.stage = fresh_stage(&self.opts, self.points).expect("the same settings were accepted by new");
         if let Some(p) = &mut self.pickers {
             p.iter_mut().for_each(PeakPicker::reset);
         }
@@ -219,7 +237,7 @@ impl LiveAnalyzer {
             };
             match BodyFeatures::new(rig, self.opts.body, self.opts.fps) {
                 Ok(b) => self.stage = Stage::Body(Some(b)),
-                Err(_) => unreachable!("weights are checked by analyze's options"),
+                Err(_) => unreachable!("the body settings were accepted by new"),
             }
         }
         let feature = match &mut self.stage {
@@ -240,7 +258,7 @@ impl LiveAnalyzer {
         let mut out = Vec::new();
         if let Stage::Body(Some(b)) = &mut self.stage {
             let rest = b.finish();
-            for f in rest.chunks_exact(self.seg_dim()) {
+            for f in rest.chunks_exact(self.dim) {
                 let steps = self.seg.push(f);
                 route(steps.iter().copied().enumerate(), &mut self.pickers, &mut out);
             }
@@ -267,13 +285,6 @@ impl LiveAnalyzer {
         out.retain(|b| b.frame > 0 && b.frame < frames);
         self.reset();
         out
-    }
-
-    fn seg_dim(&self) -> usize {
-        match self.opts.features {
-            FeatureKind::World => 3 * self.points,
-            FeatureKind::Body => BodyFeatures::dim_for(self.points),
-        }
     }
 }
 

@@ -10,7 +10,7 @@ use super::components::{
     CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 use super::spawn::ClipClock;
-use crate::analysis::live::{LiveAnalyzer, LiveBoundary};
+use crate::analysis::live::{LiveAnalyzer, LiveBoundary, Resampler};
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
 use crate::segment::{ParamError, SegmentParams};
@@ -26,13 +26,10 @@ pub struct LiveSegmentation {
     params: Vec<SegmentParams>,
     fps: f64,
     seg: LiveAnalyzer,
-    prev: Vec<f64>,
+    /// Joint positions sampled this frame.
     cur: Vec<f64>,
-    tick: Vec<f64>,
-    prev_time: f64,
-    start_time: f64,
-    next_tick: u64,
-    started: bool,
+    /// Frame samples to analysis ticks (the same resampler as `mocap-seg live`).
+    resampler: Resampler,
     /// App time accumulated since the stream started (clock of entities without a clip).
     elapsed: f64,
     /// Boundaries found so far, per level.
@@ -66,13 +63,8 @@ impl LiveSegmentation {
         let dim = 3 * joints.len();
         Ok(LiveSegmentation {
             seg: LiveAnalyzer::new(&seg.analysis_options(), &params, joints.len(), Some(parents))?,
-            prev: vec![0.0; dim],
             cur: vec![0.0; dim],
-            tick: vec![0.0; dim],
-            prev_time: 0.0,
-            start_time: 0.0,
-            next_tick: 0,
-            started: false,
+            resampler: Resampler::new(seg.fps, dim),
             elapsed: 0.0,
             found: vec![0; params.len()],
             pending: Vec::with_capacity(4 * params.len()),
@@ -93,50 +85,40 @@ impl LiveSegmentation {
     /// Clock time (seconds) of the current stream's frame 0: a stream restarted by a seek
     /// counts its frames from its first sample.
     pub fn stream_start(&self) -> f64 {
-        self.start_time
+        self.resampler.start()
     }
 
     /// Analysis frames fed so far in this stream.
     pub fn frames(&self) -> u64 {
-        self.next_tick
+        self.resampler.ticks()
+    }
+
+    /// Whether a stream is running (a sample was taken since the start or the last finish).
+    fn started(&self) -> bool {
+        self.resampler.last_time().is_some()
     }
 
     /// Takes the sample in `self.cur` at stream time `t`, pushes every analysis tick up to
     /// `t` (interpolating from the previous sample) and reports confirmed boundaries.
     fn advance(&mut self, t: f64, mut emit: impl FnMut(LiveBoundary)) {
-        let dt = 1.0 / self.fps;
-        // ticks within this much after a sample count as at it (f32 clocks drift)
-        let eps = 1e-3 * dt;
-        if !self.started || t < self.prev_time - eps || t > self.prev_time + SEEK_GAP_SECONDS {
+        // samples within this much before the last count as at it (f32 clocks drift)
+        let eps = 1e-3 / self.fps;
+        match self.resampler.last_time() {
+            Some(last) if t >= last - eps && t <= last + SEEK_GAP_SECONDS => {}
             // first sample, or the clock jumped (a seek either way): a new stream starts here
-            self.restart(t);
+            _ => self.restart(),
         }
-        loop {
-            let tick_t = self.start_time + self.next_tick as f64 * dt;
-            if tick_t > t + eps {
-                break;
-            }
-            let span = t - self.prev_time;
-            let w = if span > eps { ((tick_t - self.prev_time) / span).clamp(0.0, 1.0) } else { 1.0 };
-            for ((o, a), b) in self.tick.iter_mut().zip(&self.prev).zip(&self.cur) {
-                *o = a + w * (b - a);
-            }
-            for &b in self.seg.push(&self.tick) {
+        let seg = &mut self.seg;
+        self.resampler.push(t, &self.cur, |tick| {
+            for &b in seg.push(tick) {
                 emit(b);
             }
-            self.next_tick += 1;
-        }
-        self.prev.copy_from_slice(&self.cur);
-        self.prev_time = t;
+        });
     }
 
-    fn restart(&mut self, t: f64) {
+    fn restart(&mut self) {
         self.seg.reset();
-        self.prev.copy_from_slice(&self.cur);
-        self.prev_time = t;
-        self.start_time = t;
-        self.next_tick = 0;
-        self.started = true;
+        self.resampler.reset();
         self.restarted = true;
         self.found.iter_mut().for_each(|c| *c = 0);
     }
@@ -145,7 +127,7 @@ impl LiveSegmentation {
     /// afresh at the next sample.
     pub fn finish(&mut self) -> Vec<LiveBoundary> {
         let out = self.seg.finish();
-        self.started = false;
+        self.resampler.reset();
         self.elapsed = 0.0;
         out
     }
@@ -290,7 +272,7 @@ pub fn sample_live_segmentation(
         let t = match clip.and_then(|c| players.get(c.player).ok().and_then(|p| c.stream_time(p))) {
             Some(t) => t,
             None => {
-                if live.started {
+                if live.started() {
                     live.elapsed += dt;
                 }
                 live.elapsed

@@ -123,11 +123,13 @@ fn run_stream(
             faults += 1;
             continue;
         }
-        let (live, resampler) = state.get_or_insert_with(|| {
+        if state.is_none() {
             let parents = Some(decoder.parents().to_vec());
-            let live = LiveAnalyzer::new(opts, params, decoder.names().len(), parents).expect("checked settings");
-            (live, Resampler::new(fps, frame.positions.len()))
-        });
+            let live =
+                LiveAnalyzer::new(opts, params, decoder.names().len(), parents).with_context(|| source.to_string())?;
+            state = Some((live, Resampler::new(fps, frame.positions.len())));
+        }
+        let (live, resampler) = state.as_mut().expect("just created");
         if frame.time - last_time > GAP_SECONDS && last_time.is_finite() {
             eprintln!(
                 "warning: {source}:{ln}: {:.3} s without frames: the stream restarts here",
