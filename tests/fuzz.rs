@@ -1,9 +1,10 @@
 //! A mutation fuzzer on the stable toolchain: every loader, the segmenter with arbitrary
-//! parameters and frames, the label and boundary readers and the cut planner get mutated
-//! real inputs (the seeds in `tests/fuzz_corpus/`, the bad-input folder, the bundled files and,
-//! where present, the shared data). Each input must give `Ok` or an error: no panic, no input
-//! slower than a few seconds, and no single allocation above 1 GiB (the allocator below
-//! refuses it, which aborts the run: an over-limit allocation cannot pass unseen).
+//! parameters and frames, the live stream decoder and analysis, the label and boundary
+//! readers and the cut planner get mutated real inputs (the seeds in `tests/fuzz_corpus/`,
+//! the bad-input folder, the bundled files and, where present, the shared data). Each input
+//! must give `Ok` or an error: no panic, no input slower than 5 s (a watchdog ends a run
+//! that hangs), and no single allocation above 1 GiB (the allocator below refuses it, which
+//! aborts the run: an over-limit allocation cannot pass unseen).
 //!
 //! CI runs every target for `MOCAP_SEG_FUZZ_SECONDS` (default 2) with a fixed seed
 //! (`MOCAP_SEG_FUZZ_SEED`); run longer by hand, e.g.
@@ -13,6 +14,7 @@
 
 mod common;
 
+use bevy_mocap_seg::analysis::stream::LiveStream;
 use bevy_mocap_seg::analysis::{AnalysisOptions, PeakRule, analyze};
 use bevy_mocap_seg::eval::labels::{LabelFormat, parse_blocks, parse_segments_json, parse_times, parse_zhou};
 use bevy_mocap_seg::motion::{Clip, Format, asf, bvh, gltf, markers};
@@ -179,6 +181,7 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
     }
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
+    let watch = watchdog();
     let start = Instant::now();
     let mut runs = 0u64;
     let mut failure = None;
@@ -190,7 +193,9 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
             mutate(&mut rng, &seeds[pick])
         };
         let t = Instant::now();
+        *watch.lock().unwrap_or_else(|e| e.into_inner()) = Some((t, name.to_string(), input.clone()));
         let ok = std::panic::catch_unwind(|| target(&input)).is_ok();
+        *watch.lock().unwrap_or_else(|e| e.into_inner()) = None;
         let slow = t.elapsed() > Duration::from_secs(5);
         runs += 1;
         if !ok || slow {
@@ -210,6 +215,38 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
         "fuzz {name}: {runs} inputs in {:.1} s, no panic, no hang, no allocation above 1 GiB",
         start.elapsed().as_secs_f64()
     );
+}
+
+/// The input running now, watched by a thread: one that runs for over 20 s is a hang,
+/// which no later check would see (the input never returns). It is saved, and the run ends.
+type Watched = std::sync::Mutex<Option<(Instant, String, Vec<u8>)>>;
+
+fn watchdog() -> &'static Watched {
+    static WATCH: std::sync::OnceLock<Watched> = std::sync::OnceLock::new();
+    let mut first = false;
+    let w = WATCH.get_or_init(|| {
+        first = true;
+        std::sync::Mutex::new(None)
+    });
+    if first {
+        std::thread::spawn(move || {
+            loop {
+                std::thread::sleep(Duration::from_secs(1));
+                let now = w.lock().unwrap_or_else(|e| e.into_inner());
+                if let Some((t, name, input)) = now.as_ref()
+                    && t.elapsed() > Duration::from_secs(20)
+                {
+                    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fuzz-failures");
+                    let _ = std::fs::create_dir_all(&dir);
+                    let file = dir.join(format!("{name}-hang"));
+                    let _ = std::fs::write(&file, input);
+                    eprintln!("fuzz {name}: an input has run for 20 s (a hang); saved to {}", file.display());
+                    std::process::exit(101);
+                }
+            }
+        });
+    }
+    w
 }
 
 fn text(b: &[u8]) -> String {
@@ -284,6 +321,33 @@ fn fuzz_labels_and_boundaries() {
             let d = tr.boundaries.last().copied().unwrap_or(1.0) + 1.0;
             let _ = bevy_mocap_seg::eval::score(&tr.boundaries, &[0.5, d / 2.0], d, &[0.5, 1.0]);
         }
+    });
+}
+
+/// Streams (CSV rows, BVH MOTION lines) line by line through the live analysis, with a
+/// break (a finish: the source closed) at a random line.
+#[test]
+fn fuzz_stream() {
+    let mut opts = AnalysisOptions::default();
+    opts.levels[0].window = Width::Seconds(1.0);
+    fuzz("stream", &seeds(&[".csv", ".bvh"]), |b| {
+        let t = text(b);
+        let cut = t.len() % 97;
+        let Ok(mut live) = LiveStream::new(&opts, if cut % 2 == 0 { None } else { Some(120.0) }) else {
+            panic!("default settings refused")
+        };
+        for (i, line) in t.lines().take(600).enumerate() {
+            if i == cut {
+                live.finish();
+            }
+            if live.line(line).is_err() {
+                // a bad header ends the stream; the next source starts afresh
+                live.finish();
+            }
+            live.drain().for_each(drop);
+        }
+        live.finish();
+        let _ = live.drain().count();
     });
 }
 

@@ -123,5 +123,21 @@ fn settings_that_cannot_work_are_one_error_line_not_a_panic() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.starts_with("error: stdin: the pose weight must be zero or positive"), "{err}");
+    assert!(err.starts_with("error: the pose weight must be zero or positive"), "{err}");
+}
+
+/// Found by the fuzzer: a time of 1e308 stalled the resampler (1/30 s is below the float
+/// step there), a hang. Now the clock break restarts the stream and it goes on.
+#[test]
+fn a_huge_time_in_a_stream_is_a_break_not_a_hang() {
+    let csv = "time,A.x,A.y,A.z\n0,1,2,3\n0.1,1,2,4\n1e308,1,2,3\n1e308,1,2,3\n0.5,1,1,1\n";
+    let mut child =
+        bin().args(["live"]).stdin(Stdio::piped()).stderr(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("stdin:4: ") && err.contains("the stream restarts here"), "{err}");
+    assert!(err.contains("stdin:5: time 1e308 is not after 1e308"), "{err}");
+    assert!(err.contains("(3 faults reported)"), "{err}");
 }

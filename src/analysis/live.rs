@@ -78,22 +78,29 @@ impl Resampler {
     }
 
     /// Takes a frame at time `t` (after the previous one) and hands every analysis tick up
-    /// to `t` to `emit`.
+    /// to `t` to `emit`. A frame more than [`MAX_BRIDGE_SECONDS`] after the previous one
+    /// (or a time that is not finite) starts afresh at it, since nothing can be
+    /// interpolated across such a jump (and the ticks counted from a time that large would
+    /// never advance it).
     pub fn push(&mut self, t: f64, frame: &[f64], mut emit: impl FnMut(&[f64])) {
         let dt = 1.0 / self.fps;
         let eps = 1e-3 * dt;
-        if !self.started {
+        let fresh = !self.started || !(t - self.prev_time <= MAX_BRIDGE_SECONDS) || !t.is_finite();
+        if fresh {
             self.started = true;
             self.next = 0;
             self.start = t;
             self.prev_time = t;
             self.prev.copy_from_slice(frame);
         }
+        // tick offsets from the start, so a large start time cannot stall them
+        let until = t - self.start + eps;
         loop {
-            let tick_t = self.start + self.next as f64 * dt;
-            if tick_t > t + eps {
+            let offset = self.next as f64 * dt;
+            if !(offset <= until) {
                 break;
             }
+            let tick_t = self.start + offset;
             let span = t - self.prev_time;
             let w = if span > eps { ((tick_t - self.prev_time) / span).clamp(0.0, 1.0) } else { 1.0 };
             for ((o, a), b) in self.tick.iter_mut().zip(&self.prev).zip(frame) {
@@ -106,6 +113,9 @@ impl Resampler {
         self.prev_time = t;
     }
 }
+
+/// Longest gap between two frames that [`Resampler::push`] interpolates across (seconds).
+pub const MAX_BRIDGE_SECONDS: f64 = 3600.0;
 
 /// A boundary confirmed live.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -315,5 +325,34 @@ fn route(
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_120_to_30_takes_every_fourth_frame_and_huge_times_end() {
+        let mut r = Resampler::new(30.0, 1);
+        let mut got = Vec::new();
+        for i in 0..13 {
+            r.push(5.0 + i as f64 / 120.0, &[i as f64], |v| got.push(v[0]));
+        }
+        assert_eq!(got, [0.0, 4.0, 8.0, 12.0]);
+        // half-way between two frames: their mean
+        let mut r = Resampler::new(30.0, 1);
+        let mut got = Vec::new();
+        for (t, v) in [(0.0, 0.0), (0.02, 2.0), (0.04, 4.0)] {
+            r.push(t, &[v], |x| got.push(x[0]));
+        }
+        assert!((got[1] - 1.0 / 30.0 / 0.02 * 2.0).abs() < 1e-9, "{got:?}");
+        // times where 1/30 s is below the float step, and a jump past the bridge: no hang
+        let mut r = Resampler::new(30.0, 1);
+        let mut n = 0;
+        for t in [1e308, 1e308, -1e308, 1e300, 1e300 + 1e290] {
+            r.push(t, &[1.0], |_| n += 1);
+        }
+        assert_eq!(n, 3, "a tick at each fresh start (3), none backwards or at an equal time");
     }
 }

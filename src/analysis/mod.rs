@@ -3,6 +3,7 @@
 
 pub mod granularity;
 pub mod live;
+pub mod stream;
 
 use crate::motion::{Clip, gaps};
 use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};

@@ -34,27 +34,34 @@ pub fn select_indices(names: &[String], list: &str) -> Result<Vec<usize>, String
     Ok((0..names.len()).filter(|&i| keep[i]).collect())
 }
 
+/// Parents of the points at `indices` (ascending, into `parents`), as indices into
+/// `indices`: each point's nearest selected ancestor.
+pub fn selected_parents(parents: &[Option<usize>], indices: &[usize]) -> Vec<Option<usize>> {
+    let mut new_index = vec![None; parents.len()];
+    for (k, &i) in indices.iter().enumerate() {
+        new_index[i] = Some(k);
+    }
+    indices
+        .iter()
+        .map(|&i| {
+            let mut p = parents[i];
+            // a chain is at most as long as the list (a cycle in bad input ends there)
+            for _ in 0..parents.len() {
+                match p {
+                    Some(q) if new_index[q].is_none() => p = parents[q],
+                    _ => break,
+                }
+            }
+            p.and_then(|q| new_index[q])
+        })
+        .collect()
+}
+
 impl Clip {
     /// A clip with only the points at `indices` (ascending). Parents are remapped to the
     /// nearest selected ancestor.
     pub fn with_points(&self, indices: &[usize]) -> Clip {
-        let mut new_index = vec![None; self.points()];
-        for (k, &i) in indices.iter().enumerate() {
-            new_index[i] = Some(k);
-        }
-        let parents = indices
-            .iter()
-            .map(|&i| {
-                let mut p = self.parents[i];
-                while let Some(q) = p {
-                    if new_index[q].is_some() {
-                        break;
-                    }
-                    p = self.parents[q];
-                }
-                p.and_then(|q| new_index[q])
-            })
-            .collect();
+        let parents = selected_parents(&self.parents, indices);
         let mut positions = Vec::with_capacity(self.frames * indices.len() * 3);
         for f in 0..self.frames {
             let frame = self.frame(f);
