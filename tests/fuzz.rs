@@ -2,9 +2,9 @@
 //! parameters and frames, the live stream decoder and analysis, the label and boundary
 //! readers and the cut planner get mutated real inputs (the seeds in `tests/fuzz_corpus/`,
 //! the bad-input folder, the bundled files and, where present, the shared data). Each input
-//! must give `Ok` or an error: no panic, no input slower than 5 s (a watchdog ends a run
-//! that hangs), and no single allocation above 1 GiB (the allocator below refuses it, which
-//! aborts the run: an over-limit allocation cannot pass unseen).
+//! must give `Ok` or an error: no panic, no input slower than 5 s of CPU (a watchdog ends
+//! a run that hangs), and no single allocation above 1 GiB (the allocator below refuses
+//! it, which aborts the run: an over-limit allocation cannot pass unseen).
 //!
 //! CI runs every target for `MOCAP_SEG_FUZZ_SECONDS` (default 2) with a fixed seed
 //! (`MOCAP_SEG_FUZZ_SEED`); run longer by hand, e.g.
@@ -179,6 +179,9 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
         eprintln!("fuzz {name}: replayed {} in {:.2} s", Path::new(&p).display(), t.elapsed().as_secs_f64());
         return;
     }
+    if cfg!(target_os = "linux") {
+        assert!(cpu_seconds(&thread_id()).is_some(), "the CPU time of a thread cannot be read here");
+    }
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
     let watch = watchdog();
@@ -193,10 +196,19 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
             mutate(&mut rng, &seeds[pick])
         };
         let t = Instant::now();
-        *watch.lock().unwrap_or_else(|e| e.into_inner()) = Some((t, name.to_string(), input.clone()));
+        *watch.lock().unwrap_or_else(|e| e.into_inner()) = Some((runs, name.to_string(), input.clone(), thread_id()));
         let ok = std::panic::catch_unwind(|| target(&input)).is_ok();
         *watch.lock().unwrap_or_else(|e| e.into_inner()) = None;
-        let slow = t.elapsed() > Duration::from_secs(5);
+        // slow by the clock may be a loaded machine: timed again by this thread's CPU time
+        let slow = ok
+            && t.elapsed() > Duration::from_secs(5)
+            && match cpu_seconds(&thread_id()) {
+                Some(before) => {
+                    let _ = std::panic::catch_unwind(|| target(&input));
+                    cpu_seconds(&thread_id()).is_some_and(|after| after - before > 5.0)
+                }
+                None => true,
+            };
         runs += 1;
         if !ok || slow {
             failure = Some((input, if slow { "took more than 5 s" } else { "panicked" }));
@@ -217,9 +229,26 @@ fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefU
     );
 }
 
-/// The input running now, watched by a thread: one that runs for over 20 s is a hang,
-/// which no later check would see (the input never returns). It is saved, and the run ends.
-type Watched = std::sync::Mutex<Option<(Instant, String, Vec<u8>)>>;
+/// The input running now (its number, target, bytes and thread), watched by a thread: one
+/// that has used over 20 s of CPU is a hang, which no later check would see (the input
+/// never returns). It is saved, and the run ends.
+type Watched = std::sync::Mutex<Option<(u64, String, Vec<u8>, Option<String>)>>;
+
+/// This thread's id in `/proc` (Linux), for its CPU time.
+fn thread_id() -> Option<String> {
+    let link = std::fs::read_link("/proc/thread-self").ok()?;
+    Some(link.file_name()?.to_string_lossy().into_owned())
+}
+
+/// CPU seconds used by a thread of this process (user + system), where `/proc` tells.
+fn cpu_seconds(tid: &Option<String>) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/self/task/{}/stat", tid.as_ref()?)).ok()?;
+    let mut f = stat.rsplit(')').next()?.split_whitespace();
+    // after the name: state is field 3, utime and stime fields 14 and 15 (clock ticks of 1/100 s)
+    let utime: f64 = f.nth(11)?.parse().ok()?;
+    let stime: f64 = f.next()?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
 
 fn watchdog() -> &'static Watched {
     static WATCH: std::sync::OnceLock<Watched> = std::sync::OnceLock::new();
@@ -230,17 +259,27 @@ fn watchdog() -> &'static Watched {
     });
     if first {
         std::thread::spawn(move || {
+            // (input number, target, CPU seconds when first seen, clock when first seen)
+            let mut seen: Option<(u64, String, Option<f64>, Instant)> = None;
             loop {
                 std::thread::sleep(Duration::from_secs(1));
                 let now = w.lock().unwrap_or_else(|e| e.into_inner());
-                if let Some((t, name, input)) = now.as_ref()
-                    && t.elapsed() > Duration::from_secs(20)
-                {
+                let Some((run, name, input, tid)) = now.as_ref() else { continue };
+                match &seen {
+                    Some((r, n, _, _)) if r == run && n == name => {}
+                    _ => seen = Some((*run, name.clone(), cpu_seconds(tid), Instant::now())),
+                }
+                let (_, _, cpu0, t0) = seen.as_ref().expect("set above");
+                let used = match (cpu0, cpu_seconds(tid)) {
+                    (Some(a), Some(b)) => b - a,
+                    _ => t0.elapsed().as_secs_f64(),
+                };
+                if used > 20.0 {
                     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fuzz-failures");
                     let _ = std::fs::create_dir_all(&dir);
                     let file = dir.join(format!("{name}-hang"));
                     let _ = std::fs::write(&file, input);
-                    eprintln!("fuzz {name}: an input has run for 20 s (a hang); saved to {}", file.display());
+                    eprintln!("fuzz {name}: an input has used 20 s of CPU (a hang); saved to {}", file.display());
                     std::process::exit(101);
                 }
             }

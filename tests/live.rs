@@ -118,7 +118,8 @@ fn settings_that_cannot_work_are_one_error_line_not_a_panic() {
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
+    // the settings are refused before anything is read: the pipe may be closed already
+    let _ = child.stdin.take().unwrap().write_all(csv.as_bytes());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");

@@ -13,6 +13,9 @@ use crate::segment::{ParamError, SegmentParams};
 /// stream starts after it instead of interpolating motion across the gap.
 pub const STREAM_GAP_SECONDS: f64 = 1.0;
 
+/// Time steps kept to tell the stream's usual step (their median).
+const STEPS: usize = 16;
+
 /// What one line did.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LineOutcome {
@@ -22,6 +25,9 @@ pub enum LineOutcome {
     Frame,
     /// A line that could not be used (a fault; the stream goes on). The message says why.
     Skipped(String),
+    /// A frame taken after a longer step than the stream's usual one: frames were dropped
+    /// before it and are bridged by interpolation (a fault). The message says how many.
+    Bridged(String),
     /// A frame after a break in the clock: the previous stream was flushed and a new one
     /// starts with this frame. The message says how long the break was.
     Restarted(String),
@@ -56,6 +62,11 @@ pub struct LiveStream {
     faults: usize,
     stream: usize,
     out: Vec<StreamBoundary>,
+    /// The last time steps between frames (a ring), to see dropped frames.
+    steps: [f64; STEPS],
+    n_steps: usize,
+    /// Frames skipped since the last one taken (their values were not finite).
+    bridged: u64,
     /// Boundaries of one line (capacity kept between lines).
     scratch: Vec<LiveBoundary>,
 }
@@ -92,6 +103,9 @@ impl LiveStream {
             stream: 1,
             out: Vec::new(),
             scratch: Vec::new(),
+            steps: [0.0; STEPS],
+            n_steps: 0,
+            bridged: 0,
         })
     }
 
@@ -161,6 +175,8 @@ impl LiveStream {
             self.frame.extend_from_slice(&frame.positions[3 * i..3 * i + 3]);
         }
         if self.frame.iter().any(|v| !v.is_finite()) {
+            // its slot is bridged like a dropped frame's, and already reported
+            self.bridged += 1;
             return Ok(self.fault("missing or non-finite values, frame skipped (bridged)".into()));
         }
         if frame.time <= self.last_time {
@@ -177,7 +193,9 @@ impl LiveStream {
             self.state = Some((live, Resampler::new(self.opts.fps, 3 * points)));
         }
         let mut outcome = LineOutcome::Frame;
-        if self.last_time.is_finite() && frame.time - self.last_time > STREAM_GAP_SECONDS {
+        if self.last_time.is_finite() && frame.time - self.last_time <= STREAM_GAP_SECONDS {
+            outcome = self.watch_step(frame.time - self.last_time);
+        } else if self.last_time.is_finite() {
             let gap = frame.time - self.last_time;
             self.faults += 1;
             self.flush();
@@ -222,6 +240,35 @@ impl LiveStream {
         Ok(())
     }
 
+    /// Notes a step between frames; a step well above the usual one means dropped frames.
+    fn watch_step(&mut self, step: f64) -> LineOutcome {
+        let mut outcome = LineOutcome::Frame;
+        if self.n_steps >= STEPS / 2 {
+            let mut recent = self.steps;
+            let recent = &mut recent[..self.n_steps.min(STEPS)];
+            recent.sort_by(f64::total_cmp);
+            let usual = recent[recent.len() / 2];
+            // frames skipped for their values were reported already
+            let missing = if usual > 0.0 && step > 1.8 * usual {
+                ((step / usual).round() as u64 - 1).saturating_sub(self.bridged)
+            } else {
+                0
+            };
+            if missing > 0 {
+                self.faults += 1;
+                outcome = LineOutcome::Bridged(format!(
+                    "{} s since the last frame: about {missing} frame{} missing, bridged",
+                    secs(step),
+                    if missing == 1 { "" } else { "s" }
+                ));
+            }
+        }
+        self.steps[self.n_steps % STEPS] = step;
+        self.n_steps += 1;
+        self.bridged = 0;
+        outcome
+    }
+
     fn fault(&mut self, why: String) -> LineOutcome {
         self.faults += 1;
         LineOutcome::Skipped(why)
@@ -239,6 +286,8 @@ impl LiveStream {
         }
         self.found.iter_mut().for_each(|c| *c = 0);
         self.last_time = f64::NEG_INFINITY;
+        self.n_steps = 0;
+        self.bridged = 0;
     }
 
     fn record(&mut self, b: LiveBoundary, fed: u64) {
@@ -320,6 +369,17 @@ mod tests {
         assert!(matches!(live.line("0.2,1,x,3").unwrap(), LineOutcome::Skipped(_)));
         assert_eq!(live.line("0.3,1,2,3").unwrap(), LineOutcome::Frame);
         assert_eq!(live.faults(), 3);
+        for k in 4..=20 {
+            assert_eq!(live.line(&format!("{},1,2,3", k as f64 / 10.0)).unwrap(), LineOutcome::Frame);
+        }
+        // 2.0 s to 2.3 s: two frames are missing
+        let drop = live.line("2.3,1,2,3").unwrap();
+        assert!(matches!(&drop, LineOutcome::Bridged(w) if w.contains("about 2 frames missing")), "{drop:?}");
+        assert_eq!(live.faults(), 4);
+        // a frame skipped for its values is bridged too, and not reported twice
+        assert!(matches!(live.line("2.4,nan,2,3").unwrap(), LineOutcome::Skipped(_)));
+        assert_eq!(live.line("2.5,1,2,3").unwrap(), LineOutcome::Frame);
+        assert_eq!(live.faults(), 5);
         assert_eq!(live.last_frame(), [1.0, 2.0, 3.0]);
         assert!(LiveStream::new(&opts(), None).unwrap().line("A.x,A.y,A.z").is_err(), "no time, no rate");
         assert!(LiveStream::new(&opts(), Some(-1.0)).is_err());

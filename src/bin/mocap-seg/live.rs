@@ -97,7 +97,7 @@ fn run_stream(live: &mut LiveStream, input: impl BufRead, source: &str) -> Resul
         };
         match outcome {
             LineOutcome::Skipped(why) => eprintln!("warning: {source}:{ln}: {why}"),
-            LineOutcome::Restarted(why) => eprintln!("warning: {source}:{ln}: {why}"),
+            LineOutcome::Restarted(why) | LineOutcome::Bridged(why) => eprintln!("warning: {source}:{ln}: {why}"),
             LineOutcome::Header | LineOutcome::Frame => {}
         }
         for b in live.drain() {
