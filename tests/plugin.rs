@@ -409,3 +409,110 @@ fn a_despawned_joint_of_a_motion_clip_is_spawned_again() {
     let _ = fed;
     assert!(app.world().get::<LiveSegmentation>(e).unwrap().frames() >= 85);
 }
+
+/// The bundled take at 30 fps as CSV rows (times and positions at full precision, so the
+/// stream reads exactly these values), and its online boundaries as a CSV file.
+fn stream_csv_and_file_boundaries(window: f64) -> (String, Vec<usize>, Vec<String>, Vec<f64>) {
+    let clip = load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap().try_resampled(FPS).unwrap();
+    let mut text = String::from("time");
+    for n in &clip.names {
+        text.push_str(&format!(",{n}.x,{n}.y,{n}.z"));
+    }
+    text.push('\n');
+    for f in 0..clip.frames {
+        text.push_str(&format!("{}", f as f64 / FPS));
+        for v in clip.frame(f) {
+            text.push_str(&format!(",{v}"));
+        }
+        text.push('\n');
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-plugin-stream-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("take.csv");
+    std::fs::write(&path, &text).unwrap();
+    let file = load(&path, &LoadOptions::default()).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let mut opts = AnalysisOptions { mode: Mode::Online, ..AnalysisOptions::default() };
+    opts.levels = vec![SegmentOptions::window_seconds(window)];
+    let want = analyze(&file, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
+    (text, want, clip.names.clone(), clip.frame(clip.frames - 1).to_vec())
+}
+
+/// Updates (with short sleeps: the stream thread works meanwhile) until `done`, at most a minute.
+fn update_until(app: &mut App, mut done: impl FnMut(&App) -> bool) {
+    let start = std::time::Instant::now();
+    while !done(app) {
+        assert!(start.elapsed().as_secs() < 60, "timed out");
+        app.update();
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+#[test]
+fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
+    use bevy_mocap_seg::plugin::{MotionStream, SkeletonJoints, StreamStatus};
+    use std::io::Write;
+    let (csv, want, names, last) = stream_csv_and_file_boundaries(4.0);
+    assert!(want.len() > 3);
+    let mut app = headless_app();
+    let listen = app.world_mut().spawn((MotionStream::listen("127.0.0.1:0"), Segmenter::window_seconds(4.0))).id();
+    // a server the plugin connects to
+    let server = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let connect = app
+        .world_mut()
+        .spawn((MotionStream::connect(server.local_addr().unwrap().to_string()), Segmenter::window_seconds(4.0)))
+        .id();
+    let status = |app: &App, e: Entity| app.world().get::<StreamStatus>(e).cloned().unwrap_or_default();
+    update_until(&mut app, |app| status(app, listen).local_addr.is_some());
+    let addr = status(&app, listen).local_addr.unwrap();
+    let sender = {
+        let csv = csv.clone();
+        std::thread::spawn(move || {
+            let (mut conn, _) = server.accept().unwrap();
+            conn.write_all(csv.as_bytes()).unwrap();
+        })
+    };
+    // two connections in turn to the listening one, each a new stream of the same take
+    for round in 1..=2 {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        // with a garbage line: reported, and the boundaries stay
+        let mut lines: Vec<&str> = csv.lines().collect();
+        lines.insert(30, "not,a,row");
+        s.write_all((lines.join("\n") + "\n").as_bytes()).unwrap();
+        drop(s);
+        update_until(&mut app, |app| status(app, listen).ended == round);
+        let seen = app.world().resource::<Seen>().boundaries.get(&listen).cloned().unwrap_or_default();
+        let frames: Vec<usize> = seen.iter().map(|b| b.frame).collect();
+        assert_eq!(frames.len(), round * want.len(), "round {round}: {frames:?}");
+        assert_eq!(frames[(round - 1) * want.len()..], want[..], "round {round}");
+        assert!(seen[(round - 1) * want.len()..].iter().enumerate().all(|(k, b)| b.index == k + 1));
+        // the live track holds this stream's boundaries only, and the colour follows them
+        let segs = app.world().get::<Segments>(listen).unwrap();
+        assert_eq!(segs.levels[0].boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
+        assert_eq!(app.world().get::<CurrentSegment>(listen).unwrap().index, want.len());
+        let st = status(&app, listen);
+        assert_eq!(st.faults, round, "one garbage line per round: {st:?}");
+    }
+    // the skeleton: one joint per point, named, at the last frame's positions
+    app.update();
+    let sk = app.world().get::<SkeletonJoints>(listen).unwrap().clone();
+    assert_eq!(sk.names, names);
+    for (k, &j) in sk.joints.iter().enumerate() {
+        let t = app.world().get::<Transform>(j).unwrap().translation;
+        let p = Vec3::new(last[3 * k] as f32, last[3 * k + 1] as f32, last[3 * k + 2] as f32);
+        assert!((t - p).length() < 1e-5, "joint {k}: {t} vs {p}");
+    }
+    // the connecting one got the same boundaries from its server
+    sender.join().unwrap();
+    update_until(&mut app, |app| status(app, connect).ended == 1);
+    let seen = app.world().resource::<Seen>().boundaries.get(&connect).cloned().unwrap_or_default();
+    assert_eq!(seen.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
+    // despawning the entity stops its thread: the port is free again
+    app.world_mut().despawn(listen);
+    app.update();
+    let start = std::time::Instant::now();
+    while std::net::TcpListener::bind(addr).is_err() {
+        assert!(start.elapsed().as_secs() < 10, "the stream thread kept its port");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}

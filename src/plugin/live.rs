@@ -10,6 +10,7 @@ use super::components::{
     CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 use super::spawn::ClipClock;
+use super::stream::MotionStream;
 use crate::analysis::live::{LiveAnalyzer, LiveBoundary, Resampler};
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
@@ -137,7 +138,7 @@ impl LiveSegmentation {
 /// [`SkeletonJoints`], the union of the joints of every `SkinnedMesh` below it.
 pub fn find_skinned_joints(
     mut commands: Commands,
-    avatars: Query<Entity, (With<Segmenter>, Without<SkeletonJoints>)>,
+    avatars: Query<Entity, (With<Segmenter>, Without<SkeletonJoints>, Without<MotionStream>)>,
     children: Query<&Children>,
     skinned: Query<&SkinnedMesh>,
     parents: Query<&ChildOf>,
@@ -181,7 +182,7 @@ pub fn start_live_segmentation(
     mut commands: Commands,
     q: Query<
         (Entity, &Segmenter, &SkeletonJoints, Option<&Segments>),
-        (Without<LiveSegmentation>, Without<SegmenterError>),
+        (Without<LiveSegmentation>, Without<SegmenterError>, Without<MotionStream>),
     >,
 ) {
     for (entity, seg, sk, segments) in &q {
@@ -318,7 +319,13 @@ pub fn sample_live_segmentation(
 }
 
 /// Builds the event and, for live tracks, records the boundary.
-fn emit(entity: Entity, index: usize, b: LiveBoundary, fps: f64, segments: Option<&mut Segments>) -> SegmentBoundary {
+pub(super) fn emit(
+    entity: Entity,
+    index: usize,
+    b: LiveBoundary,
+    fps: f64,
+    segments: Option<&mut Segments>,
+) -> SegmentBoundary {
     let ev = SegmentBoundary {
         entity,
         level: b.level,
@@ -342,11 +349,15 @@ fn emit(entity: Entity, index: usize, b: LiveBoundary, fps: f64, segments: Optio
 
 /// Applies a changed [`Segmenter`]: a motion clip is spawned again with the new settings
 /// (offline segments and markers included, playback from the start); a glTF avatar's live
-/// segmentation restarts. A [`SegmenterError`] is cleared so the new settings are tried.
+/// segmentation restarts (a [`MotionStream`] restarts in its own system). A
+/// [`SegmenterError`] is cleared so the new settings are tried.
 #[allow(clippy::type_complexity)]
 pub fn apply_changed_segmenters(
     mut commands: Commands,
-    q: Query<(Entity, Has<super::MotionClipRoot>, Has<super::MotionPlayback>, Option<&Segments>), Changed<Segmenter>>,
+    q: Query<
+        (Entity, Has<super::MotionClipRoot>, Has<super::MotionPlayback>, Option<&Segments>),
+        (Changed<Segmenter>, Without<MotionStream>),
+    >,
     joints: Query<&SkeletonJoints>,
 ) {
     for (entity, is_clip, spawned, segments) in &q {
@@ -392,7 +403,11 @@ pub fn update_current_segment(
             (true, Some((clock, player))) => clock
                 .clip_time(player)
                 .map_or(0, |t| segments.levels.first().map_or(0, |l| l.segment_at(t as f64, segments.fps))),
-            _ => live.map_or(0, |l| l.found.first().copied().unwrap_or(0)),
+            // live tracks: as many segments started as boundaries found in this stream
+            _ => live.map_or_else(
+                || segments.levels.first().map_or(0, |l| l.boundaries.len()),
+                |l| l.found.first().copied().unwrap_or(0),
+            ),
         };
         if current.index != index {
             current.index = index;

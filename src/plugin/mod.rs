@@ -17,6 +17,7 @@
 //! - [`asset`]: `.bvh` / `.amc` loader producing a [`MotionAsset`] and its `AnimationClip`;
 //! - [`spawn`]: [`MotionClipRoot`] spawns the skeleton and plays it;
 //! - [`live`]: the live segmenter system;
+//! - [`stream`]: [`MotionStream`] drives and segments a skeleton from a socket;
 //! - [`markers`]: offline segments and [`SegmentMarker`] events of clips known in advance;
 //! - [`components`]: the plain data types;
 //! - `draw` (feature `render`): skeleton gizmos and avatar tinting.
@@ -30,6 +31,7 @@ pub mod draw;
 pub mod live;
 pub mod markers;
 pub mod spawn;
+pub mod stream;
 
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
@@ -38,6 +40,7 @@ pub use components::{
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
+pub use stream::{MotionStream, StreamSource, StreamStatus};
 
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
@@ -45,7 +48,8 @@ use bevy::transform::TransformSystems;
 /// The plugin's system sets, in the order they run.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum MocapSegSystems {
-    /// `Update`: spawn motion clips, start playback, find skinned joints.
+    /// `Update`: spawn motion clips, start playback and streams, move streamed skeletons,
+    /// find skinned joints.
     Setup,
     /// `PostUpdate`, after transform propagation: sample joints and segment.
     Segment,
@@ -73,6 +77,9 @@ impl Plugin for MocapSegPlugin {
                 (
                     live::apply_changed_segmenters,
                     ApplyDeferred,
+                    stream::start_motion_streams,
+                    ApplyDeferred,
+                    stream::drive_motion_streams,
                     spawn::start_motion_playback,
                     spawn::spawn_motion_clips,
                     live::find_skinned_joints,
