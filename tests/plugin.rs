@@ -216,7 +216,8 @@ fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
 }
 
 /// A renderer-less app with the full asset stack (the glTF loader needs meshes, images and
-/// materials registered), no window, no logger.
+/// materials registered), no window, no logger. (Bevy's default app: the `viewer` feature.)
+#[cfg(feature = "viewer")]
 fn gltf_app(dir: &std::path::Path) -> App {
     use bevy::render::{RenderPlugin, settings::WgpuSettings};
     let mut app = App::new();
@@ -243,6 +244,7 @@ fn gltf_app(dir: &std::path::Path) -> App {
     app
 }
 
+#[cfg(feature = "viewer")]
 #[test]
 fn a_gltf_avatar_is_segmented_from_its_skinned_meshes() {
     use bevy::gltf::{Gltf, GltfAssetLabel};
@@ -455,7 +457,16 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
     let (csv, want, names, last) = stream_csv_and_file_boundaries(4.0);
     assert!(want.len() > 3);
     let mut app = headless_app();
-    let listen = app.world_mut().spawn((MotionStream::listen("127.0.0.1:0"), Segmenter::window_seconds(4.0))).id();
+    // placed away from the origin: the joints are its children, in its frame
+    let origin = Vec3::new(2.0, 0.0, -1.0);
+    let listen = app
+        .world_mut()
+        .spawn((
+            MotionStream::listen("127.0.0.1:0"),
+            Segmenter::window_seconds(4.0),
+            Transform::from_translation(origin),
+        ))
+        .id();
     // a server the plugin connects to
     let server = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let connect = app
@@ -493,13 +504,13 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
         let st = status(&app, listen);
         assert_eq!(st.faults, round, "one garbage line per round: {st:?}");
     }
-    // the skeleton: one joint per point, named, at the last frame's positions
+    // the skeleton: one joint per point, named, at the last frame's positions in the world
     app.update();
     let sk = app.world().get::<SkeletonJoints>(listen).unwrap().clone();
     assert_eq!(sk.names, names);
     for (k, &j) in sk.joints.iter().enumerate() {
-        let t = app.world().get::<Transform>(j).unwrap().translation;
-        let p = Vec3::new(last[3 * k] as f32, last[3 * k + 1] as f32, last[3 * k + 2] as f32);
+        let t = app.world().get::<GlobalTransform>(j).unwrap().translation();
+        let p = origin + Vec3::new(last[3 * k] as f32, last[3 * k + 1] as f32, last[3 * k + 2] as f32);
         assert!((t - p).length() < 1e-5, "joint {k}: {t} vs {p}");
     }
     // the connecting one got the same boundaries from its server

@@ -118,3 +118,76 @@ fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
         assert!(current > 500, "the current segment's band is not in the timeline");
     }
 }
+
+/// The live viewer: a stream sent to `view --listen` moves the solid avatar; at the end of
+/// the stream its last frame is drawn in the colour of its segment, and the boundaries are
+/// those of `mocap-seg live` on the same stream.
+#[test]
+fn the_live_viewer_shows_a_streamed_avatar_in_its_segment_colour() {
+    use std::io::{BufRead, Read, Write};
+    if !xvfb_available() {
+        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
+            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
+        }
+        eprintln!("SKIPPED live viewer: xvfb-run not found");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-live-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("take.csv");
+    let out = common::run(&["positions", "assets/86_01.amc", "--fps", "30", "-o", csv.to_str().unwrap()]);
+    assert!(out.status.success());
+    let text = std::fs::read(&csv).unwrap();
+    // the reference: the same stream through `mocap-seg live`
+    let mut live = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["live", "--window", "4"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    live.stdin.take().unwrap().write_all(&text).unwrap();
+    let want: Vec<u64> = String::from_utf8(live.wait_with_output().unwrap().stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["frame"].as_u64().unwrap())
+        .collect();
+    assert!(want.len() > 3);
+
+    let png = dir.join("live.png");
+    let mut viewer = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .arg(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--listen", "127.0.0.1:0", "--window", "4", "--size", "1280x720", "--screenshot"])
+        .arg(&png)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(viewer.stderr.take().unwrap());
+    let addr = loop {
+        let mut l = String::new();
+        assert!(err.read_line(&mut l).unwrap() > 0, "the viewer ended before listening");
+        if let Some(a) = l.trim().strip_prefix("listening on ") {
+            break a.to_string();
+        }
+    };
+    let mut s = std::net::TcpStream::connect(&addr).unwrap();
+    s.write_all(&text).unwrap();
+    drop(s);
+    let mut rest = String::new();
+    let out = viewer.wait_with_output().unwrap();
+    err.read_to_string(&mut rest).unwrap();
+    assert!(out.status.success(), "viewer failed: {rest}");
+    let v: Value = serde_json::from_str(String::from_utf8(out.stdout).unwrap().trim()).unwrap();
+    let got: Vec<u64> = v["boundaries"].as_array().unwrap().iter().map(|b| b.as_u64().unwrap()).collect();
+    assert_eq!(got, want);
+    assert_eq!(v["segment"].as_u64(), Some(want.len() as u64), "the last frame is in the last segment");
+    let c = v["segment_color"].as_array().unwrap();
+    let c = [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8);
+    assert_eq!(c, bevy_mocap_seg::palette::segment_color(want.len()));
+    let (w, h, px) = read_png(&png);
+    assert_eq!((w, h), (1280, 720));
+    let body = px.iter().filter(|p| **p == c).count();
+    assert!(body > 2000, "only {body} pixels of the segment colour {c:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -31,7 +31,10 @@ pub enum StreamSource {
 /// Put on an entity (with a [`Segmenter`] for settings other than the default) to drive a
 /// skeleton from a live stream and segment it. Each connection is a new stream: the
 /// skeleton is spawned again from its header and the live [`Segments`] start empty.
+/// The joints are its children, placed in its frame: it has a [`Transform`] (the
+/// stream's origin in the world).
 #[derive(Component, Clone, Debug, PartialEq)]
+#[require(Transform)]
 pub struct MotionStream {
     /// The socket.
     pub source: StreamSource,

@@ -4,9 +4,11 @@
 //!
 //! - [`timeline`]: the timeline lanes (plain egui, tested without a window);
 //! - [`scene`]: camera, orbit controls, ground, solid skeleton bodies;
+//! - [`live`]: the viewer on a live stream instead of a file;
 //! - this module: the viewer state, file loading, playback, the control panel, screenshots.
 
 mod controls;
+pub mod live;
 pub mod scene;
 pub mod timeline;
 

@@ -25,13 +25,11 @@ pub fn asset(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets").join(name)
 }
 
-/// Runs `mocap-seg` with `args` in the crate folder.
+/// Runs `mocap-seg` with `args` in the crate folder (built with the `cli` feature; test
+/// binaries built without it, such as the plugin's with `--features bevy`, must not call this).
 pub fn run(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .unwrap()
+    let bin = option_env!("CARGO_BIN_EXE_mocap-seg").expect("mocap-seg is built with the cli feature");
+    std::process::Command::new(bin).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
 }
 
 /// Decodes a PNG into (width, height, RGB pixels row by row).

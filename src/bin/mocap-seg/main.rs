@@ -62,12 +62,21 @@ enum Command {
 #[derive(Args, Debug)]
 struct ViewCmd {
     /// Motion file [default: the bundled CMU clip].
+    #[arg(conflicts_with_all = ["listen", "connect"])]
     file: Option<PathBuf>,
+    /// A live avatar instead of a file: take streams (CSV rows or a BVH stream, as for
+    /// `mocap-seg live`) from connections to this address (port 0 picks one, printed).
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "connect")]
+    listen: Option<String>,
+    /// A live avatar from a server sending frames at this address (reconnects when it closes).
+    #[arg(long, value_name = "ADDR:PORT")]
+    connect: Option<String>,
     #[command(flatten)]
     seg: SegArgs,
     #[command(flatten)]
     read: ReadArgs,
-    /// Render one frame to this PNG and exit (prints a JSON line with the segment shown).
+    /// Render one frame to this PNG and exit (prints a JSON line with the segment shown); live,
+    /// the last frame of the first stream.
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
     /// Clip time of the screenshot, in seconds.
@@ -112,6 +121,22 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     for l in analysis.levels.iter().filter(|l| !matches!(l.window, bevy_mocap_seg::segment::Width::Auto(_))) {
         l.resolve(analysis.fps)?;
     }
+    if let Some(source) = match (&cmd.listen, &cmd.connect) {
+        (Some(a), _) => Some(bevy_mocap_seg::plugin::StreamSource::Listen(a.clone())),
+        (_, Some(a)) => Some(bevy_mocap_seg::plugin::StreamSource::Connect(a.clone())),
+        _ => None,
+    } {
+        // the settings are checked before the window opens
+        bevy_mocap_seg::analysis::stream::LiveStream::new(&analysis, cmd.read.source_fps)?;
+        let opts = bevy_mocap_seg::viewer::live::LiveViewOptions {
+            source,
+            source_fps: cmd.read.source_fps,
+            analysis,
+            screenshot: cmd.screenshot.clone(),
+            size: (w, h),
+        };
+        return Ok(exit_code(bevy_mocap_seg::viewer::live::run_live(opts)));
+    }
     let opts = ViewerOptions {
         file: Some(cmd.file.clone().unwrap_or_else(bundled_clip)),
         load: cmd.read.load_options(),
@@ -119,11 +144,15 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
         size: (w, h),
     };
-    let exit = bevy_mocap_seg::viewer::run(opts);
-    Ok(match exit {
+    Ok(exit_code(bevy_mocap_seg::viewer::run(opts)))
+}
+
+#[cfg(feature = "viewer")]
+fn exit_code(exit: bevy::app::AppExit) -> ExitCode {
+    match exit {
         bevy::app::AppExit::Success => ExitCode::SUCCESS,
         bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
-    })
+    }
 }
 
 #[derive(Args, Debug)]

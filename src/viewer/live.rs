@@ -1,0 +1,200 @@
+//! The viewer on a live stream (`mocap-seg view --listen ADDR` or `--connect ADDR`): the
+//! plugin's [`MotionStream`] drives a solid skeleton in the colour of its current segment,
+//! with a status panel. With a screenshot request, the first stream is played to its end,
+//! its last frame rendered to a PNG and a JSON line printed.
+
+use super::scene::{self, OrbitCamera, SolidParts, SolidSkeleton};
+use crate::analysis::AnalysisOptions;
+use crate::plugin::{
+    CurrentSegment, MocapSegPlugin, Segmenter, Segments, SkeletonJoints, StreamSource, StreamStatus,
+    stream::MotionStream,
+};
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
+use bevy::window::WindowResolution;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use std::path::PathBuf;
+
+/// How the live viewer starts.
+#[derive(Clone, Debug)]
+pub struct LiveViewOptions {
+    /// Where the frames come from.
+    pub source: StreamSource,
+    /// Frames per second of CSV rows without a time column.
+    pub source_fps: Option<f64>,
+    /// Segmentation settings.
+    pub analysis: AnalysisOptions,
+    /// Render the last frame of the first stream to this PNG and exit.
+    pub screenshot: Option<PathBuf>,
+    /// Window size in pixels.
+    pub size: (u32, u32),
+}
+
+/// The streamed avatar, and the screenshot's progress.
+#[derive(Resource)]
+struct LiveView {
+    avatar: Entity,
+    screenshot: Option<PathBuf>,
+    settled: u32,
+    capturing: Option<u32>,
+    said_addr: bool,
+}
+
+/// Runs the live viewer until its window closes (or the screenshot is written).
+pub fn run_live(opts: LiveViewOptions) -> AppExit {
+    let (w, h) = opts.size;
+    let mut app = App::new();
+    app.add_plugins(DefaultPlugins.set(WindowPlugin {
+        primary_window: Some(Window {
+            title: "bevy_mocap_seg (live)".into(),
+            resolution: WindowResolution::new(w, h),
+            ..default()
+        }),
+        ..default()
+    }))
+    .add_plugins((EguiPlugin::default(), MocapSegPlugin));
+    let a = &opts.analysis;
+    let segmenter = Segmenter {
+        levels: a.levels.clone(),
+        fps: a.fps,
+        derivative: a.derivative,
+        points: a.points.clone(),
+        features: a.features,
+        body: a.body,
+        peaks: a.peaks,
+    };
+    let stream = MotionStream { source: opts.source.clone(), source_fps: opts.source_fps };
+    let avatar = app.world_mut().spawn((stream, segmenter, SolidSkeleton { radius: 0.03 })).id();
+    app.insert_resource(LiveView {
+        avatar,
+        screenshot: opts.screenshot,
+        settled: 0,
+        capturing: None,
+        said_addr: false,
+    })
+    .add_systems(Startup, scene::setup_scene)
+    .add_systems(
+        Update,
+        (follow_joints, scene::orbit_controls, scene::spawn_solid_parts)
+            .chain()
+            .after(crate::plugin::MocapSegSystems::Setup),
+    )
+    .add_systems(
+        PostUpdate,
+        (scene::update_solid_parts, scene::draw_ground, screenshot_driver)
+            .chain()
+            .after(crate::plugin::MocapSegSystems::Present),
+    )
+    .add_systems(EguiPrimaryContextPass, panel);
+    app.run()
+}
+
+/// The camera looks at the skeleton's centre (at a standing height), the way the file
+/// viewer follows its avatar.
+fn follow_joints(
+    view: Res<LiveView>,
+    joints: Query<&SkeletonJoints>,
+    globals: Query<&GlobalTransform>,
+    mut cams: Query<&mut OrbitCamera>,
+) {
+    let Ok(sk) = joints.get(view.avatar) else { return };
+    let (mut sum, mut n) = (Vec3::ZERO, 0.0);
+    for g in sk.joints.iter().filter_map(|&j| globals.get(j).ok()) {
+        sum += g.translation();
+        n += 1.0;
+    }
+    if n == 0.0 {
+        return;
+    }
+    let goal = Vec3::new(sum.x / n, 0.9, sum.z / n);
+    for mut cam in &mut cams {
+        if cam.target.distance(goal) > 1e-3 {
+            let t = cam.target;
+            cam.target = t + (goal - t) * 0.15;
+        }
+    }
+}
+
+/// Where the stream comes from, how it is going, and the segment shown.
+fn panel(
+    mut contexts: EguiContexts,
+    view: Res<LiveView>,
+    q: Query<(&StreamStatus, Option<&Segments>, Option<&CurrentSegment>)>,
+) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let Ok((status, segments, current)) = q.get(view.avatar) else { return Ok(()) };
+    egui::Window::new("stream").default_pos([12.0, 12.0]).resizable(false).show(ctx, |ui| {
+        match status.local_addr {
+            Some(a) => ui.label(format!("listening on {a}")),
+            None => ui.label("connecting"),
+        };
+        ui.label(if status.connected { "connected" } else { "waiting for a stream" });
+        ui.label(format!("{} frames, {} faults, {} streams ended", status.frames, status.faults, status.ended));
+        if let Some(f) = &status.last_fault {
+            ui.label(format!("last fault: {f}"));
+        }
+        let found = segments.and_then(|s| s.levels.first()).map_or(0, |l| l.boundaries.len());
+        let index = current.map_or(0, |c| c.index);
+        let [r, g, b] = current.copied().unwrap_or_default().srgb();
+        ui.horizontal(|ui| {
+            ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
+            ui.label(format!("segment {index} ({found} boundaries in this stream)"));
+        });
+    });
+    Ok(())
+}
+
+/// Prints the listening address once; with a screenshot request, waits for the first
+/// stream's end, renders its last frame and exits.
+fn screenshot_driver(
+    mut commands: Commands,
+    mut view: ResMut<LiveView>,
+    q: Query<(&StreamStatus, Option<&CurrentSegment>, Option<&Segments>, Option<&SolidParts>)>,
+    capturing: Query<(), With<Capturing>>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    let Ok((status, current, segments, parts)) = q.get(view.avatar) else { return };
+    if !view.said_addr && status.local_addr.is_some() {
+        view.said_addr = true;
+        if let Some(a) = status.local_addr {
+            eprintln!("listening on {a}");
+        }
+    }
+    let Some(path) = view.screenshot.clone() else { return };
+    if status.ended == 0 || parts.is_none() {
+        return;
+    }
+    view.settled += 1;
+    // a few frames for the pose, the colour and the render to catch up
+    if view.settled < 12 {
+        return;
+    }
+    match view.capturing {
+        None => {
+            commands.spawn(Screenshot::primary_window()).observe(save_to_disk(path));
+            view.capturing = Some(0);
+        }
+        Some(k) => {
+            view.capturing = Some(k + 1);
+            let written = std::fs::metadata(&path).is_ok_and(|m| m.len() > 0);
+            if k > 2 && capturing.is_empty() && written {
+                let current = current.copied().unwrap_or_default();
+                let boundaries: Vec<usize> = segments
+                    .and_then(|s| s.levels.first())
+                    .map_or_else(Vec::new, |l| l.boundaries.iter().map(|b| b.frame).collect());
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "screenshot": path.display().to_string(),
+                        "frames": status.frames,
+                        "faults": status.faults,
+                        "boundaries": boundaries,
+                        "segment": current.index,
+                        "segment_color": current.srgb(),
+                    })
+                );
+                exit.write(AppExit::Success);
+            }
+        }
+    }
+}
