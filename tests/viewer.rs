@@ -191,3 +191,54 @@ fn the_live_viewer_shows_a_streamed_avatar_in_its_segment_colour() {
     assert!(body > 2000, "only {body} pixels of the segment colour {c:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The viewer on Wayland (a headless Weston compositor, no X display): the same screenshot.
+#[test]
+fn the_viewer_opens_on_wayland() {
+    if Command::new("weston").arg("--version").output().is_err() {
+        if std::env::var_os("MOCAP_SEG_REQUIRE_WESTON").is_some() {
+            panic!("weston is not installed (apt-get install weston)");
+        }
+        eprintln!("SKIPPED viewer on Wayland: weston not found");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-wayland-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // the compositor's socket lives in a private runtime folder
+    let runtime = dir.join("xdg");
+    std::fs::create_dir_all(&runtime).unwrap();
+    std::fs::set_permissions(&runtime, std::os::unix::fs::PermissionsExt::from_mode(0o700)).unwrap();
+    let mut weston = Command::new("weston")
+        .args(["--backend=headless-backend.so", "--socket=mocap-seg-test", "--width=1280", "--height=720"])
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while !runtime.join("mocap-seg-test").exists() {
+        assert!(start.elapsed().as_secs() < 20, "weston did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let png = dir.join("wayland.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--at", "3", "--size", "1280x720", "--screenshot"])
+        .arg(&png)
+        .env_remove("DISPLAY")
+        .env("WAYLAND_DISPLAY", "mocap-seg-test")
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let _ = weston.kill();
+    let _ = weston.wait();
+    assert!(out.status.success(), "viewer failed on Wayland: {}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_str(String::from_utf8(out.stdout).unwrap().trim()).unwrap();
+    let c = v["segment_color"].as_array().unwrap();
+    let c = [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8);
+    let (w, h, px) = read_png(&png);
+    assert_eq!((w, h), (1280, 720));
+    let body = px[1280 * 70..1280 * 540].iter().filter(|p| **p == c).count();
+    assert!(body > 3000, "only {body} pixels of the segment colour {c:?} in the 3-D view");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
