@@ -86,19 +86,19 @@ fn run() -> Result<(), String> {
         if let Some(LoadState::Failed(e)) = server.get_load_state(&handle) {
             return Err(format!("{name}: {e}"));
         }
-        if expected.is_none() {
-            if let Some(m) = app.world().resource::<Assets<MotionAsset>>().get(&handle) {
-                let s = &m.skeleton;
-                expected = Some(resampled_len(s.frames, s.fps, DEFAULT_FPS) as u64);
-            }
+        if expected.is_none()
+            && let Some(m) = app.world().resource::<Assets<MotionAsset>>().get(&handle)
+        {
+            let s = &m.skeleton;
+            expected = Some(resampled_len(s.frames, s.fps, DEFAULT_FPS) as u64);
         }
         let fed = app.world().get::<LiveSegmentation>(entity).map(|l| l.frames());
-        if let (Some(m), Some(fed)) = (expected, fed) {
-            if fed >= m {
-                app.world_mut().trigger(FinishSegmentation { entity });
-                app.update();
-                break;
-            }
+        if let (Some(m), Some(fed)) = (expected, fed)
+            && fed >= m
+        {
+            app.world_mut().trigger(FinishSegmentation { entity });
+            app.update();
+            break;
         }
     }
     let boundaries = app.world().resource::<Found>().0;

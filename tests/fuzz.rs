@@ -372,7 +372,7 @@ fn fuzz_stream() {
     fuzz("stream", &seeds(&[".csv", ".bvh"]), |b| {
         let t = text(b);
         let cut = t.len() % 97;
-        let Ok(mut live) = LiveStream::new(&opts, if cut % 2 == 0 { None } else { Some(120.0) }) else {
+        let Ok(mut live) = LiveStream::new(&opts, if cut.is_multiple_of(2) { None } else { Some(120.0) }) else {
             panic!("default settings refused")
         };
         for (i, line) in t.lines().take(600).enumerate() {

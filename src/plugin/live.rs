@@ -335,14 +335,14 @@ pub(super) fn emit(
         novelty: b.novelty,
         strength: b.strength,
     };
-    if let Some(s) = segments.filter(|s| !s.known_clip) {
-        if let Some(track) = s.levels.get_mut(b.level) {
-            let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
-            info.strength = b.strength;
-            track.boundaries.push(info);
-            let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
-            track.segments = segments_from(&frames, b.frame + 1, fps);
-        }
+    if let Some(s) = segments.filter(|s| !s.known_clip)
+        && let Some(track) = s.levels.get_mut(b.level)
+    {
+        let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
+        info.strength = b.strength;
+        track.boundaries.push(info);
+        let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
+        track.segments = segments_from(&frames, b.frame + 1, fps);
     }
     ev
 }

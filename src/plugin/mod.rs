@@ -24,6 +24,10 @@
 //!
 //! The plugin only wires systems; every system is a plain `pub fn`.
 
+// Bevy systems take their queries and resources as parameters: long argument lists and
+// nested query types are how they are written, not a smell here.
+#![allow(clippy::type_complexity, clippy::too_many_arguments)]
+
 pub mod asset;
 pub mod components;
 #[cfg(feature = "render")]

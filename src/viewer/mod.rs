@@ -7,6 +7,10 @@
 //! - [`live`]: the viewer on a live stream instead of a file;
 //! - this module: the viewer state, file loading, playback, the control panel, screenshots.
 
+// Bevy systems take their queries and resources as parameters: long argument lists and
+// nested query types are how they are written, not a smell here.
+#![allow(clippy::type_complexity, clippy::too_many_arguments)]
+
 mod controls;
 pub mod live;
 pub mod scene;
@@ -424,16 +428,16 @@ fn finish_gltf_avatar(
 ) {
     // a scene respawns its instance while its file finishes loading: follow the new player
     for (e, clock) in &clocks {
-        if players.get(clock.player).is_err() {
-            if let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e) {
-                let animation = core_gltf::read(&l.path)
-                    .ok()
-                    .and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok())
-                    .unwrap_or(0);
-                let gltf =
-                    assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
-                commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });
-            }
+        if players.get(clock.player).is_err()
+            && let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e)
+        {
+            let animation = core_gltf::read(&l.path)
+                .ok()
+                .and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok())
+                .unwrap_or(0);
+            let gltf =
+                assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
+            commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });
         }
     }
     for (e, p) in &pending {
@@ -499,10 +503,10 @@ fn keyboard(keys: Res<ButtonInput<KeyCode>>, mut viewer: ResMut<Viewer>, egui: O
     } else {
         0
     };
-    if step != 0 {
-        if let Some(t) = viewer.loaded.as_ref().and_then(|l| neighbour_boundary(&l.analysis, viewer.time, step)) {
-            viewer.seek = Some(t);
-        }
+    if step != 0
+        && let Some(t) = viewer.loaded.as_ref().and_then(|l| neighbour_boundary(&l.analysis, viewer.time, step))
+    {
+        viewer.seek = Some(t);
     }
 }
 
@@ -609,12 +613,12 @@ fn screenshot_driver(
         exit.write(AppExit::from_code(2));
         return;
     }
-    if let Some(e) = &v.error {
-        if v.loaded.is_none() || v.pending_open.is_none() {
-            eprintln!("error: {e}");
-            exit.write(AppExit::from_code(2));
-            return;
-        }
+    if let Some(e) = &v.error
+        && (v.loaded.is_none() || v.pending_open.is_none())
+    {
+        eprintln!("error: {e}");
+        exit.write(AppExit::from_code(2));
+        return;
     }
     let Some(loaded) = v.loaded.as_ref() else { return };
     let Ok((current, _, joints, parts)) = avatars.get(loaded.avatar) else { return };

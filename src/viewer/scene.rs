@@ -167,10 +167,10 @@ pub fn update_solid_parts(
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
     for (solid, sk, parts, current) in &q {
-        if current.is_changed() {
-            if let Some(mut m) = materials.get_mut(&parts.material) {
-                m.base_color = current.color();
-            }
+        if current.is_changed()
+            && let Some(mut m) = materials.get_mut(&parts.material)
+        {
+            m.base_color = current.color();
         }
         let pos: Vec<Option<Vec3>> = sk.joints.iter().map(|&j| globals.get(j).ok().map(|g| g.translation())).collect();
         for (k, &part) in parts.joints.iter().enumerate() {

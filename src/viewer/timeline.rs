@@ -40,7 +40,7 @@ impl TimelineModel {
     pub fn from_analysis(a: &Analysis, time: f64) -> Self {
         let fps = a.fps;
         let mut levels: Vec<_> = a.levels.iter().collect();
-        levels.sort_by(|x, y| y.params.n_nov.cmp(&x.params.n_nov));
+        levels.sort_by_key(|l| std::cmp::Reverse(l.params.n_nov));
         TimelineModel {
             duration: a.frames.saturating_sub(1) as f64 / fps,
             time,
@@ -142,10 +142,10 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
         let r = &resp.response;
         out.lane_rects.push(r.rect);
         let to_time = |pos: egui::Pos2| resp.transform.value_from_position(pos).x.clamp(0.0, duration);
-        if r.clicked() || r.dragged() {
-            if let Some(pos) = r.interact_pointer_pos() {
-                out.seek = Some(to_time(pos));
-            }
+        if (r.clicked() || r.dragged())
+            && let Some(pos) = r.interact_pointer_pos()
+        {
+            out.seek = Some(to_time(pos));
         }
         if let Some(pos) = r.hover_pos() {
             let t = to_time(pos);

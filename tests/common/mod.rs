@@ -28,7 +28,9 @@ pub fn asset(name: &str) -> PathBuf {
 /// Runs `mocap-seg` with `args` in the crate folder (built with the `cli` feature; test
 /// binaries built without it, such as the plugin's with `--features bevy`, must not call this).
 pub fn run(args: &[&str]) -> std::process::Output {
-    let bin = option_env!("CARGO_BIN_EXE_mocap-seg").expect("mocap-seg is built with the cli feature");
+    let Some(bin) = option_env!("CARGO_BIN_EXE_mocap-seg") else {
+        panic!("mocap-seg is built with the cli feature only")
+    };
     std::process::Command::new(bin).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
 }
 

@@ -36,7 +36,7 @@ struct Cli {
 enum Command {
     /// Segment a motion file and print boundaries and segments (JSON or CSV).
     Segment(SegmentCmd),
-    /// Write the world positions of a motion file as CSV (time,<point>.x,<point>.y,<point>.z,...).
+    /// Write the world positions of a motion file as CSV (time,POINT.x,POINT.y,POINT.z,...).
     Positions(PositionsCmd),
     /// Cut a take into one clip per segment (BVH for BVH and AMC, rows for TSV/CSV) plus segments.json.
     Cut(clips::CutCmd),
