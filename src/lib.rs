@@ -10,6 +10,7 @@
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
 //! - [`export`]: JSON and CSV results;
 //! - [`cut`]: cutting takes into one clip per segment;
+//! - [`kinds`]: segments of the same action grouped into kinds;
 //! - `plot` (feature `cli`): novelty plots as PNG;
 //! - [`bench`](mod@bench): the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
@@ -26,6 +27,7 @@ pub mod bench;
 pub mod cut;
 pub mod eval;
 pub mod export;
+pub mod kinds;
 pub mod motion;
 pub mod palette;
 #[cfg(feature = "cli")]

@@ -1,0 +1,99 @@
+//! Segment kinds on the labelled takes: kinds against the labelled actions, frame by frame
+//! (adjusted Rand index), with the true boundaries and with the project's own. With the
+//! default factor 1.0 the true boundaries give a mean ARI of 0.972 and the project's own
+//! 0.876; factors from 0.8 to 1.2 give at least 0.97 with the true boundaries (0.6 splits
+//! 86_01's walks, 1.5 merges three actions of 86_09).
+
+mod common;
+
+use bevy_mocap_seg::analysis::{AnalysisOptions, analyze, feature_frames, prepare};
+use bevy_mocap_seg::eval::labels::{Truth, read_labels};
+use bevy_mocap_seg::kinds::{KindOptions, adjusted_rand_index, kinds};
+use bevy_mocap_seg::motion::{LoadOptions, load};
+use std::path::{Path, PathBuf};
+
+fn labelled_takes(data: &Path) -> Vec<(PathBuf, Truth)> {
+    let cmu = data.join("cmu");
+    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
+    let take = |name: &str| zhou.iter().find(|t| t.take == name).unwrap().clone();
+    let blocks =
+        |name: &str| read_labels(&cmu.join(format!("mocap6/{name}_labels.txt")), None, 10.0).unwrap().remove(0);
+    vec![
+        (cmu.join("86_01.amc"), take("86_01")),
+        (cmu.join("86_09.amc"), take("86_09")),
+        (cmu.join("mocap6/13_30.amc"), blocks("13_30")),
+        (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
+    ]
+}
+
+/// Segments `[start, end)` in frames from boundaries in frames.
+fn spans(bounds: &[usize], frames: usize) -> Vec<(usize, usize)> {
+    let mut edges = vec![0];
+    edges.extend(bounds.iter().copied().filter(|&b| b > 0 && b < frames));
+    edges.push(frames);
+    edges.windows(2).map(|w| (w[0], w[1])).collect()
+}
+
+/// A label per frame from per-segment labels.
+fn per_frame(spans: &[(usize, usize)], labels: &[usize]) -> Vec<usize> {
+    let mut out = Vec::new();
+    for (&(a, b), &l) in spans.iter().zip(labels) {
+        out.extend(std::iter::repeat_n(l, b - a));
+    }
+    out
+}
+
+#[test]
+fn kinds_agree_with_the_labelled_actions() {
+    let Some(data) = common::shared_data("kinds_agree_with_labels") else { return };
+    let load_opts = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
+    let opts = AnalysisOptions::default();
+    let (mut true_ari, mut own_ari) = (Vec::new(), Vec::new());
+    for (file, truth) in labelled_takes(&data) {
+        let clip = load(&file, &load_opts).unwrap();
+        let p = prepare(&clip, None, opts.fps).unwrap();
+        let (features, dim) = feature_frames(&p.clip, &opts).unwrap();
+        let frames = features.len() / dim;
+        // the labelled actions, numbered by name
+        let mut names: Vec<&str> = Vec::new();
+        let actions: Vec<usize> = truth
+            .actions
+            .iter()
+            .map(|a| {
+                names.iter().position(|n| n == a).unwrap_or_else(|| {
+                    names.push(a);
+                    names.len() - 1
+                })
+            })
+            .collect();
+        let true_bounds: Vec<usize> = truth.boundaries.iter().map(|t| (t * opts.fps).round() as usize).collect();
+        let true_spans = spans(&true_bounds, frames);
+        assert_eq!(true_spans.len(), actions.len(), "{}", truth.take);
+        let truth_frames = per_frame(&true_spans, &actions);
+        // kinds of the true segments
+        let ko_opts = KindOptions::default();
+        let k = kinds(&features, dim, &true_spans, ko_opts);
+        let ari = adjusted_rand_index(&per_frame(&true_spans, &k.kind), &truth_frames);
+        // kinds of the project's own segments
+        let a = analyze(&clip, &opts).unwrap();
+        let own: Vec<usize> = a.levels[0].boundaries.iter().map(|b| b.frame).collect();
+        let own_spans = spans(&own, frames);
+        let ko = kinds(&features, dim, &own_spans, ko_opts);
+        let own = adjusted_rand_index(&per_frame(&own_spans, &ko.kind), &truth_frames);
+        eprintln!(
+            "{}: actions {:?}, kinds (true boundaries) {:?} ARI {ari:.3}; own boundaries kinds {:?} ARI {own:.3}",
+            truth.take, actions, k.kind, ko.kind
+        );
+        if truth.take == "86_01" {
+            // walk occurs three times, punch twice: each one kind
+            assert_eq!(k.kind[0], k.kind[2]);
+            assert_eq!(k.kind[0], k.kind[4]);
+            assert_eq!(k.kind[3], k.kind[6]);
+        }
+        true_ari.push(ari);
+        own_ari.push(own);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!("mean ARI: true boundaries {:.3}, own boundaries {:.3}", mean(&true_ari), mean(&own_ari));
+    assert!(mean(&true_ari) >= 0.7, "mean ARI with the true boundaries {:.3}", mean(&true_ari));
+}
