@@ -74,8 +74,12 @@ pub fn distance(x: &[f64], y: &[f64]) -> f64 {
     (s / x.len().max(1) as f64).sqrt()
 }
 
-/// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames.
-pub fn kinds(features: &[f64], dim: usize, segments: &[(usize, usize)], opts: KindOptions) -> Kinds {
+/// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames
+/// (`None` for more than [`MAX_SEGMENTS`]).
+pub fn kinds(features: &[f64], dim: usize, segments: &[(usize, usize)], opts: KindOptions) -> Option<Kinds> {
+    if segments.len() > MAX_SEGMENTS {
+        return None;
+    }
     let desc: Vec<Option<Vec<f64>>> =
         segments.iter().map(|&(a, b)| descriptor(features, dim, a, b, opts.trim)).collect();
     // the scale of a repetition: two halves of one segment
@@ -90,47 +94,66 @@ pub fn kinds(features: &[f64], dim: usize, segments: &[(usize, usize)], opts: Ki
     let scale = halves.get(halves.len() / 2).copied().unwrap_or(0.0);
     let threshold = opts.factor * scale;
     let kind = average_linkage(&desc, threshold);
-    Kinds { representative: representatives(&kind, &desc), kind, threshold }
+    Some(Kinds { representative: representatives(&kind, &desc), kind, threshold })
 }
 
+/// Most segments grouped at once: the distance matrix is `n * n` values.
+pub const MAX_SEGMENTS: usize = 4000;
+
 /// Agglomerative clustering, average linkage, merging while the nearest two groups are
-/// within `threshold`. Segments without a descriptor are kinds of their own.
+/// within `threshold`. Segments without a descriptor are kinds of their own. The group
+/// distances are kept in a matrix updated at each merge (Lance-Williams), so `n` segments
+/// take `n^2` memory and at most `n^3` simple steps.
 fn average_linkage(desc: &[Option<Vec<f64>>], threshold: f64) -> Vec<usize> {
     let n = desc.len();
-    let d = |i: usize, j: usize| match (&desc[i], &desc[j]) {
-        (Some(x), Some(y)) => distance(x, y),
-        _ => f64::INFINITY,
-    };
-    let mut groups: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+    let mut d = vec![f64::INFINITY; n * n];
+    for i in 0..n {
+        for j in i + 1..n {
+            if let (Some(x), Some(y)) = (&desc[i], &desc[j]) {
+                let v = distance(x, y);
+                d[i * n + j] = v;
+                d[j * n + i] = v;
+            }
+        }
+    }
+    let mut size = vec![1usize; n];
+    let mut alive = vec![true; n];
+    let mut owner: Vec<usize> = (0..n).collect();
     loop {
         let mut best: Option<(f64, usize, usize)> = None;
-        for a in 0..groups.len() {
-            for b in a + 1..groups.len() {
-                let mut sum = 0.0;
-                for &i in &groups[a] {
-                    for &j in &groups[b] {
-                        sum += d(i, j);
-                    }
-                }
-                let avg = sum / (groups[a].len() * groups[b].len()) as f64;
-                if avg <= threshold && best.is_none_or(|(x, _, _)| avg < x) {
-                    best = Some((avg, a, b));
+        for i in (0..n).filter(|&i| alive[i]) {
+            for j in (i + 1..n).filter(|&j| alive[j]) {
+                let v = d[i * n + j];
+                if v <= threshold && best.is_none_or(|(x, _, _)| v < x) {
+                    best = Some((v, i, j));
                 }
             }
         }
-        let Some((_, a, b)) = best else { break };
-        let moved = groups.remove(b);
-        groups[a].extend(moved);
+        let Some((_, i, j)) = best else { break };
+        // j joins i; the distance of any group k to the union is the size-weighted mean
+        let (si, sj) = (size[i] as f64, size[j] as f64);
+        for k in (0..n).filter(|&k| alive[k] && k != i && k != j) {
+            let v = (si * d[k * n + i] + sj * d[k * n + j]) / (si + sj);
+            d[k * n + i] = v;
+            d[i * n + k] = v;
+        }
+        size[i] += size[j];
+        alive[j] = false;
+        owner.iter_mut().filter(|o| **o == j).for_each(|o| *o = i);
     }
     // kinds numbered by first occurrence
-    groups.sort_by_key(|g| g.iter().copied().min());
-    let mut kind = vec![0; n];
-    for (k, g) in groups.iter().enumerate() {
-        for &i in g {
-            kind[i] = k;
-        }
-    }
-    kind
+    let mut number = vec![usize::MAX; n];
+    let mut next = 0;
+    owner
+        .iter()
+        .map(|&o| {
+            if number[o] == usize::MAX {
+                number[o] = next;
+                next += 1;
+            }
+            number[o]
+        })
+        .collect()
 }
 
 fn representatives(kind: &[usize], desc: &[Option<Vec<f64>>]) -> Vec<usize> {
@@ -203,7 +226,7 @@ mod tests {
             }
             segs.push((start, f.len() / 2));
         }
-        let k = kinds(&f, 2, &segs, KindOptions::default());
+        let k = kinds(&f, 2, &segs, KindOptions::default()).unwrap();
         assert_eq!(k.kind, [0, 1, 0, 2]);
         assert_eq!(k.representative.len(), 3);
         assert!(k.threshold > 0.0);

@@ -72,13 +72,13 @@ fn kinds_agree_with_the_labelled_actions() {
         let truth_frames = per_frame(&true_spans, &actions);
         // kinds of the true segments
         let ko_opts = KindOptions::default();
-        let k = kinds(&features, dim, &true_spans, ko_opts);
+        let k = kinds(&features, dim, &true_spans, ko_opts).unwrap();
         let ari = adjusted_rand_index(&per_frame(&true_spans, &k.kind), &truth_frames);
         // kinds of the project's own segments
         let a = analyze(&clip, &opts).unwrap();
         let own: Vec<usize> = a.levels[0].boundaries.iter().map(|b| b.frame).collect();
         let own_spans = spans(&own, frames);
-        let ko = kinds(&features, dim, &own_spans, ko_opts);
+        let ko = kinds(&features, dim, &own_spans, ko_opts).unwrap();
         let own = adjusted_rand_index(&per_frame(&own_spans, &ko.kind), &truth_frames);
         eprintln!(
             "{}: actions {:?}, kinds (true boundaries) {:?} ARI {ari:.3}; own boundaries kinds {:?} ARI {own:.3}",
@@ -96,4 +96,27 @@ fn kinds_agree_with_the_labelled_actions() {
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     eprintln!("mean ARI: true boundaries {:.3}, own boundaries {:.3}", mean(&true_ari), mean(&own_ari));
     assert!(mean(&true_ari) >= 0.7, "mean ARI with the true boundaries {:.3}", mean(&true_ari));
+}
+
+/// `mocap-seg segment` gives each segment its kind: on the bundled 86_01 the segments in the
+/// three labelled walks share one kind that no other action has.
+#[test]
+fn the_json_gives_each_segment_its_kind() {
+    let Some(data) = common::shared_data("json_kinds") else { return };
+    let zhou = read_labels(&data.join("cmu/labels_86_zhou.txt"), None, 10.0).unwrap();
+    let truth = zhou.iter().find(|t| t.take == "86_01").unwrap();
+    let out = common::run(&["segment", "assets/86_01.amc"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut walk_kinds = Vec::new();
+    let mut other_kinds = Vec::new();
+    for s in v["segments"].as_array().unwrap() {
+        let mid = (s["start_time"].as_f64().unwrap() + s["end_time"].as_f64().unwrap()) / 2.0;
+        let action = &truth.actions[truth.boundaries.iter().filter(|&&b| b <= mid).count()];
+        let kind = s["kind"].as_u64().expect("a kind per segment");
+        if action == "walk" { walk_kinds.push(kind) } else { other_kinds.push(kind) }
+    }
+    assert!(walk_kinds.len() >= 3, "{walk_kinds:?}");
+    assert!(walk_kinds.iter().all(|&k| k == walk_kinds[0]), "walks: {walk_kinds:?}");
+    assert!(!other_kinds.contains(&walk_kinds[0]), "walk kind {} among {other_kinds:?}", walk_kinds[0]);
 }

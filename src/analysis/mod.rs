@@ -177,6 +177,11 @@ pub struct Segment {
     pub start_time: f64,
     /// End in seconds (`end_frame / fps`).
     pub end_time: f64,
+    /// Kind of motion: segments of the same kind have the same number (0.., in order of
+    /// first occurrence; see [`crate::kinds`]). `None` where kinds are not computed (live
+    /// tracks, the paper's world features).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kind: Option<usize>,
 }
 
 /// One level's result with times.
@@ -314,6 +319,14 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
             .map(|(r, st)| {
                 let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
                 l.boundaries.iter_mut().zip(st).for_each(|(b, s)| b.strength = s);
+                if opts.features == FeatureKind::Body {
+                    // kinds compare body-centric descriptors; world features depend on
+                    // where the body is, so they get none
+                    let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
+                    if let Some(k) = crate::kinds::kinds(&features, dim, &spans, crate::kinds::KindOptions::default()) {
+                        l.segments.iter_mut().zip(k.kind).for_each(|(s, k)| s.kind = Some(k));
+                    }
+                }
                 l
             })
             .collect(),
@@ -405,6 +418,7 @@ pub fn segments_from(boundaries: &[usize], frames: usize, fps: f64) -> Vec<Segme
             end_frame: w[1],
             start_time: w[0] as f64 / fps,
             end_time: w[1] as f64 / fps,
+            kind: None,
         })
         .collect()
 }
