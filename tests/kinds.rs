@@ -120,3 +120,31 @@ fn the_json_gives_each_segment_its_kind() {
     assert!(walk_kinds.iter().all(|&k| k == walk_kinds[0]), "walks: {walk_kinds:?}");
     assert!(!other_kinds.contains(&walk_kinds[0]), "walk kind {} among {other_kinds:?}", walk_kinds[0]);
 }
+
+/// `mocap-seg eval` reports the kind agreement when the labels name actions, the same
+/// figures as computed here.
+#[test]
+fn eval_reports_the_kind_agreement() {
+    let Some(data) = common::shared_data("eval_kinds") else { return };
+    let cmu = data.join("cmu");
+    let out = common::run(&[
+        "eval",
+        cmu.to_str().unwrap(),
+        "--labels",
+        cmu.join("labels_86_zhou.txt").to_str().unwrap(),
+        "--skeleton",
+        cmu.join("86.asf").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = &v["kinds_mean"];
+    assert_eq!(m["takes"], 4);
+    assert!(m["ari_true_boundaries"].as_f64().unwrap() >= 0.7, "{m}");
+    let t = v["takes"].as_array().unwrap().iter().find(|t| t["take"] == "86_01").unwrap();
+    assert_eq!(t["kinds"]["ari_true_boundaries"], 1.0, "{t}");
+    // every labelled action of 86_01 has most of its frames in one kind
+    for pair in t["kinds"]["majority_share"].as_array().unwrap() {
+        assert!(pair[1].as_f64().unwrap() > 0.8, "{pair}");
+    }
+}

@@ -89,6 +89,8 @@ struct TakeScore {
     input: PathBuf,
     scores: Scores,
     window: Option<f64>,
+    /// Kinds against the labelled actions (motion files whose labels name actions).
+    kinds: Option<eval::kinds::KindScores>,
 }
 
 pub fn eval(cmd: &EvalCmd) -> Result<ExitCode> {
@@ -105,6 +107,7 @@ pub fn eval(cmd: &EvalCmd) -> Result<ExitCode> {
             "tolerances": tolerances,
             "takes": takes.iter().map(take_json).collect::<Vec<_>>(),
             "mean": mean,
+            "kinds_mean": kinds_mean(&takes),
         });
         if cmd.json {
             println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -200,6 +203,7 @@ fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -
             input: t.input.clone(),
             scores: t.scores.clone(),
             window: t.window,
+            kinds: t.kinds.clone(),
         });
     }
     (held, text)
@@ -386,21 +390,32 @@ fn score_all(jobs: &[Job], cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[
 }
 
 fn score_one(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<TakeScore> {
-    let (predicted, pred_duration, window) = if Format::from_path(&job.input).is_some() {
+    let (predicted, pred_duration, window, kinds) = if Format::from_path(&job.input).is_some() {
         let clip = motion::load(&job.input, &cmd.read.load_options())?;
         let a = analysis::analyze(&clip, opts).with_context(|| job.input.display().to_string())?;
         let l = &a.levels[0];
+        let own_kinds: Option<Vec<usize>> = l.segments.iter().map(|s| s.kind).collect();
+        let kinds = match own_kinds {
+            Some(own) if !job.truth.actions.is_empty() => {
+                let p = analysis::prepare(&clip, opts.points.as_deref(), opts.fps)?;
+                let (features, dim) = analysis::feature_frames(&p.clip, opts)?;
+                let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
+                eval::kinds::kind_scores(&features, dim, opts.fps, &job.truth, Some((&spans, &own)))
+            }
+            _ => None,
+        };
         (
             l.boundaries.iter().map(|b| b.time).collect(),
             Some(a.frames as f64 / a.fps),
             Some(l.params.n_nov as f64 / a.fps),
+            kinds,
         )
     } else {
         let t = read_labels(&job.input, Some(LabelFormat::Times), DEFAULT_BLOCK_RATE)?
             .into_iter()
             .next()
             .context("no boundaries")?;
-        (t.boundaries, t.duration, None)
+        (t.boundaries, t.duration, None, None)
     };
     let duration = job.truth.duration.or(pred_duration).or(cmd.duration).with_context(|| {
         format!("{}: the take's duration is unknown (give --duration SECONDS)", job.input.display())
@@ -410,11 +425,27 @@ fn score_one(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64
         input: job.input.clone(),
         scores: eval::score(&predicted, &job.truth.boundaries, duration, tolerances),
         window,
+        kinds,
+    })
+}
+
+/// Mean kind agreement over the takes that have it (`null` when none has).
+fn kinds_mean(takes: &[TakeScore]) -> serde_json::Value {
+    let k: Vec<&eval::kinds::KindScores> = takes.iter().filter_map(|t| t.kinds.as_ref()).collect();
+    if k.is_empty() {
+        return serde_json::Value::Null;
+    }
+    let own: Vec<f64> = k.iter().filter_map(|k| k.ari_own_boundaries).collect();
+    json!({
+        "takes": k.len(),
+        "ari_true_boundaries": k.iter().map(|k| k.ari_true_boundaries).sum::<f64>() / k.len() as f64,
+        "ari_own_boundaries": (!own.is_empty()).then(|| own.iter().sum::<f64>() / own.len() as f64),
     })
 }
 
 fn take_json(t: &TakeScore) -> serde_json::Value {
-    json!({ "take": t.take, "input": t.input.display().to_string(), "window_seconds": t.window, "scores": t.scores })
+    json!({ "take": t.take, "input": t.input.display().to_string(), "window_seconds": t.window, "scores": t.scores,
+            "kinds": t.kinds })
 }
 
 fn mean_header(tolerances: &[f64]) -> String {
@@ -441,7 +472,10 @@ fn table(takes: &[TakeScore], mean: Option<&MeanScores>, tolerances: &[f64]) -> 
     for t in tolerances {
         let _ = write!(s, " {:>7} {:>7} {:>7}", format!("P@{t}"), format!("R@{t}"), format!("F1@{t}"));
     }
-    let _ = writeln!(s, " {:>8} {:>6} {:>6} {:>8}", "covering", "#pred", "#true", "offset");
+    let with_kinds = takes.iter().any(|t| t.kinds.is_some());
+    let _ = write!(s, " {:>8} {:>6} {:>6} {:>8}", "covering", "#pred", "#true", "offset");
+    let _ =
+        writeln!(s, "{}", if with_kinds { format!(" {:>9} {:>8}", "kinds@true", "kinds@own") } else { String::new() });
     for t in takes {
         let w = t.window.map_or("-".to_string(), |w| format!("{w:.1}"));
         let _ = write!(s, "{:<10} {:>7}", t.take, w);
@@ -449,7 +483,7 @@ fn table(takes: &[TakeScore], mean: Option<&MeanScores>, tolerances: &[f64]) -> 
             let _ = write!(s, " {:>7.3} {:>7.3} {:>7.3}", m.precision, m.recall, m.f1);
         }
         let off = t.scores.matches.last().and_then(|m| m.median_offset).map_or("-".to_string(), |o| format!("{o:+.2}"));
-        let _ = writeln!(
+        let _ = write!(
             s,
             " {:>8.3} {:>6} {:>6} {:>8}",
             t.scores.covering,
@@ -457,13 +491,40 @@ fn table(takes: &[TakeScore], mean: Option<&MeanScores>, tolerances: &[f64]) -> 
             t.scores.truth.len(),
             off
         );
+        let _ = writeln!(
+            s,
+            "{}",
+            match (&t.kinds, with_kinds) {
+                (Some(k), _) => format!(
+                    " {:>10.3} {:>9}",
+                    k.ari_true_boundaries,
+                    k.ari_own_boundaries.map_or("-".to_string(), |x| format!("{x:.3}"))
+                ),
+                (None, true) => format!(" {:>10} {:>9}", "-", "-"),
+                (None, false) => String::new(),
+            }
+        );
     }
     if let Some(m) = mean {
         let _ = write!(s, "{:<10} {:>7}", "mean", "");
         for x in &m.matches {
             let _ = write!(s, " {:>7.3} {:>7.3} {:>7.3}", x.precision, x.recall, x.f1);
         }
-        let _ = writeln!(s, " {:>8.3} {:>6.1} {:>6.1}", m.covering, m.predicted_per_take, m.truth_per_take);
+        let _ = write!(s, " {:>8.3} {:>6.1} {:>6.1}", m.covering, m.predicted_per_take, m.truth_per_take);
+        let k: Vec<&eval::kinds::KindScores> = takes.iter().filter_map(|t| t.kinds.as_ref()).collect();
+        if k.is_empty() {
+            let _ = writeln!(s);
+        } else {
+            let n = k.len() as f64;
+            let own: Vec<f64> = k.iter().filter_map(|k| k.ari_own_boundaries).collect();
+            let _ = writeln!(
+                s,
+                " {:>8} {:>10.3} {:>9.3}",
+                "",
+                k.iter().map(|k| k.ari_true_boundaries).sum::<f64>() / n,
+                own.iter().sum::<f64>() / own.len().max(1) as f64
+            );
+        }
     }
     s
 }

@@ -1,0 +1,120 @@
+//! How well segment kinds agree with labelled actions, frame by frame: the adjusted Rand
+//! index of kinds against actions, with the true boundaries (the grouping alone) and with
+//! the project's own (boundaries and grouping together), and per action the share of its
+//! frames in its majority kind.
+
+use super::labels::Truth;
+use crate::kinds::{KindOptions, adjusted_rand_index, kinds};
+use serde::Serialize;
+
+/// Kind scores of one take.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct KindScores {
+    /// ARI of the kinds of the true segments against the actions.
+    pub ari_true_boundaries: f64,
+    /// ARI of the kinds of the predicted segments against the actions (`None` without them).
+    pub ari_own_boundaries: Option<f64>,
+    /// Per action (by name): the share of its frames in the kind that holds most of them
+    /// (predicted segments when given, else the true ones).
+    pub majority_share: Vec<(String, f64)>,
+}
+
+/// Segments `[start, end)` from boundaries (frames).
+fn spans(bounds: &[usize], frames: usize) -> Vec<(usize, usize)> {
+    let mut edges = vec![0];
+    edges.extend(bounds.iter().copied().filter(|&b| b > 0 && b < frames));
+    edges.push(frames);
+    edges.dedup();
+    edges.windows(2).map(|w| (w[0], w[1])).collect()
+}
+
+fn per_frame(spans: &[(usize, usize)], labels: &[usize]) -> Vec<usize> {
+    spans.iter().zip(labels).flat_map(|(&(a, b), &l)| std::iter::repeat_n(l, b - a)).collect()
+}
+
+/// Scores the kinds of one take whose labels name an action per segment (`None` when they
+/// do not, or when kinds cannot be formed). `features` are the take's body-centric feature
+/// frames (`dim` values each) at `fps`; `own` the predicted segments with their kinds.
+pub fn kind_scores(
+    features: &[f64],
+    dim: usize,
+    fps: f64,
+    truth: &Truth,
+    own: Option<(&[(usize, usize)], &[usize])>,
+) -> Option<KindScores> {
+    let frames = features.len() / dim.max(1);
+    if frames == 0 || truth.actions.len() != truth.boundaries.len() + 1 {
+        return None;
+    }
+    let mut names: Vec<&str> = Vec::new();
+    let ids: Vec<usize> = truth
+        .actions
+        .iter()
+        .map(|a| {
+            names.iter().position(|n| n == a).unwrap_or_else(|| {
+                names.push(a);
+                names.len() - 1
+            })
+        })
+        .collect();
+    let bounds: Vec<usize> = truth.boundaries.iter().map(|t| (t * fps).round().max(0.0) as usize).collect();
+    let true_spans = spans(&bounds, frames);
+    if true_spans.len() != ids.len() {
+        return None; // labels past the clip's end: not comparable
+    }
+    let actions = per_frame(&true_spans, &ids);
+    let k = kinds(features, dim, &true_spans, KindOptions::default())?;
+    let ari_true_boundaries = adjusted_rand_index(&per_frame(&true_spans, &k.kind), &actions);
+    let (ari_own_boundaries, shown) = match own {
+        Some((s, kinds)) if s.last().map(|x| x.1) == Some(frames) => {
+            let f = per_frame(s, kinds);
+            (Some(adjusted_rand_index(&f, &actions)), f)
+        }
+        _ => (None, per_frame(&true_spans, &k.kind)),
+    };
+    let kinds_n = shown.iter().max().map_or(0, |m| m + 1);
+    let majority_share = names
+        .iter()
+        .enumerate()
+        .map(|(a, name)| {
+            let mut count = vec![0usize; kinds_n];
+            let mut total = 0;
+            for (&x, &y) in actions.iter().zip(&shown) {
+                if x == a {
+                    count[y] += 1;
+                    total += 1;
+                }
+            }
+            let best = count.iter().copied().max().unwrap_or(0);
+            (name.to_string(), if total > 0 { best as f64 / total as f64 } else { 0.0 })
+        })
+        .collect();
+    Some(KindScores { ari_true_boundaries, ari_own_boundaries, majority_share })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_repeated_action_scores_one_when_its_kinds_are_right() {
+        // two actions as one feature, A B A, 30 frames each at 10 fps: A swings 0-1, B 5-6
+        let f: Vec<f64> = (0..90).map(|i| (i % 2) as f64 + if (30..60).contains(&i) { 5.0 } else { 0.0 }).collect();
+        let truth = Truth {
+            take: "t".into(),
+            boundaries: vec![3.0, 6.0],
+            duration: Some(9.0),
+            actions: vec!["a".into(), "b".into(), "a".into()],
+        };
+        let s = kind_scores(&f, 1, 10.0, &truth, None).unwrap();
+        assert_eq!(s.ari_true_boundaries, 1.0);
+        assert_eq!(s.majority_share, vec![("a".to_string(), 1.0), ("b".to_string(), 1.0)]);
+        // predicted segments that split b in two kinds: half of b in its majority kind
+        let own = [(0, 30), (30, 45), (45, 60), (60, 90)];
+        let s = kind_scores(&f, 1, 10.0, &truth, Some((&own, &[0, 1, 2, 0]))).unwrap();
+        assert!(s.ari_own_boundaries.unwrap() < 1.0);
+        assert_eq!(s.majority_share[1], ("b".to_string(), 0.5));
+        let unnamed = Truth { actions: Vec::new(), ..truth };
+        assert!(kind_scores(&f, 1, 10.0, &unnamed, None).is_none());
+    }
+}
