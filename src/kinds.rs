@@ -14,6 +14,9 @@
 //!   more different than a segment is from itself" (0.8 to 1.2 give the same kinds on the
 //!   labelled takes, see `tests/kinds.rs`).
 
+/// A segment as analysis frames `[start, end)`.
+pub type Span = (usize, usize);
+
 /// Settings of the grouping.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KindOptions {

@@ -4,7 +4,7 @@
 //! frames in its majority kind.
 
 use super::labels::Truth;
-use crate::kinds::{KindOptions, adjusted_rand_index, kinds};
+use crate::kinds::{KindOptions, Span, adjusted_rand_index, kinds};
 use serde::Serialize;
 
 /// Kind scores of one take.
@@ -40,7 +40,7 @@ pub fn kind_scores(
     dim: usize,
     fps: f64,
     truth: &Truth,
-    own: Option<(&[(usize, usize)], &[usize])>,
+    own: Option<(&[Span], &[usize])>,
 ) -> Option<KindScores> {
     let frames = features.len() / dim.max(1);
     if frames == 0 || truth.actions.len() != truth.boundaries.len() + 1 {
