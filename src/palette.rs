@@ -1,5 +1,6 @@
 //! Segment colours shared by the plugin, the viewer and the plots: distinct, stable per
-//! segment index, and of middle lightness so they read on dark and light backgrounds.
+//! segment index (or per kind, [`ColorBy::Kind`]), and of middle lightness so they read on
+//! dark and light backgrounds.
 
 /// The palette (Tableau 10, sRGB): blue, orange, red, teal, green, yellow, purple, pink,
 /// brown, grey.
@@ -19,6 +20,27 @@ pub const PALETTE: [[u8; 3]; 10] = [
 /// sRGB colour of segment `index` (the palette repeats after 10 segments; neighbours differ).
 pub fn segment_color(index: usize) -> [u8; 3] {
     PALETTE[index % PALETTE.len()]
+}
+
+/// What segment colours follow: the segment's number (each segment its own colour), or its
+/// kind (every occurrence of an action the same colour; see [`crate::kinds`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ColorBy {
+    /// Colour by segment index (the default).
+    #[default]
+    Segment,
+    /// Colour by kind, where kinds are known (else by segment).
+    Kind,
+}
+
+impl ColorBy {
+    /// The palette index of a segment with this `index` and `kind`.
+    pub fn index(self, index: usize, kind: Option<usize>) -> usize {
+        match (self, kind) {
+            (ColorBy::Kind, Some(k)) => k,
+            _ => index,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -37,12 +37,17 @@ fn xvfb_available() -> bool {
 }
 
 fn shoot(path: &Path, at: f64) -> Value {
+    shoot_with(path, at, &[])
+}
+
+fn shoot_with(path: &Path, at: f64, extra: &[&str]) -> Value {
     let out = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x720x24"])
         .arg(env!("CARGO_BIN_EXE_mocap-seg"))
         .args(["view", "--screenshot"])
         .arg(path)
         .args(["--at", &at.to_string(), "--size", "1280x720"])
+        .args(extra)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
@@ -240,5 +245,49 @@ fn the_viewer_opens_on_wayland() {
     assert_eq!((w, h), (1280, 720));
     let body = px[1280 * 70..1280 * 540].iter().filter(|p| **p == c).count();
     assert!(body > 3000, "only {body} pixels of the segment colour {c:?} in the 3-D view");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Colour by kind: in the second walk of the bundled take (segment 2, the same kind as the
+/// first) the avatar has the first walk's colour, and the timeline's bands use only the
+/// take's four kinds' colours.
+#[test]
+fn colour_by_kind_gives_every_walk_the_same_colour() {
+    if !xvfb_available() {
+        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
+            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
+        }
+        eprintln!("SKIPPED colour by kind: xvfb-run not found");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-kind-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("kind.png");
+    let v = shoot_with(&png, 12.0, &["--color-by", "kind"]);
+    assert_eq!(v["segment"].as_u64(), Some(2), "{v}");
+    let c = v["segment_color"].as_array().unwrap();
+    let c = [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8);
+    assert_eq!(c, bevy_mocap_seg::palette::segment_color(0), "the second walk in the first walk's colour");
+    let (_, _, px) = read_png(&png);
+    let body = px[1280 * 70..1280 * 540].iter().filter(|p| **p == c).count();
+    assert!(body > 3000, "only {body} pixels of the kind colour {c:?}");
+    // bands: 7 segments in 4 kinds, so palette colours 4 and 6 (green, purple) are absent
+    // (5, yellow, is the playhead's)
+    let timeline = &px[1280 * 590..];
+    let count = |p: [u8; 3]| {
+        let (h, _) = hue_sat(p);
+        timeline
+            .iter()
+            .filter(|&&q| {
+                let (qh, qs) = hue_sat(q);
+                qs > 0.18 && hue_distance(qh, h) < 5.0
+            })
+            .count()
+    };
+    let pal = bevy_mocap_seg::palette::PALETTE;
+    assert!(count(pal[0]) > 500, "the walks' colour is in the timeline");
+    for k in [4, 6] {
+        assert!(count(pal[k]) < 100, "palette colour {k} in the timeline: {}", count(pal[k]));
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,6 +3,7 @@
 //! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
 
 use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment};
+pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
 use crate::segment::body::{BodyOptions, FeatureKind};
 use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams};
@@ -186,12 +187,17 @@ impl Segments {
 pub struct CurrentSegment {
     /// 0-based segment index.
     pub index: usize,
+    /// Its kind, where kinds are known (a clip segmented in advance).
+    pub kind: Option<usize>,
+    /// The palette index it is drawn in: the segment index, or with
+    /// [`MocapSegSettings::color_by`] = [`ColorBy::Kind`] its kind.
+    pub color_index: usize,
 }
 
 impl CurrentSegment {
     /// sRGB colour of the segment.
     pub fn srgb(&self) -> [u8; 3] {
-        segment_color(self.index)
+        segment_color(self.color_index)
     }
 
     /// Bevy colour of the segment.
@@ -249,10 +255,12 @@ pub struct MocapSegSettings {
     pub tint_avatars: bool,
     /// Radius of the joint spheres, as a fraction of the skeleton's height.
     pub joint_radius: f32,
+    /// What the colours follow: the segment (default) or its kind.
+    pub color_by: ColorBy,
 }
 
 impl Default for MocapSegSettings {
     fn default() -> Self {
-        MocapSegSettings { draw_skeletons: true, tint_avatars: true, joint_radius: 0.012 }
+        MocapSegSettings { draw_skeletons: true, tint_avatars: true, joint_radius: 0.012, color_by: ColorBy::Segment }
     }
 }

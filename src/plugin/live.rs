@@ -7,7 +7,8 @@
 //! and the app's virtual time otherwise, so frame-rate changes do not move boundaries.
 
 use super::components::{
-    CurrentSegment, FinishSegmentation, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints,
+    CurrentSegment, FinishSegmentation, MocapSegSettings, SegmentBoundary, SegmentTrack, Segmenter, Segments,
+    SkeletonJoints,
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
@@ -395,6 +396,7 @@ pub fn on_finish_segmentation(
 /// frame nearest the clip time (so the colour changes at the boundary's frame, loops
 /// included, and `f32` clock drift does not matter); else from the live boundaries found.
 pub fn update_current_segment(
+    settings: Res<MocapSegSettings>,
     mut q: Query<(&mut CurrentSegment, &Segments, Option<&ClipClock>, Option<&LiveSegmentation>)>,
     players: Query<&AnimationPlayer>,
 ) {
@@ -409,8 +411,10 @@ pub fn update_current_segment(
                 |l| l.found.first().copied().unwrap_or(0),
             ),
         };
-        if current.index != index {
-            current.index = index;
+        let kind = segments.levels.first().and_then(|l| l.segments.get(index)).and_then(|s| s.kind);
+        let next = CurrentSegment { index, kind, color_index: settings.color_by.index(index, kind) };
+        if *current != next {
+            *current = next;
         }
     }
 }

@@ -39,8 +39,8 @@ pub mod stream;
 
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
-    CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary, SegmentMarker, SegmentTrack,
-    Segmenter, Segments, SkeletonJoints,
+    ColorBy, CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary, SegmentMarker,
+    SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};

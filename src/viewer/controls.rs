@@ -6,6 +6,7 @@ use super::timeline::{TimelineModel, timeline_ui};
 use super::{Granularity, Viewer};
 use crate::cut::{self, Source};
 use crate::export::{self, SourceInfo};
+use crate::palette::ColorBy;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
 use std::path::{Path, PathBuf};
@@ -62,7 +63,12 @@ fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
 }
 
 /// The control panel and the timeline.
-pub(super) fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cams: Query<&mut OrbitCamera>) -> Result {
+pub(super) fn ui(
+    mut contexts: EguiContexts,
+    mut viewer: ResMut<Viewer>,
+    mut settings: ResMut<crate::plugin::MocapSegSettings>,
+    mut cams: Query<&mut OrbitCamera>,
+) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
         ctx.clone(),
@@ -109,6 +115,11 @@ pub(super) fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cam
                 ui.add(egui::Slider::new(&mut v.theta, 0.0..=50.0).logarithmic(true));
             }
             ui.checkbox(&mut v.all_levels, "coarse and fine lanes");
+            // the same action in the same colour wherever it occurs
+            let mut by_kind = settings.color_by == ColorBy::Kind;
+            if ui.checkbox(&mut by_kind, "colour by kind").changed() {
+                settings.color_by = if by_kind { ColorBy::Kind } else { ColorBy::Segment };
+            }
             if before != (v.auto, v.window_s, v.filter_s, v.theta, v.min_strength, v.all_levels) {
                 v.dirty = true;
             }
@@ -134,18 +145,24 @@ pub(super) fn ui(mut contexts: EguiContexts, mut viewer: ResMut<Viewer>, mut cam
             ui.label("no clip");
             return;
         };
-        let model = TimelineModel::from_analysis(&l.analysis, v.time);
+        let model = TimelineModel::from_analysis(&l.analysis, v.time, settings.color_by);
         let lanes = model.lanes.len().max(1) as f32;
         let lane_height = (150.0 / lanes).clamp(60.0, 130.0);
         let first = &l.analysis.levels[0];
         let current = first.boundaries.partition_point(|b| b.time <= v.time + 0.5 / l.analysis.fps);
         ui.horizontal(|ui| {
             ui.label(format!("{:.2} s / {:.2} s", v.time, l.duration));
-            let [r, g, b] = crate::palette::segment_color(current);
-            ui.colored_label(
-                egui::Color32::from_rgb(r, g, b),
-                format!("segment {current} of {}", first.segments.len()),
-            );
+            let kind = first.segments.get(current).and_then(|s| s.kind);
+            let [r, g, b] = crate::palette::segment_color(settings.color_by.index(current, kind));
+            let kinds = first.segments.iter().filter_map(|s| s.kind).max().map(|m| m + 1);
+            let label = match (kind, kinds) {
+                (Some(k), Some(n)) => {
+                    let times = first.segments.iter().filter(|s| s.kind == Some(k)).count();
+                    format!("segment {current} of {}, kind {k} of {n} ({times}x in the take)", first.segments.len())
+                }
+                _ => format!("segment {current} of {}", first.segments.len()),
+            };
+            ui.colored_label(egui::Color32::from_rgb(r, g, b), label);
             ui.label(
                 "Space: play/pause   Left/Right: previous/next boundary   drag: orbit   wheel: zoom   R: reset view",
             );

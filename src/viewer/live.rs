@@ -30,6 +30,9 @@ pub struct LiveViewOptions {
     pub size: (u32, u32),
 }
 
+// live streams have no kinds yet (they are grouped once a take is known): colours follow
+// the segment
+
 /// The streamed avatar, and the screenshot's progress.
 #[derive(Resource)]
 struct LiveView {

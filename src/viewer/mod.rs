@@ -58,6 +58,8 @@ pub struct ViewerOptions {
     pub screenshot: Option<ScreenshotRequest>,
     /// Window size in pixels.
     pub size: (u32, u32),
+    /// What the colours follow at the start (the top bar switches it).
+    pub color_by: crate::palette::ColorBy,
 }
 
 /// Runs the viewer until its window closes (or the screenshot is written).
@@ -84,6 +86,7 @@ pub fn run(opts: ViewerOptions) -> AppExit {
         )
         .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
         .insert_resource(Viewer::new(opts.file, opts.load, analysis, opts.screenshot))
+        .insert_resource(crate::plugin::MocapSegSettings { color_by: opts.color_by, ..default() })
         .run()
 }
 

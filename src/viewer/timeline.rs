@@ -3,7 +3,7 @@
 //! click or drag seeks; hovering names the segment. Plain egui: testable without a window.
 
 use crate::analysis::Analysis;
-use crate::palette::segment_color;
+use crate::palette::{ColorBy, segment_color};
 use bevy_egui::egui;
 use egui_plot::{HLine, Line, Plot, PlotPoints, Polygon, VLine};
 
@@ -20,6 +20,8 @@ pub struct Lane {
     pub strengths: Vec<f64>,
     /// Segments as `(index, start s, end s)`.
     pub segments: Vec<(usize, f64, f64)>,
+    /// Each segment's palette index (its number, or its kind).
+    pub colors: Vec<usize>,
     /// Threshold (drawn when positive).
     pub theta: f64,
 }
@@ -36,8 +38,9 @@ pub struct TimelineModel {
 }
 
 impl TimelineModel {
-    /// The lanes of an analysis (it needs its curves), sorted coarse first.
-    pub fn from_analysis(a: &Analysis, time: f64) -> Self {
+    /// The lanes of an analysis (it needs its curves), sorted coarse first, the bands
+    /// coloured as `color_by` says.
+    pub fn from_analysis(a: &Analysis, time: f64, color_by: ColorBy) -> Self {
         let fps = a.fps;
         let mut levels: Vec<_> = a.levels.iter().collect();
         levels.sort_by_key(|l| std::cmp::Reverse(l.params.n_nov));
@@ -66,6 +69,7 @@ impl TimelineModel {
                     boundaries: l.boundaries.iter().map(|b| b.time).collect(),
                     strengths: l.boundaries.iter().map(|b| b.strength).collect(),
                     segments: l.segments.iter().map(|s| (s.index, s.start_time, s.end_time)).collect(),
+                    colors: l.segments.iter().map(|s| color_by.index(s.index, s.kind)).collect(),
                     theta: l.params.theta,
                 })
                 .collect(),
@@ -111,13 +115,14 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
             .show(ui, |p| {
                 p.set_plot_bounds_x(0.0..=duration);
                 p.set_plot_bounds_y(lo..=hi);
-                for &(index, a, b) in &lane.segments {
+                for (k, &(index, a, b)) in lane.segments.iter().enumerate() {
+                    let color = lane.colors.get(k).copied().unwrap_or(index);
                     p.polygon(
                         Polygon::new(
                             format!("segment {index}"),
                             PlotPoints::new(vec![[a, lo], [b, lo], [b, hi], [a, hi]]),
                         )
-                        .fill_color(color32(index, 90))
+                        .fill_color(color32(color, 90))
                         .stroke(egui::Stroke::NONE),
                     );
                 }
@@ -173,6 +178,7 @@ mod tests {
                     boundaries: vec![4.0],
                     strengths: vec![0.5],
                     segments: vec![(0, 0.0, 4.0), (1, 4.0, 10.0)],
+                    colors: vec![0, 1],
                     theta: 0.0,
                 },
                 Lane {
@@ -181,6 +187,7 @@ mod tests {
                     boundaries: vec![2.0, 4.0, 7.0],
                     strengths: vec![0.2, 0.9, 0.5],
                     segments: vec![(0, 0.0, 2.0), (1, 2.0, 4.0), (2, 4.0, 7.0), (3, 7.0, 10.0)],
+                    colors: vec![0, 1, 2, 3],
                     theta: 0.3,
                 },
             ],

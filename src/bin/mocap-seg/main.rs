@@ -88,11 +88,20 @@ struct ViewCmd {
     /// Overwrite the screenshot file if it exists.
     #[arg(long)]
     force: bool,
+    /// What the avatar's and the timeline's colours follow: each segment, or its kind (every
+    /// occurrence of an action in one colour); the top bar switches it.
+    #[arg(long, value_name = "segment|kind", default_value = "segment")]
+    color_by: String,
 }
 
 #[cfg(feature = "viewer")]
 fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     use bevy_mocap_seg::viewer::{ScreenshotRequest, ViewerOptions};
+    let color_by = match cmd.color_by.as_str() {
+        "segment" => bevy_mocap_seg::palette::ColorBy::Segment,
+        "kind" => bevy_mocap_seg::palette::ColorBy::Kind,
+        other => bail!("--color-by must be segment or kind, got '{other}'"),
+    };
     let (w, h) = cmd
         .size
         .split_once('x')
@@ -138,6 +147,7 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         return Ok(exit_code(bevy_mocap_seg::viewer::live::run_live(opts)));
     }
     let opts = ViewerOptions {
+        color_by,
         file: Some(cmd.file.clone().unwrap_or_else(bundled_clip)),
         load: cmd.read.load_options(),
         analysis,
