@@ -10,7 +10,8 @@
 //! (`MOCAP_SEG_FUZZ_SEED`); run longer by hand, e.g.
 //! `MOCAP_SEG_FUZZ_SECONDS=1800 cargo test --release --no-default-features --features cli --test fuzz -- --test-threads 1`.
 //! A failing input is written to `target/fuzz-failures/` and named in the failure; replay it
-//! with `MOCAP_SEG_FUZZ_REPLAY=FILE cargo test ... --test fuzz TARGET -- --nocapture`.
+//! with `MOCAP_SEG_FUZZ_REPLAY=FILE cargo test ... --test fuzz TARGET -- --nocapture`;
+//! `MOCAP_SEG_FUZZ_ONLY=NAME` (e.g. `csv`) runs one target of a test that has several.
 
 mod common;
 
@@ -167,6 +168,10 @@ fn seeds(names: &[&str]) -> Vec<Vec<u8>> {
 
 /// Runs `target` on mutations of `seeds` for the configured time; panics name the input.
 fn fuzz(name: &str, seeds: &[Vec<u8>], target: impl Fn(&[u8]) + std::panic::RefUnwindSafe) {
+    // one target of a test that runs several (long runs side by side)
+    if std::env::var("MOCAP_SEG_FUZZ_ONLY").is_ok_and(|only| only != name) {
+        return;
+    }
     let secs: f64 = std::env::var("MOCAP_SEG_FUZZ_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(2.0);
     let seed: u64 = std::env::var("MOCAP_SEG_FUZZ_SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(0x5eed);
     let mut rng =
@@ -292,9 +297,11 @@ fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
 
-/// The pipeline on a loaded clip, when it is small enough to be quick.
+/// The pipeline on a loaded clip, when it is small enough to be quick. (Duration too: two
+/// frames at a declared 0.001 Hz are a legal 33-minute clip, 3.7 s to segment, which the
+/// 5-s rule flagged.)
 fn segment_small(clip: &Clip) {
-    if clip.frames > 0 && clip.frames < 3000 && clip.points() < 100 {
+    if clip.frames > 0 && clip.frames < 3000 && clip.points() < 100 && clip.duration() < 120.0 {
         let _ = analyze(clip, &AnalysisOptions::default());
     }
 }
