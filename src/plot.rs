@@ -3,7 +3,7 @@
 //! colours the plugin and viewer use. Written as PNG with plotters.
 
 use crate::analysis::{Analysis, LevelAnalysis};
-use crate::palette::segment_color;
+use crate::palette::{ColorBy, segment_color};
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::Path;
@@ -36,8 +36,9 @@ impl Default for PlotSize {
     }
 }
 
-/// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file.
-pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize) -> Result<(), String> {
+/// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file, the
+/// segment bands coloured as `color_by` says (by kind, each band is labelled with its kind).
+pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by: ColorBy) -> Result<(), String> {
     register_font();
     if a.levels.iter().any(|l| l.curve.is_empty()) {
         return Err("the analysis has no novelty curves (analyse with curves)".into());
@@ -50,7 +51,7 @@ pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize) -> Resul
     top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK))).map_err(e)?;
     let panels = body.split_evenly((a.levels.len(), 1));
     for (panel, level) in panels.iter().zip(&a.levels) {
-        draw_level(panel, a, level).map_err(e)?;
+        draw_level(panel, a, level, color_by).map_err(e)?;
     }
     root.present().map_err(e)?;
     Ok(())
@@ -60,6 +61,7 @@ fn draw_level<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     a: &Analysis,
     l: &LevelAnalysis,
+    color_by: ColorBy,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     let fps = a.fps;
     let duration = (a.frames.max(2) - 1) as f64 / fps;
@@ -109,12 +111,18 @@ fn draw_level<DB: DrawingBackend>(
         .draw()?;
     // segments shaded over the grid, under the curve and the boundaries
     for s in &l.segments {
-        let [r, g, b] = segment_color(s.index);
+        let [r, g, b] = segment_color(color_by.index(s.index, s.kind));
         let x1 = (s.end_frame as f64 / fps).min(duration);
         chart.draw_series(std::iter::once(Rectangle::new(
             [(s.start_time, lo), (x1, hi)],
             RGBColor(r, g, b).mix(0.28).filled(),
         )))?;
+        if let (ColorBy::Kind, Some(k)) = (color_by, s.kind) {
+            // the legend is on the bands: which kind each one is
+            let at = (s.start_time + 0.004 * duration, hi);
+            let label = Text::new(format!("kind {k}"), at, ("sans-serif", 13).into_font());
+            chart.draw_series(std::iter::once(label))?;
+        }
     }
     for b in &l.boundaries {
         // a boundary's width shows its strength: 1 px for a ripple, 5 px when it stands alone

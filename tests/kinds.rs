@@ -148,3 +148,48 @@ fn eval_reports_the_kind_agreement() {
         assert!(pair[1].as_f64().unwrap() > 0.8, "{pair}");
     }
 }
+
+/// The palette entries of the segment bands along one row of a plot, left to right (band
+/// tints: 28 % of the colour over white; other pixels - curve, grid, boundaries - skipped).
+fn band_sequence(png: &Path, row_fraction: f64) -> Vec<usize> {
+    let (w, h, px) = common::read_png(png);
+    let y = (h as f64 * row_fraction) as usize;
+    let tint = |c: [u8; 3]| c.map(|v| (0.28 * v as f64 + 0.72 * 255.0).round() as i32);
+    let pal = bevy_mocap_seg::palette::PALETTE;
+    let mut seq: Vec<usize> = Vec::new();
+    for x in 0..w {
+        let p = px[y * w + x];
+        let hit = (0..pal.len()).find(|&k| {
+            let t = tint(pal[k]);
+            (0..3).all(|i| (t[i] - p[i] as i32).abs() <= 3)
+        });
+        if let Some(k) = hit
+            && seq.last() != Some(&k)
+        {
+            seq.push(k);
+        }
+    }
+    seq
+}
+
+/// `plot --color-by kind`: the bands follow the kinds (the walks share a colour), where by
+/// default each segment has its own.
+#[test]
+fn the_plot_colours_bands_by_kind() {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-plot-kinds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (a, b) = (dir.join("kind.png"), dir.join("segment.png"));
+    for (png, by) in [(&a, "kind"), (&b, "segment")] {
+        let out = common::run(&["plot", "assets/86_01.amc", "-o", png.to_str().unwrap(), "--color-by", by]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let seg = common::run(&["segment", "assets/86_01.amc"]);
+    let v: serde_json::Value = serde_json::from_slice(&seg.stdout).unwrap();
+    let kinds: Vec<usize> =
+        v["segments"].as_array().unwrap().iter().map(|s| s["kind"].as_u64().unwrap() as usize).collect();
+    // a row low in the panel, under most of the curve
+    assert_eq!(band_sequence(&a, 0.8), kinds);
+    assert_eq!(band_sequence(&b, 0.8), (0..kinds.len()).collect::<Vec<_>>());
+    assert!(kinds.len() > kinds.iter().max().unwrap() + 1, "a kind repeats: {kinds:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,6 +6,7 @@ use bevy_mocap_seg::analysis::{self, Analysis};
 use bevy_mocap_seg::cut::{self, Source};
 use bevy_mocap_seg::motion::bvh::Bvh;
 use bevy_mocap_seg::motion::{self, Format};
+use bevy_mocap_seg::palette::ColorBy;
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
 use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
@@ -69,6 +70,10 @@ pub struct PlotCmd {
     /// Height of each level's panel in pixels.
     #[arg(long, default_value_t = 320)]
     pub panel_height: u32,
+    /// What the segment bands' colours follow: each segment, or its kind (every occurrence of
+    /// an action in one colour, each band labelled with its kind).
+    #[arg(long, value_name = "segment|kind", default_value = "segment")]
+    pub color_by: String,
     /// Overwrite the output file if it exists.
     #[arg(long)]
     pub force: bool,
@@ -160,6 +165,11 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
     if cmd.output.exists() && !cmd.force {
         bail!("{} already exists (use --force to overwrite)", cmd.output.display());
     }
+    let color_by = match cmd.color_by.as_str() {
+        "segment" => ColorBy::Segment,
+        "kind" => ColorBy::Kind,
+        other => bail!("--color-by must be segment or kind, got '{other}'"),
+    };
     let opts = cmd.seg.options(cmd.input.read.points.clone(), true)?;
     let clip = cmd.input.load()?;
     let a: Analysis = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
@@ -177,7 +187,7 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
         a.levels[0].params.distance
     );
     let size = PlotSize { width: cmd.width.clamp(300, 10_000), panel_height: cmd.panel_height.clamp(100, 4000) };
-    plot_png(&a, &title, Path::new(&cmd.output), size).map_err(anyhow::Error::msg)?;
+    plot_png(&a, &title, Path::new(&cmd.output), size, color_by).map_err(anyhow::Error::msg)?;
     eprintln!("wrote {}", cmd.output.display());
     Ok(())
 }
