@@ -77,27 +77,57 @@ pub fn distance(x: &[f64], y: &[f64]) -> f64 {
     (s / x.len().max(1) as f64).sqrt()
 }
 
+/// The segments of a take, described: one descriptor per segment (`None` when too short)
+/// and the distances between the two halves of each segment (the repetition scale).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Described {
+    /// One per segment.
+    pub descriptors: Vec<Option<Vec<f64>>>,
+    /// One per segment long enough to be halved.
+    pub halves: Vec<f64>,
+}
+
+impl Described {
+    /// Describes the segments `[start, end)` (analysis frames) of one take's feature frames.
+    pub fn new(features: &[f64], dim: usize, segments: &[Span], trim: f64) -> Self {
+        Described {
+            descriptors: segments.iter().map(|&(a, b)| descriptor(features, dim, a, b, trim)).collect(),
+            halves: segments
+                .iter()
+                .filter_map(|&(a, b)| {
+                    let m = a + (b - a) / 2;
+                    Some(distance(&descriptor(features, dim, a, m, trim)?, &descriptor(features, dim, m, b, trim)?))
+                })
+                .collect(),
+        }
+    }
+
+    /// Appends another take's segments (kinds across a library are formed over all of them).
+    pub fn extend(&mut self, other: Described) {
+        self.descriptors.extend(other.descriptors);
+        self.halves.extend(other.halves);
+    }
+
+    /// Groups the described segments into kinds (`None` for more than [`MAX_SEGMENTS`], or
+    /// descriptors of different widths).
+    pub fn group(&self, factor: f64) -> Option<Kinds> {
+        let n = self.descriptors.len();
+        let width = self.descriptors.iter().flatten().map(Vec::len).next();
+        if n > MAX_SEGMENTS || self.descriptors.iter().flatten().any(|d| Some(d.len()) != width) {
+            return None;
+        }
+        let mut halves = self.halves.clone();
+        halves.sort_by(f64::total_cmp);
+        let threshold = factor * halves.get(halves.len() / 2).copied().unwrap_or(0.0);
+        let kind = average_linkage(&self.descriptors, threshold);
+        Some(Kinds { representative: representatives(&kind, &self.descriptors), kind, threshold })
+    }
+}
+
 /// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames
 /// (`None` for more than [`MAX_SEGMENTS`]).
-pub fn kinds(features: &[f64], dim: usize, segments: &[(usize, usize)], opts: KindOptions) -> Option<Kinds> {
-    if segments.len() > MAX_SEGMENTS {
-        return None;
-    }
-    let desc: Vec<Option<Vec<f64>>> =
-        segments.iter().map(|&(a, b)| descriptor(features, dim, a, b, opts.trim)).collect();
-    // the scale of a repetition: two halves of one segment
-    let mut halves: Vec<f64> = segments
-        .iter()
-        .filter_map(|&(a, b)| {
-            let m = a + (b - a) / 2;
-            Some(distance(&descriptor(features, dim, a, m, opts.trim)?, &descriptor(features, dim, m, b, opts.trim)?))
-        })
-        .collect();
-    halves.sort_by(f64::total_cmp);
-    let scale = halves.get(halves.len() / 2).copied().unwrap_or(0.0);
-    let threshold = opts.factor * scale;
-    let kind = average_linkage(&desc, threshold);
-    Some(Kinds { representative: representatives(&kind, &desc), kind, threshold })
+pub fn kinds(features: &[f64], dim: usize, segments: &[Span], opts: KindOptions) -> Option<Kinds> {
+    Described::new(features, dim, segments, opts.trim).group(opts.factor)
 }
 
 /// Most segments grouped at once: the distance matrix is `n * n` values.

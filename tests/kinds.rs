@@ -193,3 +193,41 @@ fn the_plot_colours_bands_by_kind() {
     assert!(kinds.len() > kinds.iter().max().unwrap() + 1, "a kind repeats: {kinds:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `mocap-seg kinds` across two takes: the walks of both (three in 86_01, two in 86_09) are
+/// one kind, which no other labelled action has.
+#[test]
+fn kinds_across_takes_gather_every_walk() {
+    let Some(data) = common::shared_data("kinds_across_takes") else { return };
+    let cmu = data.join("cmu");
+    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
+    let out = common::run(&[
+        "kinds",
+        cmu.join("86_01.amc").to_str().unwrap(),
+        cmu.join("86_09.amc").to_str().unwrap(),
+        "--skeleton",
+        cmu.join("86.asf").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut walk_kinds = Vec::new();
+    let mut other_kinds = Vec::new();
+    for k in v["kinds"].as_array().unwrap() {
+        for s in k["segments"].as_array().unwrap() {
+            let file = s["file"].as_str().unwrap();
+            let take = if file.ends_with("86_01.amc") { "86_01" } else { "86_09" };
+            let truth = zhou.iter().find(|t| t.take == take).unwrap();
+            let mid = (s["start_time"].as_f64().unwrap() + s["end_time"].as_f64().unwrap()) / 2.0;
+            let action = &truth.actions[truth.boundaries.iter().filter(|&&b| b <= mid).count()];
+            if action == "walk" { &mut walk_kinds } else { &mut other_kinds }.push(k["kind"].as_u64().unwrap());
+        }
+    }
+    assert_eq!(walk_kinds.len(), 5, "{walk_kinds:?}");
+    assert!(walk_kinds.iter().all(|&k| k == walk_kinds[0]), "walks: {walk_kinds:?}");
+    assert!(!other_kinds.contains(&walk_kinds[0]), "walk kind among {other_kinds:?}");
+    // each kind names a representative among its segments
+    for k in v["kinds"].as_array().unwrap() {
+        assert!(k["segments"].as_array().unwrap().contains(&k["representative"]), "{k}");
+    }
+}

@@ -7,6 +7,7 @@ mod args;
 mod batch;
 mod clips;
 mod eval;
+mod kinds;
 mod live;
 mod walk;
 
@@ -50,6 +51,8 @@ enum Command {
     Eval(eval::EvalCmd),
     /// Segment frames as they arrive (CSV rows or a BVH stream, from standard input or TCP).
     Live(live::LiveCmd),
+    /// Group the segments of takes (files or folders) into kinds of motion across all of them.
+    Kinds(kinds::KindsCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -228,6 +231,7 @@ fn main() -> ExitCode {
         Some(Command::Batch(cmd)) => batch::batch(&cmd),
         Some(Command::Eval(cmd)) => eval::eval(&cmd),
         Some(Command::Live(cmd)) => ok(live::live(&cmd)),
+        Some(Command::Kinds(cmd)) => ok(kinds::kinds(&cmd)),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         #[cfg(feature = "viewer")]
         Some(Command::View(cmd)) => view(&cmd),
