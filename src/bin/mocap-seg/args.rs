@@ -283,3 +283,13 @@ impl SegArgs {
         })
     }
 }
+
+/// `--color-by segment|kind`.
+pub fn color_by(s: &str) -> Result<bevy_mocap_seg::palette::ColorBy> {
+    use bevy_mocap_seg::palette::ColorBy;
+    match s {
+        "segment" => Ok(ColorBy::Segment),
+        "kind" => Ok(ColorBy::Kind),
+        other => bail!("--color-by must be segment or kind, got '{other}'"),
+    }
+}

@@ -6,7 +6,6 @@ use bevy_mocap_seg::analysis::{self, Analysis};
 use bevy_mocap_seg::cut::{self, Source};
 use bevy_mocap_seg::motion::bvh::Bvh;
 use bevy_mocap_seg::motion::{self, Format};
-use bevy_mocap_seg::palette::ColorBy;
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
 use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
@@ -165,11 +164,7 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
     if cmd.output.exists() && !cmd.force {
         bail!("{} already exists (use --force to overwrite)", cmd.output.display());
     }
-    let color_by = match cmd.color_by.as_str() {
-        "segment" => ColorBy::Segment,
-        "kind" => ColorBy::Kind,
-        other => bail!("--color-by must be segment or kind, got '{other}'"),
-    };
+    let color_by = super::args::color_by(&cmd.color_by)?;
     let opts = cmd.seg.options(cmd.input.read.points.clone(), true)?;
     let clip = cmd.input.load()?;
     let a: Analysis = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;

@@ -100,11 +100,7 @@ struct ViewCmd {
 #[cfg(feature = "viewer")]
 fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     use bevy_mocap_seg::viewer::{ScreenshotRequest, ViewerOptions};
-    let color_by = match cmd.color_by.as_str() {
-        "segment" => bevy_mocap_seg::palette::ColorBy::Segment,
-        "kind" => bevy_mocap_seg::palette::ColorBy::Kind,
-        other => bail!("--color-by must be segment or kind, got '{other}'"),
-    };
+    let color_by = args::color_by(&cmd.color_by)?;
     let (w, h) = cmd
         .size
         .split_once('x')
