@@ -231,3 +231,68 @@ fn kinds_across_takes_gather_every_walk() {
         assert!(k["segments"].as_array().unwrap().contains(&k["representative"]), "{k}");
     }
 }
+
+/// `mocap-seg find`: for every segment of 86_01 and 86_09 that lies in a labelled action
+/// occurring more than once across the two takes (walk, punch), the other occurrences of that
+/// action come first.
+#[test]
+fn find_returns_the_other_occurrences_of_an_action_first() {
+    let Some(data) = common::shared_data("find_occurrences") else { return };
+    let cmu = data.join("cmu");
+    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
+    let action_of = |file: &str, start: f64, end: f64| -> String {
+        let take = if file.ends_with("86_01.amc") { "86_01" } else { "86_09" };
+        let truth = zhou.iter().find(|t| t.take == take).unwrap();
+        let mid = (start + end) / 2.0;
+        truth.actions[truth.boundaries.iter().filter(|&&b| b <= mid).count()].clone()
+    };
+    let files = [cmu.join("86_01.amc"), cmu.join("86_09.amc")];
+    let asf = cmu.join("86.asf");
+    let find = |file: &Path, segment: usize| -> serde_json::Value {
+        let mut args = vec!["find".to_string(), file.display().to_string(), "--segment".into(), segment.to_string()];
+        args.push("--in".into());
+        args.extend(files.iter().map(|f| f.display().to_string()));
+        args.extend(["--skeleton".into(), asf.display().to_string(), "--json".into(), "--top".into(), "50".into()]);
+        let out = common::run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let mut checked = 0;
+    for file in &files {
+        let n = find(file, 0)["results"].as_array().unwrap().len() + 1;
+        let n_here = n - find(file, 0)["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["file"].as_str() != Some(file.to_str().unwrap()))
+            .count();
+        for seg in 0..n_here {
+            let v = find(file, seg);
+            let q = &v["query"];
+            let want = action_of(
+                q["file"].as_str().unwrap(),
+                q["start_time"].as_f64().unwrap(),
+                q["end_time"].as_f64().unwrap(),
+            );
+            let got: Vec<String> = v["results"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| {
+                    action_of(
+                        r["file"].as_str().unwrap(),
+                        r["start_time"].as_f64().unwrap(),
+                        r["end_time"].as_f64().unwrap(),
+                    )
+                })
+                .collect();
+            let others = got.iter().filter(|a| **a == want).count();
+            if others == 0 || !["walk", "punch"].contains(&want.as_str()) {
+                continue;
+            }
+            assert!(got[..others].iter().all(|a| *a == want), "{want} at {q}: {got:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 7, "only {checked} queries checked");
+}

@@ -53,6 +53,8 @@ enum Command {
     Live(live::LiveCmd),
     /// Group the segments of takes (files or folders) into kinds of motion across all of them.
     Kinds(kinds::KindsCmd),
+    /// Find the segments of a library most like one segment of a take.
+    Find(kinds::FindCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -228,6 +230,7 @@ fn main() -> ExitCode {
         Some(Command::Eval(cmd)) => eval::eval(&cmd),
         Some(Command::Live(cmd)) => ok(live::live(&cmd)),
         Some(Command::Kinds(cmd)) => ok(kinds::kinds(&cmd)),
+        Some(Command::Find(cmd)) => ok(kinds::find(&cmd)),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         #[cfg(feature = "viewer")]
         Some(Command::View(cmd)) => view(&cmd),
