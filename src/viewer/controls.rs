@@ -163,8 +163,20 @@ pub(super) fn ui(
                 _ => format!("segment {current} of {}", first.segments.len()),
             };
             ui.colored_label(egui::Color32::from_rgb(r, g, b), label);
+            // every kind, in its colour: a click steps to its next occurrence
+            if let Some(n) = kinds {
+                ui.label("kinds:");
+                for k in 0..n {
+                    let times = first.segments.iter().filter(|s| s.kind == Some(k)).count();
+                    let [r, g, b] = crate::palette::segment_color(k);
+                    let text = egui::RichText::new(format!("{k} x{times}")).color(egui::Color32::from_rgb(r, g, b));
+                    if ui.button(text).on_hover_text("go to its next occurrence (K: the current kind's)").clicked() {
+                        v.seek = super::timeline::next_of_kind(&first.segments, k, v.time);
+                    }
+                }
+            }
             ui.label(
-                "Space: play/pause   Left/Right: previous/next boundary   drag: orbit   wheel: zoom   R: reset view",
+                "Space: play/pause   Left/Right: previous/next boundary   K: next of this kind   drag: orbit   wheel: zoom   R: reset view",
             );
         });
         let out = timeline_ui(ui, &model, lane_height);

@@ -511,6 +511,14 @@ fn keyboard(keys: Res<ButtonInput<KeyCode>>, mut viewer: ResMut<Viewer>, egui: O
     {
         viewer.seek = Some(t);
     }
+    // K: the next occurrence of the current segment's kind
+    if keys.just_pressed(KeyCode::KeyK)
+        && let Some(segs) = viewer.loaded.as_ref().and_then(|l| l.analysis.levels.first()).map(|l| &l.segments)
+        && let Some(kind) =
+            segs.iter().find(|s| viewer.time >= s.start_time && viewer.time < s.end_time).and_then(|s| s.kind)
+    {
+        viewer.seek = timeline::next_of_kind(segs, kind, viewer.time);
+    }
 }
 
 /// The first level's boundary after (`step > 0`) or before `time`, or the clip's start.

@@ -77,6 +77,13 @@ impl TimelineModel {
     }
 }
 
+/// The start of the next segment of `kind` after `time` (seconds), wrapping round to the
+/// first one: stepping through every occurrence of an action.
+pub fn next_of_kind(segments: &[crate::analysis::Segment], kind: usize, time: f64) -> Option<f64> {
+    let of_kind = || segments.iter().filter(move |s| s.kind == Some(kind));
+    of_kind().find(|s| s.start_time > time + 1e-6).or_else(|| of_kind().next()).map(|s| s.start_time)
+}
+
 /// What the user did with the timeline, and where its lanes are.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TimelineOutput {
@@ -192,6 +199,18 @@ mod tests {
                 },
             ],
         }
+    }
+
+    #[test]
+    fn stepping_through_a_kind_visits_each_occurrence_and_wraps() {
+        let mut segs = crate::analysis::segments_from(&[10, 20, 30], 40, 10.0);
+        for (s, k) in segs.iter_mut().zip([0, 1, 0, 1]) {
+            s.kind = Some(k);
+        }
+        assert_eq!(next_of_kind(&segs, 0, 0.5), Some(2.0));
+        assert_eq!(next_of_kind(&segs, 0, 2.0), Some(0.0), "wraps to the first");
+        assert_eq!(next_of_kind(&segs, 1, 1.5), Some(3.0));
+        assert_eq!(next_of_kind(&segs, 2, 0.0), None);
     }
 
     /// Runs one frame of the timeline in a 1000 x 600 screen with the given input events.
