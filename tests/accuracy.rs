@@ -25,27 +25,12 @@ fn window(s: f64) -> AnalysisOptions {
     AnalysisOptions { levels: vec![SegmentOptions::window_seconds(s)], ..Default::default() }
 }
 
-/// The four labelled takes of the shared data with their truth.
-fn labelled_takes(data: &Path) -> Vec<(PathBuf, eval::labels::Truth)> {
-    let cmu = data.join("cmu");
-    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
-    let take = |name: &str| zhou.iter().find(|t| t.take == name).unwrap().clone();
-    let blocks =
-        |name: &str| read_labels(&cmu.join(format!("mocap6/{name}_labels.txt")), None, 10.0).unwrap().remove(0);
-    vec![
-        (cmu.join("86_01.amc"), take("86_01")),
-        (cmu.join("86_09.amc"), take("86_09")),
-        (cmu.join("mocap6/13_30.amc"), blocks("13_30")),
-        (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
-    ]
-}
-
 #[test]
 fn the_defaults_agree_with_the_labels() {
     let Some(data) = common::shared_data("defaults_agree_with_labels") else { return };
     let load_opts = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
     let mut all = Vec::new();
-    for (file, truth) in labelled_takes(&data) {
+    for (file, truth) in common::labelled_takes(&data) {
         let clip = load(&file, &load_opts).unwrap();
         let a = analyze(&clip, &AnalysisOptions::default()).unwrap();
         let predicted: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
@@ -58,7 +43,7 @@ fn the_defaults_agree_with_the_labels() {
     assert!(m.covering >= 0.80, "mean covering {:.3}", m.covering);
     // the paper's method on the same takes, for contrast: far more boundaries than labels
     let mut paper = Vec::new();
-    for (file, truth) in labelled_takes(&data) {
+    for (file, truth) in common::labelled_takes(&data) {
         let a = analyze(&load(&file, &load_opts).unwrap(), &AnalysisOptions::paper()).unwrap();
         let p: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
         paper.push(eval::score(&p, &truth.boundaries, truth.duration.unwrap(), &DEFAULT_TOLERANCES));

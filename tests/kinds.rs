@@ -7,41 +7,11 @@
 mod common;
 
 use bevy_mocap_seg::analysis::{AnalysisOptions, analyze, feature_frames, prepare};
-use bevy_mocap_seg::eval::labels::{Truth, read_labels};
+use bevy_mocap_seg::eval::kinds::{action_ids, label_spans, per_frame, spans};
+use bevy_mocap_seg::eval::labels::read_labels;
 use bevy_mocap_seg::kinds::{KindOptions, adjusted_rand_index, kinds};
 use bevy_mocap_seg::motion::{LoadOptions, load};
-use std::path::{Path, PathBuf};
-
-fn labelled_takes(data: &Path) -> Vec<(PathBuf, Truth)> {
-    let cmu = data.join("cmu");
-    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
-    let take = |name: &str| zhou.iter().find(|t| t.take == name).unwrap().clone();
-    let blocks =
-        |name: &str| read_labels(&cmu.join(format!("mocap6/{name}_labels.txt")), None, 10.0).unwrap().remove(0);
-    vec![
-        (cmu.join("86_01.amc"), take("86_01")),
-        (cmu.join("86_09.amc"), take("86_09")),
-        (cmu.join("mocap6/13_30.amc"), blocks("13_30")),
-        (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
-    ]
-}
-
-/// Segments `[start, end)` in frames from boundaries in frames.
-fn spans(bounds: &[usize], frames: usize) -> Vec<(usize, usize)> {
-    let mut edges = vec![0];
-    edges.extend(bounds.iter().copied().filter(|&b| b > 0 && b < frames));
-    edges.push(frames);
-    edges.windows(2).map(|w| (w[0], w[1])).collect()
-}
-
-/// A label per frame from per-segment labels.
-fn per_frame(spans: &[(usize, usize)], labels: &[usize]) -> Vec<usize> {
-    let mut out = Vec::new();
-    for (&(a, b), &l) in spans.iter().zip(labels) {
-        out.extend(std::iter::repeat_n(l, b - a));
-    }
-    out
-}
+use std::path::Path;
 
 #[test]
 fn kinds_agree_with_the_labelled_actions() {
@@ -49,25 +19,14 @@ fn kinds_agree_with_the_labelled_actions() {
     let load_opts = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
     let opts = AnalysisOptions::default();
     let (mut true_ari, mut own_ari) = (Vec::new(), Vec::new());
-    for (file, truth) in labelled_takes(&data) {
+    for (file, truth) in common::labelled_takes(&data) {
         let clip = load(&file, &load_opts).unwrap();
         let p = prepare(&clip, None, opts.fps).unwrap();
         let (features, dim) = feature_frames(&p.clip, &opts).unwrap();
         let frames = features.len() / dim;
         // the labelled actions, numbered by name
-        let mut names: Vec<&str> = Vec::new();
-        let actions: Vec<usize> = truth
-            .actions
-            .iter()
-            .map(|a| {
-                names.iter().position(|n| n == a).unwrap_or_else(|| {
-                    names.push(a);
-                    names.len() - 1
-                })
-            })
-            .collect();
-        let true_bounds: Vec<usize> = truth.boundaries.iter().map(|t| (t * opts.fps).round() as usize).collect();
-        let true_spans = spans(&true_bounds, frames);
+        let (_, actions) = action_ids(&truth);
+        let true_spans = label_spans(&truth, opts.fps, frames);
         assert_eq!(true_spans.len(), actions.len(), "{}", truth.take);
         let truth_frames = per_frame(&true_spans, &actions);
         // kinds of the true segments
@@ -259,13 +218,10 @@ fn find_returns_the_other_occurrences_of_an_action_first() {
     };
     let mut checked = 0;
     for file in &files {
-        let n = find(file, 0)["results"].as_array().unwrap().len() + 1;
-        let n_here = n - find(file, 0)["results"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .filter(|r| r["file"].as_str() != Some(file.to_str().unwrap()))
-            .count();
+        // the file's own segments: the query and the others of its file among the results
+        let first = find(file, 0);
+        let same_file = first["results"].as_array().unwrap().iter().filter(|r| r["file"].as_str() == file.to_str());
+        let n_here = 1 + same_file.count();
         for seg in 0..n_here {
             let v = find(file, seg);
             let q = &v["query"];

@@ -136,8 +136,9 @@ fn an_hour_of_faulty_stream_gives_the_file_boundaries_in_flat_memory() {
                 }
                 faults.dropped += 1;
                 touched.push(local / 4);
-                writeln!(sock, "{}", row(i + 3, &frames[i + 3], false)).unwrap();
-                file.push_str(&row(i + 3, &frames[i + 3], false));
+                let after = row(i + 3, &frames[i + 3], false);
+                writeln!(sock, "{after}").unwrap();
+                file.push_str(&after);
                 file.push('\n');
                 i += 4;
                 continue;

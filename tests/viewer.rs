@@ -32,8 +32,17 @@ fn hue_distance(a: f64, b: f64) -> f64 {
     d.min(360.0 - d)
 }
 
-fn xvfb_available() -> bool {
-    Command::new("xvfb-run").arg("--help").output().is_ok()
+/// Whether the X tests can run: xvfb-run is there, or (when it is not) the test is skipped
+/// with a message - unless `MOCAP_SEG_REQUIRE_XVFB` is set (CI), where that is a failure.
+fn xvfb_or_skip(test: &str) -> bool {
+    if Command::new("xvfb-run").arg("--help").output().is_ok() {
+        return true;
+    }
+    if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
+        panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
+    }
+    eprintln!("SKIPPED {test}: xvfb-run not found");
+    false
 }
 
 fn shoot(path: &Path, at: f64) -> Value {
@@ -58,11 +67,7 @@ fn shoot_with(path: &Path, at: f64, extra: &[&str]) -> Value {
 
 #[test]
 fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
-    if !xvfb_available() {
-        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
-            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
-        }
-        eprintln!("SKIPPED viewer screenshots: xvfb-run not found");
+    if !xvfb_or_skip("viewer screenshots") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("mocap-seg-view-{}", std::process::id()));
@@ -130,11 +135,7 @@ fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
 #[test]
 fn the_live_viewer_shows_a_streamed_avatar_in_its_segment_colour() {
     use std::io::{BufRead, Read, Write};
-    if !xvfb_available() {
-        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
-            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
-        }
-        eprintln!("SKIPPED live viewer: xvfb-run not found");
+    if !xvfb_or_skip("live viewer") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("mocap-seg-view-live-{}", std::process::id()));
@@ -253,11 +254,7 @@ fn the_viewer_opens_on_wayland() {
 /// take's four kinds' colours.
 #[test]
 fn colour_by_kind_gives_every_walk_the_same_colour() {
-    if !xvfb_available() {
-        if std::env::var_os("MOCAP_SEG_REQUIRE_XVFB").is_some() {
-            panic!("xvfb-run is not installed (apt-get install xvfb mesa-vulkan-drivers libvulkan1 xauth)");
-        }
-        eprintln!("SKIPPED colour by kind: xvfb-run not found");
+    if !xvfb_or_skip("colour by kind") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("mocap-seg-view-kind-{}", std::process::id()));

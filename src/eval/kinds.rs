@@ -19,8 +19,9 @@ pub struct KindScores {
     pub majority_share: Vec<(String, f64)>,
 }
 
-/// Segments `[start, end)` from boundaries (frames).
-fn spans(bounds: &[usize], frames: usize) -> Vec<(usize, usize)> {
+/// Segments `[start, end)` from boundaries (frames) over `frames` frames; boundaries outside
+/// the clip or repeated are dropped.
+pub fn spans(bounds: &[usize], frames: usize) -> Vec<Span> {
     let mut edges = vec![0];
     edges.extend(bounds.iter().copied().filter(|&b| b > 0 && b < frames));
     edges.push(frames);
@@ -28,8 +29,32 @@ fn spans(bounds: &[usize], frames: usize) -> Vec<(usize, usize)> {
     edges.windows(2).map(|w| (w[0], w[1])).collect()
 }
 
-fn per_frame(spans: &[(usize, usize)], labels: &[usize]) -> Vec<usize> {
+/// A label per frame from one label per segment.
+pub fn per_frame(spans: &[Span], labels: &[usize]) -> Vec<usize> {
     spans.iter().zip(labels).flat_map(|(&(a, b), &l)| std::iter::repeat_n(l, b - a)).collect()
+}
+
+/// The labelled actions numbered by name (in order of first occurrence): the names, and the
+/// number of each labelled segment's action.
+pub fn action_ids(truth: &Truth) -> (Vec<&str>, Vec<usize>) {
+    let mut names: Vec<&str> = Vec::new();
+    let ids = truth
+        .actions
+        .iter()
+        .map(|a| {
+            names.iter().position(|n| n == a).unwrap_or_else(|| {
+                names.push(a);
+                names.len() - 1
+            })
+        })
+        .collect();
+    (names, ids)
+}
+
+/// The labelled segments as analysis frames at `fps` over a clip of `frames` frames.
+pub fn label_spans(truth: &Truth, fps: f64, frames: usize) -> Vec<Span> {
+    let bounds: Vec<usize> = truth.boundaries.iter().map(|t| (t * fps).round().max(0.0) as usize).collect();
+    spans(&bounds, frames)
 }
 
 /// Scores the kinds of one take whose labels name an action per segment (`None` when they
@@ -46,19 +71,8 @@ pub fn kind_scores(
     if frames == 0 || truth.actions.len() != truth.boundaries.len() + 1 {
         return None;
     }
-    let mut names: Vec<&str> = Vec::new();
-    let ids: Vec<usize> = truth
-        .actions
-        .iter()
-        .map(|a| {
-            names.iter().position(|n| n == a).unwrap_or_else(|| {
-                names.push(a);
-                names.len() - 1
-            })
-        })
-        .collect();
-    let bounds: Vec<usize> = truth.boundaries.iter().map(|t| (t * fps).round().max(0.0) as usize).collect();
-    let true_spans = spans(&bounds, frames);
+    let (names, ids) = action_ids(truth);
+    let true_spans = label_spans(truth, fps, frames);
     if true_spans.len() != ids.len() {
         return None; // labels past the clip's end: not comparable
     }

@@ -246,7 +246,6 @@ pub fn start_live_segmentation(
 
 /// Samples every live segmenter for this frame: in parallel over entities, then the
 /// boundaries found are emitted in one sequential pass.
-#[allow(clippy::type_complexity)]
 pub fn sample_live_segmentation(
     time: Res<Time>,
     mut q: Query<(Entity, &GlobalTransform, &mut LiveSegmentation, Option<&mut Segments>, Option<&ClipClock>)>,
@@ -352,7 +351,6 @@ pub(super) fn emit(
 /// (offline segments and markers included, playback from the start); a glTF avatar's live
 /// segmentation restarts (a [`MotionStream`] restarts in its own system). A
 /// [`SegmenterError`] is cleared so the new settings are tried.
-#[allow(clippy::type_complexity)]
 pub fn apply_changed_segmenters(
     mut commands: Commands,
     q: Query<

@@ -114,7 +114,6 @@ impl Drop for StreamWorker {
 
 /// Starts the thread of every new or changed [`MotionStream`] (and restarts it when its
 /// [`Segmenter`] changes); settings that cannot work are a [`StreamStatus::last_fault`].
-#[allow(clippy::type_complexity)]
 pub fn start_motion_streams(
     mut commands: Commands,
     q: Query<
@@ -200,10 +199,7 @@ pub fn drive_motion_streams(
         while let Ok(msg) = rx.try_recv() {
             match msg {
                 Msg::Bound(a) => status.local_addr = Some(a),
-                Msg::Connected => {
-                    status.connected = true;
-                    status.frames = 0;
-                }
+                Msg::Connected => status.connected = true,
                 Msg::Header { names, parents } => {
                     // a new connection: its skeleton replaces the old one, its segments start
                     segments.levels.iter_mut().for_each(|t| {

@@ -340,7 +340,6 @@ fn file_drops(mut drops: MessageReader<FileDragAndDrop>, mut viewer: ResMut<View
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn open_pending(
     mut commands: Commands,
     mut viewer: ResMut<Viewer>,

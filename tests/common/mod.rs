@@ -44,3 +44,19 @@ pub fn read_png(path: &std::path::Path) -> (usize, usize, Vec<[u8; 3]>) {
     let px = buf[..info.buffer_size()].chunks(channels).map(|c| [c[0], c[1], c[2]]).collect();
     (info.width as usize, info.height as usize, px)
 }
+
+/// The four labelled takes of the shared data (`data` is its folder) with their truth.
+pub fn labelled_takes(data: &std::path::Path) -> Vec<(PathBuf, bevy_mocap_seg::eval::labels::Truth)> {
+    use bevy_mocap_seg::eval::labels::read_labels;
+    let cmu = data.join("cmu");
+    let zhou = read_labels(&cmu.join("labels_86_zhou.txt"), None, 10.0).unwrap();
+    let take = |name: &str| zhou.iter().find(|t| t.take == name).unwrap().clone();
+    let blocks =
+        |name: &str| read_labels(&cmu.join(format!("mocap6/{name}_labels.txt")), None, 10.0).unwrap().remove(0);
+    vec![
+        (cmu.join("86_01.amc"), take("86_01")),
+        (cmu.join("86_09.amc"), take("86_09")),
+        (cmu.join("mocap6/13_30.amc"), blocks("13_30")),
+        (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
+    ]
+}

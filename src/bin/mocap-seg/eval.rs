@@ -392,12 +392,14 @@ fn score_all(jobs: &[Job], cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[
 fn score_one(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<TakeScore> {
     let (predicted, pred_duration, window, kinds) = if Format::from_path(&job.input).is_some() {
         let clip = motion::load(&job.input, &cmd.read.load_options())?;
-        let a = analysis::analyze(&clip, opts).with_context(|| job.input.display().to_string())?;
+        // prepared once: the analysis and the kinds' descriptors read the same frames
+        let p = analysis::prepare(&clip, opts.points.as_deref(), opts.fps)
+            .with_context(|| job.input.display().to_string())?;
+        let a = analysis::analyze_prepared(&p, opts).with_context(|| job.input.display().to_string())?;
         let l = &a.levels[0];
         let own_kinds: Option<Vec<usize>> = l.segments.iter().map(|s| s.kind).collect();
         let kinds = match own_kinds {
             Some(own) if !job.truth.actions.is_empty() => {
-                let p = analysis::prepare(&clip, opts.points.as_deref(), opts.fps)?;
                 let (features, dim) = analysis::feature_frames(&p.clip, opts)?;
                 let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
                 eval::kinds::kind_scores(&features, dim, opts.fps, &job.truth, Some((&spans, &own)))

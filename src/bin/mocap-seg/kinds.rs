@@ -90,8 +90,9 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<(Vec<PathBu
     let mut items = Vec::new();
     for file in &files {
         let clip = motion::load(file, &read.load_options())?;
-        let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
-        let p = prepare(&clip, opts.points.as_deref(), opts.fps)?;
+        // prepared once: the analysis and the descriptors read the same frames
+        let p = prepare(&clip, opts.points.as_deref(), opts.fps).with_context(|| file.display().to_string())?;
+        let a = analysis::analyze_prepared(&p, &opts).with_context(|| file.display().to_string())?;
         let (features, dim) = analysis::feature_frames(&p.clip, &opts)?;
         let spans: Vec<(usize, usize)> = a.levels[0].segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
         if pool.descriptors.len() + spans.len() > MAX_SEGMENTS {
