@@ -5,13 +5,12 @@ mod common;
 
 use bevy_mocap_seg::analysis::live::LiveAnalyzer;
 use bevy_mocap_seg::analysis::{AnalysisOptions, analyze, prepare};
-use bevy_mocap_seg::eval::labels::read_labels;
 use bevy_mocap_seg::eval::{self, DEFAULT_TOLERANCES};
 use bevy_mocap_seg::motion::{Clip, LoadOptions, load};
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
 use common::run;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn bundled() -> Clip {
     load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap()
