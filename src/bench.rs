@@ -1,7 +1,10 @@
 //! The paper's Table 1 settings and synthetic motion for speed measurements
 //! (`mocap-seg bench`, `cargo bench`).
 
+use crate::kinds::Described;
+use crate::library::{Entry, Library, Take};
 use crate::segment::{self, Mode, SegmentParams};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// One row of the paper's Table 1 (30 fps, velocity, euclidean).
@@ -118,4 +121,41 @@ pub fn run_setting(s: &PaperSetting, seconds: f64) -> Result<BenchRow, segment::
         offline_seconds,
         boundaries: on[0].boundaries.len(),
     })
+}
+
+/// A synthetic library for timing `kinds` and `find` at scale: `segments` segments (takes of
+/// 50) whose descriptors (`width` values) scatter around `kinds` centres, the kind of each
+/// returned alongside. The two halves of a segment differ about as much as two segments of
+/// one kind do (a little more: real halves also differ in phase), as in real takes.
+pub fn synthetic_library(segments: usize, kinds: usize, width: usize, seed: u64) -> (Library, Vec<usize>) {
+    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
+    let mut rand = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let spread = 0.05;
+    let centres: Vec<Vec<f64>> = (0..kinds.max(1)).map(|_| (0..width).map(|_| 2.0 * rand() - 1.0).collect()).collect();
+    let mut lib = Library::new(PathBuf::from("synthetic"), "synthetic".into());
+    let mut truth = Vec::with_capacity(segments);
+    for s in 0..segments {
+        if s % 50 == 0 {
+            lib.takes.push(Take {
+                file: format!("take_{:05}.bvh", s / 50),
+                segments: Vec::new(),
+                described: Described::default(),
+            });
+        }
+        let k = (rand() * centres.len() as f64) as usize % centres.len();
+        truth.push(k);
+        // uniform noise of this half-width has the standard deviation `spread`
+        let d: Vec<f32> = centres[k].iter().map(|c| (c + spread * 3f64.sqrt() * (2.0 * rand() - 1.0)) as f32).collect();
+        let take = lib.takes.last_mut().expect("a take was pushed");
+        let n = take.segments.len() as f64;
+        take.segments.push(Entry { segment: take.segments.len(), start_time: 4.0 * n, end_time: 4.0 * n + 4.0 });
+        take.described.descriptors.push(Some(d));
+        take.described.halves.push(1.5 * spread * 2f64.sqrt() * (0.9 + 0.2 * rand()));
+    }
+    (lib, truth)
 }

@@ -11,6 +11,8 @@
 //! - [`export`]: JSON and CSV results;
 //! - [`cut`]: cutting takes into one clip per segment;
 //! - [`kinds`]: segments of the same action grouped into kinds;
+//! - [`library`]: a library index of many takes' segments, kinds and descriptors, searched
+//!   for similar motion;
 //! - `plot` (feature `cli`): novelty plots as PNG;
 //! - [`bench`](mod@bench): the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
@@ -28,6 +30,7 @@ pub mod cut;
 pub mod eval;
 pub mod export;
 pub mod kinds;
+pub mod library;
 pub mod motion;
 pub mod palette;
 #[cfg(feature = "cli")]

@@ -252,3 +252,91 @@ fn find_returns_the_other_occurrences_of_an_action_first() {
     }
     assert!(checked >= 7, "only {checked} queries checked");
 }
+
+/// `batch` writes the library index; `kinds` and `find` read it (the same kinds as from the
+/// files themselves); a later run keeps the up-to-date takes' descriptors and adds a new take;
+/// a damaged index is refused with a message naming it.
+#[test]
+fn batch_builds_a_library_that_later_runs_extend() {
+    let Some(data) = common::shared_data("batch_library") else { return };
+    let cmu = data.join("cmu");
+    let dir = std::env::temp_dir().join(format!("mocap-seg-library-{}", std::process::id()));
+    let (input, out) = (dir.join("takes"), dir.join("results"));
+    std::fs::create_dir_all(&input).unwrap();
+    for f in ["86_01.amc", "86_09.amc", "86.asf"] {
+        std::fs::copy(cmu.join(f), input.join(f)).unwrap();
+    }
+    let batch = || {
+        let o = common::run(&["batch", input.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let kinds_json = |paths: &[&Path]| -> serde_json::Value {
+        let mut args = vec!["kinds".to_string()];
+        args.extend(paths.iter().map(|p| p.display().to_string()));
+        args.push("--json".into());
+        let o = common::run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    // (file name, segment) -> kind
+    let by_segment = |v: &serde_json::Value| -> Vec<(String, u64, u64)> {
+        let mut out = Vec::new();
+        for k in v["kinds"].as_array().unwrap() {
+            for s in k["segments"].as_array().unwrap() {
+                let name = Path::new(s["file"].as_str().unwrap()).file_name().unwrap().to_string_lossy().to_string();
+                out.push((name, s["segment"].as_u64().unwrap(), k["kind"].as_u64().unwrap()));
+            }
+        }
+        out.sort();
+        out
+    };
+    let log = batch();
+    assert!(log.contains("library: ") && log.contains("2 files in"), "{log}");
+    let from_library = kinds_json(&[&out]);
+    let from_files = kinds_json(&[&input.join("86_01.amc"), &input.join("86_09.amc")]);
+    assert_eq!(by_segment(&from_library), by_segment(&from_files));
+    let descriptors = std::fs::read(out.join("library.f32")).unwrap();
+    // a new take: the up-to-date ones are not segmented again, their descriptors kept
+    std::fs::copy(cmu.join("86_01.amc"), input.join("86_01b.amc")).unwrap();
+    let log = batch();
+    assert!(log.contains("1 segmented, 2 up to date"), "{log}");
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("library.json")).unwrap()).unwrap();
+    let takes: Vec<&str> = index["takes"].as_array().unwrap().iter().map(|t| t["file"].as_str().unwrap()).collect();
+    assert_eq!(takes, ["86_01.amc", "86_01b.amc", "86_09.amc"]);
+    let now = std::fs::read(out.join("library.f32")).unwrap();
+    // the copy's descriptors are 86_01's, so the new file holds 86_01's bytes twice
+    let per_take: Vec<usize> =
+        index["takes"].as_array().unwrap().iter().map(|t| t["segments"].as_array().unwrap().len()).collect();
+    assert_eq!(per_take[0], per_take[1]);
+    let first = &descriptors[8..];
+    assert!(now[8..].starts_with(&first[..first.len() * per_take[0] / (per_take[0] + per_take[2])]));
+    let k = by_segment(&kinds_json(&[&out]));
+    let kind_of = |name: &str| k.iter().filter(|x| x.0 == name).map(|x| x.2).collect::<Vec<_>>();
+    assert_eq!(kind_of("86_01.amc"), kind_of("86_01b.amc"));
+    // find in the library: a segment of the copy finds its twin in 86_01 at distance 0
+    let o = common::run(&[
+        "find",
+        input.join("86_01b.amc").to_str().unwrap(),
+        "--segment",
+        "2",
+        "--in",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let top = &v["results"][0];
+    assert!(top["file"].as_str().unwrap().ends_with("86_01.amc") && top["segment"] == 2, "{top}");
+    assert!(top["distance"].as_f64().unwrap() < 1e-9, "{top}");
+    // a damaged index: a one-line error naming it; batch rebuilds it
+    std::fs::write(out.join("library.json"), "{\"format\": \"mocap-seg library\"").unwrap();
+    let o = common::run(&["kinds", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("library.json") && err.trim().lines().count() == 1, "{err}");
+    let log = batch();
+    assert!(log.contains("rebuilt") && log.contains("3 segmented"), "{log}");
+    assert!(!kinds_json(&[&out])["kinds"].as_array().unwrap().is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -195,6 +195,9 @@ pub struct LevelAnalysis {
     pub segments: Vec<Segment>,
     /// Smoothed novelty aligned to boundary frames (empty unless requested).
     pub curve: Vec<Option<f64>>,
+    /// The segments' descriptors, from which their kinds were formed (body-centric features
+    /// only): what a library index keeps to group and search takes without reloading them.
+    pub described: Option<crate::kinds::Described>,
 }
 
 /// Timing of the segmentation, in the paper's terms.
@@ -323,9 +326,12 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
                     // kinds compare body-centric descriptors; world features depend on
                     // where the body is, so they get none
                     let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
-                    if let Some(k) = crate::kinds::kinds(&features, dim, &spans, crate::kinds::KindOptions::default()) {
+                    let o = crate::kinds::KindOptions::default();
+                    let described = crate::kinds::Described::new(&features, dim, &spans, o.trim);
+                    if let Some(k) = described.group(o.factor) {
                         l.segments.iter_mut().zip(k.kind).for_each(|(s, k)| s.kind = Some(k));
                     }
+                    l.described = Some(described);
                 }
                 l
             })
@@ -392,6 +398,7 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
         params: r.params,
         boundaries,
         curve: r.curve,
+        described: None,
     }
 }
 

@@ -1,10 +1,14 @@
 //! `batch`: segment every motion file under a folder, in parallel, with per-file results
-//! and a summary; one bad file never stops the batch.
+//! and a summary; one bad file never stops the batch. The results folder also gets the
+//! library index (`library.json`, `library.f32`: every segment's descriptor and kind),
+//! which a later run extends: up-to-date files keep their stored descriptors.
 
 use super::SegArgs;
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis;
 use bevy_mocap_seg::export::{self, SourceInfo};
+use bevy_mocap_seg::kinds::KindOptions;
+use bevy_mocap_seg::library::{self, Library, Take};
 use bevy_mocap_seg::motion::{self, Format, LoadOptions};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -49,6 +53,8 @@ struct Outcome {
     segments: Option<usize>,
     realtime_factor: Option<f64>,
     error: Option<String>,
+    /// Its segments for the library (none for the paper's world features).
+    take: Option<Take>,
 }
 
 fn mtime(p: &Path) -> Option<SystemTime> {
@@ -72,6 +78,15 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
     }
     // the settings that decide a result: a result made with others is out of date
     let settings_key = format!("{:?} source fps {:?}", opts, cmd.source_fps);
+    let library_key = format!("{opts:?}");
+    let old = match Library::read(&cmd.out) {
+        Ok(Some(l)) if l.settings == library_key => Some(l),
+        Ok(_) => None,
+        Err(e) => {
+            eprintln!("note: {e}; the library index is rebuilt");
+            None
+        }
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cmd.jobs.unwrap_or(0))
         .build()
@@ -96,7 +111,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
                 let result_path = cmd.out.join(format!("{rel}.json"));
                 // a panic in one file must not end the batch
                 let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    process(file, &rel, &result_path, &opts, &settings_key, cmd)
+                    process(file, &rel, &result_path, &opts, &settings_key, old.as_ref(), cmd)
                 }))
                 .unwrap_or_else(|_| failed(&rel, "internal error while processing this file".into()));
                 if terminal {
@@ -115,6 +130,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     write_summary(&cmd.out, &outcomes)?;
+    write_library(cmd, library_key, &outcomes)?;
     let failed = outcomes.iter().filter(|o| o.error.is_some()).count();
     let done = outcomes.len() - failed;
     // (an empty f64 sum is -0.0: start from +0.0)
@@ -149,7 +165,32 @@ fn failed(rel: &str, error: String) -> Outcome {
         segments: None,
         realtime_factor: None,
         error: Some(error),
+        take: None,
     }
+}
+
+/// The library index of every file done (in file order), its kinds formed over all of them.
+fn write_library(cmd: &BatchCmd, settings: String, outcomes: &[Outcome]) -> Result<()> {
+    let root = cmd.dir.canonicalize().unwrap_or_else(|_| cmd.dir.clone());
+    let mut lib = Library::new(root, settings);
+    lib.takes = outcomes.iter().filter_map(|o| o.take.clone()).collect();
+    if lib.takes.is_empty() {
+        return Ok(()); // world features (--method paper) or nothing done: no descriptors
+    }
+    let start = Instant::now();
+    if !lib.group(KindOptions::default().factor) {
+        eprintln!("note: the files' skeletons differ in their number of points: the library has no kinds");
+    }
+    lib.write(&cmd.out)?;
+    let kinds = lib.kinds.as_ref().map_or(0, |k| k.representative.len());
+    eprintln!(
+        "library: {} segments of {} files in {kinds} kinds (grouped in {:.2} s), {}",
+        lib.len(),
+        lib.takes.len(),
+        start.elapsed().as_secs_f64(),
+        cmd.out.join(library::INDEX).display()
+    );
+    Ok(())
 }
 
 fn process(
@@ -158,11 +199,16 @@ fn process(
     result_path: &Path,
     opts: &analysis::AnalysisOptions,
     settings_key: &str,
+    old: Option<&Library>,
     cmd: &BatchCmd,
 ) -> Outcome {
+    // up to date needs the stored descriptors too, else the file is segmented again
+    let stored = old.and_then(|l| l.take(rel));
     if !cmd.force
-        && let Some(o) = up_to_date(file, rel, result_path, settings_key)
+        && (stored.is_some() || opts.features != bevy_mocap_seg::segment::body::FeatureKind::Body)
+        && let Some(mut o) = up_to_date(file, rel, result_path, settings_key)
     {
+        o.take = stored.cloned();
         return o;
     }
     let load = LoadOptions { source_fps: cmd.source_fps, ..Default::default() };
@@ -192,6 +238,7 @@ fn process(
         segments: Some(a.levels[0].segments.len()),
         realtime_factor: Some(a.timing.realtime_factor).filter(|r| r.is_finite()),
         error: None,
+        take: Take::from_analysis(rel.to_string(), &a),
     }
 }
 
@@ -219,6 +266,7 @@ fn up_to_date(file: &Path, rel: &str, result_path: &Path, settings_key: &str) ->
         segments: doc["segments"].as_array().or(doc["levels"][0]["segments"].as_array()).map(Vec::len),
         realtime_factor: doc["timing"]["realtime_factor"].as_f64(),
         error: None,
+        take: None,
     })
 }
 

@@ -1,22 +1,24 @@
-//! `kinds`: the segments of one or more takes (files, or every motion file under a folder)
-//! grouped into kinds across all of them: which segments, in which files and at which times,
-//! are the same kind of motion, and a representative of each kind. `find`: the segments of
-//! such a library nearest one query segment.
+//! `kinds`: the segments of one or more takes (files, folders of them, or library indexes
+//! written by `batch`) grouped into kinds across all of them: which segments, in which files
+//! and at which times, are the same kind of motion, and a representative of each kind.
+//! `find`: the segments of such a library nearest a query (a segment or a time range).
 
 use super::{ReadArgs, SegArgs};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, prepare};
-use bevy_mocap_seg::kinds::{Described, KindOptions, MAX_SEGMENTS};
+use bevy_mocap_seg::kinds::{KindOptions, descriptor};
+use bevy_mocap_seg::library::{self, Library, Take};
 use bevy_mocap_seg::motion::{self, Format};
 use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
 use serde_json::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// `mocap-seg kinds`.
 #[derive(Args, Debug)]
 pub struct KindsCmd {
-    /// Motion files or folders (every motion file below, recursively).
+    /// Motion files, folders (every motion file below, recursively) or library folders
+    /// written by `batch` (their segments are read, not recomputed).
     #[arg(required = true)]
     pub paths: Vec<PathBuf>,
     /// Print JSON instead of the table.
@@ -32,81 +34,79 @@ pub struct KindsCmd {
     pub read: ReadArgs,
 }
 
-/// One segment of the pool.
-struct Item {
-    file: PathBuf,
-    index: usize,
-    start: f64,
-    end: f64,
-}
-
 pub fn kinds(cmd: &KindsCmd) -> Result<()> {
     if !(cmd.factor.is_finite() && cmd.factor >= 0.0) {
         bail!("--factor must be a number >= 0, got {}", cmd.factor);
     }
-    let (files, items, pool) = pool(&cmd.paths, &cmd.seg, &cmd.read)?;
-    let Some(k) = pool.group(cmd.factor) else {
-        bail!("the files' skeletons differ in their number of points: their segments cannot be compared");
-    };
+    let mut lib = pool(&cmd.paths, &cmd.seg, &cmd.read)?;
+    if !lib.group(cmd.factor) {
+        bail!("the takes' skeletons differ in their number of points: their segments cannot be compared");
+    }
+    let k = lib.kinds.as_ref().expect("grouped");
+    let items: Vec<(usize, usize)> = lib.items().collect();
     let kinds = k.representative.len();
+    let members = |c: usize| items.iter().zip(&k.kind).filter(move |(_, x)| **x == c).map(|(i, _)| *i);
     if cmd.json {
         let doc = json!({
             "threshold": k.threshold,
             "kinds": (0..kinds).map(|c| json!({
                 "kind": c,
-                "representative": item_json(&items[k.representative[c]]),
-                "segments": items.iter().zip(&k.kind).filter(|(_, x)| **x == c).map(|(i, _)| item_json(i)).collect::<Vec<_>>(),
+                "representative": item_json(&lib, items[k.representative[c]]),
+                "segments": members(c).map(|i| item_json(&lib, i)).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("{} segments of {} files in {kinds} kinds", items.len(), files.len());
+        println!("{} segments of {} files in {kinds} kinds", items.len(), lib.takes.len());
         for c in 0..kinds {
-            let members: Vec<&Item> = items.iter().zip(&k.kind).filter(|(_, x)| **x == c).map(|(i, _)| i).collect();
-            println!("kind {c}: {} segments, e.g. {}", members.len(), describe(&items[k.representative[c]]));
-            for m in members {
-                println!("    {}", describe(m));
+            println!("kind {c}: {} segments, e.g. {}", members(c).count(), describe(&lib, items[k.representative[c]]));
+            for m in members(c) {
+                println!("    {}", describe(&lib, m));
             }
         }
     }
     Ok(())
 }
 
-/// Every motion file of `paths` (folders walked), segmented, its segments described.
-fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<(Vec<PathBuf>, Vec<Item>, Described)> {
+/// The library folder `p` names (a folder holding `library.json`, or that file).
+fn library_dir(p: &Path) -> Option<&Path> {
+    if p.is_dir() && p.join(library::INDEX).is_file() {
+        Some(p)
+    } else if p.file_name().is_some_and(|n| n == library::INDEX) && p.is_file() {
+        p.parent()
+    } else {
+        None
+    }
+}
+
+/// Every take of `paths`: libraries read, motion files (folders walked) segmented and
+/// described. File names are as the user would open them (a library's joined to its root).
+fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
     let opts = seg.options(read.points.clone(), false)?;
     if opts.features != FeatureKind::Body {
         bail!("kinds compare body-centric features: drop --method paper / --features world");
     }
+    let mut lib = Library::new(PathBuf::new(), format!("{opts:?}"));
     let mut files = Vec::new();
     for p in paths {
-        if p.is_dir() {
+        if let Some(dir) = library_dir(p) {
+            let stored = Library::read(dir)?.context("no library")?;
+            lib.takes.extend(stored.takes.into_iter().map(|mut t| {
+                t.file = stored.root.join(&t.file).display().to_string();
+                t
+            }));
+        } else if p.is_dir() {
             files.extend(super::walk::walk_files(p, None, &|f| Format::from_path(f).is_some()));
         } else {
             files.push(p.clone());
         }
     }
-    let mut pool = Described::default();
-    let mut items = Vec::new();
     for file in &files {
         let clip = motion::load(file, &read.load_options())?;
-        // prepared once: the analysis and the descriptors read the same frames
-        let p = prepare(&clip, opts.points.as_deref(), opts.fps).with_context(|| file.display().to_string())?;
-        let a = analysis::analyze_prepared(&p, &opts).with_context(|| file.display().to_string())?;
-        let (features, dim) = analysis::feature_frames(&p.clip, &opts)?;
-        let spans: Vec<(usize, usize)> = a.levels[0].segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
-        if pool.descriptors.len() + spans.len() > MAX_SEGMENTS {
-            bail!("more than {MAX_SEGMENTS} segments in all: group fewer files at once");
-        }
-        pool.extend(Described::new(&features, dim, &spans, KindOptions::default().trim));
-        items.extend(a.levels[0].segments.iter().map(|s| Item {
-            file: file.clone(),
-            index: s.index,
-            start: s.start_time,
-            end: s.end_time,
-        }));
+        let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
+        lib.takes.push(Take::from_analysis(file.display().to_string(), &a).context("no descriptors")?);
     }
-    Ok((files, items, pool))
+    Ok(lib)
 }
 
 /// `mocap-seg find`.
@@ -115,12 +115,18 @@ pub struct FindCmd {
     /// The motion file holding the query.
     pub file: PathBuf,
     /// The query: the segment of FILE that contains this time (seconds).
-    #[arg(long, value_name = "SECONDS", conflicts_with = "segment")]
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["segment", "from"])]
     pub at: Option<f64>,
     /// The query: segment number N of FILE.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", conflicts_with = "from")]
     pub segment: Option<usize>,
-    /// Where to look: motion files or folders.
+    /// The query: FILE from this time (seconds; with --to).
+    #[arg(long, value_name = "SECONDS", requires = "to")]
+    pub from: Option<f64>,
+    /// The query: FILE up to this time (seconds; with --from).
+    #[arg(long, value_name = "SECONDS", requires = "from")]
+    pub to: Option<f64>,
+    /// Where to look: library folders (from `batch`), motion files or folders of them.
     #[arg(long = "in", value_name = "PATH", required = true, num_args = 1..)]
     pub library: Vec<PathBuf>,
     /// How many results.
@@ -135,55 +141,132 @@ pub struct FindCmd {
     pub read: ReadArgs,
 }
 
-/// The segments of the library nearest the query segment (by descriptor distance).
+/// The segments of the library nearest the query (by descriptor distance); segments of the
+/// query's own file that overlap it are left out.
 pub fn find(cmd: &FindCmd) -> Result<()> {
-    let (_, qitems, qpool) = pool(std::slice::from_ref(&cmd.file), &cmd.seg, &cmd.read)?;
-    let q = match (cmd.at, cmd.segment) {
-        (Some(t), None) if t.is_finite() => qitems.iter().position(|i| t >= i.start && t < i.end),
-        (None, Some(n)) => (n < qitems.len()).then_some(n),
-        _ => bail!("give the query as --at SECONDS or --segment N"),
+    let opts = cmd.seg.options(cmd.read.points.clone(), false)?;
+    if opts.features != FeatureKind::Body {
+        bail!("find compares body-centric features: drop --method paper / --features world");
     }
-    .with_context(|| format!("{}: no such segment ({} segments)", cmd.file.display(), qitems.len()))?;
-    let query = qpool.descriptors[q].clone().with_context(|| format!("segment {q} is too short to describe"))?;
-    let (_, items, pool) = pool(&cmd.library, &cmd.seg, &cmd.read)?;
-    let same = |i: &Item| i.index == q && same_file(&i.file, &cmd.file);
-    let mut ranked: Vec<(f64, &Item)> = items
-        .iter()
-        .zip(&pool.descriptors)
-        .filter(|(i, _)| !same(i))
-        .filter_map(|(i, d)| {
-            let d = d.as_ref().filter(|d| d.len() == query.len())?;
-            Some((bevy_mocap_seg::kinds::distance(&query, d), i))
-        })
-        .collect();
-    ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    ranked.truncate(cmd.top);
+    let name = cmd.file.display().to_string();
+    let clip = motion::load(&cmd.file, &cmd.read.load_options())?;
+    let p = prepare(&clip, opts.points.as_deref(), opts.fps).with_context(|| name.clone())?;
+    let a = analysis::analyze_prepared(&p, &opts).with_context(|| name.clone())?;
+    let segs = &a.levels[0].segments;
+    let pick = |s: Option<usize>| s.with_context(|| format!("{name}: no such segment ({} segments)", segs.len()));
+    let (from, to, label) = match (cmd.at, cmd.segment, cmd.from.zip(cmd.to)) {
+        (Some(t), None, None) if t.is_finite() => {
+            let s = &segs[pick(segs.iter().position(|s| t >= s.start_time && t < s.end_time))?];
+            (s.start_time, s.end_time, format!("segment {}", s.index))
+        }
+        (None, Some(n), None) => {
+            let s = &segs[pick((n < segs.len()).then_some(n))?];
+            (s.start_time, s.end_time, format!("segment {}", s.index))
+        }
+        (None, None, Some((a, b))) if a.is_finite() && b.is_finite() && a < b => (a, b, "range".into()),
+        _ => bail!("give the query as --at SECONDS, --segment N, or --from SECONDS --to SECONDS (from < to)"),
+    };
+    let (features, dim) = analysis::feature_frames(&p.clip, &opts)?;
+    let frame = |t: f64| ((t * opts.fps).round().max(0.0) as usize).min(p.clip.frames);
+    let query = descriptor(&features, dim, frame(from), frame(to), KindOptions::default().trim)
+        .with_context(|| format!("{name}: {from:.2}-{to:.2} s is too short to describe"))?;
+    let started = std::time::Instant::now();
+    let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
+    let loaded = started.elapsed().as_secs_f64();
+    let own = |f: &str| same_file(Path::new(f), &cmd.file);
+    let overlaps = |t: usize, s: usize| {
+        let e = &lib.takes[t].segments[s];
+        e.end_time.min(to) - e.start_time.max(from) > 1e-9 && own(&lib.takes[t].file)
+    };
+    let started = std::time::Instant::now();
+    let hits = lib.nearest(&query, cmd.top, &overlaps);
+    let searched = started.elapsed().as_secs_f64();
+    let hit_json = |h: &library::Hit| {
+        let mut v = item_json(&lib, (h.take, h.segment));
+        v["distance"] = json!(h.distance);
+        v
+    };
     if cmd.json {
         let doc = json!({
-            "query": item_json(&qitems[q]),
-            "results": ranked.iter().map(|(d, i)| { let mut v = item_json(i); v["distance"] = json!(d); v }).collect::<Vec<_>>(),
+            "query": { "file": name, "start_time": from, "end_time": to },
+            "library_segments": lib.len(),
+            "results": hits.iter().map(hit_json).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
-        println!("nearest to {}:", describe(&qitems[q]));
-        for (d, i) in &ranked {
-            println!("  {d:8.4}  {}", describe(i));
+        println!("nearest to {name} {label} ({from:.2}-{to:.2} s) among {} segments:", lib.len());
+        for h in &hits {
+            println!("  {:8.4}  {}", h.distance, describe(&lib, (h.take, h.segment)));
         }
     }
+    eprintln!("library read in {loaded:.2} s, searched in {:.1} ms", searched * 1e3);
     Ok(())
 }
 
-fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+fn same_file(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
         (Ok(x), Ok(y)) => x == y,
         _ => a == b,
     }
 }
 
-fn describe(i: &Item) -> String {
-    format!("{} segment {} ({:.2}-{:.2} s)", i.file.display(), i.index, i.start, i.end)
+fn describe(lib: &Library, (t, s): (usize, usize)) -> String {
+    let e = &lib.takes[t].segments[s];
+    format!("{} segment {} ({:.2}-{:.2} s)", lib.takes[t].file, e.segment, e.start_time, e.end_time)
 }
 
-fn item_json(i: &Item) -> serde_json::Value {
-    json!({ "file": i.file.display().to_string(), "segment": i.index, "start_time": i.start, "end_time": i.end })
+fn item_json(lib: &Library, (t, s): (usize, usize)) -> serde_json::Value {
+    let e = &lib.takes[t].segments[s];
+    json!({ "file": lib.takes[t].file, "segment": e.segment, "start_time": e.start_time, "end_time": e.end_time })
+}
+
+/// `mocap-seg bench --library N`: a synthetic library of `n` segments (CMU skeleton width,
+/// 300 kinds) grouped, written, read back and searched, with the time of each step.
+pub fn bench_library(n: usize) -> Result<()> {
+    use bevy_mocap_seg::kinds::adjusted_rand_index;
+    use std::time::Instant;
+    if !(100..=1_000_000).contains(&n) {
+        bail!("--library takes 100 to 1000000 segments, got {n}");
+    }
+    let width = 2 * bevy_mocap_seg::segment::body::BodyFeatures::dim_for(31);
+    let (mut lib, truth) = bevy_mocap_seg::bench::synthetic_library(n, 300, width, 1);
+    let t = Instant::now();
+    lib.group(KindOptions::default().factor);
+    let group = t.elapsed().as_secs_f64();
+    let k = lib.kinds.as_ref().expect("one width");
+    let ari = adjusted_rand_index(&k.kind, &truth);
+    let dir = std::env::temp_dir().join(format!("mocap-seg-bench-library-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let t = Instant::now();
+    lib.write(&dir)?;
+    let write = t.elapsed().as_secs_f64();
+    let bytes: u64 = [library::INDEX, library::DESCRIPTORS]
+        .iter()
+        .filter_map(|f| dir.join(f).metadata().ok())
+        .map(|m| m.len())
+        .sum();
+    let t = Instant::now();
+    let back = Library::read(&dir)?.context("the library just written")?;
+    let read = t.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir)?;
+    let queries: Vec<(usize, usize)> = back.items().step_by((n / 100).max(1)).take(100).collect();
+    let t = Instant::now();
+    let mut same_kind = 0;
+    for &(qt, qs) in &queries {
+        let q = back.takes[qt].described.descriptors[qs].clone().context("synthetic segments are described")?;
+        let hits = back.nearest(&q, 10, &|t, s| (t, s) == (qt, qs));
+        let index = |t: usize, s: usize| back.takes[..t].iter().map(|t| t.segments.len()).sum::<usize>() + s;
+        same_kind += hits.iter().filter(|h| truth[index(h.take, h.segment)] == truth[index(qt, qs)]).count();
+    }
+    let find = t.elapsed().as_secs_f64() / queries.len() as f64;
+    println!("library of {n} segments ({width} values each, 300 true kinds), one thread:");
+    println!("  group into kinds  {group:8.2} s   {} kinds, ARI vs the true kinds {ari:.3}", k.representative.len());
+    println!("  write             {write:8.2} s   {:.1} MB", bytes as f64 / 1e6);
+    println!("  read              {read:8.2} s");
+    println!(
+        "  find (top 10)     {:8.1} ms per query, {:.0}% of results of the query's true kind",
+        find * 1e3,
+        100.0 * same_kind as f64 / (10 * queries.len()) as f64
+    );
+    Ok(())
 }

@@ -209,6 +209,10 @@ struct BenchCmd {
     /// Seconds of synthetic motion per setting.
     #[arg(long, default_value_t = 300.0)]
     seconds: f64,
+    /// Instead: time the library of this many synthetic segments (grouping into kinds,
+    /// writing, reading, `find`), e.g. 100000.
+    #[arg(long, value_name = "SEGMENTS")]
+    library: Option<usize>,
 }
 
 /// The bundled clip `mocap-seg` segments when run without a command.
@@ -340,6 +344,9 @@ fn positions_csv(clip: &Clip) -> String {
 }
 
 fn bench(cmd: &BenchCmd) -> Result<()> {
+    if let Some(n) = cmd.library {
+        return kinds::bench_library(n);
+    }
     if !(cmd.seconds.is_finite() && cmd.seconds >= 60.0) {
         bail!("--seconds must be at least 60 (the widest kernel is 18 s)");
     }

@@ -12,7 +12,8 @@
 //!   one action is the scale of a repetition. Two groups are one kind while their average
 //!   distance (average linkage) is within `factor` times that scale: by default 1, "no
 //!   more different than a segment is from itself" (0.8 to 1.2 give the same kinds on the
-//!   labelled takes, see `tests/kinds.rs`).
+//!   labelled takes, see `tests/kinds.rs`). The clustering scales to libraries of 100,000
+//!   segments ([`linkage`]).
 
 /// A segment as analysis frames `[start, end)`.
 pub type Span = (usize, usize);
@@ -44,10 +45,20 @@ pub struct Kinds {
     pub threshold: f64,
 }
 
+pub mod linkage;
+
+/// Segments clustered exactly at once (their distances take `n^2 / 2` `f32`, 32 MB here);
+/// larger sets are clustered from an evenly spread sample (see [`linkage`]).
+pub const MAX_EXACT: usize = 4000;
+
+/// Kinds larger than this get as representative the member nearest their centre rather than
+/// the one nearest all the others (which costs the square of the kind's size).
+const MEDOID_LIMIT: usize = 1000;
+
 /// Mean and standard deviation of each of the `dim` features over frames `a..b` of
 /// `features` (`dim` values per frame), trimmed by `trim` at each end; `None` for a segment
-/// with no frame left.
-pub fn descriptor(features: &[f64], dim: usize, a: usize, b: usize, trim: f64) -> Option<Vec<f64>> {
+/// with no frame left. Stored as `f32`: a library of 100,000 segments keeps them in memory.
+pub fn descriptor(features: &[f64], dim: usize, a: usize, b: usize, trim: f64) -> Option<Vec<f32>> {
     let frames = features.len() / dim.max(1);
     let (a, b) = (a.min(frames), b.min(frames));
     if b <= a || dim == 0 {
@@ -56,25 +67,38 @@ pub fn descriptor(features: &[f64], dim: usize, a: usize, b: usize, trim: f64) -
     let cut = ((b - a) as f64 * trim.clamp(0.0, 0.45)).floor() as usize;
     let (a, b) = (a + cut, b - cut);
     let n = (b - a) as f64;
-    let mut out = vec![0.0; 2 * dim];
+    let mut sum = vec![0.0; 2 * dim];
     for f in a..b {
         for (k, v) in features[f * dim..(f + 1) * dim].iter().enumerate() {
-            out[k] += v;
-            out[dim + k] += v * v;
+            sum[k] += v;
+            sum[dim + k] += v * v;
         }
     }
+    let mut out = vec![0f32; 2 * dim];
     for k in 0..dim {
-        let mean = out[k] / n;
-        out[k] = mean;
-        out[dim + k] = (out[dim + k] / n - mean * mean).max(0.0).sqrt();
+        let mean = sum[k] / n;
+        out[k] = mean as f32;
+        out[dim + k] = (sum[dim + k] / n - mean * mean).max(0.0).sqrt() as f32;
     }
     Some(out)
 }
 
-/// Root mean square difference of two descriptors.
-pub fn distance(x: &[f64], y: &[f64]) -> f64 {
-    let s: f64 = x.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum();
-    (s / x.len().max(1) as f64).sqrt()
+/// Root mean square difference of two descriptors (in lanes of eight, which the compiler
+/// turns into vector instructions: `find` compares a query with every segment of a library).
+pub fn distance(x: &[f32], y: &[f32]) -> f64 {
+    let n = x.len().min(y.len());
+    let (xc, xr) = x[..n].as_chunks::<8>();
+    let (yc, yr) = y[..n].as_chunks::<8>();
+    let mut lanes = [0f32; 8];
+    for (a, b) in xc.iter().zip(yc) {
+        for k in 0..8 {
+            let d = a[k] - b[k];
+            lanes[k] += d * d;
+        }
+    }
+    let tail: f32 = xr.iter().zip(yr).map(|(a, b)| (a - b) * (a - b)).sum();
+    let s = lanes.iter().map(|&v| v as f64).sum::<f64>() + tail as f64;
+    (s / n.max(1) as f64).sqrt()
 }
 
 /// The segments of a take, described: one descriptor per segment (`None` when too short)
@@ -82,7 +106,7 @@ pub fn distance(x: &[f64], y: &[f64]) -> f64 {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Described {
     /// One per segment.
-    pub descriptors: Vec<Option<Vec<f64>>>,
+    pub descriptors: Vec<Option<Vec<f32>>>,
     /// One per segment long enough to be halved.
     pub halves: Vec<f64>,
 }
@@ -108,102 +132,81 @@ impl Described {
         self.halves.extend(other.halves);
     }
 
-    /// Groups the described segments into kinds (`None` for more than [`MAX_SEGMENTS`], or
-    /// descriptors of different widths).
+    /// The distance up to which groups are merged: `factor` times the median distance
+    /// between the two halves of a segment.
+    pub fn threshold(&self, factor: f64) -> f64 {
+        threshold(self.halves.clone(), factor)
+    }
+
+    /// Groups the described segments into kinds (`None` when descriptors differ in width:
+    /// segments of different skeletons cannot be compared).
     pub fn group(&self, factor: f64) -> Option<Kinds> {
-        let n = self.descriptors.len();
-        let width = self.descriptors.iter().flatten().map(Vec::len).next();
-        if n > MAX_SEGMENTS || self.descriptors.iter().flatten().any(|d| Some(d.len()) != width) {
-            return None;
-        }
-        let mut halves = self.halves.clone();
-        halves.sort_by(f64::total_cmp);
-        let threshold = factor * halves.get(halves.len() / 2).copied().unwrap_or(0.0);
-        let kind = average_linkage(&self.descriptors, threshold);
-        Some(Kinds { representative: representatives(&kind, &self.descriptors), kind, threshold })
+        self.group_with(factor, MAX_EXACT)
+    }
+
+    /// [`group`](Self::group), clustering at most `max_exact` segments exactly (the rest
+    /// from a sample; see [`linkage`]).
+    pub fn group_with(&self, factor: f64, max_exact: usize) -> Option<Kinds> {
+        let rows: Vec<Option<&[f32]>> = self.descriptors.iter().map(|d| d.as_deref()).collect();
+        group_rows(&rows, self.threshold(factor), max_exact)
     }
 }
 
-/// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames
-/// (`None` for more than [`MAX_SEGMENTS`]).
+/// `factor` times the median of `halves` (0 without any).
+pub fn threshold(mut halves: Vec<f64>, factor: f64) -> f64 {
+    halves.sort_by(f64::total_cmp);
+    factor * halves.get(halves.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Kinds of descriptors (`None`: too short to describe) merged up to `threshold`, at most
+/// `max_exact` clustered exactly; `None` when the descriptors differ in width.
+pub fn group_rows(rows: &[Option<&[f32]>], threshold: f64, max_exact: usize) -> Option<Kinds> {
+    let width = rows.iter().flatten().map(|d| d.len()).next();
+    if rows.iter().flatten().any(|d| Some(d.len()) != width) {
+        return None;
+    }
+    let kind = renumber(&linkage::cluster(rows, threshold, max_exact));
+    Some(Kinds { representative: representatives(&kind, rows), kind, threshold })
+}
+
+/// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames.
 pub fn kinds(features: &[f64], dim: usize, segments: &[Span], opts: KindOptions) -> Option<Kinds> {
     Described::new(features, dim, segments, opts.trim).group(opts.factor)
 }
 
-/// Most segments grouped at once: the distance matrix is `n * n` values.
-pub const MAX_SEGMENTS: usize = 4000;
-
-/// Agglomerative clustering, average linkage, merging while the nearest two groups are
-/// within `threshold`. Segments without a descriptor are kinds of their own. The group
-/// distances are kept in a matrix updated at each merge (Lance-Williams), so `n` segments
-/// take `n^2` memory and at most `n^3` simple steps.
-fn average_linkage(desc: &[Option<Vec<f64>>], threshold: f64) -> Vec<usize> {
-    let n = desc.len();
-    let mut d = vec![f64::INFINITY; n * n];
-    for i in 0..n {
-        for j in i + 1..n {
-            if let (Some(x), Some(y)) = (&desc[i], &desc[j]) {
-                let v = distance(x, y);
-                d[i * n + j] = v;
-                d[j * n + i] = v;
-            }
-        }
-    }
-    let mut size = vec![1usize; n];
-    let mut alive = vec![true; n];
-    let mut owner: Vec<usize> = (0..n).collect();
-    loop {
-        let mut best: Option<(f64, usize, usize)> = None;
-        for i in (0..n).filter(|&i| alive[i]) {
-            for j in (i + 1..n).filter(|&j| alive[j]) {
-                let v = d[i * n + j];
-                if v <= threshold && best.is_none_or(|(x, _, _)| v < x) {
-                    best = Some((v, i, j));
-                }
-            }
-        }
-        let Some((_, i, j)) = best else { break };
-        // j joins i; the distance of any group k to the union is the size-weighted mean
-        let (si, sj) = (size[i] as f64, size[j] as f64);
-        for k in (0..n).filter(|&k| alive[k] && k != i && k != j) {
-            let v = (si * d[k * n + i] + sj * d[k * n + j]) / (si + sj);
-            d[k * n + i] = v;
-            d[i * n + k] = v;
-        }
-        size[i] += size[j];
-        alive[j] = false;
-        owner.iter_mut().filter(|o| **o == j).for_each(|o| *o = i);
-    }
-    // kinds numbered by first occurrence
-    let mut number = vec![usize::MAX; n];
-    let mut next = 0;
-    owner
+/// Group numbers renumbered 0.. in order of first occurrence.
+fn renumber(label: &[usize]) -> Vec<usize> {
+    let mut number = std::collections::HashMap::new();
+    label
         .iter()
-        .map(|&o| {
-            if number[o] == usize::MAX {
-                number[o] = next;
-                next += 1;
-            }
-            number[o]
+        .map(|&l| {
+            let next = number.len();
+            *number.entry(l).or_insert(next)
         })
         .collect()
 }
 
-fn representatives(kind: &[usize], desc: &[Option<Vec<f64>>]) -> Vec<usize> {
+/// For each kind the member nearest the others of its kind (the one nearest the kind's
+/// centre in kinds of more than [`MEDOID_LIMIT`]).
+fn representatives(kind: &[usize], desc: &[Option<&[f32]>]) -> Vec<usize> {
     let kinds = kind.iter().copied().max().map_or(0, |m| m + 1);
-    (0..kinds)
-        .map(|k| {
-            let members: Vec<usize> = (0..kind.len()).filter(|&i| kind[i] == k).collect();
-            let cost = |i: usize| -> f64 {
-                members
-                    .iter()
-                    .map(|&j| match (&desc[i], &desc[j]) {
-                        (Some(x), Some(y)) => distance(x, y),
-                        _ => 0.0,
-                    })
-                    .sum()
+    let mut members = vec![Vec::new(); kinds];
+    (0..kind.len()).for_each(|i| members[kind[i]].push(i));
+    members
+        .iter()
+        .map(|m| {
+            let rows: Vec<(usize, &[f32])> = m.iter().filter_map(|&i| Some((i, desc[i]?))).collect();
+            // the centre stands for "all the others" in large kinds
+            let centre: Option<Vec<f32>> = (rows.len() > MEDOID_LIMIT).then(|| {
+                let mut c = vec![0f64; rows[0].1.len()];
+                rows.iter().for_each(|(_, r)| c.iter_mut().zip(*r).for_each(|(c, &v)| *c += v as f64));
+                c.iter().map(|c| (c / rows.len() as f64) as f32).collect()
+            });
+            let cost = |x: &[f32]| match &centre {
+                Some(c) => distance(x, c),
+                None => rows.iter().map(|(_, y)| distance(x, y)).sum(),
             };
-            *members.iter().min_by(|&&i, &&j| cost(i).total_cmp(&cost(j))).expect("a kind has members")
+            rows.iter().map(|&(i, r)| (cost(r), i)).min_by(|a, b| a.0.total_cmp(&b.0)).map_or(m[0], |(_, i)| i)
         })
         .collect()
 }
