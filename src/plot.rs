@@ -37,24 +37,62 @@ impl Default for PlotSize {
 }
 
 /// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file, the
-/// segment bands coloured as `color_by` says (by kind, each band is labelled with its kind).
+/// segment bands coloured as `color_by` says (by kind, each band is labelled with its kind
+/// and a legend under the title gives each kind's colour, segments and duration).
 pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by: ColorBy) -> Result<(), String> {
     register_font();
     if a.levels.iter().any(|l| l.curve.is_empty()) {
         return Err("the analysis has no novelty curves (analyse with curves)".into());
     }
-    let height = 60 + size.panel_height * a.levels.len() as u32;
+    let legend = match color_by {
+        ColorBy::Kind => kind_legend(&a.levels[0]),
+        ColorBy::Segment => Vec::new(),
+    };
+    let per_row = ((size.width.saturating_sub(32)) / LEGEND_ENTRY).max(1) as usize;
+    let top_height = 60 + LEGEND_ROW * legend.len().div_ceil(per_row) as u32;
+    let height = top_height + size.panel_height * a.levels.len() as u32;
     let root = BitMapBackend::new(path, (size.width, height)).into_drawing_area();
     let e = |e: DrawingAreaErrorKind<_>| format!("cannot draw {}: {e}", path.display());
     root.fill(&WHITE).map_err(e)?;
-    let (top, body) = root.split_vertically(60);
+    let (top, body) = root.split_vertically(top_height);
     top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK))).map_err(e)?;
+    // the legend: a swatch per kind in its full colour (the bands are tints of it)
+    for (n, (kind, count, seconds)) in legend.iter().enumerate() {
+        let x = 16 + (n % per_row) as i32 * LEGEND_ENTRY as i32;
+        let y = 52 + (n / per_row) as i32 * LEGEND_ROW as i32;
+        let [r, g, b] = segment_color(*kind);
+        top.draw(&Rectangle::new([(x, y), (x + 14, y + 14)], RGBColor(r, g, b).filled())).map_err(e)?;
+        let plural = if *count == 1 { "" } else { "s" };
+        let text = format!("kind {kind}: {count} segment{plural}, {seconds:.1} s");
+        top.draw(&Text::new(text, (x + 20, y), ("sans-serif", 14).into_font().color(&BLACK))).map_err(e)?;
+    }
     let panels = body.split_evenly((a.levels.len(), 1));
     for (panel, level) in panels.iter().zip(&a.levels) {
         draw_level(panel, a, level, color_by).map_err(e)?;
     }
     root.present().map_err(e)?;
     Ok(())
+}
+
+/// Width of a legend entry and height of a legend row, in pixels.
+const LEGEND_ENTRY: u32 = 230;
+const LEGEND_ROW: u32 = 22;
+
+/// Each kind of a level with its number of segments and their total duration.
+fn kind_legend(l: &LevelAnalysis) -> Vec<(usize, usize, f64)> {
+    let mut out: Vec<(usize, usize, f64)> = Vec::new();
+    for s in &l.segments {
+        let Some(k) = s.kind else { continue };
+        match out.iter_mut().find(|e| e.0 == k) {
+            Some(e) => {
+                e.1 += 1;
+                e.2 += s.end_time - s.start_time;
+            }
+            None => out.push((k, 1, s.end_time - s.start_time)),
+        }
+    }
+    out.sort_by_key(|e| e.0);
+    out
 }
 
 fn draw_level<DB: DrawingBackend>(

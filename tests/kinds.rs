@@ -150,6 +150,15 @@ fn the_plot_colours_bands_by_kind() {
     assert_eq!(band_sequence(&a, 0.8), kinds);
     assert_eq!(band_sequence(&b, 0.8), (0..kinds.len()).collect::<Vec<_>>());
     assert!(kinds.len() > kinds.iter().max().unwrap() + 1, "a kind repeats: {kinds:?}");
+    // the legend under the title: a swatch of each kind's full colour, and of no other
+    let legend = |png: &Path| -> Vec<usize> {
+        let (w, _, px) = common::read_png(png);
+        let pal = bevy_mocap_seg::palette::PALETTE;
+        (0..pal.len()).filter(|&k| px[40 * w..90 * w].contains(&pal[k])).collect()
+    };
+    let n_kinds = kinds.iter().max().unwrap() + 1;
+    assert_eq!(legend(&a), (0..n_kinds).collect::<Vec<_>>());
+    assert!(legend(&b).is_empty(), "no legend when colouring by segment");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
