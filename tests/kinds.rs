@@ -102,6 +102,10 @@ fn eval_reports_the_kind_agreement() {
     assert!(m["ari_true_boundaries"].as_f64().unwrap() >= 0.7, "{m}");
     let t = v["takes"].as_array().unwrap().iter().find(|t| t["take"] == "86_01").unwrap();
     assert_eq!(t["kinds"]["ari_true_boundaries"], 1.0, "{t}");
+    // the kinds of 86_01's true segments are its actions exactly: NMI 1 too
+    assert!((t["kinds"]["nmi_true_boundaries"].as_f64().unwrap() - 1.0).abs() < 1e-9, "{t}");
+    let nmi = m["nmi_own_boundaries"].as_f64().unwrap();
+    assert!(nmi > 0.0 && nmi <= 1.0, "{m}");
     // every labelled action of 86_01 has most of its frames in one kind
     for pair in t["kinds"]["majority_share"].as_array().unwrap() {
         assert!(pair[1].as_f64().unwrap() > 0.8, "{pair}");

@@ -4,7 +4,7 @@
 //! frames in its majority kind.
 
 use super::labels::Truth;
-use crate::kinds::{KindOptions, Span, adjusted_rand_index, kinds};
+use crate::kinds::{KindOptions, Span, adjusted_rand_index, kinds, normalized_mutual_information};
 use serde::Serialize;
 
 /// Kind scores of one take.
@@ -14,6 +14,10 @@ pub struct KindScores {
     pub ari_true_boundaries: f64,
     /// ARI of the kinds of the predicted segments against the actions (`None` without them).
     pub ari_own_boundaries: Option<f64>,
+    /// Normalised mutual information of the kinds of the true segments and the actions.
+    pub nmi_true_boundaries: f64,
+    /// The same with the predicted segments (`None` without them).
+    pub nmi_own_boundaries: Option<f64>,
     /// Per action (by name): the share of its frames in the kind that holds most of them
     /// (predicted segments when given, else the true ones).
     pub majority_share: Vec<(String, f64)>,
@@ -78,13 +82,15 @@ pub fn kind_scores(
     }
     let actions = per_frame(&true_spans, &ids);
     let k = kinds(features, dim, &true_spans, KindOptions::default())?;
-    let ari_true_boundaries = adjusted_rand_index(&per_frame(&true_spans, &k.kind), &actions);
-    let (ari_own_boundaries, shown) = match own {
+    let true_kinds = per_frame(&true_spans, &k.kind);
+    let ari_true_boundaries = adjusted_rand_index(&true_kinds, &actions);
+    let nmi_true_boundaries = normalized_mutual_information(&true_kinds, &actions);
+    let (ari_own_boundaries, nmi_own_boundaries, shown) = match own {
         Some((s, kinds)) if s.last().map(|x| x.1) == Some(frames) => {
             let f = per_frame(s, kinds);
-            (Some(adjusted_rand_index(&f, &actions)), f)
+            (Some(adjusted_rand_index(&f, &actions)), Some(normalized_mutual_information(&f, &actions)), f)
         }
-        _ => (None, per_frame(&true_spans, &k.kind)),
+        _ => (None, None, true_kinds),
     };
     let kinds_n = shown.iter().max().map_or(0, |m| m + 1);
     let majority_share = names
@@ -103,7 +109,13 @@ pub fn kind_scores(
             (name.to_string(), if total > 0 { best as f64 / total as f64 } else { 0.0 })
         })
         .collect();
-    Some(KindScores { ari_true_boundaries, ari_own_boundaries, majority_share })
+    Some(KindScores {
+        ari_true_boundaries,
+        ari_own_boundaries,
+        nmi_true_boundaries,
+        nmi_own_boundaries,
+        majority_share,
+    })
 }
 
 #[cfg(test)]
@@ -122,11 +134,13 @@ mod tests {
         };
         let s = kind_scores(&f, 1, 10.0, &truth, None).unwrap();
         assert_eq!(s.ari_true_boundaries, 1.0);
+        assert!((s.nmi_true_boundaries - 1.0).abs() < 1e-12);
         assert_eq!(s.majority_share, vec![("a".to_string(), 1.0), ("b".to_string(), 1.0)]);
         // predicted segments that split b in two kinds: half of b in its majority kind
         let own = [(0, 30), (30, 45), (45, 60), (60, 90)];
         let s = kind_scores(&f, 1, 10.0, &truth, Some((&own, &[0, 1, 2, 0]))).unwrap();
         assert!(s.ari_own_boundaries.unwrap() < 1.0);
+        assert!(s.nmi_own_boundaries.unwrap() < 1.0 && s.nmi_own_boundaries.unwrap() > 0.5);
         assert_eq!(s.majority_share[1], ("b".to_string(), 0.5));
         let unnamed = Truth { actions: Vec::new(), ..truth };
         assert!(kind_scores(&f, 1, 10.0, &unnamed, None).is_none());

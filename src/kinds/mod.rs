@@ -234,9 +234,48 @@ pub fn adjusted_rand_index(a: &[usize], b: &[usize]) -> f64 {
     (sum_cells - expected) / (max - expected)
 }
 
+/// Normalised mutual information of two labellings of the same items: their mutual
+/// information over the mean of their entropies (1: the same partition, 0: independent; 1
+/// when both are a single group).
+pub fn normalized_mutual_information(a: &[usize], b: &[usize]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let n = a.len() as f64;
+    let ka = a.iter().max().map_or(0, |m| m + 1);
+    let kb = b.iter().max().map_or(0, |m| m + 1);
+    let mut table = vec![0f64; ka * kb];
+    for (&x, &y) in a.iter().zip(b) {
+        table[x * kb + y] += 1.0;
+    }
+    let rows: Vec<f64> = (0..ka).map(|i| table[i * kb..(i + 1) * kb].iter().sum()).collect();
+    let cols: Vec<f64> = (0..kb).map(|j| (0..ka).map(|i| table[i * kb + j]).sum()).collect();
+    let entropy = |c: &[f64]| -> f64 { c.iter().filter(|&&x| x > 0.0).map(|&x| -(x / n) * (x / n).ln()).sum() };
+    let (ha, hb) = (entropy(&rows), entropy(&cols));
+    let mut mi = 0.0;
+    for i in 0..ka {
+        for j in 0..kb {
+            let x = table[i * kb + j];
+            if x > 0.0 {
+                mi += x / n * (x * n / (rows[i] * cols[j])).ln();
+            }
+        }
+    }
+    if ha + hb < 1e-12 {
+        return 1.0;
+    }
+    (2.0 * mi / (ha + hb)).clamp(0.0, 1.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_normalized_mutual_information_of_hand_computed_partitions() {
+        assert!((normalized_mutual_information(&[0, 0, 1, 1], &[1, 1, 0, 0]) - 1.0).abs() < 1e-12);
+        assert!(normalized_mutual_information(&[0, 0, 1, 1], &[0, 1, 0, 1]).abs() < 1e-12);
+        // [0,0,1,1] vs [0,0,1,2]: H(a) = ln 2, H(b) = 1.5 ln 2, I = ln 2, NMI = 2 / 2.5 = 0.8
+        assert!((normalized_mutual_information(&[0, 0, 1, 1], &[0, 0, 1, 2]) - 0.8).abs() < 1e-12);
+    }
 
     #[test]
     fn the_adjusted_rand_index_of_hand_counted_partitions() {

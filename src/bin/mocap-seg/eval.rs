@@ -437,11 +437,13 @@ fn kinds_mean(takes: &[TakeScore]) -> serde_json::Value {
     if k.is_empty() {
         return serde_json::Value::Null;
     }
-    let own: Vec<f64> = k.iter().filter_map(|k| k.ari_own_boundaries).collect();
+    let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     json!({
         "takes": k.len(),
-        "ari_true_boundaries": k.iter().map(|k| k.ari_true_boundaries).sum::<f64>() / k.len() as f64,
-        "ari_own_boundaries": (!own.is_empty()).then(|| own.iter().sum::<f64>() / own.len() as f64),
+        "ari_true_boundaries": mean(k.iter().map(|k| k.ari_true_boundaries).collect()),
+        "ari_own_boundaries": mean(k.iter().filter_map(|k| k.ari_own_boundaries).collect()),
+        "nmi_true_boundaries": mean(k.iter().map(|k| k.nmi_true_boundaries).collect()),
+        "nmi_own_boundaries": mean(k.iter().filter_map(|k| k.nmi_own_boundaries).collect()),
     })
 }
 
