@@ -1,10 +1,10 @@
 //! Cutting a take into clips, one per segment, in the source's own format where the project
 //! can write it: BVH for BVH and AMC sources, the original rows for TSV and CSV marker
-//! tables. Pieces are planned in source frames; handles add overlap, a minimum length merges
+//! tables, C3D for C3D (the source's bytes with the piece's frames). Pieces are planned in source frames; handles add overlap, a minimum length merges
 //! short segments into a neighbour.
 
 use crate::motion::bvh::Bvh;
-use crate::motion::{Format, ParseError, asf, bvh, gltf, text};
+use crate::motion::{Format, ParseError, asf, bvh, c3d, gltf, text};
 use std::path::Path;
 
 /// One clip to write: source frames `start..end` (handles included), holding segment
@@ -85,6 +85,13 @@ pub enum Source {
         /// TSV or CSV.
         format: Format,
     },
+    /// A C3D file: each piece is a copy holding its frames.
+    C3d {
+        /// The file's bytes.
+        bytes: Vec<u8>,
+        /// Its frames.
+        frames: usize,
+    },
     /// A glTF file: its pieces become animations of one GLB.
     Gltf {
         /// The file's bytes.
@@ -126,6 +133,11 @@ impl Source {
                 let t = text::read_text(path)?;
                 split_table(&t, format).map_err(|e| e.in_file(path))
             }
+            Format::C3d => {
+                let bytes = text::read_bytes(path)?;
+                let frames = c3d::C3d::parse(&bytes).map_err(|m| crate::motion::LoadError::new(path, m))?.frames;
+                Ok(Source::C3d { bytes, frames })
+            }
             Format::Gltf => {
                 let rig = gltf::read(path)?;
                 let animation = rig.animation_index(opts.animation.as_ref()).map_err(|e| e.in_file(path))?;
@@ -147,7 +159,7 @@ impl Source {
         match self {
             Source::Bvh(b) => b.frames,
             Source::Table { rows, .. } => rows.len(),
-            Source::Gltf { frames, .. } => *frames,
+            Source::Gltf { frames, .. } | Source::C3d { frames, .. } => *frames,
         }
     }
 
@@ -158,15 +170,16 @@ impl Source {
             Source::Table { format: Format::Tsv, .. } => "tsv",
             Source::Table { .. } => "csv",
             Source::Gltf { .. } => "glb",
+            Source::C3d { .. } => "c3d",
         }
     }
 
-    /// The text of a piece (BVH and marker tables; a glTF source is written whole by
-    /// [`write_plan`]).
-    pub fn write(&self, piece: &Piece) -> String {
-        match self {
-            Source::Gltf { .. } => String::new(),
-            Source::Bvh(b) => b.write(piece.start..piece.end),
+    /// The bytes of a piece (a glTF source is written whole by [`write_plan`]).
+    pub fn write(&self, piece: &Piece) -> Result<Vec<u8>, String> {
+        Ok(match self {
+            Source::Gltf { .. } => Vec::new(),
+            Source::C3d { bytes, .. } => c3d::piece(bytes, piece.start, piece.end)?,
+            Source::Bvh(b) => b.write(piece.start..piece.end).into_bytes(),
             Source::Table { header, rows, format } => {
                 let mut s = String::new();
                 for h in header {
@@ -181,9 +194,9 @@ impl Source {
                     s.push_str(r);
                     s.push('\n');
                 }
-                s
+                s.into_bytes()
             }
-        }
+        })
     }
 }
 
@@ -307,7 +320,7 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
             .map_err(|e| format!("cannot write {}: {e}", targets[0].display()))?;
     } else {
         for (p, path) in plan.pieces.iter().zip(&targets) {
-            crate::export::write_file(path, source.write(p).as_bytes(), force)
+            crate::export::write_file(path, &source.write(p)?, force)
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         }
     }

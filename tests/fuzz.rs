@@ -344,6 +344,29 @@ fn fuzz_markers() {
 }
 
 #[test]
+fn fuzz_c3d() {
+    fuzz("c3d", &seeds(&[".c3d"]), |b| {
+        if let Ok(c) = c3d::parse(b, None) {
+            segment_small(&c);
+        }
+        // events and pieces of whatever parses: written copies must parse again
+        if let Ok(copy) = c3d::events::with_events(b, &[event(0.5)]) {
+            c3d::C3d::parse(&copy).expect("a copy with events parses");
+        }
+        if let Ok(h) = c3d::C3d::parse(b)
+            && h.frames > 1
+            && let Ok(piece) = c3d::piece(b, 1, h.frames)
+        {
+            c3d::C3d::parse(&piece).expect("a piece parses");
+        }
+    });
+}
+
+fn event(time: f64) -> c3d::events::Event {
+    c3d::events::Event { context: "General".into(), label: "Segment 1".into(), description: String::new(), time }
+}
+
+#[test]
 fn fuzz_gltf() {
     fuzz("gltf", &seeds(&[".glb", ".gltf"]), |b| {
         if let Ok(rig) = gltf::read_slice(b)

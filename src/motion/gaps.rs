@@ -22,7 +22,7 @@ pub fn fill_clip_gaps(clip: &mut super::Clip) -> usize {
     let dim = clip.dim();
     match clip.format {
         super::Format::Tsv => fill_gaps(&mut clip.positions, dim),
-        super::Format::Csv => fill_gaps_where(&mut clip.positions, dim, f64::is_nan),
+        super::Format::Csv | super::Format::C3d => fill_gaps_where(&mut clip.positions, dim, f64::is_nan),
         _ => 0,
     }
 }

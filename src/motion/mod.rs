@@ -3,11 +3,12 @@
 //! selection, gap filling, resampling).
 //!
 //! Positions are `f64` in the source's units: millimetres for Qualisys TSV, metres for
-//! ASF/AMC (converted from CMU's Acclaim units), and whatever the file uses for BVH, CSV
-//! and glTF. Units matter only for theta, which is in feature units per frame.
+//! ASF/AMC (converted from CMU's Acclaim units) and C3D (from its `POINT:UNITS`), and
+//! whatever the file uses for BVH, CSV and glTF. Units matter only for theta, which is in feature units per frame.
 
 pub mod asf;
 pub mod bvh;
+pub mod c3d;
 pub mod gaps;
 pub mod gltf;
 pub mod markers;
@@ -35,6 +36,8 @@ pub enum Format {
     Tsv,
     /// A CSV table of marker (or joint) coordinates.
     Csv,
+    /// A C3D marker capture (Vicon, Qualisys, OptiTrack, Codamotion).
+    C3d,
 }
 
 impl Format {
@@ -47,6 +50,7 @@ impl Format {
             "gltf" | "glb" => Format::Gltf,
             "tsv" => Format::Tsv,
             "csv" => Format::Csv,
+            "c3d" => Format::C3d,
             _ => return None,
         })
     }
@@ -59,12 +63,13 @@ impl Format {
             Format::Gltf => "gltf",
             Format::Tsv => "tsv",
             Format::Csv => "csv",
+            Format::C3d => "c3d",
         }
     }
 
     /// Whether points are optical markers (whose gaps are filled) rather than joints.
     pub fn is_markers(self) -> bool {
-        matches!(self, Format::Tsv | Format::Csv)
+        matches!(self, Format::Tsv | Format::Csv | Format::C3d)
     }
 }
 
@@ -107,7 +112,7 @@ pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {
 }
 
 /// File extensions the loaders accept, lower case.
-pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv"];
+pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv", "c3d"];
 
 /// A motion clip: `frames` frames of `names.len()` points in 3-D at `fps`.
 #[derive(Clone, Debug, PartialEq)]
@@ -280,5 +285,6 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
         Format::Gltf => gltf::load(path, opts.animation.as_ref(), opts.source_fps.unwrap_or(gltf::DEFAULT_SAMPLE_FPS)),
         Format::Tsv => markers::load_tsv(path, opts.source_fps),
         Format::Csv => markers::load_csv(path, opts.source_fps),
+        Format::C3d => c3d::load(path, opts.source_fps),
     }
 }

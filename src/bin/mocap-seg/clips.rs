@@ -152,7 +152,9 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
             let posed = rig.posed(choice.as_ref(), fps).map_err(|e| e.in_file(file))?;
             Bvh::from_posed(&posed)
         }
-        Format::Tsv | Format::Csv => bail!("{}: marker tables have no skeleton to write as BVH", file.display()),
+        Format::Tsv | Format::Csv | Format::C3d => {
+            bail!("{}: marker captures have no skeleton to write as BVH", file.display())
+        }
     };
     write_output(Some(&cmd.output), cmd.force, &bvh.write(0..bvh.frames))?;
     eprintln!("wrote {} ({} joints, {} frames)", cmd.output.display(), bvh.joints.len(), bvh.frames);

@@ -16,7 +16,7 @@ pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};
 use bevy_mocap_seg::analysis;
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, run_setting};
 use bevy_mocap_seg::export::{self, SourceInfo};
-use bevy_mocap_seg::motion::{self, Clip};
+use bevy_mocap_seg::motion::{self, Clip, Format};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -184,6 +184,10 @@ struct SegmentCmd {
     /// Overwrite the output file if it exists.
     #[arg(long)]
     force: bool,
+    /// C3D input: also write a copy of it with one event per boundary (context General,
+    /// label "Segment N"; existing events kept), and the segments as `<OUT>.segments.json`.
+    #[arg(long, value_name = "OUT.c3d")]
+    write_events: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -292,7 +296,55 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
         }
         OutFormat::Csv => export::to_csv(&a),
     };
+    if let Some(out) = &cmd.write_events {
+        write_events(cmd, &a, out, &export::to_json(&source, &a))?;
+    }
     write_output(cmd.output.as_deref(), cmd.force, &text)
+}
+
+/// `segment --write-events`: the C3D copy with the boundaries as events, and the segments
+/// beside it. The source is never written.
+fn write_events(
+    cmd: &SegmentCmd,
+    a: &bevy_mocap_seg::analysis::Analysis,
+    out: &Path,
+    doc: &serde_json::Value,
+) -> Result<()> {
+    use bevy_mocap_seg::motion::c3d::{C3d, events};
+    let file = &cmd.input.file;
+    if Format::from_path(file) != Some(Format::C3d) {
+        bail!("--write-events needs a C3D input, not {}", file.display());
+    }
+    if out.canonicalize().ok().is_some_and(|o| file.canonicalize().ok() == Some(o)) {
+        bail!("--write-events {}: that is the source file, which is never modified", out.display());
+    }
+    let bytes = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let c = C3d::parse(&bytes).map_err(|m| anyhow::anyhow!("{}: {m}", file.display()))?;
+    let list: Vec<events::Event> = a.levels[0]
+        .boundaries
+        .iter()
+        .enumerate()
+        .map(|(k, b)| events::Event {
+            context: "General".into(),
+            label: format!("Segment {}", k + 1),
+            description: format!("mocap-seg boundary, strength {:.2}", b.strength),
+            time: events::event_time(&c, b.source_frame),
+        })
+        .collect();
+    let copy = events::with_events(&bytes, &list).map_err(|m| anyhow::anyhow!("{}: {m}", file.display()))?;
+    let json_path = out.with_extension("segments.json");
+    for p in [out, json_path.as_path()] {
+        if p.exists() && !cmd.force {
+            bail!("{} already exists (use --force to overwrite)", p.display());
+        }
+    }
+    export::write_file(out, &copy, true).with_context(|| format!("cannot write {}", out.display()))?;
+    let mut text = serde_json::to_string_pretty(doc)?;
+    text.push('\n');
+    export::write_file(&json_path, text.as_bytes(), true)
+        .with_context(|| format!("cannot write {}", json_path.display()))?;
+    eprintln!("wrote {} ({} events added) and {}", out.display(), list.len(), json_path.display());
+    Ok(())
 }
 
 fn positions(cmd: &PositionsCmd) -> Result<()> {
