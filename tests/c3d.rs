@@ -146,6 +146,11 @@ fn boundaries_written_as_events_read_back_independently() {
         // the points: identical, frame by frame
         assert_eq!(old["frames"], new["frames"], "{name}: points differ");
         assert_eq!(old["labels"], new["labels"], "{name}");
+        // every parameter outside EVENT byte for byte (DATA_START moves with a grown section)
+        let (po, pn) = (old["params"].as_object().unwrap(), new["params"].as_object().unwrap());
+        for (k, v) in po.iter().filter(|(k, _)| !k.starts_with("EVENT:") && *k != "POINT:DATA_START") {
+            assert_eq!(pn.get(k), Some(v), "{name}: parameter {k} changed");
+        }
         // the EVENT group (ezc3d; it reads no MIPS files): the old events, then ours
         if let (Some(o), Some(n)) = (old["events"].as_array(), new["events"].as_array()) {
             assert_eq!(&n[..o.len()], &o[..], "{name}: existing events changed");

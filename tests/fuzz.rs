@@ -18,7 +18,7 @@ mod common;
 use bevy_mocap_seg::analysis::stream::LiveStream;
 use bevy_mocap_seg::analysis::{AnalysisOptions, PeakRule, analyze};
 use bevy_mocap_seg::eval::labels::{LabelFormat, parse_blocks, parse_segments_json, parse_times, parse_zhou};
-use bevy_mocap_seg::motion::{Clip, Format, asf, bvh, gltf, markers};
+use bevy_mocap_seg::motion::{Clip, Format, asf, bvh, c3d, gltf, markers};
 use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::{Path, PathBuf};

@@ -33,6 +33,13 @@ def main(path):
         labels = list(getattr(h, "event_labels", []))[:n]
         times = list(getattr(h, "event_timings", []))[:n]
         out["header_events"] = [[str(l).strip(), float(t)] for l, t in zip(labels, times)]
+        # every parameter's stored bytes, to check that a copy keeps them
+        out["params"] = {
+            "%s:%s" % (gname, pname): bytes(param.bytes).hex()
+            for gname, g in r.group_items()
+            for pname, param in g.param_items()
+            if isinstance(gname, str)
+        }
     try:
         import ezc3d
 

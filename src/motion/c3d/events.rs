@@ -43,6 +43,7 @@ pub fn with_events(bytes: &[u8], events: &[Event]) -> Result<Vec<u8>, String> {
                 .ok_or("no free parameter group id")?;
             params.entries.push(Entry {
                 name: "EVENT".into(),
+                raw_name: b"EVENT".to_vec(),
                 group: id,
                 is_group: true,
                 kind: 0,
@@ -165,6 +166,7 @@ impl C3d {
 fn set(params: &mut Params, group: u8, name: &str, kind: i8, dims: Vec<usize>, data: &[u8]) {
     let e = Entry {
         name: name.into(),
+        raw_name: name.as_bytes().to_vec(),
         group,
         is_group: false,
         kind,
@@ -176,7 +178,8 @@ fn set(params: &mut Params, group: u8, name: &str, kind: i8, dims: Vec<usize>, d
     match params.entries.iter_mut().find(|x| !x.is_group && x.group == group && x.name == name) {
         Some(x) => {
             let description = std::mem::take(&mut x.description);
-            *x = Entry { description, locked: x.locked, ..e };
+            let raw_name = std::mem::take(&mut x.raw_name);
+            *x = Entry { description, raw_name, locked: x.locked, ..e };
         }
         None => params.entries.push(e),
     }

@@ -87,8 +87,10 @@ impl Processor {
 /// One entry of the parameter section.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Entry {
-    /// Upper-case name.
+    /// Upper-case name, for lookups.
     pub name: String,
+    /// The name as stored (written back unchanged).
+    pub raw_name: Vec<u8>,
     /// Group id (positive) for a group; for a parameter, the id of its group.
     pub group: u8,
     /// True for a group.
@@ -144,13 +146,16 @@ impl Params {
             let end = if offset == 0 { bytes.len() } else { name_end + offset as u16 as usize };
             let mut q = next_at;
             let take = |q: &mut usize, k: usize| -> Result<&[u8], String> {
-                let s =
-                    bytes.get(*q..*q + k).ok_or_else(|| format!("parameter {name} runs past the end of the file"))?;
+                let s = q
+                    .checked_add(k)
+                    .and_then(|end| bytes.get(*q..end))
+                    .ok_or_else(|| format!("parameter {name} runs past the end of the file"))?;
                 *q += k;
                 Ok(s)
             };
             let mut e = Entry {
                 name: name.clone(),
+                raw_name: bytes[p + 2..name_end].to_vec(),
                 group: id.unsigned_abs(),
                 is_group: id < 0,
                 kind: 0,
@@ -253,10 +258,10 @@ impl Params {
         let p = self.processor;
         let mut out = vec![self.lead[0], self.lead[1], 0, p.byte()];
         for (k, e) in self.entries.iter().enumerate() {
-            let name = e.name.as_bytes();
+            let name = &e.raw_name;
             let len = name.len().min(127) as i8;
             out.push(if e.locked { (-len) as u8 } else { len as u8 });
-            out.push(if e.is_group { (-(e.group as i8)) as u8 } else { e.group });
+            out.push(if e.is_group { (e.group as i8).wrapping_neg() as u8 } else { e.group });
             out.extend(&name[..len as usize]);
             let mut body = Vec::new();
             if !e.is_group {
