@@ -1,6 +1,7 @@
 //! Cutting a take into clips, one per segment, in the source's own format where the project
 //! can write it: BVH for BVH and AMC sources, the original rows for TSV and CSV marker
-//! tables, C3D for C3D (the source's bytes with the piece's frames). Pieces are planned in source frames; handles add overlap, a minimum length merges
+//! tables, C3D for C3D (the source's bytes with the piece's frames), BVH for FBX (no Rust
+//! FBX writer exists). Pieces are planned in source frames; handles add overlap, a minimum length merges
 //! short segments into a neighbour.
 
 use crate::motion::bvh::Bvh;
@@ -85,6 +86,14 @@ pub enum Source {
         /// TSV or CSV.
         format: Format,
     },
+    /// A skeleton the project cannot write in its own format (FBX): BVH pieces, and beside
+    /// them one GLB with an animation per piece.
+    Skeleton {
+        /// The take as BVH.
+        bvh: Bvh,
+        /// The take as a GLB with one animation (see [`crate::motion::glb`]).
+        glb: Vec<u8>,
+    },
     /// A C3D file: each piece is a copy holding its frames.
     C3d {
         /// The file's bytes.
@@ -133,6 +142,16 @@ impl Source {
                 let t = text::read_text(path)?;
                 split_table(&t, format).map_err(|e| e.in_file(path))
             }
+            #[cfg(feature = "fbx")]
+            Format::Fbx => {
+                // no Rust FBX writer exists: an FBX take is cut into BVH pieces
+                let posed = crate::motion::fbx::read(path)?
+                    .posed(opts.animation.as_ref(), opts.source_fps)
+                    .map_err(|m| crate::motion::LoadError::new(path, m))?;
+                Ok(Source::Skeleton { bvh: Bvh::from_posed(&posed), glb: crate::motion::glb::from_posed(&posed, "take") })
+            }
+            #[cfg(not(feature = "fbx"))]
+            Format::Fbx => Err(crate::motion::LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)")),
             Format::C3d => {
                 let bytes = text::read_bytes(path)?;
                 let frames = c3d::C3d::parse(&bytes).map_err(|m| crate::motion::LoadError::new(path, m))?.frames;
@@ -157,7 +176,7 @@ impl Source {
     /// Number of frames.
     pub fn frames(&self) -> usize {
         match self {
-            Source::Bvh(b) => b.frames,
+            Source::Bvh(b) | Source::Skeleton { bvh: b, .. } => b.frames,
             Source::Table { rows, .. } => rows.len(),
             Source::Gltf { frames, .. } | Source::C3d { frames, .. } => *frames,
         }
@@ -166,7 +185,7 @@ impl Source {
     /// File extension of the pieces.
     pub fn extension(&self) -> &'static str {
         match self {
-            Source::Bvh(_) => "bvh",
+            Source::Bvh(_) | Source::Skeleton { .. } => "bvh",
             Source::Table { format: Format::Tsv, .. } => "tsv",
             Source::Table { .. } => "csv",
             Source::Gltf { .. } => "glb",
@@ -179,7 +198,7 @@ impl Source {
         Ok(match self {
             Source::Gltf { .. } => Vec::new(),
             Source::C3d { bytes, .. } => c3d::piece(bytes, piece.start, piece.end)?,
-            Source::Bvh(b) => b.write(piece.start..piece.end).into_bytes(),
+            Source::Bvh(b) | Source::Skeleton { bvh: b, .. } => b.write(piece.start..piece.end).into_bytes(),
             Source::Table { header, rows, format } => {
                 let mut s = String::new();
                 for h in header {
@@ -286,12 +305,26 @@ pub fn make_plan(
     CutPlan { pieces, names, index }
 }
 
-/// Writes the pieces and `segments.json` into `out` (created if missing). Existing files are
-/// an error unless `force`, checked before anything is written.
+/// The file name of the GLB written beside BVH pieces of a source with no writer of its own
+/// (FBX), `None` for the others.
+pub fn companion_glb(source: &Source, file: &Path) -> Option<String> {
+    let stem = file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+    matches!(source, Source::Skeleton { .. }).then(|| format!("{stem}_segments.glb"))
+}
+
+/// Writes the pieces and `segments.json` into `out` (created if missing), and the GLB the
+/// index names as `glb` (one animation per piece). Existing files are an error unless
+/// `force`, checked before anything is written.
 pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<std::path::PathBuf>, String> {
     let index_file = out.join("segments.json");
-    let targets: Vec<std::path::PathBuf> =
-        plan.names.iter().map(|n| out.join(n)).chain(std::iter::once(index_file.clone())).collect();
+    let companion = plan.index["glb"].as_str().map(|n| out.join(n));
+    let targets: Vec<std::path::PathBuf> = plan
+        .names
+        .iter()
+        .map(|n| out.join(n))
+        .chain(companion.clone())
+        .chain(std::iter::once(index_file.clone()))
+        .collect();
     if !force {
         let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
         if !existing.is_empty() {
@@ -323,6 +356,17 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
             crate::export::write_file(path, &source.write(p)?, force)
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         }
+    }
+    if let (Source::Skeleton { glb, bvh }, Some(path)) = (source, &companion) {
+        let fps = bvh.fps();
+        let pieces: Vec<gltf::CutAnimation> = plan
+            .pieces
+            .iter()
+            .zip(&plan.names)
+            .map(|(p, n)| gltf::CutAnimation { start: p.start, end: p.end, name: n.trim_end_matches(".bvh").to_string() })
+            .collect();
+        let bytes = gltf::cut_glb(glb, None, 0, fps, &pieces).map_err(|e| e.message)?;
+        crate::export::write_file(path, &bytes, force).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     }
     let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
     text.push('\n');

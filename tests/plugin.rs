@@ -28,10 +28,15 @@ struct Seen {
 }
 
 fn headless_app() -> App {
+    headless_app_at(&common::asset(""))
+}
+
+/// The headless app, its assets under `root`.
+fn headless_app_at(root: &std::path::Path) -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
-        AssetPlugin { file_path: common::asset("").to_string_lossy().to_string(), ..default() },
+        AssetPlugin { file_path: root.to_string_lossy().to_string(), ..default() },
         TransformPlugin,
         AnimationPlugin,
         MocapSegPlugin,
@@ -525,5 +530,35 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
     while std::net::TcpListener::bind(addr).is_err() {
         assert!(start.elapsed().as_secs() < 10, "the stream thread kept its port");
         std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// FBX takes and C3D captures load as motion assets like BVH: a Mixamo FBX as its 65-joint
+/// skeleton, a C3D as its markers (parentless joints), both spawned and segmented live; the
+/// FBX's hips follow the file.
+#[test]
+fn fbx_and_c3d_files_load_spawn_and_segment() {
+    let Some(data) = common::shared_data("plugin_fbx_c3d") else { return };
+    for (file, points) in [("fbx/samba_dancing.fbx", 65), ("c3d/gait-pig.c3d", 77)] {
+        let mut app = headless_app_at(&data);
+        let (e, handle) = spawn(&mut app, file, Segmenter::window_seconds(1.0), true);
+        wait_spawned(&mut app, e);
+        let asset = app.world().resource::<Assets<MotionAsset>>().get(&handle).unwrap();
+        assert_eq!(asset.skeleton.points(), points, "{file}");
+        let skeleton = asset.skeleton.clone();
+        for _ in 0..40 {
+            app.update();
+        }
+        let live = app.world().get::<LiveSegmentation>(e).unwrap().frames();
+        assert!(live >= 30, "{file}: {live} frames segmented");
+        if file.ends_with(".fbx") {
+            // the hips joint entity is where the file puts the hips at the player's time
+            let hips = skeleton.names.iter().position(|n| n == "mixamorig:Hips").unwrap();
+            let mut q = app.world_mut().query::<(&Name, &GlobalTransform)>();
+            let (_, g) = q.iter(app.world()).find(|(n, _)| n.as_str() == "mixamorig:Hips").unwrap();
+            let p = g.translation().as_dvec3();
+            let best = (0..skeleton.frames).map(|f| (skeleton.positions[f * skeleton.points() + hips] - p).length()).fold(f64::MAX, f64::min);
+            assert!(best < 0.01, "{file}: the hips entity at {p} is on no frame of the take ({best} m off)");
+        }
     }
 }

@@ -9,7 +9,10 @@
 pub mod asf;
 pub mod bvh;
 pub mod c3d;
+#[cfg(feature = "fbx")]
+pub mod fbx;
 pub mod gaps;
+pub mod glb;
 pub mod gltf;
 pub mod markers;
 pub mod resample;
@@ -38,6 +41,8 @@ pub enum Format {
     Csv,
     /// A C3D marker capture (Vicon, Qualisys, OptiTrack, Codamotion).
     C3d,
+    /// An FBX take (skeleton and animation stacks), binary or ASCII.
+    Fbx,
 }
 
 impl Format {
@@ -51,6 +56,7 @@ impl Format {
             "tsv" => Format::Tsv,
             "csv" => Format::Csv,
             "c3d" => Format::C3d,
+            "fbx" => Format::Fbx,
             _ => return None,
         })
     }
@@ -64,6 +70,7 @@ impl Format {
             Format::Tsv => "tsv",
             Format::Csv => "csv",
             Format::C3d => "c3d",
+            Format::Fbx => "fbx",
         }
     }
 
@@ -112,7 +119,7 @@ pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {
 }
 
 /// File extensions the loaders accept, lower case.
-pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv", "c3d"];
+pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv", "c3d", "fbx"];
 
 /// A motion clip: `frames` frames of `names.len()` points in 3-D at `fps`.
 #[derive(Clone, Debug, PartialEq)]
@@ -223,7 +230,7 @@ impl ParseError {
     }
 }
 
-/// Which animation of a glTF file to use.
+/// Which animation of a glTF file (or animation stack of an FBX file) to use.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum AnimationChoice {
     /// By index (0-based).
@@ -248,7 +255,8 @@ pub struct LoadOptions {
     /// The `.asf` skeleton of an `.amc` file (default: the `.asf` beside it, see
     /// [`asf::find_skeleton`]).
     pub skeleton: Option<PathBuf>,
-    /// The glTF animation (default: the first).
+    /// The glTF animation or FBX animation stack (default: the first; for FBX the first
+    /// that animates anything).
     pub animation: Option<AnimationChoice>,
     /// Source frame rate: required for CSV without a time column; overrides AMC's 120 fps;
     /// for glTF, the rate at which the animation is sampled (default 30).
@@ -286,5 +294,9 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
         Format::Tsv => markers::load_tsv(path, opts.source_fps),
         Format::Csv => markers::load_csv(path, opts.source_fps),
         Format::C3d => c3d::load(path, opts.source_fps),
+        #[cfg(feature = "fbx")]
+        Format::Fbx => fbx::load(path, opts.animation.as_ref(), opts.source_fps),
+        #[cfg(not(feature = "fbx"))]
+        Format::Fbx => Err(LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)")),
     }
 }

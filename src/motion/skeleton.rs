@@ -30,6 +30,28 @@ impl PosedSkeleton {
         self.names.len()
     }
 
+    /// Markers (or any point clip) as a skeleton of parentless points that do not turn: an
+    /// engine can then play them like joints. Gaps are filled first, as the pipeline does.
+    pub fn from_markers(clip: &Clip) -> PosedSkeleton {
+        let mut clip = clip.clone();
+        super::gaps::fill_clip_gaps(&mut clip);
+        let positions: Vec<DVec3> = clip
+            .positions
+            .chunks_exact(3)
+            .map(|c| DVec3::new(c[0], c[1], c[2]))
+            .map(|p| if p.is_finite() { p } else { DVec3::ZERO })
+            .collect();
+        PosedSkeleton {
+            names: clip.names.clone(),
+            parents: vec![None; clip.points()],
+            fps: clip.fps,
+            frames: clip.frames,
+            rotations: vec![DQuat::IDENTITY; positions.len()],
+            positions,
+            format: clip.format,
+        }
+    }
+
     /// The point clip: world positions only.
     pub fn to_clip(&self) -> Clip {
         Clip {

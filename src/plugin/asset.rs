@@ -1,10 +1,11 @@
-//! BVH and AMC files as Bevy assets: a [`MotionAsset`] holds the posed skeleton (for
+//! BVH, AMC, FBX and C3D files as Bevy assets (C3D markers become parentless joints that
+//! only move): a [`MotionAsset`] holds the posed skeleton (for
 //! spawning and for offline segmentation) and, as the labeled sub-asset `"clip"`, an
 //! [`AnimationClip`] with a rotation and a translation curve per joint, so the motion plays
 //! with Bevy's own `AnimationPlayer`.
 
 use crate::motion::skeleton::PosedSkeleton;
-use crate::motion::{ParseError, asf, bvh, text};
+use crate::motion::{ParseError, asf, bvh, c3d, text};
 use bevy::animation::{AnimationTargetId, animated_field, prelude::AnimatableCurve};
 use bevy::asset::{AssetLoader, LoadContext, io::Reader};
 use bevy::math::curve::{Interval, SampleAutoCurve};
@@ -31,11 +32,14 @@ pub struct MotionLoaderSettings {
     pub end_sites: bool,
     /// AMC: the skeleton file, relative to the AMC (default: found beside it as the CLI does).
     pub skeleton: Option<String>,
-    /// AMC: frame rate (default 120, CMU's).
+    /// AMC: frame rate (default 120, CMU's); FBX and C3D: the rate to use instead of the
+    /// file's.
     pub fps: Option<f64>,
+    /// FBX: the animation stack, by name or index (default: the first that moves).
+    pub animation: Option<String>,
 }
 
-/// Loads `.bvh` and `.amc` (with its `.asf`).
+/// Loads `.bvh`, `.amc` (with its `.asf`), `.fbx` and `.c3d`.
 #[derive(Default, TypePath)]
 pub struct MotionAssetLoader;
 
@@ -66,10 +70,17 @@ impl AssetLoader for MotionAssetLoader {
         let name = path.to_string();
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await.map_err(|e| MotionLoadError(format!("{name}: cannot read: {e}")))?;
-        let text = text::text_from_bytes(&bytes).map_err(|e| fail(&name, e))?;
         let ext = path.path().extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let whole = |m: String| MotionLoadError(format!("{name}: {m}"));
+        let text = || text::text_from_bytes(&bytes).map_err(|e| fail(&name, e));
         let skeleton = match ext.as_str() {
-            "bvh" => bvh::parse(&text).map_err(|e| fail(&name, e))?.posed(settings.end_sites),
+            "bvh" => bvh::parse(&text()?).map_err(|e| fail(&name, e))?.posed(settings.end_sites),
+            "c3d" => PosedSkeleton::from_markers(&c3d::parse(&bytes, settings.fps).map_err(whole)?),
+            #[cfg(feature = "fbx")]
+            "fbx" => {
+                let choice = settings.animation.as_deref().map(|a| a.parse().expect("infallible"));
+                crate::motion::fbx::FbxScene::parse(&bytes).and_then(|s| s.posed(choice.as_ref(), settings.fps)).map_err(whole)?
+            }
             "amc" => {
                 let asf_path = match &settings.skeleton {
                     Some(s) => path.resolve_embed_str(s).map_err(|e| MotionLoadError(format!("{name}: {e}")))?,
@@ -86,7 +97,7 @@ impl AssetLoader for MotionAssetLoader {
                     .map_err(|e| MotionLoadError(format!("{name}: cannot read its skeleton {asf_path}: {e}")))?;
                 let asf_text = text::text_from_bytes(&asf_bytes).map_err(|e| fail(&asf_path.to_string(), e))?;
                 let skel = asf::parse_asf(&asf_text).map_err(|e| fail(&asf_path.to_string(), e))?;
-                let amc = skel.parse_amc(&text).map_err(|e| fail(&name, e))?;
+                let amc = skel.parse_amc(&text()?).map_err(|e| fail(&name, e))?;
                 skel.posed(&amc, settings.fps.unwrap_or(asf::CMU_FPS))
             }
             other => return Err(MotionLoadError(format!("{name}: not a motion file (.{other})"))),
@@ -97,7 +108,7 @@ impl AssetLoader for MotionAssetLoader {
     }
 
     fn extensions(&self) -> &[&str] {
-        &["bvh", "amc"]
+        if cfg!(feature = "fbx") { &["bvh", "amc", "c3d", "fbx"] } else { &["bvh", "amc", "c3d"] }
     }
 }
 

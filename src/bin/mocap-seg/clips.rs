@@ -113,7 +113,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             (frames, super::params_json(&a, 0))
         }
     };
-    let plan = cut::make_plan(
+    let mut plan = cut::make_plan(
         file,
         clip.format,
         fps,
@@ -124,15 +124,26 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
         source.extension(),
         params,
     );
+    let companion = cut::companion_glb(&source, file);
+    if let Some(name) = &companion {
+        plan.index["glb"] = json!(name);
+    }
     let mut text = serde_json::to_string_pretty(&plan.index)?;
     text.push('\n');
     if !cmd.dry_run {
         cut::write_plan(&plan, &source, &cmd.out, cmd.force).map_err(anyhow::Error::msg)?;
+        if let Some(name) = companion {
+            eprintln!(
+                "{} is {}: no FBX writer exists, so the pieces are BVH, and {name} holds one animation per piece",
+                file.display(),
+                clip.format.name().to_uppercase()
+            );
+        }
     }
     write_output(None, false, &text)
 }
 
-/// Converts an AMC (with its ASF), a glTF animation or a BVH to BVH.
+/// Converts an AMC (with its ASF), an FBX take, a glTF animation or a BVH to BVH.
 pub fn convert(cmd: &ConvertCmd) -> Result<()> {
     let file = &cmd.input.file;
     if cmd.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() != Some("bvh") {
@@ -141,9 +152,9 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
     let format = Format::from_path(file).with_context(|| format!("{}: unsupported file type", file.display()))?;
     let bvh = match format {
         Format::Bvh => motion::bvh::read(file)?,
-        Format::Amc => match Source::read(file, format, &cmd.input.read.load_options())? {
-            Source::Bvh(b) => b,
-            _ => unreachable!("an AMC reads as a skeleton"),
+        Format::Amc | Format::Fbx => match Source::read(file, format, &cmd.input.read.load_options())? {
+            Source::Bvh(b) | Source::Skeleton { bvh: b, .. } => b,
+            _ => unreachable!("an AMC or FBX reads as a skeleton"),
         },
         Format::Gltf => {
             let rig = motion::gltf::read(file)?;
