@@ -148,10 +148,15 @@ impl Source {
                 let posed = crate::motion::fbx::read(path)?
                     .posed(opts.animation.as_ref(), opts.source_fps)
                     .map_err(|m| crate::motion::LoadError::new(path, m))?;
-                Ok(Source::Skeleton { bvh: Bvh::from_posed(&posed), glb: crate::motion::glb::from_posed(&posed, "take") })
+                Ok(Source::Skeleton {
+                    bvh: Bvh::from_posed(&posed),
+                    glb: crate::motion::glb::from_posed(&posed, "take"),
+                })
             }
             #[cfg(not(feature = "fbx"))]
-            Format::Fbx => Err(crate::motion::LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)")),
+            Format::Fbx => {
+                Err(crate::motion::LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)"))
+            }
             Format::C3d => {
                 let bytes = text::read_bytes(path)?;
                 let frames = c3d::C3d::parse(&bytes).map_err(|m| crate::motion::LoadError::new(path, m))?.frames;
@@ -363,7 +368,11 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
             .pieces
             .iter()
             .zip(&plan.names)
-            .map(|(p, n)| gltf::CutAnimation { start: p.start, end: p.end, name: n.trim_end_matches(".bvh").to_string() })
+            .map(|(p, n)| gltf::CutAnimation {
+                start: p.start,
+                end: p.end,
+                name: n.trim_end_matches(".bvh").to_string(),
+            })
             .collect();
         let bytes = gltf::cut_glb(glb, None, 0, fps, &pieces).map_err(|e| e.message)?;
         crate::export::write_file(path, &bytes, force).map_err(|e| format!("cannot write {}: {e}", path.display()))?;

@@ -64,14 +64,19 @@ fn joint_positions_agree_with_blender() {
             let per = &b["joints"][joint];
             assert!(per.is_object(), "{name}: Blender has no bone {joint}");
             for f in frames {
-                let want: Vec<f64> = per[f.to_string()].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+                let want: Vec<f64> =
+                    per[f.to_string()].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
                 let got = clip.point(f, p);
                 let d = (0..3).map(|k| (got[k] - want[k]).powi(2)).sum::<f64>().sqrt();
                 worst = worst.max(d);
                 assert!(d <= tol, "{name} {joint} frame {f}: ours {got:?}, Blender {want:?}");
             }
         }
-        eprintln!("{name}: {} joints x {} frames, largest difference {worst:.2e} m (tolerance {tol:.2e})", clip.points(), frames.len());
+        eprintln!(
+            "{name}: {} joints x {} frames, largest difference {worst:.2e} m (tolerance {tol:.2e})",
+            clip.points(),
+            frames.len()
+        );
     }
 }
 
@@ -92,7 +97,10 @@ fn a_hand_made_take_is_where_it_was_made() {
         assert!(close(clip.point(f, 1), [s, 1.0, 0.0]), "frame {f}: upper {:?}", clip.point(f, 1));
         let lower = clip.point(f, 2);
         // Y-up: the swing takes the bone from +Y towards +Z or -Z (Blender's -Y)
-        assert!(close([lower[0], lower[1], lower[2].abs()], [s, 1.0 + 0.5 * theta.cos(), 0.5 * theta.sin()]), "frame {f}: lower {lower:?}");
+        assert!(
+            close([lower[0], lower[1], lower[2].abs()], [s, 1.0 + 0.5 * theta.cos(), 0.5 * theta.sin()]),
+            "frame {f}: lower {lower:?}"
+        );
     }
 }
 
@@ -103,7 +111,9 @@ fn the_default_take_is_the_one_that_moves() {
     let Some(data) = common::shared_data("fbx_stacks") else { return };
     let file = data.join("fbx/samba_dancing.fbx");
     let moving = load(&file, &LoadOptions::default()).unwrap();
-    let named = load(&file, &LoadOptions { animation: Some(AnimationChoice::Name("mixamo.com".into())), ..Default::default() }).unwrap();
+    let named =
+        load(&file, &LoadOptions { animation: Some(AnimationChoice::Name("mixamo.com".into())), ..Default::default() })
+            .unwrap();
     assert_eq!(moving, named);
     assert_eq!(moving.frames, 595);
     let still = load(&file, &LoadOptions { animation: Some(AnimationChoice::Index(0)), ..Default::default() }).unwrap();
@@ -136,7 +146,8 @@ fn every_command_takes_fbx() {
     let o = common::run(&["cut", file.to_str().unwrap(), "--out", cut.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stderr).contains("BVH"), "cut says what it wrote");
-    let index: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(cut.join("segments.json")).unwrap()).unwrap();
+    let index: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(cut.join("segments.json")).unwrap()).unwrap();
     let mut joined = Vec::new();
     for p in index["pieces"].as_array().unwrap() {
         let piece = load(&cut.join(p["file"].as_str().unwrap()), &LoadOptions::default()).unwrap();
@@ -168,4 +179,3 @@ fn every_command_takes_fbx() {
     assert!(res.join("samba_dancing.fbx.json").is_file() && res.join("breakdance_1990.fbx.json").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }
-

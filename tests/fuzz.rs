@@ -362,6 +362,20 @@ fn fuzz_c3d() {
     });
 }
 
+/// FBX through ufbx (C: a memory error would end the process, which fails the test too).
+#[cfg(feature = "fbx")]
+#[test]
+fn fuzz_fbx() {
+    fuzz("fbx", &seeds(&[".fbx"]), |b| {
+        if let Ok(scene) = bevy_mocap_seg::motion::fbx::FbxScene::parse(b)
+            && let Ok(posed) = scene.posed(None, Some(30.0))
+            && posed.frames < 3000
+        {
+            segment_small(&posed.to_clip());
+        }
+    });
+}
+
 fn event(time: f64) -> c3d::events::Event {
     c3d::events::Event { context: "General".into(), label: "Segment 1".into(), description: String::new(), time }
 }

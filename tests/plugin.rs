@@ -539,7 +539,11 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
 #[test]
 fn fbx_and_c3d_files_load_spawn_and_segment() {
     let Some(data) = common::shared_data("plugin_fbx_c3d") else { return };
-    for (file, points) in [("fbx/samba_dancing.fbx", 65), ("c3d/gait-pig.c3d", 77)] {
+    let mut files = vec![("c3d/gait-pig.c3d", 77)];
+    if cfg!(feature = "fbx") {
+        files.push(("fbx/samba_dancing.fbx", 65));
+    }
+    for (file, points) in files {
         let mut app = headless_app_at(&data);
         let (e, handle) = spawn(&mut app, file, Segmenter::window_seconds(1.0), true);
         wait_spawned(&mut app, e);
@@ -557,7 +561,9 @@ fn fbx_and_c3d_files_load_spawn_and_segment() {
             let mut q = app.world_mut().query::<(&Name, &GlobalTransform)>();
             let (_, g) = q.iter(app.world()).find(|(n, _)| n.as_str() == "mixamorig:Hips").unwrap();
             let p = g.translation().as_dvec3();
-            let best = (0..skeleton.frames).map(|f| (skeleton.positions[f * skeleton.points() + hips] - p).length()).fold(f64::MAX, f64::min);
+            let best = (0..skeleton.frames)
+                .map(|f| (skeleton.positions[f * skeleton.points() + hips] - p).length())
+                .fold(f64::MAX, f64::min);
             assert!(best < 0.01, "{file}: the hips entity at {p} is on no frame of the take ({best} m off)");
         }
     }

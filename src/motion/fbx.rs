@@ -58,7 +58,8 @@ impl FbxScene {
             result_allocator: ufbx::AllocatorOpts { memory_limit: MEMORY_LIMIT, ..Default::default() },
             ..Default::default()
         };
-        let scene = ufbx::load_memory(bytes, opts).map_err(|e| format!("not a readable FBX file: {}", e.description))?;
+        let scene =
+            ufbx::load_memory(bytes, opts).map_err(|e| format!("not a readable FBX file: {}", e.description))?;
         let bones: Vec<usize> =
             scene.nodes.iter().filter(|n| n.bone.is_some()).map(|n| n.element.typed_id as usize).collect();
         if bones.is_empty() {
@@ -132,7 +133,10 @@ impl FbxScene {
         };
         let span = stack.time_end - stack.time_begin;
         if !(span.is_finite() && span >= 0.0) {
-            return Err(format!("animation '{}' runs from {} to {} s", stack.element.name, stack.time_begin, stack.time_end));
+            return Err(format!(
+                "animation '{}' runs from {} to {} s",
+                stack.element.name, stack.time_begin, stack.time_end
+            ));
         }
         let frames = (span * fps).round() + 1.0;
         check_size(frames, 3 * self.joints.len(), "the animation").map_err(|e| e.to_string())?;
@@ -142,8 +146,9 @@ impl FbxScene {
         let mut positions = Vec::with_capacity(frames * n);
         for f in 0..frames {
             let t = stack.time_begin + f as f64 / fps;
-            let ev = ufbx::evaluate_scene(&self.scene, &stack.anim, t, ufbx::EvaluateOpts::default())
-                .map_err(|e| format!("cannot evaluate animation '{}' at {t:.3} s: {}", stack.element.name, e.description))?;
+            let ev = ufbx::evaluate_scene(&self.scene, &stack.anim, t, ufbx::EvaluateOpts::default()).map_err(|e| {
+                format!("cannot evaluate animation '{}' at {t:.3} s: {}", stack.element.name, e.description)
+            })?;
             for &i in &self.joints {
                 let m = &ev.nodes[i].node_to_world;
                 let world = DMat4::from_cols(

@@ -22,7 +22,8 @@ pub fn from_posed(s: &PosedSkeleton, name: &str) -> Vec<u8> {
             "VEC4" => 4,
             _ => 1,
         };
-        let mut a = json!({ "bufferView": views.len() - 1, "componentType": 5126, "count": data.len() / per, "type": ty });
+        let mut a =
+            json!({ "bufferView": views.len() - 1, "componentType": 5126, "count": data.len() / per, "type": ty });
         if let Some((lo, hi)) = minmax {
             a["min"] = json!([lo]);
             a["max"] = json!([hi]);

@@ -79,7 +79,9 @@ impl AssetLoader for MotionAssetLoader {
             #[cfg(feature = "fbx")]
             "fbx" => {
                 let choice = settings.animation.as_deref().map(|a| a.parse().expect("infallible"));
-                crate::motion::fbx::FbxScene::parse(&bytes).and_then(|s| s.posed(choice.as_ref(), settings.fps)).map_err(whole)?
+                crate::motion::fbx::FbxScene::parse(&bytes)
+                    .and_then(|s| s.posed(choice.as_ref(), settings.fps))
+                    .map_err(whole)?
             }
             "amc" => {
                 let asf_path = match &settings.skeleton {

@@ -294,8 +294,8 @@ fn framing(clip: &Clip) -> Transform {
     Transform { translation: Vec3::new(-centre.x, -lowest, -centre.z), rotation, scale: Vec3::splat(scale) }
 }
 
-/// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH and AMC;
-/// markers (gaps filled) as unconnected points.
+/// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH, AMC and
+/// FBX; markers (gaps filled) as unconnected points.
 fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Result<PosedSkeleton, String> {
     match format {
         Format::Bvh => Ok(bvh::read(path).map_err(|e| e.to_string())?.posed(load.end_sites)),
@@ -309,19 +309,11 @@ fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Re
             let amc = skel.parse_amc(&text).map_err(|e| e.in_file(path).to_string())?;
             Ok(skel.posed(&amc, clip.fps))
         }
-        _ => {
-            let mut c = clip.clone();
-            motion::gaps::fill_clip_gaps(&mut c);
-            Ok(PosedSkeleton {
-                names: c.names.clone(),
-                parents: vec![None; c.points()],
-                fps: c.fps,
-                frames: c.frames,
-                rotations: vec![glam::DQuat::IDENTITY; c.frames * c.points()],
-                positions: c.positions.chunks_exact(3).map(|p| glam::DVec3::new(p[0], p[1], p[2])).collect(),
-                format,
-            })
-        }
+        Format::Fbx => motion::fbx::read(path)
+            .map_err(|e| e.to_string())?
+            .posed(load.animation.as_ref(), load.source_fps)
+            .map_err(|m| format!("{}: {m}", path.display())),
+        _ => Ok(PosedSkeleton::from_markers(clip)),
     }
 }
 
