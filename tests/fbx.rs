@@ -179,3 +179,39 @@ fn every_command_takes_fbx() {
     assert!(res.join("samba_dancing.fbx.json").is_file() && res.join("breakdance_1990.fbx.json").is_file());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// ASCII FBX (`tests/fuzz_corpus/seed_ascii.fbx`, written by hand: metres, Y-up, 30 fps): the
+/// hip slides linearly from x = 0 to 1 over 1 s, the knee half a metre below it.
+#[test]
+fn an_ascii_take_reads_as_written() {
+    let clip = load(&common::asset("../tests/fuzz_corpus/seed_ascii.fbx"), &LoadOptions::default()).unwrap();
+    assert_eq!(clip.names, ["Hip", "Knee"]);
+    assert_eq!((clip.frames, clip.fps), (31, 30.0));
+    for f in 0..31 {
+        let x = f as f64 / 30.0;
+        let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-5);
+        assert!(close(clip.point(f, 0), [x, 1.0, 0.0]), "frame {f}: hip {:?}", clip.point(f, 0));
+        assert!(close(clip.point(f, 1), [x, 0.5, 0.0]), "frame {f}: knee {:?}", clip.point(f, 1));
+    }
+}
+
+/// `segment` on every FBX and C3D sample of the shared data: a result with segments covering
+/// the take.
+#[test]
+fn segment_runs_on_every_sample() {
+    let Some(data) = common::shared_data("fbx_c3d_segment") else { return };
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for dir in ["fbx", "c3d"] {
+        files.extend(std::fs::read_dir(data.join(dir)).unwrap().map(|e| e.unwrap().path()));
+    }
+    files.sort();
+    assert!(files.len() >= 11, "{files:?}");
+    for f in files {
+        let o = common::run(&["segment", f.to_str().unwrap()]);
+        assert!(o.status.success(), "{}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let segs = v["segments"].as_array().unwrap();
+        assert!(!segs.is_empty(), "{}", f.display());
+        assert_eq!(segs.last().unwrap()["end_frame"], v["analysis"]["frames"], "{}", f.display());
+    }
+}

@@ -533,17 +533,24 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
     }
 }
 
-/// FBX takes and C3D captures load as motion assets like BVH: a Mixamo FBX as its 65-joint
-/// skeleton, a C3D as its markers (parentless joints), both spawned and segmented live; the
-/// FBX's hips follow the file.
+/// FBX takes and C3D captures load as motion assets like BVH: every C3D sample as its
+/// markers (parentless joints), both Mixamo FBX takes as their skeletons, all spawned and
+/// segmented live; the FBX's hips follow the file.
 #[test]
 fn fbx_and_c3d_files_load_spawn_and_segment() {
     let Some(data) = common::shared_data("plugin_fbx_c3d") else { return };
-    let mut files = vec![("c3d/gait-pig.c3d", 77)];
+    let mut files: Vec<String> = std::fs::read_dir(data.join("c3d"))
+        .unwrap()
+        .map(|e| format!("c3d/{}", e.unwrap().file_name().to_string_lossy()))
+        .collect();
     if cfg!(feature = "fbx") {
-        files.push(("fbx/samba_dancing.fbx", 65));
+        files.extend(["fbx/samba_dancing.fbx".to_string(), "fbx/breakdance_1990.fbx".to_string()]);
     }
-    for (file, points) in files {
+    files.sort();
+    assert!(files.len() >= 9, "{files:?}");
+    for file in &files {
+        let file = file.as_str();
+        let points = load(&data.join(file), &LoadOptions::default()).unwrap().points();
         let mut app = headless_app_at(&data);
         let (e, handle) = spawn(&mut app, file, Segmenter::window_seconds(1.0), true);
         wait_spawned(&mut app, e);
