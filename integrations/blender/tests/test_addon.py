@@ -1,0 +1,98 @@
+"""The add-on in real Blender, headless:
+
+    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR
+
+imports the take, imports the segments (markers, one action per segment, NLA strips) through
+the File > Import operator, checks marker frames and action ranges against the JSON, exports
+FBX with all actions, re-imports it and checks one take per segment of the right length, and
+runs `mocap-seg` itself (on PATH) through the add-on. Writes OUT_DIR/report.json; any failed
+check raises, which makes Blender exit with 1."""
+import json
+import os
+import sys
+
+import bpy
+
+here = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(here))
+import mocap_seg  # noqa: E402
+
+take, seg_path, out = sys.argv[sys.argv.index("--") + 1:][:3]
+doc = json.load(open(seg_path))
+report = {}
+
+
+def fresh():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    # the factory settings keep registered classes: register once
+    if not report.get("registered"):
+        mocap_seg.register()
+        report["registered"] = True
+
+
+def import_take():
+    # Debian's Blender 3.4 runs on Python 3.11, where the BVH importer's open(path, 'rU')
+    # fails: give that module an open() that drops the 'U' (Blender 3.5+ fixed the importer)
+    import io_anim_bvh.import_bvh as importer
+    importer.open = lambda p, mode="r", *a, **k: open(p, mode.replace("U", ""), *a, **k)
+    bpy.ops.import_anim.bvh(filepath=take, update_scene_fps=True, update_scene_duration=True)
+    arm = bpy.context.active_object
+    assert arm is not None and arm.type == "ARMATURE", "the BVH import gives an armature"
+    return arm
+
+
+fresh()
+arm = import_take()
+scene = bpy.context.scene
+fps = scene.render.fps / scene.render.fps_base
+assert abs(fps / doc["source"]["fps"] - 1) < 1e-4, f"scene fps {fps} vs take {doc['source']['fps']}"
+first = arm.animation_data.action.frame_range[0]
+result = bpy.ops.import_scene.mocap_seg_segments(filepath=seg_path, markers=True, actions=True, nla=True)
+assert result == {"FINISHED"}, result
+
+# markers: one per boundary, at the boundary's time in scene frames
+markers = sorted((m.frame, m.name) for m in scene.timeline_markers)
+want = [(int(round(first + b["time"] * fps)), f"Segment {k + 1}") for k, b in enumerate(doc["boundaries"])]
+assert markers == want, f"markers {markers} vs {want}"
+report["markers"] = markers
+
+# actions: one per segment, named like the cut pieces, their range the segment's
+segs = doc["segments"]
+acts = sorted((a for a in bpy.data.actions if a.use_frame_range), key=lambda a: a.frame_start)
+assert len(acts) == len(segs), f"{len(acts)} actions for {len(segs)} segments"
+stem = os.path.splitext(os.path.basename(take))[0]
+for k, (a, s) in enumerate(zip(acts, segs)):
+    src = doc["source"]["fps"]
+    name = mocap_seg.piece_name(stem, k, len(segs), round(s["start_time"] * src), round(s["end_time"] * src))
+    assert a.name == name, f"{a.name} vs {name}"
+    assert a.frame_start == round(first + s["start_time"] * fps), (a.name, a.frame_start)
+    assert a.frame_end == round(first + s["end_time"] * fps) - 1, (a.name, a.frame_end)
+report["actions"] = [(a.name, a.frame_start, a.frame_end) for a in acts]
+tracks = arm.animation_data.nla_tracks
+assert len(tracks) == len(segs), f"{len(tracks)} NLA tracks"
+
+# FBX with all actions: one take per segment (and the whole take)
+fbx = os.path.join(out, "segments.fbx")
+bpy.ops.export_scene.fbx(filepath=fbx, bake_anim=True, bake_anim_use_all_actions=True,
+                         bake_anim_use_nla_strips=False, add_leaf_bones=False)
+fresh()
+bpy.ops.import_scene.fbx(filepath=fbx)
+takes = {a.name: (a.frame_range[0], a.frame_range[1]) for a in bpy.data.actions}
+report["fbx_takes"] = takes
+for (name, start, end) in report["actions"]:
+    hit = [k for k in takes if k.endswith(name) or name in k]
+    assert hit, f"no take {name} in the exported FBX: {sorted(takes)}"
+    a, b = takes[hit[0]]
+    assert abs((b - a) - (end - start)) < 1.01, f"take {name}: {b - a} frames long, want {end - start}"
+assert len(takes) == len(segs) + 1, f"{len(takes)} takes for {len(segs)} segments and the whole take"
+
+# the add-on running mocap-seg itself: the same markers
+fresh()
+arm = import_take()
+made = mocap_seg.segment_file(bpy.context, take, armature=arm, actions=False)
+assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
+report["segment_file_markers"] = made["markers"]
+
+with open(os.path.join(out, "report.json"), "w") as f:
+    json.dump(report, f, indent=1)
+print("mocap-seg add-on: all checks passed")
