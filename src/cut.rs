@@ -291,7 +291,16 @@ pub fn make_plan(
     let names: Vec<String> =
         if ext == "glb" { vec![format!("{stem}_segments.glb"); pieces.len()] } else { clip_names.clone() };
     let index = serde_json::json!({
-        "source": { "path": file.display().to_string(), "format": format.name(), "frames": frames, "fps": fps },
+        "format": crate::export::DOCUMENT_FORMAT,
+        "version": crate::export::DOCUMENT_VERSION,
+        "conventions": crate::export::conventions(),
+        "source": {
+            "path": file.display().to_string(),
+            "format": format.name(),
+            "sha256": crate::export::file_sha256(file),
+            "frames": frames,
+            "fps": fps,
+        },
         "params": params,
         "output_format": ext,
         "boundaries": b.iter().map(|&f| serde_json::json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
@@ -403,6 +412,9 @@ pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadE
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
         let v: serde_json::Value =
             serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
+        if v.is_object() {
+            crate::export::check_document(&v).map_err(|m| err(None, m))?;
+        }
         let list = if v.is_array() {
             v.as_array().cloned().unwrap_or_default()
         } else if let Some(b) = v.get("boundaries").and_then(|b| b.as_array()) {

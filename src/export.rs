@@ -17,6 +17,39 @@ pub fn write_file(path: &std::path::Path, bytes: &[u8], overwrite: bool) -> std:
     f.write_all(bytes)
 }
 
+/// What the segments documents are, for tools that read them (`docs/segments.schema.json`).
+pub const DOCUMENT_FORMAT: &str = "mocap-seg segments";
+/// The version of that format this build writes and reads.
+pub const DOCUMENT_VERSION: u64 = 1;
+
+/// The conventions object every segments document states.
+pub fn conventions() -> Value {
+    json!({
+        "frames": "0-based",
+        "segment_end": "exclusive",
+        "time": "seconds from the first frame: analysis frame / analysis fps, source frame / source fps",
+        "boundary": "the first frame of the new segment",
+    })
+}
+
+/// Checks the header of a segments document another tool (or an older or newer build) wrote:
+/// documents without a `format` (written before it existed) are taken as version 1.
+pub fn check_document(v: &Value) -> Result<(), String> {
+    match v.get("format") {
+        None => {}
+        Some(f) if f.as_str() == Some(DOCUMENT_FORMAT) => {}
+        Some(f) => return Err(format!("not a mocap-seg segments document (its format is {f})")),
+    }
+    match v.get("version") {
+        None => Ok(()),
+        Some(n) if n.as_u64().is_some_and(|n| (1..=DOCUMENT_VERSION).contains(&n)) => Ok(()),
+        Some(n) if n.as_u64().is_some() => {
+            Err(format!("segments document version {n} is newer than this build reads ({DOCUMENT_VERSION})"))
+        }
+        Some(n) => Err(format!("the document's version {n} is not a whole number >= 1")),
+    }
+}
+
 /// Where the motion came from, for the `source` object.
 #[derive(Clone, Debug)]
 pub struct SourceInfo {
@@ -24,15 +57,45 @@ pub struct SourceInfo {
     pub path: String,
     /// Format.
     pub format: Format,
+    /// SHA-256 of the file's bytes (hex), so a tool can tell the file changed.
+    pub sha256: Option<String>,
+}
+
+impl SourceInfo {
+    /// The source info of a file, its hash computed from its bytes (`None` if unreadable).
+    pub fn of_file(path: &std::path::Path, format: Format) -> Self {
+        SourceInfo { path: path.display().to_string(), format, sha256: file_sha256(path) }
+    }
+}
+
+/// SHA-256 of a file's bytes as lower-case hex, read in pieces.
+pub fn file_sha256(path: &std::path::Path) -> Option<String> {
+    use sha2::Digest;
+    use std::io::Read;
+    let mut f = std::fs::File::open(path).ok()?;
+    let mut h = sha2::Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf).ok()?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Some(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
 }
 
 /// The JSON document for an analysis: one level gives `params`, `boundaries`, `segments`
 /// (and `curves`) at the top level; several levels give a `levels` array of those.
 pub fn to_json(source: &SourceInfo, a: &Analysis) -> Value {
     let mut doc = json!({
+        "format": DOCUMENT_FORMAT,
+        "version": DOCUMENT_VERSION,
+        "conventions": conventions(),
         "source": {
             "path": source.path,
             "format": source.format.name(),
+            "sha256": source.sha256,
             "frames": a.source_frames,
             "fps": a.source_fps,
             "points": a.points,

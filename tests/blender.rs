@@ -58,8 +58,12 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
             (s["start_time"].as_f64().unwrap() * 30.0).round(),
             (s["end_time"].as_f64().unwrap() * 30.0).round() as u64 - 1
         );
-        let k = stacks.iter().position(|st| st.name.ends_with(&name)).unwrap_or_else(|| panic!("no take {name}: {stacks:?}"));
-        let clip = load(&fbx, &LoadOptions { animation: Some(AnimationChoice::Index(k)), ..Default::default() }).unwrap();
+        let k = stacks
+            .iter()
+            .position(|st| st.name.ends_with(&name))
+            .unwrap_or_else(|| panic!("no take {name}: {stacks:?}"));
+        let clip =
+            load(&fbx, &LoadOptions { animation: Some(AnimationChoice::Index(k)), ..Default::default() }).unwrap();
         let want = ((s["end_time"].as_f64().unwrap() - s["start_time"].as_f64().unwrap()) * 30.0).round() as usize;
         assert!(clip.frames.abs_diff(want) <= 1, "take {name}: {} frames, the segment has {want}", clip.frames);
     }

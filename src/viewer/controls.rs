@@ -31,7 +31,7 @@ fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
     let (text, out) = if csv {
         (export::to_csv(&l.analysis), fresh_path(&l.path, ".segments", ".csv"))
     } else {
-        let src = SourceInfo { path: l.path.display().to_string(), format: l.clip.format };
+        let src = SourceInfo::of_file(&l.path, l.clip.format);
         let mut s = serde_json::to_string_pretty(&export::to_json(&src, &l.analysis)).map_err(|e| e.to_string())?;
         s.push('\n');
         (s, fresh_path(&l.path, ".segments", ".json"))

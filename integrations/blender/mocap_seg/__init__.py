@@ -47,6 +47,8 @@ def read_segments(path):
             raise SegmentsError(f"{path}: not valid JSON ({e})")
     if not isinstance(doc, dict):
         raise SegmentsError(f"{path}: not a mocap-seg segments document")
+    if doc.get("format", "mocap-seg segments") != "mocap-seg segments":
+        raise SegmentsError(f"{path}: not a mocap-seg segments document (format {doc['format']!r})")
     if doc.get("version", 1) > 1:
         raise SegmentsError(f"{path}: version {doc['version']} is newer than this add-on reads (1)")
     level = doc["levels"][0] if "levels" in doc else doc

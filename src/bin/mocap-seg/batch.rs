@@ -220,7 +220,7 @@ fn process(
         Ok(a) => a,
         Err(e) => return failed(rel, format!("{}: {e}", file.display())),
     };
-    let mut doc = export::to_json(&SourceInfo { path: file.display().to_string(), format: clip.format }, &a);
+    let mut doc = export::to_json(&SourceInfo::of_file(file, clip.format), &a);
     doc["batch_settings"] = json!(settings_key);
     let write = result_path
         .parent()

@@ -287,7 +287,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
     let opts = cmd.seg.options(cmd.input.read.points.clone(), cmd.curves)?;
     let clip = cmd.input.load()?;
     let a = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
-    let source = SourceInfo { path: cmd.input.file.display().to_string(), format: clip.format };
+    let source = SourceInfo::of_file(&cmd.input.file, clip.format);
     let text = match cmd.format {
         OutFormat::Json => {
             let mut s = serde_json::to_string_pretty(&export::to_json(&source, &a))?;
