@@ -19,10 +19,24 @@
 //! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons;
 //! - `viewer` (feature `viewer`): the egui timeline viewer.
 #![warn(missing_docs)]
+// docs.rs builds with every feature and marks what each item needs
+#![cfg_attr(docsrs, feature(doc_cfg))]
 // `!(x > 0.0)` is how NaN is refused along with the other bad values: kept on purpose
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 // index loops over several parallel arrays read more plainly than zipped iterators
 #![allow(clippy::needless_range_loop)]
+
+/// The names most programs need: `use bevy_mocap_seg::prelude::*;`.
+pub mod prelude {
+    pub use crate::analysis::{Analysis, AnalysisOptions, analyze};
+    pub use crate::kinds::KindOptions;
+    pub use crate::motion::{Clip, Format, LoadOptions, load};
+    #[cfg(feature = "bevy")]
+    pub use crate::plugin::{
+        ColorBy, CurrentSegment, FinishSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset,
+        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments, StreamStatus,
+    };
+}
 
 pub mod analysis;
 pub mod bench;
@@ -36,7 +50,9 @@ pub mod palette;
 #[cfg(feature = "cli")]
 pub mod plot;
 #[cfg(feature = "bevy")]
+#[cfg_attr(docsrs, doc(cfg(feature = "bevy")))]
 pub mod plugin;
 pub mod segment;
 #[cfg(feature = "viewer")]
+#[cfg_attr(docsrs, doc(cfg(feature = "viewer")))]
 pub mod viewer;

@@ -24,6 +24,7 @@ pub fn segment_color(index: usize) -> [u8; 3] {
 
 /// What segment colours follow: the segment's number (each segment its own colour), or its
 /// kind (every occurrence of an action the same colour; see [`crate::kinds`]).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ColorBy {
     /// Colour by segment index (the default).

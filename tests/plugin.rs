@@ -575,3 +575,49 @@ fn fbx_and_c3d_files_load_spawn_and_segment() {
         }
     }
 }
+
+/// Every public component, resource and event is registered for reflection, so inspectors
+/// (bevy-inspector-egui) list and edit them: a `Segmenter` field read and written through the
+/// registry changes the component.
+#[test]
+fn the_plugin_types_are_reflected_for_inspectors() {
+    use bevy::ecs::reflect::{ReflectComponent, ReflectResource};
+    use bevy::reflect::GetPath;
+    let mut app = headless_app();
+    let registry = app.world().resource::<AppTypeRegistry>().clone();
+    let reg = registry.read();
+    let components = [
+        std::any::type_name::<Segmenter>(),
+        std::any::type_name::<CurrentSegment>(),
+        std::any::type_name::<Segments>(),
+        std::any::type_name::<bevy_mocap_seg::plugin::SkeletonJoints>(),
+        std::any::type_name::<MotionClipRoot>(),
+        std::any::type_name::<LiveSegmentation>(),
+        std::any::type_name::<bevy_mocap_seg::plugin::MotionStream>(),
+        std::any::type_name::<bevy_mocap_seg::plugin::StreamStatus>(),
+    ];
+    for name in components {
+        let r = reg.get_with_type_path(name).unwrap_or_else(|| panic!("{name} is not registered"));
+        assert!(r.data::<ReflectComponent>().is_some(), "{name} is not reflected as a component");
+    }
+    assert!(
+        reg.get(std::any::TypeId::of::<bevy_mocap_seg::plugin::MocapSegSettings>())
+            .unwrap()
+            .data::<ReflectResource>()
+            .is_some()
+    );
+    for t in [std::any::TypeId::of::<SegmentBoundary>(), std::any::TypeId::of::<SegmentMarker>()] {
+        assert!(reg.get(t).is_some(), "an event type is not registered");
+    }
+    let reflect_segmenter =
+        reg.get(std::any::TypeId::of::<Segmenter>()).unwrap().data::<ReflectComponent>().unwrap().clone();
+    drop(reg);
+    let e = app.world_mut().spawn(Segmenter::window_seconds(4.0)).id();
+    {
+        let mut entity = app.world_mut().entity_mut(e);
+        let mut r = reflect_segmenter.reflect_mut(&mut entity).unwrap();
+        assert_eq!(*r.path::<f64>("fps").unwrap(), 30.0);
+        *r.path_mut::<f64>("fps").unwrap() = 60.0;
+    }
+    assert_eq!(app.world().get::<Segmenter>(e).unwrap().fps, 60.0);
+}

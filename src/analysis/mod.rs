@@ -42,6 +42,7 @@ pub struct AnalysisOptions {
 
 /// Peak selection in the terms users think in: seconds, and values relative to the curve.
 /// See [`crate::segment::peaks`].
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeakRule {
     /// Minimum segment length (and distance between boundaries), seconds; `None` is a
@@ -149,6 +150,7 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
 }
 
 /// A boundary with its times.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct BoundaryInfo {
     /// Analysis frame of the first frame of the new segment.
@@ -165,6 +167,7 @@ pub struct BoundaryInfo {
 }
 
 /// A segment: from one boundary (or the start) to the next (or the end), end exclusive.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Segment {
     /// 0-based segment number.

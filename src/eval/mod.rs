@@ -1,4 +1,4 @@
-//! Scoring boundaries against human labels, exactly as `../shared/docs/EVALUATION.md`
+//! Scoring boundaries against human labels, exactly as `docs/EVALUATION.md`
 //! defines it: one-to-one matching at a tolerance (precision, recall, F1), segment covering
 //! (TSSB), and the median offset of the matched pairs.
 //!

@@ -19,7 +19,8 @@ pub use crate::analysis::live::LIVE_AUTO_WINDOW_SECONDS;
 /// and how it is scaled do not change the result. The default is the CLI's default method
 /// (body-centric features, prominent peaks, automatic window); [`Segmenter::paper`] is the
 /// paper's.
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, PartialEq)]
+#[reflect(Component, Default, Debug)]
 pub struct Segmenter {
     /// One entry per level; the first level colours the avatar.
     pub levels: Vec<SegmentOptions>,
@@ -113,7 +114,8 @@ impl Segmenter {
 
 /// The joints a segmenter samples, in sampling order, with the nearest joint ancestor of
 /// each (for drawing bones).
-#[derive(Component, Clone, Debug, Default, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]
+#[reflect(Component, Default, Debug)]
 pub struct SkeletonJoints {
     /// Joint entities.
     pub joints: Vec<Entity>,
@@ -125,7 +127,7 @@ pub struct SkeletonJoints {
 
 /// One level's segments. For a clip known in advance they cover the clip (clip seconds);
 /// for live input they accumulate as boundaries are confirmed (stream seconds).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Reflect, Clone, Debug, PartialEq)]
 pub struct SegmentTrack {
     /// Parameters in analysis frames.
     pub params: SegmentParams,
@@ -152,7 +154,8 @@ impl SegmentTrack {
 
 /// The segments of an entity, per level, kept where the UI can read them (Bevy cannot read
 /// events back from an `AnimationClip`).
-#[derive(Component, Clone, Debug, Default, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]
+#[reflect(Component, Default, Debug)]
 pub struct Segments {
     /// Whether the tracks cover a known clip (offline) rather than accumulating live.
     pub known_clip: bool,
@@ -183,7 +186,8 @@ impl Segments {
 }
 
 /// The segment the entity is in now (first level), and its colour.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Component, Reflect, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[reflect(Component, Default, Debug)]
 pub struct CurrentSegment {
     /// 0-based segment index.
     pub index: usize,
@@ -208,7 +212,8 @@ impl CurrentSegment {
 }
 
 /// A boundary confirmed live: sent as a message and triggered on the segmenter entity.
-#[derive(Message, EntityEvent, Clone, Copy, Debug, PartialEq)]
+#[derive(Message, EntityEvent, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Debug)]
 pub struct SegmentBoundary {
     /// The entity with the [`Segmenter`].
     pub entity: Entity,
@@ -228,7 +233,8 @@ pub struct SegmentBoundary {
 
 /// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`
 /// entity as playback crosses it, on every loop.
-#[derive(bevy::animation::AnimationEvent, Clone, Copy, Debug, PartialEq)]
+#[derive(bevy::animation::AnimationEvent, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Debug)]
 pub struct SegmentMarker {
     /// Level.
     pub level: usize,
@@ -240,14 +246,16 @@ pub struct SegmentMarker {
 
 /// Ends a live segmentation: flushes the segmenter of `entity` (its last boundaries are
 /// then emitted as [`SegmentBoundary`]) and starts a fresh stream.
-#[derive(EntityEvent, Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(EntityEvent, Reflect, Clone, Copy, Debug, PartialEq, Eq)]
+#[reflect(Debug)]
 pub struct FinishSegmentation {
     /// The entity with the [`Segmenter`].
     pub entity: Entity,
 }
 
 /// Switches for what the plugin draws and tints.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+#[derive(Resource, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Resource, Default, Debug)]
 pub struct MocapSegSettings {
     /// Draw skeletons with gizmos in the current segment's colour.
     pub draw_skeletons: bool,

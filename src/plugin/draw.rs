@@ -40,7 +40,8 @@ pub fn draw_skeletons(
 }
 
 /// Marks a mesh whose material was cloned for its avatar, with the colour it had.
-#[derive(Component, Clone, Copy, Debug)]
+#[derive(Component, Reflect, Clone, Copy, Debug)]
+#[reflect(Component, Debug)]
 pub struct TintedMaterial {
     /// The material's own base colour before tinting.
     pub original: Color,

@@ -21,22 +21,29 @@ use bevy::prelude::*;
 
 /// Per-entity state of a live segmentation (added by the plugin). Buffers are allocated
 /// once; sampling a frame allocates nothing.
-#[derive(Component, Debug)]
+/// (Reflected for inspectors: the joints, levels, rate and progress; the analyzer's buffers
+/// are not.)
+#[derive(Component, Reflect, Debug)]
+#[reflect(Component, Debug, from_reflect = false)]
 pub struct LiveSegmentation {
     /// Sampled joints (a subset of [`SkeletonJoints`] when points are selected).
     pub joints: Vec<Entity>,
     params: Vec<SegmentParams>,
     fps: f64,
+    #[reflect(ignore)]
     seg: LiveAnalyzer,
     /// Joint positions sampled this frame.
+    #[reflect(ignore)]
     cur: Vec<f64>,
     /// Frame samples to analysis ticks (the same resampler as `mocap-seg live`).
+    #[reflect(ignore)]
     resampler: Resampler,
     /// App time accumulated since the stream started (clock of entities without a clip).
     elapsed: f64,
     /// Boundaries found so far, per level.
     found: Vec<usize>,
     /// Boundaries confirmed this frame, waiting to be emitted (capacity kept between frames).
+    #[reflect(ignore)]
     pending: Vec<LiveBoundary>,
     /// A sampled joint no longer exists.
     lost: bool,
@@ -50,7 +57,8 @@ pub const SEEK_GAP_SECONDS: f64 = 0.5;
 
 /// Put by the plugin on a [`Segmenter`] entity whose settings cannot be used (the message
 /// says why); removed when the [`Segmenter`] changes, so the user's component is never taken.
-#[derive(Component, Clone, Debug, PartialEq, Eq)]
+#[derive(Component, Reflect, Clone, Debug, PartialEq, Eq)]
+#[reflect(Component, Debug)]
 pub struct SegmenterError(pub String);
 
 impl LiveSegmentation {

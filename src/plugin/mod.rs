@@ -72,6 +72,25 @@ impl Plugin for MocapSegPlugin {
             .register_asset_loader(MotionAssetLoader)
             .add_message::<SegmentBoundary>()
             .init_resource::<MocapSegSettings>()
+            // every public component, resource and event is reflected: inspectors
+            // (bevy-inspector-egui) show and edit them
+            .register_type::<Segmenter>()
+            .register_type::<SkeletonJoints>()
+            .register_type::<Segments>()
+            .register_type::<CurrentSegment>()
+            .register_type::<SegmentBoundary>()
+            .register_type::<SegmentMarker>()
+            .register_type::<FinishSegmentation>()
+            .register_type::<MocapSegSettings>()
+            .register_type::<MotionClipRoot>()
+            .register_type::<PlayOnce>()
+            .register_type::<spawn::MotionPlayback>()
+            .register_type::<spawn::ClipClock>()
+            .register_type::<LiveSegmentation>()
+            .register_type::<SegmenterError>()
+            .register_type::<MotionStream>()
+            .register_type::<StreamStatus>()
+            .register_type::<stream::StreamWorker>()
             .configure_sets(
                 PostUpdate,
                 (MocapSegSystems::Segment, MocapSegSystems::Present).chain().after(TransformSystems::Propagate),
@@ -105,6 +124,7 @@ impl Plugin for MocapSegPlugin {
         #[cfg(feature = "render")]
         {
             use bevy::gizmos::{AppGizmoBuilder, GizmoPlugin};
+            app.register_type::<draw::TintedMaterial>();
             if app.is_plugin_added::<GizmoPlugin>() {
                 app.init_gizmo_group::<draw::SkeletonGizmos>().add_systems(
                     PostUpdate,

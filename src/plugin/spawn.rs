@@ -10,16 +10,19 @@ use bevy::prelude::*;
 
 /// Plays a BVH or AMC asset on this entity: its skeleton is spawned as children, and the
 /// motion loops with Bevy's `AnimationPlayer` (add [`PlayOnce`] to play it once).
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Reflect, Clone, Debug)]
+#[reflect(Component, Debug)]
 #[require(Transform)]
 pub struct MotionClipRoot(pub Handle<MotionAsset>);
 
 /// Play a [`MotionClipRoot`] once instead of looping.
-#[derive(Component, Clone, Copy, Debug, Default)]
+#[derive(Component, Reflect, Clone, Copy, Debug, Default)]
+#[reflect(Component, Default, Debug)]
 pub struct PlayOnce;
 
 /// Added to a [`MotionClipRoot`] once its skeleton is spawned.
-#[derive(Component, Clone, Debug)]
+#[derive(Component, Reflect, Clone, Debug)]
+#[reflect(Component, Debug)]
 pub struct MotionPlayback {
     /// The clip being played (with timeline markers when segmented).
     pub clip: Handle<AnimationClip>,
@@ -30,7 +33,8 @@ pub struct MotionPlayback {
 /// The animation whose clock a segmenter entity follows: its stream time for live
 /// segmentation, and its clip time for the [`CurrentSegment`](super::CurrentSegment) of a
 /// known clip. Added by [`MotionClipRoot`]; add it to a glTF avatar to follow its player.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Component, Debug)]
 pub struct ClipClock {
     /// The entity with the `AnimationPlayer`.
     pub player: Entity,

@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// Where a [`MotionStream`] gets its frames.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Reflect, Clone, Debug, PartialEq, Eq)]
 pub enum StreamSource {
     /// Connect to a server that sends frames (as mocap servers do); reconnect when it
     /// closes or is not up yet.
@@ -33,7 +33,8 @@ pub enum StreamSource {
 /// skeleton is spawned again from its header and the live [`Segments`] start empty.
 /// The joints are its children, placed in its frame: it has a [`Transform`] (the
 /// stream's origin in the world).
-#[derive(Component, Clone, Debug, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, PartialEq)]
+#[reflect(Component, Debug)]
 #[require(Transform)]
 pub struct MotionStream {
     /// The socket.
@@ -61,7 +62,8 @@ impl MotionStream {
 }
 
 /// What a stream is doing (added by the plugin, updated every frame).
-#[derive(Component, Clone, Debug, Default, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]
+#[reflect(Component, Default, Debug)]
 pub struct StreamStatus {
     /// The listening address, once bound.
     pub local_addr: Option<SocketAddr>,
@@ -96,10 +98,14 @@ struct Latest {
 }
 
 /// The running thread of a [`MotionStream`] (added by the plugin; dropping it stops the thread).
-#[derive(Component)]
+#[derive(Component, Reflect)]
+#[reflect(Component, from_reflect = false)]
 pub struct StreamWorker {
+    #[reflect(ignore)]
     rx: Mutex<Receiver<Msg>>,
+    #[reflect(ignore)]
     latest: Arc<Mutex<Latest>>,
+    #[reflect(ignore)]
     stop: Arc<AtomicBool>,
     /// The stream number of the boundaries recorded in the live tracks.
     stream: usize,

@@ -25,6 +25,7 @@ use super::params::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// Which feature frames the segmenter compares.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FeatureKind {
@@ -46,6 +47,7 @@ impl FeatureKind {
 }
 
 /// Weights and window of the body-centric features.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BodyOptions {
     /// Weight of the pose group.

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Distance between two feature frames (ALGORITHM.md section 3, step 1).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Distance {
@@ -48,6 +49,7 @@ impl std::str::FromStr for Distance {
 }
 
 /// A kernel width, in seconds at the analysis rate or in analysis frames.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Width {
     /// Seconds; converted with `round(seconds * fps)` and the parity rule of the kernel.
@@ -71,6 +73,7 @@ fn err<T>(msg: impl Into<String>) -> Result<T, ParamError> {
 /// Segmentation settings as users think of them: widths in seconds (or frames), the
 /// threshold, the kernels' alpha and the distance. [`SegmentOptions::resolve`] turns them
 /// into the frame-based [`SegmentParams`] for a given analysis rate.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct SegmentOptions {
     /// Novelty kernel width (default 8 s).
@@ -193,6 +196,7 @@ fn filter_frames_from_seconds(seconds: f64, fps: f64) -> usize {
 /// Frame-based parameters of one segmentation level, validated: made by
 /// [`SegmentParams::new`], [`SegmentOptions::resolve`] or deserialised (which checks too);
 /// the segmenters check fields set by hand ([`SegmentParams::validate`]).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "RawParams")]
 pub struct SegmentParams {

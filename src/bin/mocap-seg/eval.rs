@@ -1,4 +1,4 @@
-//! `eval`: score boundaries against human labels (../shared/docs/EVALUATION.md), for one
+//! `eval`: score boundaries against human labels (docs/EVALUATION.md), for one
 //! take, a folder of takes, or a sweep of any segmentation option.
 
 use super::walk::walk_files;
