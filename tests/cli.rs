@@ -153,3 +153,17 @@ fn every_format_in_the_shared_data_segments() {
         assert!(Path::new(v["source"]["path"].as_str().unwrap()).ends_with(file));
     }
 }
+
+/// The README's plugin example is `examples/quickstart.rs`, which CI compiles: the two stay
+/// equal.
+#[test]
+fn the_readme_plugin_example_is_the_quickstart_example() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let example = std::fs::read_to_string(root.join("examples/quickstart.rs")).unwrap();
+    let body = &example[example.find("use bevy::prelude::*;").unwrap()..];
+    assert!(
+        readme.contains(&format!("```rust\n{body}```")),
+        "README's plugin example differs from examples/quickstart.rs"
+    );
+}
