@@ -27,6 +27,17 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let o = common::run(&["segment", take.to_str().unwrap(), "-o", seg.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&seg).unwrap()).unwrap();
+    // and the index `cut` writes, from the same boundaries
+    let cut = dir.join("cut");
+    let o = common::run(&[
+        "cut",
+        take.to_str().unwrap(),
+        "--out",
+        cut.to_str().unwrap(),
+        "--boundaries",
+        seg.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     // the add-on runs mocap-seg itself too: the binary under test comes first on PATH
     let bin_dir = Path::new(env!("CARGO_BIN_EXE_mocap-seg")).parent().unwrap();
     let path = format!("{}:{}", bin_dir.display(), std::env::var("PATH").unwrap_or_default());
@@ -34,7 +45,7 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
         .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
         .arg(root.join("integrations/blender/tests/test_addon.py"))
         .arg("--")
-        .args([&take, &seg, &dir])
+        .args([&take, &seg, &dir, &cut.join("segments.json")])
         .env("PATH", path)
         .output()
         .unwrap();
@@ -45,6 +56,7 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let segs = doc["segments"].as_array().unwrap();
     assert_eq!(report["markers"].as_array().unwrap().len(), doc["boundaries"].as_array().unwrap().len());
     assert_eq!(report["actions"].as_array().unwrap().len(), segs.len());
+    assert_eq!(report["cut_index_actions"], report["actions"], "the cut index gives other actions");
     // the FBX Blender wrote, read by the project's own loader: the whole take and one take
     // per segment, each as long as its segment
     let fbx = dir.join("segments.fbx");

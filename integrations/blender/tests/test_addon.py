@@ -1,6 +1,6 @@
 """The add-on in real Blender, headless:
 
-    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR
+    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR [CUT_INDEX.json]
 
 imports the take, imports the segments (markers, one action per segment, NLA strips) through
 the File > Import operator, checks marker frames and action ranges against the JSON, exports
@@ -17,7 +17,9 @@ here = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(here))
 import mocap_seg  # noqa: E402
 
-take, seg_path, out = sys.argv[sys.argv.index("--") + 1:][:3]
+args = sys.argv[sys.argv.index("--") + 1:]
+take, seg_path, out = args[:3]
+cut_index = args[3] if len(args) > 3 else None
 doc = json.load(open(seg_path))
 report = {}
 
@@ -92,6 +94,15 @@ arm = import_take()
 made = mocap_seg.segment_file(bpy.context, take, armature=arm, actions=False)
 assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
 report["segment_file_markers"] = made["markers"]
+
+# a cut's segments.json (the same boundaries) gives the same markers and actions
+if cut_index:
+    fresh()
+    arm = import_take()
+    made = mocap_seg.import_segments(bpy.context, cut_index, armature=arm, actions=True)
+    assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
+    assert [(n, a, b) for n, a, b in made["actions"]] == report["actions"], (made["actions"], report["actions"])
+    report["cut_index_actions"] = made["actions"]
 
 with open(os.path.join(out, "report.json"), "w") as f:
     json.dump(report, f, indent=1)
