@@ -34,7 +34,7 @@ fn main() -> AppExit {
         let frames: Vec<&str> = lines.filter(|l| !l.trim().is_empty()).collect();
         for conn in server.incoming().flatten() {
             let mut conn = std::io::BufWriter::new(conn);
-            if write!(conn, "{head}{}\n", header.join("\n")).is_err() {
+            if writeln!(conn, "{head}{}", header.join("\n")).is_err() {
                 continue;
             }
             for f in &frames {
