@@ -91,6 +91,60 @@ impl UpperKernel {
     }
 }
 
+/// The novelty kernel laid out for the online scatter form (issue: speed): when frame `b`
+/// arrives, its distance `s_k` to frame `b - k` (k = 1..m) enters the novelty of the next
+/// `m - k` steps with the weights `W[u, k] = K(m-1-k-u, m-1-u)`, u = 0..m-k: at step `b + u`
+/// the window's newest frame `b + u` sits at logical index `m - 1`, so frame `b` is at
+/// `m - 1 - u` and frame `b - k` at `m - 1 - k - u`. Column `k` is stored contiguously, so
+/// adding `s_k * W[.., k]` to the accumulator is one vectorisable pass; no distance matrix
+/// is kept. Shared like [`UpperKernel`].
+#[derive(Debug, PartialEq)]
+pub struct ScatterKernel {
+    m: usize,
+    data: Vec<f64>,
+}
+
+impl ScatterKernel {
+    /// The scatter columns of the width-`m` kernel.
+    pub fn new(m: usize, alpha: f64) -> Self {
+        let full = novelty_kernel(m, alpha);
+        let mut data = Vec::with_capacity(m * (m - 1) / 2);
+        for k in 1..m {
+            data.extend((0..m - k).map(|u| full[(m - 1 - k - u) * m + (m - 1 - u)]));
+        }
+        ScatterKernel { m, data }
+    }
+
+    /// A shared copy for this width and alpha (built on first use, freed when unused).
+    pub fn shared(m: usize, alpha: f64) -> Arc<Self> {
+        type Cache = Mutex<HashMap<(usize, u64), Weak<ScatterKernel>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let cache = CACHE.get_or_init(Default::default);
+        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+        let key = (m, alpha.to_bits());
+        if let Some(k) = map.get(&key).and_then(Weak::upgrade) {
+            return k;
+        }
+        map.retain(|_, w| w.strong_count() > 0);
+        let k = Arc::new(ScatterKernel::new(m, alpha));
+        map.insert(key, Arc::downgrade(&k));
+        k
+    }
+
+    /// Kernel width.
+    pub fn width(&self) -> usize {
+        self.m
+    }
+
+    /// `W[u, k]` for `u` in `0..m - k` (`k` in `1..m`).
+    #[inline]
+    pub fn column(&self, k: usize) -> &[f64] {
+        // columns 1..k hold (m-1) + (m-2) + ... + (m-k+1) values
+        let start = (k - 1) * self.m - (k - 1) * k / 2;
+        &self.data[start..start + self.m - k]
+    }
+}
+
 /// Gaussian smoothing kernel of odd width `n >= 3`, shifted so its ends are 0 and normalised
 /// to unit sum.
 pub fn filter_kernel(n: usize, alpha: f64) -> Vec<f64> {

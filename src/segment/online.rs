@@ -1,12 +1,15 @@
 //! The online algorithm (ALGORITHM.md section 3, the paper's Algorithms 1 and 2): one
 //! feature frame in, at most one boundary out, constant work and no allocation per frame.
 //!
-//! `Window` holds the last `n_nov` feature frames and their distance matrix; `Level`
-//! holds one granularity's kernel, filter and peak test. [`OnlineSegmenter`] is one window
+//! `Window` holds the last `n_nov` feature frames and the newest one's distances to the
+//! others; `Level` holds one granularity's kernel (in the scatter layout), its partial sums,
+//! filter and peak test. The novelty is computed in the scatter form: each new distance is
+//! added, weighted, to the partial sums of the steps it belongs to, so no distance matrix is
+//! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
 use super::features::distance;
-use super::kernel::{UpperKernel, filter_kernel};
+use super::kernel::{ScatterKernel, filter_kernel};
 use super::params::{Distance, ParamError, SegmentParams};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -32,30 +35,29 @@ pub struct Step {
     pub boundary: Option<Boundary>,
 }
 
-/// The sliding window of the newest feature frames and the distances between them.
-///
-/// Frames live in ring slots; the distance matrix is kept in slot coordinates, so shifting
-/// the window is moving `head` and only the `n - 1` distances of the new frame are computed.
+/// The sliding window of the newest feature frames, and the distances of the newest one to
+/// the others: all the scatter form needs (no distance matrix is kept).
 #[derive(Clone, Debug)]
 pub(crate) struct Window {
     n: usize,
     dim: usize,
     distance: Distance,
+    /// Ring of `n` frames; before `n` frames have come, the rest are zero frames.
     frames: Vec<f64>,
-    /// `n * n`, symmetric, `dist[a * n + b]` between the frames in slots `a` and `b`.
-    dist: Vec<f64>,
+    /// `latest[k]`: distance of the newest frame to the `k`-th before it (`latest[0] = 0`).
+    latest: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
     head: usize,
 }
 
 impl Window {
     pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
-        Window { n, dim, distance, frames: vec![0.0; n * dim], dist: vec![0.0; n * n], head: 0 }
+        Window { n, dim, distance, frames: vec![0.0; n * dim], latest: vec![0.0; n], head: 0 }
     }
 
     pub(crate) fn reset(&mut self) {
         self.frames.iter_mut().for_each(|v| *v = 0.0);
-        self.dist.iter_mut().for_each(|v| *v = 0.0);
+        self.latest.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
     }
 
@@ -66,48 +68,36 @@ impl Window {
         self.frames[s * dim..(s + 1) * dim].copy_from_slice(frame);
         self.head = (s + 1) % n;
         let new = &self.frames[s * dim..(s + 1) * dim];
-        for t in 0..n {
-            let d = if t == s { 0.0 } else { distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim]) };
-            self.dist[s * n + t] = d;
-            self.dist[t * n + s] = d;
+        for k in 1..n {
+            let t = (s + n - k) % n;
+            self.latest[k] = distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim]);
         }
     }
 
-    /// `sum_{i<j} K(i, j) * S(i, j)` over the newest `m = kernel.width()` frames.
-    /// Logical index 0 is the oldest of those `m` frames.
-    pub(crate) fn novelty(&self, kernel: &UpperKernel) -> f64 {
-        let n = self.n;
-        let m = kernel.width();
-        let offset = n - m;
-        // slot of logical frame `i` of the sub-window
-        let first = (self.head + offset) % n;
-        let mut total = 0.0;
-        for i in 0..m - 1 {
-            let a = (first + i) % n;
-            let row = &self.dist[a * n..(a + 1) * n];
-            // K(i, j) for j in i+1..m; logical j maps to slot first+j, wrapping once at n
-            let krow = kernel.row(i);
-            let b0 = (first + i + 1) % n;
-            let run = (n - b0).min(krow.len());
-            total += dot(&krow[..run], &row[b0..b0 + run]);
-            if run < krow.len() {
-                total += dot(&krow[run..], &row[..krow.len() - run]);
-            }
-        }
-        total
+    /// Distances of the newest frame to the `k`-th before it, `k` in `0..n`.
+    pub(crate) fn latest(&self) -> &[f64] {
+        &self.latest
     }
 }
 
+/// Adds `s * w` to `acc`: independent lanes, which the compiler vectorises (the novelty's
+/// strict left-to-right dot product could not be).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+fn axpy(acc: &mut [f64], s: f64, w: &[f64]) {
+    for (a, &x) in acc.iter_mut().zip(w) {
+        *a += s * x;
+    }
 }
 
 /// One granularity level: its kernel, its filter buffer and its peak test.
 #[derive(Clone, Debug)]
 pub(crate) struct Level {
     pub(crate) params: SegmentParams,
-    kernel: Arc<UpperKernel>,
+    kernel: Arc<ScatterKernel>,
+    /// Ring of the novelty partial sums of the next `n_nov` steps: `acc[(acc_head + u) % n]`
+    /// is what the pairs seen so far add to the novelty `u` steps ahead.
+    acc: Vec<f64>,
+    acc_head: usize,
     filter: Vec<f64>,
     /// Ring of the last `n_filt` novelty values (empty without a filter).
     nov: Vec<f64>,
@@ -122,7 +112,9 @@ impl Level {
     pub(crate) fn new(params: SegmentParams) -> Self {
         let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
-            kernel: UpperKernel::shared(params.n_nov, params.alpha_nov),
+            kernel: ScatterKernel::shared(params.n_nov, params.alpha_nov),
+            acc: vec![0.0; params.n_nov],
+            acc_head: 0,
             nov: vec![0.0; filter.len()],
             filter,
             nov_head: 0,
@@ -133,15 +125,37 @@ impl Level {
     }
 
     pub(crate) fn reset(&mut self) {
+        self.acc.iter_mut().for_each(|v| *v = 0.0);
+        self.acc_head = 0;
         self.nov.iter_mut().for_each(|v| *v = 0.0);
         self.nov_head = 0;
         self.p = [0.0; 3];
         self.steps = 0;
     }
 
+    /// The novelty of the step whose newest frame just entered `window` (the scatter form):
+    /// its distances are spread over the next steps' partial sums, then the current one is
+    /// complete.
+    fn novelty(&mut self, window: &Window) -> f64 {
+        let m = self.kernel.width();
+        let latest = window.latest();
+        let h = self.acc_head;
+        for k in 1..m {
+            let (s, w) = (latest[k], self.kernel.column(k));
+            // u = 0..m-k, at ring positions h.. wrapping once at m
+            let run = (m - h).min(w.len());
+            axpy(&mut self.acc[h..h + run], s, &w[..run]);
+            axpy(&mut self.acc[..w.len() - run], s, &w[run..]);
+        }
+        let novelty = self.acc[h];
+        self.acc[h] = 0.0;
+        self.acc_head = (h + 1) % m;
+        novelty
+    }
+
     /// One feed step on a window that already holds the new frame.
     pub(crate) fn step(&mut self, window: &Window) -> Step {
-        let novelty = window.novelty(&self.kernel);
+        let novelty = self.novelty(window);
         let smoothed = if self.filter.is_empty() {
             novelty
         } else {
@@ -336,12 +350,15 @@ mod tests {
         s
     }
 
+    /// The scatter form gives the novelty of the whole window evaluated directly, step by
+    /// step from the zero-filled start, for the window's width and for a narrower level.
     #[test]
-    fn ring_window_novelty_equals_direct_evaluation() {
+    fn scatter_novelty_equals_direct_evaluation() {
         let n = 8;
         let kernel = super::super::kernel::novelty_kernel(n, 2.5);
         let small = super::super::kernel::novelty_kernel(4, 2.5);
-        let (up, up_small) = (UpperKernel::new(n, 2.5), UpperKernel::new(4, 2.5));
+        let p = |n_nov| SegmentParams::new(n_nov, 0, 0.0).unwrap();
+        let (mut wide, mut narrow) = (Level::new(p(n)), Level::new(p(4)));
         let mut w = Window::new(n, 2, Distance::Euclidean);
         let mut logical: Vec<Vec<f64>> = vec![vec![0.0, 0.0]; n];
         for t in 0..23 {
@@ -350,9 +367,9 @@ mod tests {
             logical.remove(0);
             logical.push(f);
             let direct = brute_novelty(&logical, &kernel, Distance::Euclidean);
-            assert!((w.novelty(&up) - direct).abs() < 1e-12);
+            assert!((wide.novelty(&w) - direct).abs() < 1e-12, "step {t}");
             let sub = brute_novelty(&logical[n - 4..], &small, Distance::Euclidean);
-            assert!((w.novelty(&up_small) - sub).abs() < 1e-12);
+            assert!((narrow.novelty(&w) - sub).abs() < 1e-12, "step {t}");
         }
     }
 
