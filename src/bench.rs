@@ -52,16 +52,21 @@ pub const PAPER_TABLE_1: [PaperSetting; 13] = [
     row("5d", 24, 198, 33, 0.0, 23.9),
 ];
 
-/// Smooth synthetic marker trajectories (`frames x 3 * markers`, millimetres) that change
-/// character every few seconds, deterministic for a seed.
-pub fn synthetic_motion(frames: usize, markers: usize, fps: f64, seed: u64) -> Vec<f64> {
+/// A deterministic stream of uniform numbers in `[0, 1)` for a seed (xorshift).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
     let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
-    let mut rand = move || {
+    move || {
         state ^= state << 13;
         state ^= state >> 7;
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    }
+}
+
+/// Smooth synthetic marker trajectories (`frames x 3 * markers`, millimetres) that change
+/// character every few seconds, deterministic for a seed.
+pub fn synthetic_motion(frames: usize, markers: usize, fps: f64, seed: u64) -> Vec<f64> {
+    let mut rand = uniform(seed);
     let dim = 3 * markers;
     let segment_len = (4.0 * fps) as usize;
     let mut freq = vec![0.0; dim];
@@ -128,13 +133,7 @@ pub fn run_setting(s: &PaperSetting, seconds: f64) -> Result<BenchRow, segment::
 /// returned alongside. The two halves of a segment differ about as much as two segments of
 /// one kind do (a little more: real halves also differ in phase), as in real takes.
 pub fn synthetic_library(segments: usize, kinds: usize, width: usize, seed: u64) -> (Library, Vec<usize>) {
-    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
-    let mut rand = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rand = uniform(seed);
     let spread = 0.05;
     let centres: Vec<Vec<f64>> = (0..kinds.max(1)).map(|_| (0..width).map(|_| 2.0 * rand() - 1.0).collect()).collect();
     let mut lib = Library::new(PathBuf::from("synthetic"), "synthetic".into());

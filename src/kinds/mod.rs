@@ -211,17 +211,24 @@ fn representatives(kind: &[usize], desc: &[Option<&[f32]>]) -> Vec<usize> {
         .collect()
 }
 
-/// Adjusted Rand index of two labellings of the same items (1: the same partition, about
-/// 0: chance agreement).
-pub fn adjusted_rand_index(a: &[usize], b: &[usize]) -> f64 {
+/// The contingency table of two labellings of the same items (`ka x kb` counts, row-major)
+/// with its row and column counts.
+fn contingency(a: &[usize], b: &[usize]) -> (Vec<f64>, usize, usize) {
     assert_eq!(a.len(), b.len());
-    let n = a.len() as f64;
     let ka = a.iter().max().map_or(0, |m| m + 1);
     let kb = b.iter().max().map_or(0, |m| m + 1);
     let mut table = vec![0f64; ka * kb];
     for (&x, &y) in a.iter().zip(b) {
         table[x * kb + y] += 1.0;
     }
+    (table, ka, kb)
+}
+
+/// Adjusted Rand index of two labellings of the same items (1: the same partition, about
+/// 0: chance agreement).
+pub fn adjusted_rand_index(a: &[usize], b: &[usize]) -> f64 {
+    let (table, ka, kb) = contingency(a, b);
+    let n = a.len() as f64;
     let c2 = |x: f64| x * (x - 1.0) / 2.0;
     let sum_cells: f64 = table.iter().map(|&x| c2(x)).sum();
     let rows: f64 = (0..ka).map(|i| c2(table[i * kb..(i + 1) * kb].iter().sum())).sum();
@@ -238,14 +245,8 @@ pub fn adjusted_rand_index(a: &[usize], b: &[usize]) -> f64 {
 /// information over the mean of their entropies (1: the same partition, 0: independent; 1
 /// when both are a single group).
 pub fn normalized_mutual_information(a: &[usize], b: &[usize]) -> f64 {
-    assert_eq!(a.len(), b.len());
+    let (table, ka, kb) = contingency(a, b);
     let n = a.len() as f64;
-    let ka = a.iter().max().map_or(0, |m| m + 1);
-    let kb = b.iter().max().map_or(0, |m| m + 1);
-    let mut table = vec![0f64; ka * kb];
-    for (&x, &y) in a.iter().zip(b) {
-        table[x * kb + y] += 1.0;
-    }
     let rows: Vec<f64> = (0..ka).map(|i| table[i * kb..(i + 1) * kb].iter().sum()).collect();
     let cols: Vec<f64> = (0..kb).map(|j| (0..ka).map(|i| table[i * kb + j]).sum()).collect();
     let entropy = |c: &[f64]| -> f64 { c.iter().filter(|&&x| x > 0.0).map(|&x| -(x / n) * (x / n).ln()).sum() };

@@ -77,7 +77,7 @@ impl FbxScene {
             joints.push(b);
             stack.extend(bones.iter().rev().copied().filter(|&c| parent_bone(c) == Some(b)));
         }
-        let names = unique(joints.iter().map(|&i| scene.nodes[i].element.name.to_string()).collect());
+        let names = super::unique_names(joints.iter().map(|&i| scene.nodes[i].element.name.to_string()));
         let parents = joints
             .iter()
             .map(|&i| {
@@ -141,9 +141,8 @@ impl FbxScene {
         let frames = (span * fps).round() + 1.0;
         check_size(frames, 3 * self.joints.len(), "the animation").map_err(|e| e.to_string())?;
         let frames = frames as usize;
-        let n = self.joints.len();
-        let mut rotations = Vec::with_capacity(frames * n);
-        let mut positions = Vec::with_capacity(frames * n);
+        // grown as frames are evaluated, not sized by the span the file declares
+        let (mut rotations, mut positions) = (Vec::new(), Vec::new());
         for f in 0..frames {
             let t = stack.time_begin + f as f64 / fps;
             let ev = ufbx::evaluate_scene(&self.scene, &stack.anim, t, ufbx::EvaluateOpts::default()).map_err(|e| {
@@ -173,21 +172,6 @@ impl FbxScene {
             format: Format::Fbx,
         })
     }
-}
-
-/// Names made unique by numbering repeats (`Bone`, `Bone#2`).
-fn unique(names: Vec<String>) -> Vec<String> {
-    let mut out: Vec<String> = Vec::with_capacity(names.len());
-    for n in names {
-        let mut name = n.clone();
-        let mut k = 2;
-        while out.contains(&name) {
-            name = format!("{n}#{k}");
-            k += 1;
-        }
-        out.push(name);
-    }
-    out
 }
 
 /// Reads and parses an FBX file.

@@ -97,6 +97,25 @@ pub(crate) fn snap_fps(fps: f64) -> f64 {
     if r > 0.0 && ((fps - r) / r).abs() < FPS_SNAP { r } else { fps }
 }
 
+/// Names made unique by numbering repeats (`Bone`, `Bone#2`, `Bone#3`), for the formats
+/// whose files may repeat a name (C3D labels, FBX bones). A set keeps it linear: a file may
+/// hold tens of thousands of points.
+pub(crate) fn unique_names(names: impl IntoIterator<Item = String>) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    for base in names {
+        let mut name = base.clone();
+        let mut k = 2;
+        while seen.contains(&name) {
+            name = format!("{base}#{k}");
+            k += 1;
+        }
+        seen.insert(name.clone());
+        out.push(name);
+    }
+    out
+}
+
 /// Most frames a clip may have, at its own rate or after resampling (about 11.5 hours at
 /// 120 fps): a file or an option that implies more is refused before anything is allocated.
 pub const MAX_FRAMES: usize = 5_000_000;

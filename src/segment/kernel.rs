@@ -40,6 +40,24 @@ pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
     g
 }
 
+/// Kernels alive somewhere, by width and alpha.
+type Cache<T> = Mutex<HashMap<(usize, u64), Weak<T>>>;
+
+/// The kernel of this width and alpha from `cache`, built by `make` if none is alive.
+fn shared<T>(cache: &OnceLock<Cache<T>>, n: usize, alpha: f64, make: fn(usize, f64) -> T) -> Arc<T> {
+    let cache = cache.get_or_init(Default::default);
+    // a poisoned lock only means another thread panicked mid-insert: the map is still valid
+    let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
+    let key = (n, alpha.to_bits());
+    if let Some(k) = map.get(&key).and_then(Weak::upgrade) {
+        return k;
+    }
+    map.retain(|_, w| w.strong_count() > 0);
+    let k = Arc::new(make(n, alpha));
+    map.insert(key, Arc::downgrade(&k));
+    k
+}
+
 /// The strict upper triangle (`i < j`) of a [`novelty_kernel`], row by row: all the online
 /// algorithm reads. Segmenters with the same width and alpha share one copy
 /// ([`UpperKernel::shared`]), so a thousand live skeletons do not stream a thousand kernels
@@ -63,19 +81,8 @@ impl UpperKernel {
 
     /// A shared copy for this width and alpha (built on first use, freed when unused).
     pub fn shared(n: usize, alpha: f64) -> Arc<Self> {
-        type Cache = Mutex<HashMap<(usize, u64), Weak<UpperKernel>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let cache = CACHE.get_or_init(Default::default);
-        // a poisoned lock only means another thread panicked mid-insert: the map is still valid
-        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
-        let key = (n, alpha.to_bits());
-        if let Some(k) = map.get(&key).and_then(Weak::upgrade) {
-            return k;
-        }
-        map.retain(|_, w| w.strong_count() > 0);
-        let k = Arc::new(UpperKernel::new(n, alpha));
-        map.insert(key, Arc::downgrade(&k));
-        k
+        static CACHE: OnceLock<Cache<UpperKernel>> = OnceLock::new();
+        shared(&CACHE, n, alpha, UpperKernel::new)
     }
 
     /// Kernel width.
@@ -117,18 +124,8 @@ impl ScatterKernel {
 
     /// A shared copy for this width and alpha (built on first use, freed when unused).
     pub fn shared(m: usize, alpha: f64) -> Arc<Self> {
-        type Cache = Mutex<HashMap<(usize, u64), Weak<ScatterKernel>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let cache = CACHE.get_or_init(Default::default);
-        let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
-        let key = (m, alpha.to_bits());
-        if let Some(k) = map.get(&key).and_then(Weak::upgrade) {
-            return k;
-        }
-        map.retain(|_, w| w.strong_count() > 0);
-        let k = Arc::new(ScatterKernel::new(m, alpha));
-        map.insert(key, Arc::downgrade(&k));
-        k
+        static CACHE: OnceLock<Cache<ScatterKernel>> = OnceLock::new();
+        shared(&CACHE, m, alpha, ScatterKernel::new)
     }
 
     /// Kernel width.

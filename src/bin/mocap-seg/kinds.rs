@@ -154,22 +154,30 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
     let a = analysis::analyze_prepared(&p, &opts).with_context(|| name.clone())?;
     let segs = &a.levels[0].segments;
     let pick = |s: Option<usize>| s.with_context(|| format!("{name}: no such segment ({} segments)", segs.len()));
-    let (from, to, label) = match (cmd.at, cmd.segment, cmd.from.zip(cmd.to)) {
+    // a segment's descriptor is the analysis' own; a range is described from the features
+    let segment = match (cmd.at, cmd.segment, cmd.from.zip(cmd.to)) {
         (Some(t), None, None) if t.is_finite() => {
-            let s = &segs[pick(segs.iter().position(|s| t >= s.start_time && t < s.end_time))?];
-            (s.start_time, s.end_time, format!("segment {}", s.index))
+            Some(pick(segs.iter().position(|s| t >= s.start_time && t < s.end_time))?)
         }
-        (None, Some(n), None) => {
-            let s = &segs[pick((n < segs.len()).then_some(n))?];
-            (s.start_time, s.end_time, format!("segment {}", s.index))
-        }
-        (None, None, Some((a, b))) if a.is_finite() && b.is_finite() && a < b => (a, b, "range".into()),
+        (None, Some(n), None) => Some(pick((n < segs.len()).then_some(n))?),
+        (None, None, Some((a, b))) if a.is_finite() && b.is_finite() && a < b => None,
         _ => bail!("give the query as --at SECONDS, --segment N, or --from SECONDS --to SECONDS (from < to)"),
     };
-    let (features, dim) = analysis::feature_frames(&p.clip, &opts)?;
-    let frame = |t: f64| ((t * opts.fps).round().max(0.0) as usize).min(p.clip.frames);
-    let query = descriptor(&features, dim, frame(from), frame(to), KindOptions::default().trim)
-        .with_context(|| format!("{name}: {from:.2}-{to:.2} s is too short to describe"))?;
+    let (from, to, label, query) = match (segment, cmd.from.zip(cmd.to)) {
+        (Some(k), _) => {
+            let s = &segs[k];
+            let d = a.levels[0].described.as_ref().and_then(|d| d.descriptors[k].clone());
+            (s.start_time, s.end_time, format!("segment {}", s.index), d)
+        }
+        (None, Some((from, to))) => {
+            let (features, dim) = analysis::feature_frames(&p.clip, &opts)?;
+            let frame = |t: f64| ((t * opts.fps).round().max(0.0) as usize).min(p.clip.frames);
+            let d = descriptor(&features, dim, frame(from), frame(to), KindOptions::default().trim);
+            (from, to, "range".to_string(), d)
+        }
+        (None, None) => unreachable!("a range query has both ends"),
+    };
+    let query = query.with_context(|| format!("{name}: {from:.2}-{to:.2} s is too short to describe"))?;
     let started = std::time::Instant::now();
     let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
     let loaded = started.elapsed().as_secs_f64();

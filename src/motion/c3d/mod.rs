@@ -114,18 +114,10 @@ impl C3d {
             }
         }
         labels.truncate(self.points);
-        let mut out: Vec<String> = Vec::with_capacity(self.points);
-        for i in 0..self.points {
-            let base = labels.get(i).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("P{}", i + 1));
-            let mut name = base.clone();
-            let mut k = 2;
-            while out.contains(&name) {
-                name = format!("{base}#{k}");
-                k += 1;
-            }
-            out.push(name);
-        }
-        out
+        super::unique_names(
+            (0..self.points)
+                .map(|i| labels.get(i).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("P{}", i + 1))),
+        )
     }
 
     /// Metres per unit of the file's `POINT:UNITS`.
