@@ -102,6 +102,9 @@ pub struct BenchRow {
     pub offline_seconds: f64,
     /// Boundaries found online (a sanity figure: the work was done).
     pub boundaries: usize,
+    /// Floating-point operations the online algorithm needs for this run
+    /// ([`online_flops`](segment::batch::online_flops)).
+    pub online_flops: f64,
 }
 
 /// Runs one setting on `seconds` of synthetic motion at 30 fps.
@@ -125,6 +128,7 @@ pub fn run_setting(s: &PaperSetting, seconds: f64) -> Result<BenchRow, segment::
         online_seconds,
         offline_seconds,
         boundaries: on[0].boundaries.len(),
+        online_flops: segment::batch::online_flops(frames, dim, &[p]),
     })
 }
 

@@ -86,11 +86,7 @@ pub fn distance(kind: Distance, a: &[f64], b: &[f64]) -> f64 {
                 aa += x * x;
                 bb += y * y;
             }
-            match (aa == 0.0, bb == 0.0) {
-                (true, true) => 0.0,
-                (true, false) | (false, true) => 1.0,
-                _ => 1.0 - ab / (aa.sqrt() * bb.sqrt()),
-            }
+            super::lanes::cosine(ab, aa, bb)
         }
     }
 }

@@ -16,11 +16,12 @@ pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
     let centre = (n as f64 - 1.0) / 2.0;
     let sigma = (n as f64 - 1.0) / (2.0 * alpha);
     let two_s2 = 2.0 * sigma * sigma;
-    let u: Vec<f64> = (0..n).map(|i| i as f64 - centre).collect();
+    // the Gaussian is separable: n exponentials instead of n^2
+    let e: Vec<f64> = (0..n).map(|i| i as f64 - centre).map(|u| (-(u * u) / two_s2).exp()).collect();
     let mut g: Vec<f64> = Vec::with_capacity(n * n);
-    for &ui in &u {
-        for &uj in &u {
-            g.push((-(ui * ui + uj * uj) / two_s2).exp());
+    for &ei in &e {
+        for &ej in &e {
+            g.push(ei * ej);
         }
     }
     let min = g.iter().copied().fold(f64::INFINITY, f64::min);
@@ -98,13 +99,16 @@ impl UpperKernel {
     }
 }
 
-/// The novelty kernel laid out for the online scatter form (issue: speed): when frame `b`
+/// The novelty kernel laid out for the online scatter form (issue 9): when frame `b`
 /// arrives, its distance `s_k` to frame `b - k` (k = 1..m) enters the novelty of the next
 /// `m - k` steps with the weights `W[u, k] = K(m-1-k-u, m-1-u)`, u = 0..m-k: at step `b + u`
 /// the window's newest frame `b + u` sits at logical index `m - 1`, so frame `b` is at
-/// `m - 1 - u` and frame `b - k` at `m - 1 - k - u`. Column `k` is stored contiguously, so
-/// adding `s_k * W[.., k]` to the accumulator is one vectorisable pass; no distance matrix
-/// is kept. Shared like [`UpperKernel`].
+/// `m - 1 - u` and frame `b - k` at `m - 1 - k - u`.
+///
+/// `W` is stored dense, column-major, `m` rows by `m - 1` columns (`k = 1..m`), zero where
+/// `u >= m - k`: column `k` is contiguous, so a stream adds `s_k * W[.., k]` in one vector
+/// pass, and a block of columns from many frames or many streams is one matrix product
+/// ([`super::batch`]). No distance matrix is kept. Shared like [`UpperKernel`].
 #[derive(Debug, PartialEq)]
 pub struct ScatterKernel {
     m: usize,
@@ -112,12 +116,14 @@ pub struct ScatterKernel {
 }
 
 impl ScatterKernel {
-    /// The scatter columns of the width-`m` kernel.
+    /// The scatter matrix of the width-`m` kernel.
     pub fn new(m: usize, alpha: f64) -> Self {
         let full = novelty_kernel(m, alpha);
-        let mut data = Vec::with_capacity(m * (m - 1) / 2);
+        let mut data = vec![0.0; m * (m - 1)];
         for k in 1..m {
-            data.extend((0..m - k).map(|u| full[(m - 1 - k - u) * m + (m - 1 - u)]));
+            for u in 0..m - k {
+                data[(k - 1) * m + u] = full[(m - 1 - k - u) * m + (m - 1 - u)];
+            }
         }
         ScatterKernel { m, data }
     }
@@ -133,12 +139,16 @@ impl ScatterKernel {
         self.m
     }
 
-    /// `W[u, k]` for `u` in `0..m - k` (`k` in `1..m`).
+    /// `W[u, k]` for `u` in `0..m - k` (`k` in `1..m`): the non-zero part of column `k`.
     #[inline]
     pub fn column(&self, k: usize) -> &[f64] {
-        // columns 1..k hold (m-1) + (m-2) + ... + (m-k+1) values
-        let start = (k - 1) * self.m - (k - 1) * k / 2;
+        let start = (k - 1) * self.m;
         &self.data[start..start + self.m - k]
+    }
+
+    /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
+    pub fn dense(&self) -> &[f64] {
+        &self.data
     }
 }
 
@@ -214,6 +224,11 @@ mod tests {
         let edge = (raw[1] - min) / sum;
         assert!((k[1] + edge).abs() < 1e-15);
         assert!((k[2] - edge).abs() < 1e-15);
+        // the scatter matrix holds the same weights: W[u, k] = K(n-1-k-u, n-1-u), 0 past
+        let w = ScatterKernel::new(4, 2.5);
+        assert_eq!(w.column(1), &[k[2 * 4 + 3], k[4 + 2], k[1]]);
+        assert_eq!(w.column(3), &[k[3]]);
+        assert_eq!(w.dense()[2 * 4 + 1..3 * 4], [0.0; 3]);
     }
 
     #[test]

@@ -7,9 +7,11 @@
 //! - [`multi`]: several granularities sharing one window (section 7);
 //! - [`params`]: parameters in seconds or frames (sections 2 and 6).
 
+pub mod batch;
 pub mod body;
 pub mod features;
 pub mod kernel;
+pub mod lanes;
 pub mod multi;
 pub mod offline;
 pub mod online;

@@ -111,27 +111,5 @@ pub fn segment_online_multi(
     if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
         return Err(clip_too_short(p, m));
     }
-    let mut seg = MultiSegmenter::new(levels, dim)?;
-    let mut results: Vec<LevelResult> = levels
-        .iter()
-        .map(|&params| LevelResult {
-            params,
-            boundaries: Vec::new(),
-            curve: if want_curve { vec![None; m] } else { Vec::new() },
-        })
-        .collect();
-    let mut record = |i: usize, s: Step| {
-        let r = &mut results[i];
-        if want_curve && s.frame >= 0 && (s.frame as usize) < m {
-            r.curve[s.frame as usize] = Some(s.smoothed);
-        }
-        r.boundaries.extend(s.boundary);
-    };
-    for frame in features.chunks_exact(dim) {
-        for (i, s) in seg.push(frame).iter().enumerate() {
-            record(i, *s);
-        }
-    }
-    seg.finish_steps(&mut record);
-    Ok(results)
+    super::online::segment_online_batched(features, dim, levels, want_curve)
 }

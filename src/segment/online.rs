@@ -8,8 +8,8 @@
 //! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
-use super::features::distance;
 use super::kernel::{ScatterKernel, filter_kernel};
+use super::lanes::{axpy, distances_to, squared_norm};
 use super::params::{Distance, ParamError, SegmentParams};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -40,10 +40,15 @@ pub struct Step {
 #[derive(Clone, Debug)]
 pub(crate) struct Window {
     n: usize,
-    dim: usize,
     distance: Distance,
-    /// Ring of `n` frames; before `n` frames have come, the rest are zero frames.
+    /// Ring of `n` frames stored coordinate by coordinate (`frames[e * n + slot]`), so the
+    /// distances to all of them run in vector lanes ([`distances_to`]); before `n` frames
+    /// have come, the rest are zero frames.
     frames: Vec<f64>,
+    /// Squared norm of each slot's frame (the cosine distance's; empty for the others).
+    norms: Vec<f64>,
+    /// Distances of the newest frame to each slot.
+    by_slot: Vec<f64>,
     /// `latest[k]`: distance of the newest frame to the `k`-th before it (`latest[0] = 0`).
     latest: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
@@ -52,40 +57,44 @@ pub(crate) struct Window {
 
 impl Window {
     pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
-        Window { n, dim, distance, frames: vec![0.0; n * dim], latest: vec![0.0; n], head: 0 }
+        let norms = if distance == Distance::Cosine { vec![0.0; n] } else { Vec::new() };
+        Window { n, distance, frames: vec![0.0; n * dim], norms, by_slot: vec![0.0; n], latest: vec![0.0; n], head: 0 }
     }
 
     pub(crate) fn reset(&mut self) {
         self.frames.iter_mut().for_each(|v| *v = 0.0);
+        self.norms.iter_mut().for_each(|v| *v = 0.0);
         self.latest.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
     }
 
+    /// Bytes held (for the per-stream memory figure).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        8 * (self.frames.len() + self.norms.len() + self.by_slot.len() + self.latest.len())
+    }
+
     /// Drops the oldest frame, appends `frame` and computes its distances to the others.
     pub(crate) fn push(&mut self, frame: &[f64]) {
-        let (n, dim) = (self.n, self.dim);
+        let n = self.n;
         let s = self.head;
-        self.frames[s * dim..(s + 1) * dim].copy_from_slice(frame);
+        for (e, &x) in frame.iter().enumerate() {
+            self.frames[e * n + s] = x;
+        }
+        let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
+        if let Some(v) = self.norms.get_mut(s) {
+            *v = norm;
+        }
         self.head = (s + 1) % n;
-        let new = &self.frames[s * dim..(s + 1) * dim];
+        distances_to(self.distance, frame, norm, &self.frames, n, &self.norms, &mut self.by_slot);
+        // the k-th frame before the newest is in slot s - k (wrapping)
         for k in 1..n {
-            let t = (s + n - k) % n;
-            self.latest[k] = distance(self.distance, new, &self.frames[t * dim..(t + 1) * dim]);
+            self.latest[k] = self.by_slot[(s + n - k) % n];
         }
     }
 
     /// Distances of the newest frame to the `k`-th before it, `k` in `0..n`.
     pub(crate) fn latest(&self) -> &[f64] {
         &self.latest
-    }
-}
-
-/// Adds `s * w` to `acc`: independent lanes, which the compiler vectorises (the novelty's
-/// strict left-to-right dot product could not be).
-#[inline]
-fn axpy(acc: &mut [f64], s: f64, w: &[f64]) {
-    for (a, &x) in acc.iter_mut().zip(w) {
-        *a += s * x;
     }
 }
 
@@ -136,7 +145,7 @@ impl Level {
     /// The novelty of the step whose newest frame just entered `window` (the scatter form):
     /// its distances are spread over the next steps' partial sums, then the current one is
     /// complete.
-    fn novelty(&mut self, window: &Window) -> f64 {
+    pub(crate) fn novelty(&mut self, window: &Window) -> f64 {
         let m = self.kernel.width();
         let latest = window.latest();
         let h = self.acc_head;
@@ -153,9 +162,19 @@ impl Level {
         novelty
     }
 
+    /// Bytes held (for the per-stream memory figure; the shared kernel not counted).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        8 * (self.acc.len() + self.filter.len() + self.nov.len())
+    }
+
     /// One feed step on a window that already holds the new frame.
     pub(crate) fn step(&mut self, window: &Window) -> Step {
         let novelty = self.novelty(window);
+        self.smooth_and_test(novelty)
+    }
+
+    /// The rest of a feed step once its novelty is known: the filter and the peak test.
+    pub(crate) fn smooth_and_test(&mut self, novelty: f64) -> Step {
         let smoothed = if self.filter.is_empty() {
             novelty
         } else {
@@ -311,20 +330,50 @@ pub fn segment_online(
     if m < params.n_nov {
         return Err(clip_too_short(&params, m));
     }
-    let mut seg = OnlineSegmenter::new(params, dim)?;
-    let mut curve = if want_curve { vec![None; m] } else { Vec::new() };
-    let mut boundaries = Vec::new();
-    let mut record = |s: Step| {
-        if want_curve && s.frame >= 0 && (s.frame as usize) < m {
-            curve[s.frame as usize] = Some(s.smoothed);
+    let mut out = segment_online_batched(features, dim, &[params], want_curve)?;
+    Ok(out.remove(0))
+}
+
+/// The online run over a finite clip at several levels, its novelty computed in blocks of
+/// steps as matrix products ([`super::batch`]); the filter and the peak test then run step
+/// by step exactly as in the streaming segmenter (flush boundaries at or past the end cut).
+pub(crate) fn segment_online_batched(
+    features: &[f64],
+    dim: usize,
+    levels: &[SegmentParams],
+    want_curve: bool,
+) -> Result<Vec<LevelResult>, ParamError> {
+    let m = features.len() / dim.max(1);
+    for p in levels {
+        p.validate()?;
+        if m < p.n_nov {
+            return Err(clip_too_short(p, m));
         }
-        boundaries.extend(s.boundary);
-    };
-    for frame in features.chunks_exact(dim) {
-        record(seg.push_step(frame));
     }
-    seg.finish_steps(&mut record);
-    Ok(LevelResult { params, boundaries, curve })
+    if dim == 0 {
+        return Err(ParamError("feature frames must have at least one value".into()));
+    }
+    if levels.iter().any(|p| p.distance != levels[0].distance) {
+        return Err(ParamError("all levels must use the same distance".into()));
+    }
+    let novelty = super::batch::online_novelty(features, dim, levels);
+    Ok(levels
+        .iter()
+        .zip(novelty)
+        .map(|(&params, nov)| {
+            let mut level = Level::new(params);
+            let mut curve = if want_curve { vec![None; m] } else { Vec::new() };
+            let mut boundaries = Vec::new();
+            for (t, v) in nov.into_iter().enumerate() {
+                let s = level.smooth_and_test(v);
+                if want_curve && s.frame >= 0 && (s.frame as usize) < m {
+                    curve[s.frame as usize] = Some(s.smoothed);
+                }
+                boundaries.extend(s.boundary.filter(|b| t < m || b.frame < m));
+            }
+            LevelResult { params, boundaries, curve }
+        })
+        .collect())
 }
 
 pub(crate) fn clip_too_short(params: &SegmentParams, m: usize) -> ParamError {
@@ -337,6 +386,8 @@ pub(crate) fn clip_too_short(params: &SegmentParams, m: usize) -> ParamError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use super::super::features::distance;
 
     /// Direct evaluation of the novelty on a window of logical frames, for comparison.
     fn brute_novelty(frames: &[Vec<f64>], kernel: &[f64], kind: Distance) -> f64 {

@@ -405,29 +405,53 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     if cfg!(debug_assertions) {
         eprintln!("note: this is a debug build; run `cargo run --release -- bench` for real figures");
     }
-    println!("Table 1 settings, {:.0} s of synthetic motion each at 30 fps (velocity, euclidean)", cmd.seconds);
+    // the rate the arithmetic is compared with, measured now, on this core, by the same
+    // matrix-multiply library the segmenter uses
+    let matmul = bevy_mocap_seg::segment::batch::matmul_gflops(512, 5);
     println!(
-        "{:<4} {:>7} {:>5} {:>6} {:>5} {:>14} {:>14} {:>12} {:>10}",
-        "seq", "markers", "n_nov", "n_filt", "theta", "online T/T", "offline T/T", "paper T/T", "online/paper"
+        "Table 1 settings, {:.0} s of synthetic motion each at 30 fps (velocity, euclidean), one thread",
+        cmd.seconds
+    );
+    println!("f64 matrix multiply on this core (512 x 512, best of 5): {matmul:.1} GFLOP/s");
+    println!(
+        "{:<4} {:>7} {:>5} {:>6} {:>5} {:>11} {:>11} {:>7} {:>11} {:>10} {:>8}",
+        "seq",
+        "markers",
+        "n_nov",
+        "n_filt",
+        "theta",
+        "online T/T",
+        "GFLOP/s",
+        "of mm",
+        "offline T/T",
+        "paper T/T",
+        "x paper"
     );
     for s in &PAPER_TABLE_1 {
         let r = run_setting(s, cmd.seconds)?;
         let on = r.data_seconds / r.online_seconds;
         let off = r.data_seconds / r.offline_seconds;
+        let gflops = r.online_flops / r.online_seconds / 1e9;
         println!(
-            "{:<4} {:>7} {:>5} {:>6} {:>5} {:>14.0} {:>14.0} {:>12.1} {:>10.0}x",
+            "{:<4} {:>7} {:>5} {:>6} {:>5} {:>11.0} {:>11.1} {:>6.0}% {:>11.0} {:>10.1} {:>7.0}x",
             s.label,
             s.markers,
             s.n_nov,
             s.n_filt,
             s.theta,
             on,
+            gflops,
+            100.0 * gflops / matmul,
             off,
             s.paper_ratio,
             on / s.paper_ratio
         );
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
+    println!(
+        "GFLOP/s = the arithmetic the online algorithm needs (3 per coordinate of each distance, 2 per kernel weight)"
+    );
+    println!("per second of the online run; `of mm` = that as a share of the matrix-multiply rate above.");
     Ok(())
 }
 

@@ -1,0 +1,325 @@
+//! The online algorithm over a whole clip as matrix products (issue 9).
+//!
+//! In the scatter form (see [`ScatterKernel`]) the novelty of step `t` is
+//! `N(t) = sum_u sum_k W[u, k] S[k, t - u]`, where column `S[.., b]` holds the distances of
+//! the frame that arrives at step `b` to the `k`-th frames before it. For a block of steps
+//! `b0..b0 + C` that is one matrix product `P = W S` (`m x (m - 1)` times `(m - 1) x C`)
+//! followed by `N(b + u) += P[u, b]`: the same novelty as the frame-by-frame segmenter, in
+//! the same online semantics (zero frames before the clip, the zero flush after it), with
+//! the arithmetic done at matrix-multiply speed. `W` is zero below its anti-diagonal
+//! (`u + k >= m`), so the product is taken in bands of rows, each only as wide as its
+//! non-zero columns.
+//!
+//! Several levels share the distances: a narrower level reads the first rows of `S`.
+//!
+//! The distances are matrix products too: `|a - b|^2 = |a|^2 + |b|^2 - 2 a.b` with the dot
+//! products of a block of new frames and the frames before them taken as one product
+//! (Euclidean and cosine). Where that difference cancels (two nearly equal frames: the
+//! squared distance under [`CANCEL`] times the squared norms) the distance is computed
+//! directly instead, so every distance keeps a relative error under about `1e-9`.
+
+use super::features::distance;
+use super::kernel::ScatterKernel;
+use super::lanes::{distances_to, squared_norm};
+use super::params::{Distance, SegmentParams};
+
+/// Steps per matrix product (a block of distances and of products stays in cache).
+const CHUNK: usize = 128;
+/// Rows of `W` per product: the zero triangle is skipped in bands this tall.
+const ROW_BAND: usize = 64;
+/// New frames per dot-product block (the block also reads the `n_nov - 2` frames before
+/// its first frame, so a short block wastes little of its product).
+const DOT_BLOCK: usize = 32;
+/// A squared distance from dot products below this fraction of the two squared norms has
+/// lost too many digits to cancellation: it is computed directly.
+pub const CANCEL: f64 = 1.0 / 1_048_576.0;
+
+/// The raw novelty of every step of an online run over `features` (`frames * dim` values,
+/// at least `n_nov` frames) for each level: `frames + flush_len` values for each, equal to
+/// what [`OnlineSegmenter`](super::OnlineSegmenter) computes up to rounding.
+pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<Vec<f64>> {
+    let frames = features.len() / dim.max(1);
+    let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return Vec::new() };
+    let kind = levels[0].distance;
+    debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
+    let kmax = width - 1;
+    // step t's new frame is frame t - kmax of the clip: the stream starts on kmax zero frames
+    let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
+    let total = steps.iter().copied().max().unwrap_or(0);
+    let kernels: Vec<_> = levels.iter().map(|p| ScatterKernel::shared(p.n_nov, p.alpha_nov)).collect();
+    let mut novelty: Vec<Vec<f64>> = steps.iter().map(|&s| vec![0.0; s]).collect();
+
+    let zeros = vec![0.0; dim];
+    // padded frame `j` (j >= kmax is step j - kmax's new frame)
+    let frame = |j: usize| -> &[f64] {
+        match j.checked_sub(kmax) {
+            Some(i) if i < frames => &features[i * dim..(i + 1) * dim],
+            _ => &zeros,
+        }
+    };
+    // per chunk: the frames it reads, coordinate by coordinate (kmax + CHUNK columns)
+    let block_len = kmax + CHUNK;
+    let mut block = vec![0.0; dim * block_len];
+    let mut norms = vec![0.0; block_len];
+    let gram_width = DOT_BLOCK + kmax - 1;
+    let mut gram = vec![0.0; DOT_BLOCK * gram_width];
+    // distances, one row per step: dist[c * kmax + q] = d(new frame of step t0 + c, the
+    // frame kmax - q before it)
+    let mut dist = vec![0.0; CHUNK * kmax];
+    let mut product = vec![0.0; width * CHUNK];
+
+    let mut t0 = 0;
+    while t0 < total {
+        let cols = CHUNK.min(total - t0);
+        // block column jj is padded frame t0 + jj
+        for jj in 0..kmax + cols {
+            let f = frame(t0 + jj);
+            for (e, &x) in f.iter().enumerate() {
+                block[e * block_len + jj] = x;
+            }
+            norms[jj] = squared_norm(f);
+        }
+        if kind == Distance::Cityblock {
+            // no dot-product form: each lane sums its own coordinates
+            for c in 0..cols {
+                let a = frame(t0 + kmax + c);
+                distances_to(kind, a, 0.0, &block[c..], block_len, &[], &mut dist[c * kmax..(c + 1) * kmax]);
+            }
+        } else {
+            let mut c0 = 0;
+            while c0 < cols {
+                let rows = DOT_BLOCK.min(cols - c0);
+                let width = rows + kmax - 1;
+                dots(&block, block_len, dim, kmax + c0, c0, rows, width, &mut gram[..rows * width]);
+                for c in c0..c0 + rows {
+                    let g = &gram[(c - c0) * width + (c - c0)..][..kmax];
+                    let out = &mut dist[c * kmax..(c + 1) * kmax];
+                    let na = norms[kmax + c];
+                    let nb = &norms[c..c + kmax];
+                    // predecessor q of step t0 + c is padded frame t0 + c + q
+                    let direct = |q: usize| distance(kind, frame(t0 + kmax + c), frame(t0 + c + q));
+                    from_dots(kind, na, nb, g, out, direct);
+                }
+                c0 += rows;
+            }
+        }
+        for ((kernel, nov), &level_steps) in kernels.iter().zip(&mut novelty).zip(&steps) {
+            let m = kernel.width();
+            scatter_product(kernel, &dist, kmax, cols, &mut product[..m * cols]);
+            // step t0 + c + u receives P[u, c]
+            for u in 0..m {
+                let row = &product[u * cols..(u + 1) * cols];
+                let start = t0 + u;
+                if start >= level_steps {
+                    break;
+                }
+                let n = cols.min(level_steps - start);
+                for (o, p) in nov[start..start + n].iter_mut().zip(row) {
+                    *o += p;
+                }
+            }
+        }
+        t0 += cols;
+    }
+    novelty
+}
+
+/// `gram[r * width + i] = a_r . b_i` where coordinate `e` of frame `a_r` is
+/// `block[e * stride + a0 + r]` and of `b_i` is `block[e * stride + b0 + i]`.
+#[allow(clippy::too_many_arguments)]
+fn dots(block: &[f64], stride: usize, dim: usize, a0: usize, b0: usize, rows: usize, width: usize, gram: &mut [f64]) {
+    assert!(gram.len() >= rows * width && block.len() >= (dim - 1) * stride + (a0 + rows).max(b0 + width));
+    // SAFETY: A (rows x dim, A[r, e] at a0 + r + e * stride) and B (dim x width, B[e, i] at
+    // b0 + i + e * stride) lie in `block` (checked above); C is `gram`, rows x width
+    // row-major, unaliased.
+    unsafe {
+        matrixmultiply::dgemm(
+            rows,
+            dim,
+            width,
+            1.0,
+            block.as_ptr().add(a0),
+            1,
+            stride as isize,
+            block.as_ptr().add(b0),
+            stride as isize,
+            1,
+            0.0,
+            gram.as_mut_ptr(),
+            width as isize,
+            1,
+        );
+    }
+}
+
+/// Distances from dot products `g[q] = a . b_q` and squared norms; a Euclidean distance
+/// whose squared value cancels below [`CANCEL`] of the norms is taken from `direct(q)`.
+#[inline]
+fn from_dots(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64], direct: impl Fn(usize) -> f64) {
+    match kind {
+        Distance::Cosine => {
+            for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
+                *o = super::lanes::cosine(ab, na, bb);
+            }
+        }
+        _ => {
+            for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
+                *o = (na + bb) - 2.0 * ab;
+            }
+            for (q, (o, &bb)) in out.iter_mut().zip(nb).enumerate() {
+                *o = if *o < CANCEL * (na + bb) { direct(q) } else { o.sqrt() };
+            }
+        }
+    }
+}
+
+/// `P = W S` for a block of `cols` steps, `P` row-major `m x cols`, where
+/// `S[k, c] = dist[c * kmax + kmax - k]` for `k = 1..m` (`kmax >= m - 1`).
+fn scatter_product(kernel: &ScatterKernel, dist: &[f64], kmax: usize, cols: usize, product: &mut [f64]) {
+    let m = kernel.width();
+    assert!(kmax >= m - 1 && dist.len() >= cols * kmax && product.len() >= m * cols);
+    let w = kernel.dense();
+    let mut u0 = 0;
+    while u0 < m {
+        let rows = ROW_BAND.min(m - u0);
+        // rows u0.. have non-zero weights for k = 1..=m-1-u0 only
+        let depth = m - 1 - u0;
+        let out = &mut product[u0 * cols..(u0 + rows) * cols];
+        if depth == 0 {
+            out.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            // SAFETY: A = W[u0.., 1..=depth] (column-major, stride m) lies in `w` since
+            // (depth - 1) * m + u0 + rows - 1 < m * (m - 1); B walks `dist` backwards in k
+            // from index kmax - 1 (k = 1) down to kmax - depth >= 0, plus c * kmax for
+            // c < cols, inside `dist`; C is `out`, rows x cols row-major, unaliased.
+            unsafe {
+                matrixmultiply::dgemm(
+                    rows,
+                    depth,
+                    cols,
+                    1.0,
+                    w.as_ptr().add(u0),
+                    1,
+                    m as isize,
+                    dist.as_ptr().add(kmax - 1),
+                    -1,
+                    kmax as isize,
+                    0.0,
+                    out.as_mut_ptr(),
+                    cols as isize,
+                    1,
+                );
+            }
+        }
+        u0 += rows;
+    }
+}
+
+/// The single-thread `f64` matrix-multiply rate of this machine through the same library,
+/// in GFLOP/s (`2 n^3` flops per product of two `n x n` matrices, best of `reps`).
+pub fn matmul_gflops(n: usize, reps: usize) -> f64 {
+    let a: Vec<f64> = (0..n * n).map(|i| ((i * 7919) % 1000) as f64 * 1e-3).collect();
+    let b: Vec<f64> = (0..n * n).map(|i| ((i * 104_729) % 1000) as f64 * 1e-3).collect();
+    let mut c = vec![0.0; n * n];
+    let mut best = f64::INFINITY;
+    for _ in 0..reps.max(1) {
+        let t = std::time::Instant::now();
+        // SAFETY: three n x n row-major matrices of exactly n * n values.
+        unsafe {
+            matrixmultiply::dgemm(
+                n,
+                n,
+                n,
+                1.0,
+                a.as_ptr(),
+                n as isize,
+                1,
+                b.as_ptr(),
+                n as isize,
+                1,
+                0.0,
+                c.as_mut_ptr(),
+                n as isize,
+                1,
+            );
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+        std::hint::black_box(&c);
+    }
+    2.0 * (n as f64).powi(3) / best / 1e9
+}
+
+/// Floating-point operations of an online run of `frames` frames of `dim` values at these
+/// levels, as the algorithm needs them (not as any implementation spends them): per step,
+/// `3 dim` per distance to each of the `n_nov - 1` frames before it (difference, square or
+/// product, sum), and `2` per non-zero kernel weight of each level (`n (n - 1) / 2` of them).
+pub fn online_flops(frames: usize, dim: usize, levels: &[SegmentParams]) -> f64 {
+    let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0) as f64;
+    let steps = levels.iter().map(|p| frames + p.flush_len()).max().unwrap_or(0) as f64;
+    let distances = steps * (width - 1.0) * 3.0 * dim as f64;
+    let scatter: f64 = levels.iter().map(|p| (frames + p.flush_len()) as f64 * (p.n_nov * (p.n_nov - 1)) as f64).sum();
+    distances + scatter
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::online::{Level, Window};
+    use super::*;
+
+    /// The batched novelty equals the frame-by-frame one at every step (to rounding), for
+    /// every distance, several levels, clips shorter and longer than a chunk.
+    #[test]
+    fn batched_novelty_equals_the_streaming_segmenter() {
+        let dim = 3;
+        // the third clip holds each frame three times, far from the origin (positions in
+        // millimetres): dot products cancel there, and the direct distances take over
+        for (frames, widths, far) in
+            [(40usize, vec![16usize], false), (300, vec![24, 10, 6], false), (150, vec![140], true)]
+        {
+            let f: Vec<f64> = (0..frames * dim)
+                .map(|i| {
+                    if far {
+                        let (t, e) = (i / dim / 3, i % dim);
+                        1000.0 * (e + 1) as f64 + (t as f64 * 0.1).sin() * 1e-3
+                    } else {
+                        ((i as f64 * 0.37).sin() * 3.0 + (i / 50) as f64).round() * 0.5 + (i % 7) as f64 * 0.01
+                    }
+                })
+                .collect();
+            for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+                let levels: Vec<SegmentParams> = widths
+                    .iter()
+                    .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 0, 0.0).unwrap() })
+                    .collect();
+                let batched = online_novelty(&f, dim, &levels);
+                let width = widths.iter().copied().max().unwrap();
+                let mut window = Window::new(width, dim, kind);
+                let mut streaming: Vec<Level> = levels.iter().copied().map(Level::new).collect();
+                let zeros = vec![0.0; dim];
+                let total = batched.iter().map(Vec::len).max().unwrap();
+                for t in 0..total {
+                    window.push(if t < frames { &f[t * dim..(t + 1) * dim] } else { &zeros });
+                    for (l, (level, nov)) in streaming.iter_mut().zip(&batched).enumerate() {
+                        let direct = level.novelty(&window);
+                        if t < nov.len() {
+                            let scale = 1.0 + direct.abs();
+                            assert!(
+                                (nov[t] - direct).abs() < 1e-12 * scale,
+                                "{kind:?} level {l} step {t}: {} vs {direct}",
+                                nov[t]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn flop_count_by_hand() {
+        // n = 4, 10 frames, no filter: flush 4/2 + 0 + 1 = 3, so 13 steps;
+        // distances 13 * 3 * 3 * 2 = 234, scatter 13 * 4 * 3 = 156
+        let p = SegmentParams::new(4, 0, 0.0).unwrap();
+        assert_eq!(online_flops(10, 2, &[p]), 234.0 + 156.0);
+    }
+}

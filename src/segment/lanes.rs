@@ -1,0 +1,180 @@
+//! The distance kernel in vector form, with run-time CPU dispatch (issue 9).
+//!
+//! The distances from one feature frame to many others are computed with the others in
+//! **lanes**: frames stored dimension by dimension (row `e` holds coordinate `e` of every
+//! frame), so each lane sums its own coordinates in the same order as the scalar
+//! [`distance`](super::distance) does. The result is bit-identical to it, yet the loop runs
+//! 4 lanes wide (AVX) or 2 (SSE2, NEON) without a reordered reduction. No FMA is used here,
+//! for the same reason: every CPU gives the same distances.
+
+use super::params::Distance;
+
+/// Lanes summed together in registers (4 AVX registers of `f64`).
+const BLOCK: usize = 16;
+
+/// `out[q] = d(a, b_q)` for `q` in `0..out.len()`, where coordinate `e` of frame `b_q` is
+/// `rows[e * stride + q]`. `norms[q]` is `b_q`'s squared norm and `norm_a` `a`'s (both
+/// summed in coordinate order; read only for the cosine distance).
+pub fn distances_to(
+    kind: Distance,
+    a: &[f64],
+    norm_a: f64,
+    rows: &[f64],
+    stride: usize,
+    norms: &[f64],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { distances_avx(kind, a, norm_a, rows, stride, norms, out) };
+        }
+    }
+    distances_body(kind, a, norm_a, rows, stride, norms, out)
+}
+
+/// [`distances_to`] compiled with AVX enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn distances_avx(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: usize, norms: &[f64], out: &mut [f64]) {
+    distances_body(kind, a, norm_a, rows, stride, norms, out)
+}
+
+#[inline(always)]
+fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: usize, norms: &[f64], out: &mut [f64]) {
+    let count = out.len();
+    let dim = a.len();
+    assert!(dim == 0 || rows.len() >= (dim - 1) * stride + count, "rows too short");
+    let mut q0 = 0;
+    while q0 < count {
+        let w = BLOCK.min(count - q0);
+        let mut acc = [0.0f64; BLOCK];
+        if w == BLOCK {
+            // full blocks: a fixed trip count keeps `acc` in registers
+            for (e, &x) in a.iter().enumerate() {
+                let row: &[f64; BLOCK] = rows[e * stride + q0..e * stride + q0 + BLOCK].try_into().expect("block");
+                accumulate(kind, &mut acc, x, row);
+            }
+        } else {
+            for (e, &x) in a.iter().enumerate() {
+                let row = &rows[e * stride + q0..e * stride + q0 + w];
+                accumulate(kind, &mut acc[..w], x, row);
+            }
+        }
+        finish(
+            kind,
+            &acc[..w],
+            norm_a,
+            if kind == Distance::Cosine { &norms[q0..q0 + w] } else { &[] },
+            &mut out[q0..q0 + w],
+        );
+        q0 += w;
+    }
+}
+
+/// One coordinate's term added to every lane, as the scalar distance adds it.
+#[inline(always)]
+fn accumulate(kind: Distance, acc: &mut [f64], x: f64, row: &[f64]) {
+    match kind {
+        Distance::Euclidean => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += (x - y) * (x - y)),
+        Distance::Cityblock => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += (x - y).abs()),
+        Distance::Cosine => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += x * y),
+    }
+}
+
+/// The distances from the lane sums (the scalar distance's last step).
+#[inline(always)]
+fn finish(kind: Distance, acc: &[f64], norm_a: f64, norms: &[f64], out: &mut [f64]) {
+    match kind {
+        Distance::Euclidean => out.iter_mut().zip(acc).for_each(|(o, s)| *o = s.sqrt()),
+        Distance::Cityblock => out.copy_from_slice(acc),
+        Distance::Cosine => {
+            for ((o, &ab), &bb) in out.iter_mut().zip(acc).zip(norms) {
+                *o = cosine(ab, norm_a, bb);
+            }
+        }
+    }
+}
+
+/// The cosine distance from the dot product and the two squared norms.
+#[inline(always)]
+pub(crate) fn cosine(ab: f64, aa: f64, bb: f64) -> f64 {
+    match (aa == 0.0, bb == 0.0) {
+        (true, true) => 0.0,
+        (true, false) | (false, true) => 1.0,
+        _ => 1.0 - ab / (aa.sqrt() * bb.sqrt()),
+    }
+}
+
+/// Squared norm summed in coordinate order (as the scalar cosine distance sums it).
+pub fn squared_norm(a: &[f64]) -> f64 {
+    let mut s = 0.0;
+    for x in a {
+        s += x * x;
+    }
+    s
+}
+
+/// `acc += s * w`: independent lanes, which the compiler vectorises (with AVX when the CPU
+/// has it).
+pub fn axpy(acc: &mut [f64], s: f64, w: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { axpy_avx(acc, s, w) };
+        }
+    }
+    axpy_body(acc, s, w)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn axpy_avx(acc: &mut [f64], s: f64, w: &[f64]) {
+    axpy_body(acc, s, w)
+}
+
+#[inline(always)]
+fn axpy_body(acc: &mut [f64], s: f64, w: &[f64]) {
+    for (a, &x) in acc.iter_mut().zip(w) {
+        *a += s * x;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::distance;
+    use super::*;
+
+    /// Bit-identical to the scalar distance, for every kind, full and partial blocks, zero
+    /// frames included (the cosine's special cases).
+    #[test]
+    fn lanes_equal_the_scalar_distance_exactly() {
+        let dim = 7;
+        let count = 2 * BLOCK + 5;
+        let mut v = 0.3f64;
+        let mut next = || {
+            v = (v * 3.7 + 0.11).fract();
+            v * 10.0 - 5.0
+        };
+        let frames: Vec<Vec<f64>> =
+            (0..count).map(|q| if q % 9 == 4 { vec![0.0; dim] } else { (0..dim).map(|_| next()).collect() }).collect();
+        let mut rows = vec![0.0; dim * count];
+        for (q, f) in frames.iter().enumerate() {
+            for e in 0..dim {
+                rows[e * count + q] = f[e];
+            }
+        }
+        let norms: Vec<f64> = frames.iter().map(|f| squared_norm(f)).collect();
+        for a in [frames[3].clone(), vec![0.0; dim]] {
+            for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+                let mut out = vec![f64::NAN; count];
+                distances_to(kind, &a, squared_norm(&a), &rows, count, &norms, &mut out);
+                for q in 0..count {
+                    assert_eq!(out[q].to_bits(), distance(kind, &a, &frames[q]).to_bits(), "{kind:?} lane {q}");
+                }
+            }
+        }
+    }
+}
