@@ -126,30 +126,14 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
 
 /// `gram[r * width + i] = a_r . b_i` where coordinate `e` of frame `a_r` is
 /// `block[e * stride + a0 + r]` and of `b_i` is `block[e * stride + b0 + i]`.
-#[allow(clippy::too_many_arguments)]
 fn dots(block: &[f64], stride: usize, dim: usize, a0: usize, b0: usize, rows: usize, width: usize, gram: &mut [f64]) {
-    assert!(gram.len() >= rows * width && block.len() >= (dim - 1) * stride + (a0 + rows).max(b0 + width));
-    // SAFETY: A (rows x dim, A[r, e] at a0 + r + e * stride) and B (dim x width, B[e, i] at
-    // b0 + i + e * stride) lie in `block` (checked above); C is `gram`, rows x width
-    // row-major, unaliased.
-    unsafe {
-        matrixmultiply::dgemm(
-            rows,
-            dim,
-            width,
-            1.0,
-            block.as_ptr().add(a0),
-            1,
-            stride as isize,
-            block.as_ptr().add(b0),
-            stride as isize,
-            1,
-            0.0,
-            gram.as_mut_ptr(),
-            width as isize,
-            1,
-        );
-    }
+    let s = stride as isize;
+    gemm(
+        [rows, dim, width],
+        View::new(block, a0, 1, s),
+        View::new(block, b0, s, 1),
+        View::new_mut(gram, 0, width as isize, 1),
+    );
 }
 
 /// Distances from dot products `g[q] = a . b_q` and squared norms; a Euclidean distance
@@ -184,34 +168,77 @@ fn scatter_product(kernel: &ScatterKernel, dist: &[f64], kmax: usize, cols: usiz
         let rows = ROW_BAND.min(m - u0);
         // rows u0.. have non-zero weights for k = 1..=m-1-u0 only
         let depth = m - 1 - u0;
-        let out = &mut product[u0 * cols..(u0 + rows) * cols];
         if depth == 0 {
-            out.iter_mut().for_each(|v| *v = 0.0);
+            product[u0 * cols..(u0 + rows) * cols].iter_mut().for_each(|v| *v = 0.0);
         } else {
-            // SAFETY: A = W[u0.., 1..=depth] (column-major, stride m) lies in `w` since
-            // (depth - 1) * m + u0 + rows - 1 < m * (m - 1); B walks `dist` backwards in k
-            // from index kmax - 1 (k = 1) down to kmax - depth >= 0, plus c * kmax for
-            // c < cols, inside `dist`; C is `out`, rows x cols row-major, unaliased.
-            unsafe {
-                matrixmultiply::dgemm(
-                    rows,
-                    depth,
-                    cols,
-                    1.0,
-                    w.as_ptr().add(u0),
-                    1,
-                    m as isize,
-                    dist.as_ptr().add(kmax - 1),
-                    -1,
-                    kmax as isize,
-                    0.0,
-                    out.as_mut_ptr(),
-                    cols as isize,
-                    1,
-                );
-            }
+            // A = W[u0.., 1..=depth]; S[k, c] walks `dist` backwards in k from kmax - 1
+            let a = View::new(w, u0, 1, m as isize);
+            let b = View::new(dist, kmax - 1, -1, kmax as isize);
+            gemm([rows, depth, cols], a, b, View::new_mut(product, u0 * cols, cols as isize, 1));
         }
         u0 += rows;
+    }
+}
+
+/// A strided matrix inside a slice: element `(i, j)` at `offset + i * rs + j * cs`.
+pub(crate) struct View<T> {
+    data: T,
+    offset: usize,
+    rs: isize,
+    cs: isize,
+}
+
+impl<'a> View<&'a [f64]> {
+    pub(crate) fn new(data: &'a [f64], offset: usize, rs: isize, cs: isize) -> Self {
+        View { data, offset, rs, cs }
+    }
+}
+
+impl<'a> View<&'a mut [f64]> {
+    pub(crate) fn new_mut(data: &'a mut [f64], offset: usize, rs: isize, cs: isize) -> Self {
+        View { data, offset, rs, cs }
+    }
+}
+
+/// Panics unless every element of a `rows x cols` view lies in a slice of `len` values.
+fn check_view(len: usize, offset: usize, rs: isize, cs: isize, rows: usize, cols: usize) {
+    let corners =
+        [0, (rows as isize - 1) * rs, (cols as isize - 1) * cs, (rows as isize - 1) * rs + (cols as isize - 1) * cs];
+    let (lo, hi) = (corners.iter().min().copied().unwrap_or(0), corners.iter().max().copied().unwrap_or(0));
+    assert!(offset as isize + lo >= 0 && ((offset as isize + hi) as usize) < len, "matrix view out of its slice");
+}
+
+/// `C = A B` (`[m, k, n]`: A is `m x k`, B `k x n`), through matrixmultiply's kernels
+/// (chosen at run time for the CPU: AVX2 with FMA, AVX, SSE2, NEON). The views are checked
+/// to lie in their slices; C's strides must not make two elements share a place.
+pub(crate) fn gemm([m, k, n]: [usize; 3], a: View<&[f64]>, b: View<&[f64]>, c: View<&mut [f64]>) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    assert!(k > 0, "empty inner dimension");
+    check_view(a.data.len(), a.offset, a.rs, a.cs, m, k);
+    check_view(b.data.len(), b.offset, b.rs, b.cs, k, n);
+    check_view(c.data.len(), c.offset, c.rs, c.cs, m, n);
+    assert!(c.rs != 0 && c.cs != 0 && (c.rs.unsigned_abs() >= n || c.cs.unsigned_abs() >= m), "C's elements overlap");
+    // SAFETY: every element each view addresses lies in its slice (checked above); C is a
+    // unique borrow whose elements are distinct places (its strides separate them).
+    unsafe {
+        matrixmultiply::dgemm(
+            m,
+            k,
+            n,
+            1.0,
+            a.data.as_ptr().add(a.offset),
+            a.rs,
+            a.cs,
+            b.data.as_ptr().add(b.offset),
+            b.rs,
+            b.cs,
+            0.0,
+            c.data.as_mut_ptr().add(c.offset),
+            c.rs,
+            c.cs,
+        );
     }
 }
 
@@ -224,25 +251,8 @@ pub fn matmul_gflops(n: usize, reps: usize) -> f64 {
     let mut best = f64::INFINITY;
     for _ in 0..reps.max(1) {
         let t = std::time::Instant::now();
-        // SAFETY: three n x n row-major matrices of exactly n * n values.
-        unsafe {
-            matrixmultiply::dgemm(
-                n,
-                n,
-                n,
-                1.0,
-                a.as_ptr(),
-                n as isize,
-                1,
-                b.as_ptr(),
-                n as isize,
-                1,
-                0.0,
-                c.as_mut_ptr(),
-                n as isize,
-                1,
-            );
-        }
+        let ni = n as isize;
+        gemm([n, n, n], View::new(&a, 0, ni, 1), View::new(&b, 0, ni, 1), View::new_mut(&mut c, 0, ni, 1));
         best = best.min(t.elapsed().as_secs_f64());
         std::hint::black_box(&c);
     }

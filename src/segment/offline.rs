@@ -4,8 +4,9 @@
 //! Only the band `|i - j| < n_nov` of the distance matrix is ever touched by the kernel, so
 //! that is all that is computed and stored: memory `O(m * n_nov)`, not `O(m^2)`.
 
-use super::features::distance;
-use super::kernel::{UpperKernel, filter_kernel, novelty_kernel};
+use super::batch::{View, gemm};
+use super::kernel::{filter_kernel, novelty_kernel};
+use super::lanes::{distances_to, squared_norm};
 use super::online::{Boundary, LevelResult, clip_too_short};
 use super::params::{Distance, ParamError, SegmentParams};
 
@@ -24,12 +25,23 @@ impl DistanceBand {
     pub fn new(features: &[f64], dim: usize, width: usize, kind: Distance) -> Self {
         let m = features.len() / dim.max(1);
         let mut band = vec![0.0; m * width];
-        for i in 0..m {
-            let a = &features[i * dim..(i + 1) * dim];
-            for k in 1..width.min(m - i) {
-                let j = i + k;
-                band[i * width + k] = distance(kind, a, &features[j * dim..(j + 1) * dim]);
+        // the frames coordinate by coordinate, so each row of the band is one vector pass
+        // (bit-identical to the scalar distance)
+        let mut rows = vec![0.0; dim * m];
+        for (i, f) in features.chunks_exact(dim).enumerate() {
+            for (e, &x) in f.iter().enumerate() {
+                rows[e * m + i] = x;
             }
+        }
+        let norms: Vec<f64> = features.chunks_exact(dim).map(squared_norm).collect();
+        for i in 0..m {
+            let count = (width - 1).min(m - 1 - i);
+            if count == 0 {
+                continue;
+            }
+            let a = &features[i * dim..(i + 1) * dim];
+            let out = &mut band[i * width + 1..i * width + 1 + count];
+            distances_to(kind, a, norms[i], &rows[i + 1..], m, &norms[i + 1..], out);
         }
         DistanceBand { m, width, band }
     }
@@ -88,52 +100,7 @@ pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_cur
     assert!(band.width >= params.n_nov, "band narrower than the kernel");
     let m = band.m;
     let n = params.n_nov;
-    let h = n / 2;
-    let q = m + n;
-    let kernel = novelty_kernel(n, params.alpha_nov);
-    let mean_first = band.block_mean(0, h);
-    let mean_last = band.block_mean(m - h - 1, h + 1);
-    // The padded matrix T of size q: the clip's S in the middle; outside it, the last
-    // corner block wins over the first (the script assigns them in that order).
-    let t = |a: usize, b: usize| -> f64 {
-        if a >= h && b >= h && a < h + m && b < h + m {
-            band.get(a - h, b - h)
-        } else if a >= q - n - 1 && b >= q - n - 1 {
-            mean_last
-        } else if a < n && b < n {
-            mean_first
-        } else {
-            0.0
-        }
-    };
-    // nov[w] = sum(K .* T[w..w+n, w..w+n]) / 2 for w = 0..=m, then nov[m + 1] = 0
-    let mut nov = vec![0.0; m + 2];
-    let upper_kernel = UpperKernel::shared(n, params.alpha_nov);
-    for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
-        if w >= h && w + n <= h + m {
-            // the window lies inside the clip: T is S there, read straight from the band
-            // (its diagonal is 0), one contiguous dot product per kernel row
-            let a = w - h;
-            let mut upper = 0.0;
-            for i in 0..n - 1 {
-                let krow = upper_kernel.row(i);
-                let start = (a + i) * band.width + 1;
-                upper += krow.iter().zip(&band.band[start..start + krow.len()]).map(|(k, d)| k * d).sum::<f64>();
-            }
-            *out = upper.max(0.0);
-            continue;
-        }
-        let mut diag = 0.0;
-        let mut upper = 0.0;
-        for i in 0..n {
-            diag += kernel[i * n + i] * t(w + i, w + i);
-            for j in i + 1..n {
-                upper += kernel[i * n + j] * t(w + i, w + j);
-            }
-        }
-        // T is symmetric: the full sum is the diagonal plus twice the strict upper triangle
-        *out = ((diag + 2.0 * upper) / 2.0).max(0.0);
-    }
+    let nov = novelty(band, n, params.alpha_nov);
     let (smoothed, shift) = if params.has_filter() {
         let k = filter_kernel(params.n_filt, params.alpha_filt);
         (full_convolution(&nov, &k), (params.n_filt - 1) / 2)
@@ -155,6 +122,108 @@ pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_cur
     LevelResult { params, boundaries, curve }
 }
 
+/// Rows of the band per matrix product, and kernel columns per product (the kernel's
+/// zero triangle is skipped in bands this wide).
+const ROW_BLOCK: usize = 256;
+const COL_BAND: usize = 64;
+
+/// The padded matrix's novelty `nov[w] = sum(K .* T[w..w+n, w..w+n]) / 2` for `w = 0..=m`,
+/// then `nov[m + 1] = 0` (ALGORITHM.md section 5), clamped at 0.
+///
+/// T is the clip's distance matrix S in the middle and constants in the padded corners, so
+/// the sum splits in two. The pairs inside the clip: with `Q[r, i] = sum_k band[r, k] K(i, i+k)`
+/// (a matrix product of the band with the kernel's upper triangle), window `w` gets
+/// `sum_i Q[w + i - h, i]` over the rows `w + i - h` in the clip (S is 0 past the clip's end
+/// and on its diagonal, and symmetric, so that is the whole in-clip half-sum). The pairs
+/// with a padded frame: the corner constant times a sum of K over squares on the diagonal,
+/// from K's 2-D prefix sums.
+fn novelty(band: &DistanceBand, n: usize, alpha: f64) -> Vec<f64> {
+    let m = band.m;
+    let h = n / 2;
+    let kernel = novelty_kernel(n, alpha);
+    let mut nov = vec![0.0; m + 2];
+    // G[k - 1, i] = K(i, i + k), column-major (n - 1) x n, zero past the window
+    let mut g = vec![0.0; (n - 1) * n];
+    for i in 0..n {
+        for k in 1..n - i {
+            g[i * (n - 1) + k - 1] = kernel[i * n + i + k];
+        }
+    }
+    let mut q = vec![0.0; ROW_BLOCK * n];
+    let mut r0 = 0;
+    while r0 < m {
+        let rows = ROW_BLOCK.min(m - r0);
+        // q[i * rows + p] = Q[r0 + p, i]
+        let mut i0 = 0;
+        while i0 < n {
+            let cols = COL_BAND.min(n - i0);
+            let depth = n - 1 - i0;
+            if depth == 0 {
+                q[i0 * rows..(i0 + cols) * rows].iter_mut().for_each(|v| *v = 0.0);
+            } else {
+                let a = View::new(&band.band, r0 * band.width + 1, band.width as isize, 1);
+                let b = View::new(&g, i0 * (n - 1), 1, (n - 1) as isize);
+                gemm([rows, depth, cols], a, b, View::new_mut(&mut q, i0 * rows, 1, rows as isize));
+            }
+            i0 += cols;
+        }
+        // row r = w + i - h of the band adds Q[r, i] to window w, for w in 0..=m
+        for i in 0..n {
+            let first = r0.max(i.saturating_sub(h));
+            let end = (r0 + rows).min(m + i + 1 - h.min(m + i + 1));
+            if first >= end {
+                continue;
+            }
+            let (from, to) = (first + h - i, end + h - i);
+            for (o, v) in nov[from..to].iter_mut().zip(&q[i * rows + first - r0..]) {
+                *o += v;
+            }
+        }
+        r0 += rows;
+    }
+    // the padded corners
+    let mean_first = band.block_mean(0, h);
+    let mean_last = band.block_mean(m - h - 1, h + 1);
+    let sq = square_sums(&kernel, n);
+    for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
+        // in window coordinates: the clip, the last corner block, the first one
+        let clip = span(h, h + m, w, n);
+        let last = span(m - 1, m + n, w, n);
+        let first = span(0, n, w, n);
+        let in_last = sq(last) - sq(meet(last, clip));
+        let in_first = sq(first) - sq(meet(first, last)) - sq(meet(first, clip)) + sq(meet(meet(first, last), clip));
+        *out = (*out + (mean_last * in_last + mean_first * in_first) / 2.0).max(0.0);
+    }
+    nov
+}
+
+/// `[a, b)` of the padded matrix in the coordinates of the window starting at `w` (width n).
+fn span(a: usize, b: usize, w: usize, n: usize) -> (usize, usize) {
+    (a.saturating_sub(w).min(n), b.saturating_sub(w).min(n))
+}
+
+fn meet(x: (usize, usize), y: (usize, usize)) -> (usize, usize) {
+    (x.0.max(y.0), x.1.min(y.1))
+}
+
+/// `sum K[i, j]` over `i, j` in `[lo, hi)`, from the kernel's 2-D prefix sums.
+fn square_sums(kernel: &[f64], n: usize) -> impl Fn((usize, usize)) -> f64 {
+    let mut p = vec![0.0; (n + 1) * (n + 1)];
+    for i in 0..n {
+        for j in 0..n {
+            p[(i + 1) * (n + 1) + j + 1] =
+                kernel[i * n + j] + p[i * (n + 1) + j + 1] + p[(i + 1) * (n + 1) + j] - p[i * (n + 1) + j];
+        }
+    }
+    move |(lo, hi)| {
+        if lo >= hi {
+            return 0.0;
+        }
+        let at = |a: usize, b: usize| p[a * (n + 1) + b];
+        at(hi, hi) - at(lo, hi) - at(hi, lo) + at(lo, lo)
+    }
+}
+
 /// `y[i] = sum_k x[i - k] * k[k]`, length `x.len() + k.len() - 1`.
 fn full_convolution(x: &[f64], k: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; x.len() + k.len() - 1];
@@ -170,6 +239,8 @@ fn full_convolution(x: &[f64], k: &[f64]) -> Vec<f64> {
 mod tests {
     use super::*;
 
+    use super::super::features::distance;
+
     #[test]
     fn band_matches_full_distances() {
         let dim = 2;
@@ -181,6 +252,55 @@ mod tests {
                     let d = distance(Distance::Cityblock, &f[i * 2..i * 2 + 2], &f[j * 2..j * 2 + 2]);
                     assert_eq!(band.get(i, j), d);
                 }
+            }
+        }
+    }
+
+    /// The script's definition evaluated directly over the padded matrix, for comparison.
+    fn reference_novelty(band: &DistanceBand, n: usize, alpha: f64) -> Vec<f64> {
+        let m = band.m;
+        let h = n / 2;
+        let q = m + n;
+        let kernel = novelty_kernel(n, alpha);
+        let mean_first = band.block_mean(0, h);
+        let mean_last = band.block_mean(m - h - 1, h + 1);
+        let t = |a: usize, b: usize| -> f64 {
+            if a >= h && b >= h && a < h + m && b < h + m {
+                band.get(a - h, b - h)
+            } else if a >= q - n - 1 && b >= q - n - 1 {
+                mean_last
+            } else if a < n && b < n {
+                mean_first
+            } else {
+                0.0
+            }
+        };
+        let mut nov = vec![0.0; m + 2];
+        for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
+            let mut sum = 0.0;
+            for i in 0..n {
+                for j in 0..n {
+                    sum += kernel[i * n + j] * t(w + i, w + j);
+                }
+            }
+            *out = (sum / 2.0).max(0.0);
+        }
+        nov
+    }
+
+    /// The products and the corner sums give the script's padded novelty at every window,
+    /// short clips (down to one window) included.
+    #[test]
+    fn novelty_equals_the_padded_definition() {
+        let dim = 3;
+        for (m, n) in [(8usize, 8usize), (9, 8), (13, 8), (40, 16), (300, 70), (600, 24)] {
+            let f: Vec<f64> = (0..m * dim).map(|i| (i as f64 * 0.61).sin() * 2.0 + (i / 90) as f64).collect();
+            let band = DistanceBand::new(&f, dim, n + 2, Distance::Euclidean);
+            let want = reference_novelty(&band, n, 2.5);
+            let got = novelty(&band, n, 2.5);
+            let scale = want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for (w, (g, r)) in got.iter().zip(&want).enumerate() {
+                assert!((g - r).abs() <= 1e-12 * scale, "m {m} n {n} window {w}: {g} vs {r}");
             }
         }
     }
