@@ -24,9 +24,9 @@ use super::lanes::{distances_to, squared_norm};
 use super::params::{Distance, SegmentParams};
 
 /// Steps per matrix product (a block of distances and of products stays in cache).
-const CHUNK: usize = 128;
+const CHUNK: usize = 256;
 /// Rows of `W` per product: the zero triangle is skipped in bands this tall.
-const ROW_BAND: usize = 64;
+const ROW_BAND: usize = 48;
 /// New frames per dot-product block (the block also reads the `n_nov - 2` frames before
 /// its first frame, so a short block wastes little of its product).
 const DOT_BLOCK: usize = 32;
@@ -138,8 +138,35 @@ fn dots(block: &[f64], stride: usize, dim: usize, a0: usize, b0: usize, rows: us
 
 /// Distances from dot products `g[q] = a . b_q` and squared norms; a Euclidean distance
 /// whose squared value cancels below [`CANCEL`] of the norms is taken from `direct(q)`.
-#[inline]
 fn from_dots(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64], direct: impl Fn(usize) -> f64) {
+    #[cfg(target_arch = "x86_64")]
+    let cancelled = if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX (checked just above).
+        unsafe { from_dots_avx(kind, na, nb, g, out) }
+    } else {
+        from_dots_body(kind, na, nb, g, out)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let cancelled = from_dots_body(kind, na, nb, g, out);
+    if cancelled {
+        for (q, ((o, &ab), &bb)) in out.iter_mut().zip(g).zip(nb).enumerate() {
+            if (na + bb) - 2.0 * ab < CANCEL * (na + bb) {
+                *o = direct(q);
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn from_dots_avx(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64]) -> bool {
+    from_dots_body(kind, na, nb, g, out)
+}
+
+/// The distances; whether any Euclidean one cancelled (and must be computed directly).
+#[inline(always)]
+fn from_dots_body(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64]) -> bool {
+    let mut cancelled = false;
     match kind {
         Distance::Cosine => {
             for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
@@ -148,13 +175,13 @@ fn from_dots(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64], di
         }
         _ => {
             for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
-                *o = (na + bb) - 2.0 * ab;
-            }
-            for (q, (o, &bb)) in out.iter_mut().zip(nb).enumerate() {
-                *o = if *o < CANCEL * (na + bb) { direct(q) } else { o.sqrt() };
+                let d2 = (na + bb) - 2.0 * ab;
+                cancelled |= d2 < CANCEL * (na + bb);
+                *o = d2.max(0.0).sqrt();
             }
         }
     }
+    cancelled
 }
 
 /// `P = W S` for a block of `cols` steps, `P` row-major `m x cols`, where
@@ -208,8 +235,9 @@ fn check_view(len: usize, offset: usize, rs: isize, cs: isize, rows: usize, cols
     assert!(offset as isize + lo >= 0 && ((offset as isize + hi) as usize) < len, "matrix view out of its slice");
 }
 
-/// `C = A B` (`[m, k, n]`: A is `m x k`, B `k x n`), through matrixmultiply's kernels
-/// (chosen at run time for the CPU: AVX2 with FMA, AVX, SSE2, NEON). The views are checked
+/// `C = A B` (`[m, k, n]`: A is `m x k`, B `k x n`), through the `gemm` crate's kernels
+/// (chosen at run time for the CPU: AVX2 with FMA, AVX-512 with the `x86-v4` feature of
+/// `gemm`, NEON; one thread). The views are checked
 /// to lie in their slices; C's strides must not make two elements share a place.
 pub(crate) fn gemm([m, k, n]: [usize; 3], a: View<&[f64]>, b: View<&[f64]>, c: View<&mut [f64]>) {
     if m == 0 || n == 0 {
@@ -223,21 +251,26 @@ pub(crate) fn gemm([m, k, n]: [usize; 3], a: View<&[f64]>, b: View<&[f64]>, c: V
     // SAFETY: every element each view addresses lies in its slice (checked above); C is a
     // unique borrow whose elements are distinct places (its strides separate them).
     unsafe {
-        matrixmultiply::dgemm(
+        gemm::gemm(
             m,
-            k,
             n,
-            1.0,
-            a.data.as_ptr().add(a.offset),
-            a.rs,
-            a.cs,
-            b.data.as_ptr().add(b.offset),
-            b.rs,
-            b.cs,
-            0.0,
+            k,
             c.data.as_mut_ptr().add(c.offset),
-            c.rs,
             c.cs,
+            c.rs,
+            false,
+            a.data.as_ptr().add(a.offset),
+            a.cs,
+            a.rs,
+            b.data.as_ptr().add(b.offset),
+            b.cs,
+            b.rs,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
         );
     }
 }

@@ -59,6 +59,24 @@ fn shared<T>(cache: &OnceLock<Cache<T>>, n: usize, alpha: f64, make: fn(usize, f
     k
 }
 
+/// The last few kernels built, kept alive between runs (`batch` segments many files at one
+/// setting, and a kernel costs `n^2` values to build).
+struct Recent<T>(Mutex<Vec<Arc<T>>>);
+
+impl<T> Recent<T> {
+    const KEEP: usize = 4;
+
+    fn keep(&self, k: &Arc<T>) {
+        let mut list = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if !list.iter().any(|x| Arc::ptr_eq(x, k)) {
+            if list.len() == Self::KEEP {
+                list.remove(0);
+            }
+            list.push(Arc::clone(k));
+        }
+    }
+}
+
 /// The strict upper triangle (`i < j`) of a [`novelty_kernel`], row by row: all the online
 /// algorithm reads. Segmenters with the same width and alpha share one copy
 /// ([`UpperKernel::shared`]), so a thousand live skeletons do not stream a thousand kernels
@@ -131,7 +149,10 @@ impl ScatterKernel {
     /// A shared copy for this width and alpha (built on first use, freed when unused).
     pub fn shared(m: usize, alpha: f64) -> Arc<Self> {
         static CACHE: OnceLock<Cache<ScatterKernel>> = OnceLock::new();
-        shared(&CACHE, m, alpha, ScatterKernel::new)
+        static RECENT: Recent<ScatterKernel> = Recent(Mutex::new(Vec::new()));
+        let k = shared(&CACHE, m, alpha, ScatterKernel::new);
+        RECENT.keep(&k);
+        k
     }
 
     /// Kernel width.
