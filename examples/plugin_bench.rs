@@ -1,32 +1,74 @@
 //! Benchmark (not a test): N skeletons of 31 joints (the bundled CMU clip) playing and
-//! segmented live at 30 fps in a headless app. Prints the mean wall time per frame.
+//! segmented live at 30 fps in a headless app (issue 9's crowd figures).
 //!
 //! ```text
 //! cargo run --release --example plugin_bench -- 1 100 1000
-//! cargo run --release --example plugin_bench -- --animation-only 1 100 1000
+//! cargo run --release --example plugin_bench -- --frames 300 1000
 //! ```
-//! `--animation-only` plays the same skeletons without segmenters, for the difference.
+//! For each N it prints: the time to spawn N entities of one clip (load excluded), the median
+//! over the timed frames of the whole frame, of the animation systems (Bevy's
+//! `AnimationSystems`: sampling the clip into the joints) and of the segmentation systems
+//! (the plugin's `Segment` and `Present` sets: sampling the joints, features, novelty,
+//! boundaries, current segment), and the heap memory of one skeleton's live segmentation.
 
 use bevy::animation::AnimationPlugin;
+use bevy::app::AnimationSystems;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mocap_seg::plugin::{
-    LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback, Segmenter,
+    LiveSegmentation, MocapSegPlugin, MocapSegSystems, MotionAsset, MotionClipRoot, MotionPlayback, Segmenter,
 };
 use std::time::{Duration, Instant};
 
-fn main() {
-    let segment = !std::env::args().any(|a| a == "--animation-only");
-    let counts: Vec<usize> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-    let counts = if counts.is_empty() { vec![1, 100, 1000] } else { counts };
-    println!("{:>6} {:>14} {:>16} {:>14}", "N", "ms per frame", "us per skeleton", "frames timed");
-    for n in counts {
-        let (ms, frames) = run(n, segment);
-        println!("{n:>6} {ms:>14.3} {:>16.1} {frames:>14}", ms * 1000.0 / n as f64);
+/// When each timed span of this frame started, and how long the spans took.
+#[derive(Resource, Default)]
+struct Spans {
+    started: [Option<Instant>; 2],
+    took: [Vec<f64>; 2],
+    on: bool,
+}
+
+const ANIMATION: usize = 0;
+const SEGMENTATION: usize = 1;
+
+fn start<const I: usize>(mut s: ResMut<Spans>) {
+    s.started[I] = Some(Instant::now());
+}
+
+fn stop<const I: usize>(mut s: ResMut<Spans>) {
+    if let Some(t) = s.started[I].take()
+        && s.on
+    {
+        s.took[I].push(t.elapsed().as_secs_f64() * 1000.0);
     }
 }
 
-fn run(n: usize, segment: bool) -> (f64, usize) {
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let frames = args.iter().position(|a| a == "--frames").and_then(|i| args.get(i + 1)?.parse().ok()).unwrap_or(300);
+    let counts: Vec<usize> = args
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i == 0 || args[i - 1] != "--frames")
+        .filter_map(|(_, a)| a.parse().ok())
+        .collect();
+    let counts = if counts.is_empty() { vec![1, 100, 1000] } else { counts };
+    println!("{frames} frames timed at 1/30 s each; medians in ms per frame");
+    println!(
+        "{:>6} {:>10} {:>10} {:>11} {:>14} {:>16} {:>13}",
+        "N", "spawn s", "frame", "animation", "segmentation", "seg. us/skel.", "KB per skel."
+    );
+    for n in counts {
+        run(n, frames);
+    }
+}
+
+fn run(n: usize, frames: usize) {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
@@ -35,38 +77,63 @@ fn run(n: usize, segment: bool) -> (f64, usize) {
         AnimationPlugin,
         MocapSegPlugin,
     ))
-    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 30.0)));
+    .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 30.0)))
+    .init_resource::<Spans>()
+    .add_systems(PostUpdate, (start::<ANIMATION>.before(AnimationSystems), stop::<ANIMATION>.after(AnimationSystems)))
+    .add_systems(
+        PostUpdate,
+        (
+            start::<SEGMENTATION>.before(MocapSegSystems::Segment).after(AnimationSystems),
+            stop::<SEGMENTATION>.after(MocapSegSystems::Present),
+        ),
+    );
     app.finish();
     app.cleanup();
     let handle: Handle<MotionAsset> = app.world().resource::<AssetServer>().load("86_01.amc");
-    for i in 0..n {
-        let mut e = app.world_mut().spawn((MotionClipRoot(handle.clone()), Transform::from_xyz(i as f32, 0.0, 0.0)));
-        if segment {
-            e.insert(Segmenter::default());
-        }
-    }
-    // load, spawn, and let every segmenter start
-    let start = Instant::now();
-    loop {
+    // the asset loads first, so the spawn time is the plugin's alone
+    let t = Instant::now();
+    while app.world().resource::<Assets<MotionAsset>>().get(&handle).is_none() {
         app.update();
-        let ready = if segment {
-            app.world_mut().query::<&LiveSegmentation>().iter(app.world()).count()
-        } else {
-            app.world_mut().query::<&MotionPlayback>().iter(app.world()).count()
-        };
-        if ready == n {
-            break;
-        }
-        assert!(start.elapsed().as_secs() < 600, "skeletons did not spawn");
+        assert!(t.elapsed().as_secs() < 120, "the clip did not load");
         std::thread::sleep(Duration::from_millis(1));
     }
-    for _ in 0..30 {
-        app.update();
+    for i in 0..n {
+        app.world_mut().spawn((
+            MotionClipRoot(handle.clone()),
+            Transform::from_xyz(i as f32, 0.0, 0.0),
+            Segmenter::default(),
+        ));
     }
-    let frames = if n >= 1000 { 60 } else { 300 };
     let t = Instant::now();
-    for _ in 0..frames {
+    loop {
+        app.update();
+        let spawned = app.world_mut().query::<&MotionPlayback>().iter(app.world()).count();
+        let live = app.world_mut().query::<&LiveSegmentation>().iter(app.world()).count();
+        if spawned == n && live == n {
+            break;
+        }
+        assert!(t.elapsed().as_secs() < 600, "skeletons did not spawn");
+    }
+    let spawn = t.elapsed().as_secs_f64();
+    // fill the windows, so every frame does a full window's work
+    for _ in 0..300 {
         app.update();
     }
-    (t.elapsed().as_secs_f64() * 1000.0 / frames as f64, frames)
+    app.world_mut().resource_mut::<Spans>().on = true;
+    let mut whole = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        let t = Instant::now();
+        app.update();
+        whole.push(t.elapsed().as_secs_f64() * 1000.0);
+    }
+    let bytes = app.world_mut().query::<&LiveSegmentation>().iter(app.world()).next().map_or(0, |l| l.heap_bytes());
+    let mut spans = std::mem::take(&mut app.world_mut().resource_mut::<Spans>().took);
+    let seg = median(&mut spans[SEGMENTATION]);
+    println!(
+        "{n:>6} {spawn:>10.2} {:>10.3} {:>11.3} {seg:>14.3} {:>16.2} {:>13.1}",
+        median(&mut whole),
+        median(&mut spans[ANIMATION]),
+        seg * 1000.0 / n as f64,
+        bytes as f64 / 1024.0
+    );
 }

@@ -75,13 +75,23 @@ fn live_equals_the_whole_clip_in_online_mode() {
         let whole = analyze(&clip, &online).unwrap();
         let prep = prepare(&clip, None, opts.fps).unwrap();
         let params = vec![whole.levels[0].params];
-        let mut live = LiveAnalyzer::new(&opts, &params, prep.clip.points(), Some(prep.clip.parents.clone())).unwrap();
-        let mut got = Vec::new();
-        for f in 0..prep.clip.frames {
-            got.extend(live.push(prep.clip.frame(f)).iter().map(|b| (b.frame, b.novelty)));
-        }
-        got.extend(live.finish().iter().map(|b| (b.frame, b.novelty)));
         let want: Vec<(usize, f64)> = whole.levels[0].boundaries.iter().map(|b| (b.frame, b.novelty)).collect();
+        // frame by frame, and in blocks of 4 (the first one short by 3): the same boundaries
+        // with the very same novelty
+        let mut by_block = Vec::new();
+        for (block, phase) in [(1, 0), (4, 3)] {
+            let mut live =
+                LiveAnalyzer::new(&opts, &params, prep.clip.points(), Some(prep.clip.parents.clone())).unwrap();
+            live.set_block(block, phase);
+            let mut got = Vec::new();
+            for f in 0..prep.clip.frames {
+                got.extend(live.push(prep.clip.frame(f)).iter().map(|b| (b.frame, b.novelty)));
+            }
+            got.extend(live.finish().iter().map(|b| (b.frame, b.novelty)));
+            by_block.push(got);
+        }
+        assert_eq!(by_block[0], by_block[1], "{:?}: blocks", opts.features);
+        let got = by_block.remove(0);
         assert!(!want.is_empty());
         // the same boundaries; the novelty at them equal up to rounding (the whole clip's
         // novelty is summed as matrix products, the stream's frame by frame)

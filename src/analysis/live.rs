@@ -67,6 +67,11 @@ impl Resampler {
         self.next
     }
 
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        8 * (self.prev.capacity() + self.tick.capacity())
+    }
+
     /// Time of tick 0 (the first frame's time).
     pub fn start(&self) -> f64 {
         self.start
@@ -152,6 +157,13 @@ pub struct LiveAnalyzer {
     frames: usize,
     /// Values per feature frame.
     dim: usize,
+    /// Feature frames segmented together ([`set_block`](Self::set_block); 1: each at once).
+    block: usize,
+    /// Frames of the first block of a stream short of `block` (staggers many streams).
+    phase: usize,
+    /// Feature frames waiting for their block, and whether one was segmented this stream.
+    pending: Vec<f64>,
+    started_block: bool,
 }
 
 /// The feature stage at the start of a stream (body features wait for the first frame,
@@ -199,7 +211,39 @@ impl LiveAnalyzer {
             out: Vec::with_capacity(4 * params.len().max(1)),
             frames: 0,
             dim,
+            block: 1,
+            phase: 0,
+            pending: Vec::new(),
+            started_block: false,
         })
+    }
+
+    /// Segments feature frames in blocks of `block` (at most
+    /// [`MAX_MANY`](crate::segment::lanes::MAX_MANY)): the window of stored frames is read
+    /// once per block instead of once per frame, so a crowd of streams moves a fraction of
+    /// the memory, at the price of boundaries reported up to `block - 1` frames later (the
+    /// same boundaries). The first block of each stream is `phase % block` frames short, so
+    /// streams given different phases do their work on different frames. Allocates the
+    /// buffers now.
+    pub fn set_block(&mut self, block: usize, phase: usize) {
+        self.block = block.clamp(1, crate::segment::lanes::MAX_MANY);
+        self.phase = phase % self.block;
+        self.pending = Vec::with_capacity(self.block * self.dim);
+        self.seg.reserve_block(self.block);
+    }
+
+    /// Segments the pending block's frames.
+    fn flush_block(&mut self) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let steps = self.seg.push_block(&self.pending);
+        let levels = self.params.len();
+        for row in steps.chunks_exact(levels) {
+            route(row.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+        }
+        self.pending.clear();
+        self.started_block = true;
     }
 
     /// The levels' parameters.
@@ -212,6 +256,26 @@ impl LiveAnalyzer {
         self.frames
     }
 
+    /// Heap bytes this stream holds: the window of feature frames, the partial sums, the
+    /// feature and peak buffers (the kernels, shared by every stream of the same widths, not
+    /// counted).
+    pub fn heap_bytes(&self) -> usize {
+        let stage = match &self.stage {
+            Stage::World(d) => d.heap_bytes(),
+            Stage::Body(b) => b.as_ref().map_or(0, BodyFeatures::heap_bytes),
+        };
+        let pickers = self.pickers.as_ref().map_or(0, |p| {
+            p.iter().map(PeakPicker::heap_bytes).sum::<usize>() + p.capacity() * size_of::<PeakPicker>()
+        });
+        stage
+            + self.seg.heap_bytes()
+            + pickers
+            + self.out.capacity() * size_of::<LiveBoundary>()
+            + self.params.capacity() * size_of::<SegmentParams>()
+            + self.parents.as_ref().map_or(0, |p| p.capacity() * size_of::<Option<usize>>())
+            + 8 * self.pending.capacity()
+    }
+
     /// Frames between a frame going in and the earliest step that can confirm a boundary
     /// at it, per level (the features' window, half the kernel and filter, the peak test).
     pub fn latency(&self, level: usize) -> usize {
@@ -221,7 +285,7 @@ impl LiveAnalyzer {
             FeatureKind::Body => (self.opts.body.window * self.opts.fps / 2.0).round() as usize,
         };
         let picker = self.pickers.as_ref().map_or(1, |v| v[level].lag());
-        features + p.lag() + picker
+        features + p.lag() + picker + self.block - 1
     }
 
     /// Starts a new stream.
@@ -233,6 +297,8 @@ impl LiveAnalyzer {
         }
         self.out.clear();
         self.frames = 0;
+        self.pending.clear();
+        self.started_block = false;
     }
 
     /// Takes the next position frame; returns the boundaries it confirms.
@@ -256,8 +322,16 @@ impl LiveAnalyzer {
             Stage::Body(None) => None,
         };
         if let Some(f) = feature {
-            let steps = self.seg.push(f);
-            route(steps.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+            if self.block == 1 {
+                let steps = self.seg.push(f);
+                route(steps.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+            } else {
+                self.pending.extend_from_slice(f);
+                let want = if self.started_block { self.block } else { self.block - self.phase };
+                if self.pending.len() >= want * self.dim {
+                    self.flush_block();
+                }
+            }
         }
         &self.out
     }
@@ -265,7 +339,10 @@ impl LiveAnalyzer {
     /// Ends the stream: the feature frames still owed, the segmenter's flush and the last
     /// peak decisions; returns their boundaries and starts a new stream.
     pub fn finish(&mut self) -> Vec<LiveBoundary> {
-        let mut out = Vec::new();
+        self.out.clear();
+        self.flush_block();
+        // (drained, not taken: the buffer keeps its capacity for the next stream)
+        let mut out: Vec<LiveBoundary> = self.out.drain(..).collect();
         if let Stage::Body(Some(b)) = &mut self.stage {
             let rest = b.finish();
             for f in rest.chunks_exact(self.dim) {

@@ -98,6 +98,18 @@ impl LiveSegmentation {
         self.resampler.start()
     }
 
+    /// Heap bytes this entity's live segmentation holds (the kernels, shared by every
+    /// stream of the same widths, not counted): the issue-9 memory figure per skeleton.
+    pub fn heap_bytes(&self) -> usize {
+        self.seg.heap_bytes()
+            + self.resampler.heap_bytes()
+            + 8 * self.cur.capacity()
+            + self.joints.capacity() * size_of::<Entity>()
+            + self.params.capacity() * size_of::<SegmentParams>()
+            + self.found.capacity() * size_of::<usize>()
+            + self.pending.capacity() * size_of::<LiveBoundary>()
+    }
+
     /// Analysis frames fed so far in this stream.
     pub fn frames(&self) -> u64 {
         self.resampler.ticks()

@@ -72,6 +72,7 @@ impl Plugin for MocapSegPlugin {
             .register_asset_loader(MotionAssetLoader)
             .add_message::<SegmentBoundary>()
             .init_resource::<MocapSegSettings>()
+            .init_resource::<spawn::KnownClips>()
             // every public component, resource and event is reflected: inspectors
             // (bevy-inspector-egui) show and edit them
             .register_type::<Segmenter>()
@@ -98,6 +99,7 @@ impl Plugin for MocapSegPlugin {
             .add_systems(
                 Update,
                 (
+                    spawn::forget_changed_clips,
                     live::apply_changed_segmenters,
                     ApplyDeferred,
                     stream::start_motion_streams,

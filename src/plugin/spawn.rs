@@ -3,10 +3,13 @@
 //! [`Segmenter`], the clip's offline segments and timeline markers.
 
 use super::asset::MotionAsset;
+use super::components::Segments;
 use super::components::{Segmenter, SkeletonJoints};
 use super::markers::{add_markers, segment_known_clip};
 use bevy::animation::{AnimatedBy, RepeatAnimation};
+use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
+use std::sync::Arc;
 
 /// Plays a BVH or AMC asset on this entity: its skeleton is spawned as children, and the
 /// motion loops with Bevy's `AnimationPlayer` (add [`PlayOnce`] to play it once).
@@ -62,6 +65,77 @@ impl ClipClock {
     }
 }
 
+/// What every entity playing one motion asset with one [`Segmenter`] setting shares: the
+/// offline analysis, the clip with its markers, and the animation graph. Built by the first
+/// entity, reused by the rest (a thousand copies of a clip are analysed once and hold no
+/// copy of its curves).
+struct KnownClip {
+    segments: Option<Segments>,
+    graph: Handle<AnimationGraph>,
+    node: AnimationNodeIndex,
+    clip: Handle<AnimationClip>,
+}
+
+/// The [`KnownClip`]s alive, by asset and settings (`None`: no segmenter). An entry is
+/// dropped when its asset changes or is removed.
+#[derive(Resource, Default)]
+pub struct KnownClips(HashMap<(AssetId<MotionAsset>, Option<String>), Arc<KnownClip>>);
+
+impl KnownClips {
+    /// Number of (asset, settings) pairs analysed and kept.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Whether none is kept.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+/// Forgets the shared analyses of motion assets that changed or went away.
+pub fn forget_changed_clips(mut events: MessageReader<AssetEvent<MotionAsset>>, mut known: ResMut<KnownClips>) {
+    for ev in events.read() {
+        if let AssetEvent::Modified { id } | AssetEvent::Removed { id } | AssetEvent::Unused { id } = ev {
+            known.0.retain(|(asset, _), _| asset != id);
+        }
+    }
+}
+
+/// The shared analysis, clip and graph of `motion` under `segmenter`, built on first use.
+fn known_clip(
+    known: &mut KnownClips,
+    id: AssetId<MotionAsset>,
+    motion: &MotionAsset,
+    segmenter: Option<&Segmenter>,
+    clips: &mut Assets<AnimationClip>,
+    graphs: &mut Assets<AnimationGraph>,
+) -> Arc<KnownClip> {
+    // the settings' Debug text is the key: it prints every field, floats exactly
+    let key = (id, segmenter.map(|s| format!("{s:?}")));
+    if let Some(k) = known.0.get(&key) {
+        return Arc::clone(k);
+    }
+    let mut clip = motion.clip.clone();
+    let mut segments = None;
+    if let Some(seg) = segmenter {
+        match segment_known_clip(&motion.skeleton, seg) {
+            Ok(s) => {
+                if let Some(mut marked) = clips.get(&motion.clip).cloned() {
+                    add_markers(&mut marked, &s);
+                    clip = clips.add(marked);
+                }
+                segments = Some(s);
+            }
+            Err(e) => warn!("segmenting the clip of {id}: {e}"),
+        }
+    }
+    let (graph, node) = AnimationGraph::from_clip(clip.clone());
+    let k = Arc::new(KnownClip { segments, graph: graphs.add(graph), node, clip });
+    known.0.insert(key, Arc::clone(&k));
+    k
+}
+
 /// Spawns the skeleton of every [`MotionClipRoot`] whose asset has loaded.
 pub fn spawn_motion_clips(
     mut commands: Commands,
@@ -69,6 +143,7 @@ pub fn spawn_motion_clips(
     motions: Res<Assets<MotionAsset>>,
     mut clips: ResMut<Assets<AnimationClip>>,
     mut graphs: ResMut<Assets<AnimationGraph>>,
+    mut known: ResMut<KnownClips>,
 ) {
     for (entity, root, segmenter, once) in &roots {
         let Some(motion) = motions.get(&root.0) else { continue };
@@ -103,20 +178,11 @@ pub fn spawn_motion_clips(
                 ))
                 .id();
         }
-        let mut clip = motion.clip.clone();
-        if let Some(seg) = segmenter {
-            match segment_known_clip(s, seg) {
-                Ok(segments) => {
-                    if let Some(mut marked) = clips.get(&motion.clip).cloned() {
-                        add_markers(&mut marked, &segments);
-                        clip = clips.add(marked);
-                    }
-                    commands.entity(entity).insert(segments);
-                }
-                Err(e) => warn!("segmenting the clip of {entity}: {e}"),
-            }
+        let shared = known_clip(&mut known, root.0.id(), motion, segmenter, &mut clips, &mut graphs);
+        if let Some(segments) = &shared.segments {
+            commands.entity(entity).insert(segments.clone());
         }
-        let (graph, node) = AnimationGraph::from_clip(clip.clone());
+        let node = shared.node;
         let mut player = AnimationPlayer::default();
         let active = player.play(node);
         if !once {
@@ -125,8 +191,8 @@ pub fn spawn_motion_clips(
         active.pause();
         commands.entity(entity).insert((
             player,
-            AnimationGraphHandle(graphs.add(graph)),
-            MotionPlayback { clip, started: false },
+            AnimationGraphHandle(shared.graph.clone()),
+            MotionPlayback { clip: shared.clip.clone(), started: false },
             ClipClock { player: entity, node, duration: motion.duration },
             SkeletonJoints { joints, parents: s.parents.clone(), names: s.names.clone() },
         ));

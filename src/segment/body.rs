@@ -226,6 +226,11 @@ impl BodyFeatures {
         6 * points + 3
     }
 
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        8 * (self.prev_q.capacity() + self.ring.capacity() + self.q.capacity() + self.out.capacity())
+    }
+
     /// Values per feature frame.
     pub fn dim(&self) -> usize {
         self.out.len()

@@ -41,6 +41,11 @@ impl Derivative {
         Ok(Derivative { order, dim, seen: 0, prev: vec![0.0; dim], prev_diff: vec![0.0; dim], out: vec![0.0; dim] })
     }
 
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        8 * (self.prev.capacity() + self.prev_diff.capacity() + self.out.capacity())
+    }
+
     /// The derivative order.
     pub fn order(&self) -> u8 {
         self.order

@@ -9,8 +9,10 @@
 
 use super::params::Distance;
 
-/// Lanes summed together in registers (4 AVX registers of `f64`).
-const BLOCK: usize = 16;
+/// Lanes per pass: the running sums of a block stay in L1 while the block's coordinate rows
+/// stream through in order (each row a contiguous run, so the hardware prefetches it; a
+/// register-sized block would jump between `dim` rows instead).
+const BLOCK: usize = 256;
 
 /// `out[q] = d(a, b_q)` for `q` in `0..out.len()`, where coordinate `e` of frame `b_q` is
 /// `rows[e * stride + q]`. `norms[q]` is `b_q`'s squared norm and `norm_a` `a`'s (both
@@ -50,17 +52,9 @@ fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: 
     while q0 < count {
         let w = BLOCK.min(count - q0);
         let mut acc = [0.0f64; BLOCK];
-        if w == BLOCK {
-            // full blocks: a fixed trip count keeps `acc` in registers
-            for (e, &x) in a.iter().enumerate() {
-                let row: &[f64; BLOCK] = rows[e * stride + q0..e * stride + q0 + BLOCK].try_into().expect("block");
-                accumulate(kind, &mut acc, x, row);
-            }
-        } else {
-            for (e, &x) in a.iter().enumerate() {
-                let row = &rows[e * stride + q0..e * stride + q0 + w];
-                accumulate(kind, &mut acc[..w], x, row);
-            }
+        for (e, &x) in a.iter().enumerate() {
+            let row = &rows[e * stride + q0..e * stride + q0 + w];
+            accumulate(kind, &mut acc[..w], x, row);
         }
         finish(
             kind,
@@ -69,6 +63,91 @@ fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: 
             if kind == Distance::Cosine { &norms[q0..q0 + w] } else { &[] },
             &mut out[q0..q0 + w],
         );
+        q0 += w;
+    }
+}
+
+/// Most frames [`distances_many`] takes at once.
+pub const MAX_MANY: usize = 16;
+
+/// [`distances_to`] for several frames at once, reading `rows` once: frame `b` is
+/// `a[b * dim..(b + 1) * dim]` (squared norm `norms_a[b]`), and
+/// `out[b * count + q] = d(a_b, b_q)` for `q` in `0..count`. At most [`MAX_MANY`] frames.
+#[allow(clippy::too_many_arguments)]
+pub fn distances_many(
+    kind: Distance,
+    a: &[f64],
+    dim: usize,
+    norms_a: &[f64],
+    rows: &[f64],
+    stride: usize,
+    norms: &[f64],
+    count: usize,
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { many_avx(kind, a, dim, norms_a, rows, stride, norms, count, out) };
+        }
+    }
+    many_body(kind, a, dim, norms_a, rows, stride, norms, count, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[allow(clippy::too_many_arguments)]
+fn many_avx(
+    kind: Distance,
+    a: &[f64],
+    dim: usize,
+    norms_a: &[f64],
+    rows: &[f64],
+    stride: usize,
+    norms: &[f64],
+    count: usize,
+    out: &mut [f64],
+) {
+    many_body(kind, a, dim, norms_a, rows, stride, norms, count, out)
+}
+
+/// Lanes per pass of [`distances_many`] (its sums, `MAX_MANY` blocks of them, stay in L1).
+const MANY_BLOCK: usize = 64;
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn many_body(
+    kind: Distance,
+    a: &[f64],
+    dim: usize,
+    norms_a: &[f64],
+    rows: &[f64],
+    stride: usize,
+    norms: &[f64],
+    count: usize,
+    out: &mut [f64],
+) {
+    let frames = a.len() / dim.max(1);
+    assert!(frames <= MAX_MANY && out.len() >= frames * count, "too many frames or too short an output");
+    assert!(dim == 0 || rows.len() >= (dim - 1) * stride + count, "rows too short");
+    let mut acc = [[0.0f64; MANY_BLOCK]; MAX_MANY];
+    let mut q0 = 0;
+    while q0 < count {
+        let w = MANY_BLOCK.min(count - q0);
+        acc.iter_mut().take(frames).for_each(|x| x.iter_mut().for_each(|v| *v = 0.0));
+        for e in 0..dim {
+            // one coordinate row, read once for every frame of the block
+            let row = &rows[e * stride + q0..e * stride + q0 + w];
+            for (b, sums) in acc.iter_mut().enumerate().take(frames) {
+                accumulate(kind, &mut sums[..w], a[b * dim + e], row);
+            }
+        }
+        for (b, sums) in acc.iter().enumerate().take(frames) {
+            let norms_q = if kind == Distance::Cosine { &norms[q0..q0 + w] } else { &[] };
+            let norm_a = norms_a.get(b).copied().unwrap_or(0.0);
+            finish(kind, &sums[..w], norm_a, norms_q, &mut out[b * count + q0..b * count + q0 + w]);
+        }
         q0 += w;
     }
 }
@@ -167,6 +246,18 @@ mod tests {
             }
         }
         let norms: Vec<f64> = frames.iter().map(|f| squared_norm(f)).collect();
+        // several frames at once give the same, bit for bit
+        let many: Vec<f64> = frames[..5].iter().flatten().copied().collect();
+        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+            let mut out = vec![f64::NAN; 5 * count];
+            distances_many(kind, &many, dim, &norms[..5], &rows, count, &norms, count, &mut out);
+            for b in 0..5 {
+                for q in 0..count {
+                    let want = distance(kind, &frames[b], &frames[q]);
+                    assert_eq!(out[b * count + q].to_bits(), want.to_bits(), "{kind:?} frame {b} lane {q}");
+                }
+            }
+        }
         for a in [frames[3].clone(), vec![0.0; dim]] {
             for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
                 let mut out = vec![f64::NAN; count];

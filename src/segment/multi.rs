@@ -16,6 +16,7 @@ pub struct MultiSegmenter {
     data_frames: usize,
     zeros: Vec<f64>,
     steps: Vec<Step>,
+    block_steps: Vec<Step>,
 }
 
 impl MultiSegmenter {
@@ -39,6 +40,7 @@ impl MultiSegmenter {
             data_frames: 0,
             zeros: vec![0.0; dim],
             steps: vec![Step { frame: 0, smoothed: 0.0, boundary: None }; levels.len()],
+            block_steps: Vec::new(),
         })
     }
 
@@ -64,6 +66,40 @@ impl MultiSegmenter {
             *out = level.step(&self.window);
         }
         &self.steps
+    }
+
+    /// Feeds several frames (`b * dim` values, `b` at most
+    /// [`MAX_MANY`](super::lanes::MAX_MANY)); returns `b` rows of one [`Step`] per level, what
+    /// `b` calls of [`push`](Self::push) would have returned one after the other. The stored
+    /// frames are read once for the whole block: a live crowd fed in blocks moves a fraction
+    /// of the memory.
+    ///
+    /// # Panics
+    /// If the length is not a multiple of `dim` or the block is longer than `MAX_MANY`.
+    pub fn push_block(&mut self, frames: &[f64]) -> &[Step] {
+        assert!(frames.len().is_multiple_of(self.dim), "feature frame length");
+        let b = frames.len() / self.dim;
+        self.data_frames += b;
+        self.window.push_block(frames);
+        let levels = self.levels.len();
+        self.block_steps.clear();
+        for i in 0..b {
+            let latest = self.window.block_latest(i);
+            for level in &mut self.levels {
+                let novelty = level.novelty_of(latest);
+                self.block_steps.push(level.smooth_and_test(novelty));
+            }
+        }
+        debug_assert_eq!(self.block_steps.len(), b * levels);
+        &self.block_steps
+    }
+
+    /// Sets aside the buffers for blocks of up to `frames` frames (so that
+    /// [`push_block`](Self::push_block) allocates nothing).
+    pub fn reserve_block(&mut self, frames: usize) {
+        self.window.reserve_block(frames);
+        let want = frames.min(super::lanes::MAX_MANY) * self.levels.len();
+        self.block_steps.reserve(want.saturating_sub(self.block_steps.len()));
     }
 
     /// Ends a finite clip: each level gets its own flush; `on_step(level, step)` sees every
@@ -92,6 +128,16 @@ impl MultiSegmenter {
         out
     }
 
+    /// Heap bytes this segmenter holds (the kernels, shared by every segmenter of the same
+    /// widths, not counted).
+    pub fn heap_bytes(&self) -> usize {
+        self.window.heap_bytes()
+            + self.levels.iter().map(Level::heap_bytes).sum::<usize>()
+            + self.levels.capacity() * size_of::<Level>()
+            + 8 * self.zeros.capacity()
+            + (self.steps.capacity() + self.block_steps.capacity()) * size_of::<Step>()
+    }
+
     /// Forgets all frames.
     pub fn reset(&mut self) {
         self.window.reset();
@@ -112,4 +158,45 @@ pub fn segment_online_multi(
         return Err(clip_too_short(p, m));
     }
     super::online::segment_online_batched(features, dim, levels, want_curve)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::params::Distance;
+    use super::*;
+
+    /// Blocks of any length give, step for step and bit for bit, what single frames give:
+    /// blocks that wrap the ring, a block longer than a narrow level's window, every distance.
+    #[test]
+    fn blocks_equal_single_frames_exactly() {
+        let dim = 4;
+        let f: Vec<f64> =
+            (0..200 * dim).map(|i| ((i as f64 * 0.37).sin() * 3.0 + (i / 160) as f64).round() * 0.5).collect();
+        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+            let levels: Vec<SegmentParams> = [12usize, 4]
+                .iter()
+                .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 3, 0.0).unwrap() })
+                .collect();
+            let mut one = MultiSegmenter::new(&levels, dim).unwrap();
+            let mut blocks = MultiSegmenter::new(&levels, dim).unwrap();
+            let mut want = Vec::new();
+            for frame in f.chunks_exact(dim) {
+                want.extend_from_slice(one.push(frame));
+            }
+            let mut got = Vec::new();
+            let (mut at, mut size) = (0, 1);
+            while at < 200 {
+                let b = size.min(200 - at);
+                got.extend_from_slice(blocks.push_block(&f[at * dim..(at + b) * dim]));
+                at += b;
+                size = size % 7 + 1;
+            }
+            assert_eq!(got.len(), want.len());
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.frame, w.frame);
+                assert_eq!(g.smoothed.to_bits(), w.smoothed.to_bits(), "{kind:?} step {i}");
+                assert_eq!(g.boundary, w.boundary);
+            }
+        }
+    }
 }

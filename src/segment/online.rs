@@ -8,8 +8,9 @@
 //! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
+use super::features::distance;
 use super::kernel::{ScatterKernel, filter_kernel};
-use super::lanes::{axpy, distances_to, squared_norm};
+use super::lanes::{MAX_MANY, axpy, distances_many, distances_to, squared_norm};
 use super::params::{Distance, ParamError, SegmentParams};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -40,6 +41,7 @@ pub struct Step {
 #[derive(Clone, Debug)]
 pub(crate) struct Window {
     n: usize,
+    dim: usize,
     distance: Distance,
     /// Ring of `n` frames stored coordinate by coordinate (`frames[e * n + slot]`), so the
     /// distances to all of them run in vector lanes ([`distances_to`]); before `n` frames
@@ -53,12 +55,96 @@ pub(crate) struct Window {
     latest: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
     head: usize,
+    /// For [`push_block`](Self::push_block): each new frame's distances to every slot, then
+    /// its `latest` row, and the new frames' norms (empty until a block is pushed).
+    block_slots: Vec<f64>,
+    block_latest: Vec<f64>,
+    block_norms: Vec<f64>,
 }
 
 impl Window {
     pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
         let norms = if distance == Distance::Cosine { vec![0.0; n] } else { Vec::new() };
-        Window { n, distance, frames: vec![0.0; n * dim], norms, by_slot: vec![0.0; n], latest: vec![0.0; n], head: 0 }
+        Window {
+            n,
+            dim,
+            distance,
+            frames: vec![0.0; n * dim],
+            norms,
+            by_slot: vec![0.0; n],
+            latest: vec![0.0; n],
+            head: 0,
+            block_slots: Vec::new(),
+            block_latest: Vec::new(),
+            block_norms: Vec::new(),
+        }
+    }
+
+    /// Sets aside the buffers for blocks of up to `frames` frames (so pushing a block
+    /// allocates nothing).
+    pub(crate) fn reserve_block(&mut self, frames: usize) {
+        let frames = frames.min(MAX_MANY);
+        self.block_slots.resize(frames * self.n, 0.0);
+        self.block_latest.resize(frames * self.n, 0.0);
+        self.block_norms.resize(frames, 0.0);
+    }
+
+    /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
+    /// the stored frames once for all of them (a live stream's memory traffic is the window,
+    /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then holds
+    /// what `latest()` would have after the `i`-th of them, bit for bit.
+    pub(crate) fn push_block(&mut self, block: &[f64]) {
+        let (n, dim) = (self.n, self.dim);
+        let b = block.len() / dim;
+        assert!(b <= MAX_MANY, "at most {MAX_MANY} frames per block");
+        if self.block_norms.len() < b {
+            self.reserve_block(b);
+        }
+        let cosine = self.distance == Distance::Cosine;
+        for (i, f) in block.chunks_exact(dim).enumerate() {
+            self.block_norms[i] = if cosine { squared_norm(f) } else { 0.0 };
+        }
+        distances_many(
+            self.distance,
+            block,
+            dim,
+            &self.block_norms[..b],
+            &self.frames,
+            n,
+            &self.norms,
+            n,
+            &mut self.block_slots,
+        );
+        let head = self.head;
+        for i in 0..b {
+            let new = &block[i * dim..(i + 1) * dim];
+            let latest = &mut self.block_latest[i * n..(i + 1) * n];
+            latest[0] = 0.0;
+            for k in 1..n {
+                latest[k] = if k <= i {
+                    // a frame of this block
+                    distance(self.distance, new, &block[(i - k) * dim..(i - k + 1) * dim])
+                } else {
+                    // the (k - i)-th newest frame before the block
+                    self.block_slots[i * n + (head + n - (k - i)) % n]
+                };
+            }
+        }
+        for (i, f) in block.chunks_exact(dim).enumerate() {
+            let s = (head + i) % n;
+            for (e, &x) in f.iter().enumerate() {
+                self.frames[e * n + s] = x;
+            }
+            if cosine {
+                self.norms[s] = self.block_norms[i];
+            }
+        }
+        self.head = (head + b) % n;
+    }
+
+    /// The distances of the `i`-th frame of the last block to the `k`-th before it.
+    pub(crate) fn block_latest(&self, i: usize) -> &[f64] {
+        &self.block_latest[i * self.n..(i + 1) * self.n]
     }
 
     pub(crate) fn reset(&mut self) {
@@ -68,9 +154,15 @@ impl Window {
         self.head = 0;
     }
 
-    /// Bytes held (for the per-stream memory figure).
+    /// Heap bytes held (for the per-stream memory figure).
     pub(crate) fn heap_bytes(&self) -> usize {
-        8 * (self.frames.len() + self.norms.len() + self.by_slot.len() + self.latest.len())
+        8 * (self.frames.capacity()
+            + self.norms.capacity()
+            + self.by_slot.capacity()
+            + self.latest.capacity()
+            + self.block_slots.capacity()
+            + self.block_latest.capacity()
+            + self.block_norms.capacity())
     }
 
     /// Drops the oldest frame, appends `frame` and computes its distances to the others.
@@ -146,8 +238,13 @@ impl Level {
     /// its distances are spread over the next steps' partial sums, then the current one is
     /// complete.
     pub(crate) fn novelty(&mut self, window: &Window) -> f64 {
+        self.novelty_of(window.latest())
+    }
+
+    /// The novelty of the step whose new frame has the distances `latest` to the frames
+    /// before it.
+    pub(crate) fn novelty_of(&mut self, latest: &[f64]) -> f64 {
         let m = self.kernel.width();
-        let latest = window.latest();
         let h = self.acc_head;
         for k in 1..m {
             let (s, w) = (latest[k], self.kernel.column(k));
@@ -162,9 +259,9 @@ impl Level {
         novelty
     }
 
-    /// Bytes held (for the per-stream memory figure; the shared kernel not counted).
+    /// Heap bytes held (for the per-stream memory figure; the shared kernel not counted).
     pub(crate) fn heap_bytes(&self) -> usize {
-        8 * (self.acc.len() + self.filter.len() + self.nov.len())
+        8 * (self.acc.capacity() + self.filter.capacity() + self.nov.capacity())
     }
 
     /// One feed step on a window that already holds the new frame.
@@ -303,6 +400,12 @@ impl OnlineSegmenter {
         self.window.reset();
         self.level.reset();
         self.data_frames = 0;
+    }
+
+    /// Heap bytes this segmenter holds (its kernel, shared by every segmenter of the same
+    /// width, not counted).
+    pub fn heap_bytes(&self) -> usize {
+        self.window.heap_bytes() + self.level.heap_bytes() + 8 * self.zeros.capacity()
     }
 }
 

@@ -63,6 +63,11 @@ pub struct PeakPicker {
 }
 
 impl PeakPicker {
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        8 * self.ring.capacity()
+    }
+
     /// A picker with these settings.
     pub fn new(opts: PeakOptions) -> Self {
         let gap = opts.gap.max(1);
