@@ -10,7 +10,7 @@
 use bevy_mocap_seg::analysis::{AnalysisOptions, analyze_prepared, prepare};
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, synthetic_motion};
 use bevy_mocap_seg::motion::{LoadOptions, load};
-use bevy_mocap_seg::segment::{self, Mode, OnlineSegmenter, SegmentOptions, SegmentParams, Width};
+use bevy_mocap_seg::segment::{self, Mode, MultiSegmenter, OnlineSegmenter, SegmentOptions, SegmentParams, Width};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
@@ -46,6 +46,29 @@ fn online(c: &mut Criterion) {
             let mut seg = OnlineSegmenter::new(p, dim).expect("segmenter");
             for frame in f.chunks_exact(dim) {
                 black_box(seg.push(frame));
+            }
+        })
+    });
+    // one live skeleton of the crowd figure: 31 joints' body features (189 values), an 8 s
+    // window at 30 fps, frame by frame and in blocks of 4
+    let (dim, n): (usize, usize) = (189, 240);
+    let frames = 1200;
+    let f: Vec<f64> = synthetic_motion(frames, dim.div_ceil(3), 30.0, 2).into_iter().take(frames * dim).collect();
+    let p = SegmentParams::new(n, 61, 0.0).expect("params");
+    g.throughput(Throughput::Elements(frames as u64));
+    g.bench_function("skeleton", |b| {
+        let mut seg = MultiSegmenter::new(&[p], dim).expect("segmenter");
+        b.iter(|| {
+            for frame in f.chunks_exact(dim) {
+                black_box(seg.push(frame));
+            }
+        })
+    });
+    g.bench_function("skeleton_blocks_of_4", |b| {
+        let mut seg = MultiSegmenter::new(&[p], dim).expect("segmenter");
+        b.iter(|| {
+            for block in f.chunks_exact(4 * dim) {
+                black_box(seg.push_block(block));
             }
         })
     });

@@ -91,11 +91,11 @@ fn live_equals_the_whole_clip_in_online_mode() {
             by_block.push(got);
         }
         assert_eq!(by_block[0], by_block[1], "{:?}: blocks", opts.features);
+        let frames = |v: &[(usize, f64)]| v.iter().map(|b| b.0).collect::<Vec<_>>();
         let got = by_block.remove(0);
         assert!(!want.is_empty());
         // the same boundaries; the novelty at them equal up to rounding (the whole clip's
         // novelty is summed as matrix products, the stream's frame by frame)
-        let frames = |v: &[(usize, f64)]| v.iter().map(|b| b.0).collect::<Vec<_>>();
         assert_eq!(frames(&got), frames(&want), "{:?}", opts.features);
         for (g, w) in got.iter().zip(&want) {
             assert!((g.1 - w.1).abs() <= 1e-12 * w.1.abs(), "{:?} at {}: {} vs {}", opts.features, g.0, g.1, w.1);

@@ -265,10 +265,22 @@ pub struct MocapSegSettings {
     pub joint_radius: f32,
     /// What the colours follow: the segment (default) or its kind.
     pub color_by: ColorBy,
+    /// Live segmentation works on blocks of this many analysis frames (1 to 16, default 4):
+    /// each skeleton's window of frames is read once per block, so a crowd moves a quarter
+    /// of the memory, and skeletons take their turns on different frames. Boundaries are the
+    /// same, reported up to `live_block - 1` analysis frames later. Read when a live
+    /// segmentation starts.
+    pub live_block: usize,
 }
 
 impl Default for MocapSegSettings {
     fn default() -> Self {
-        MocapSegSettings { draw_skeletons: true, tint_avatars: true, joint_radius: 0.012, color_by: ColorBy::Segment }
+        MocapSegSettings {
+            draw_skeletons: true,
+            tint_avatars: true,
+            joint_radius: 0.012,
+            color_by: ColorBy::Segment,
+            live_block: 4,
+        }
     }
 }

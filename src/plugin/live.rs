@@ -201,6 +201,7 @@ pub fn find_skinned_joints(
 /// Creates the live state of every segmenter whose joints are known.
 pub fn start_live_segmentation(
     mut commands: Commands,
+    settings: Res<MocapSegSettings>,
     q: Query<
         (Entity, &Segmenter, &SkeletonJoints, Option<&Segments>),
         (Without<LiveSegmentation>, Without<SegmenterError>, Without<MotionStream>),
@@ -232,7 +233,10 @@ pub fn start_live_segmentation(
                     None
                 })
                 .collect();
-            LiveSegmentation::new(seg, joints, parents, params?)
+            let mut state = LiveSegmentation::new(seg, joints, parents, params?)?;
+            // entities take their block's turn on different frames
+            state.seg.set_block(settings.live_block, entity.index_u32() as usize);
+            Ok(state)
         });
         match state {
             Ok(state) => {

@@ -126,6 +126,7 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
 
 /// `gram[r * width + i] = a_r . b_i` where coordinate `e` of frame `a_r` is
 /// `block[e * stride + a0 + r]` and of `b_i` is `block[e * stride + b0 + i]`.
+#[allow(clippy::too_many_arguments)]
 fn dots(block: &[f64], stride: usize, dim: usize, a0: usize, b0: usize, rows: usize, width: usize, gram: &mut [f64]) {
     let s = stride as isize;
     gemm(

@@ -52,9 +52,9 @@ fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: 
     while q0 < count {
         let w = BLOCK.min(count - q0);
         let mut acc = [0.0f64; BLOCK];
-        for (e, &x) in a.iter().enumerate() {
-            let row = &rows[e * stride + q0..e * stride + q0 + w];
-            accumulate(kind, &mut acc[..w], x, row);
+        for e0 in (0..dim).step_by(GROUP) {
+            let xs = &a[e0..(e0 + GROUP).min(dim)];
+            add_rows(kind, xs, rows, stride, e0, q0, &mut acc[..w]);
         }
         finish(
             kind,
@@ -112,8 +112,9 @@ fn many_avx(
     many_body(kind, a, dim, norms_a, rows, stride, norms, count, out)
 }
 
-/// Lanes per pass of [`distances_many`] (its sums, `MAX_MANY` blocks of them, stay in L1).
-const MANY_BLOCK: usize = 64;
+/// Lanes per pass of [`distances_many`]: a whole window of frames in one pass, so its rows
+/// stream through memory in order (the sums of the block's frames stay in L1).
+const MANY_BLOCK: usize = 256;
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -136,11 +137,11 @@ fn many_body(
     while q0 < count {
         let w = MANY_BLOCK.min(count - q0);
         acc.iter_mut().take(frames).for_each(|x| x.iter_mut().for_each(|v| *v = 0.0));
-        for e in 0..dim {
-            // one coordinate row, read once for every frame of the block
-            let row = &rows[e * stride + q0..e * stride + q0 + w];
+        for e0 in (0..dim).step_by(GROUP) {
+            // a group of coordinate rows, read from memory once for every frame of the block
+            let e1 = (e0 + GROUP).min(dim);
             for (b, sums) in acc.iter_mut().enumerate().take(frames) {
-                accumulate(kind, &mut sums[..w], a[b * dim + e], row);
+                add_rows(kind, &a[b * dim + e0..b * dim + e1], rows, stride, e0, q0, &mut sums[..w]);
             }
         }
         for (b, sums) in acc.iter().enumerate().take(frames) {
@@ -149,6 +150,36 @@ fn many_body(
             finish(kind, &sums[..w], norm_a, norms_q, &mut out[b * count + q0..b * count + q0 + w]);
         }
         q0 += w;
+    }
+}
+
+/// Coordinate rows summed per pass over the lanes: the running sums are loaded and stored
+/// once per group, and the group's rows stream in together (few enough for the prefetcher).
+const GROUP: usize = 8;
+/// Lanes whose sums stay in registers during a group (4 AVX registers).
+const LANES: usize = 16;
+
+/// `acc[l] += term(xs[g], rows[(e0 + g) * stride + q0 + l])` for each `g` in order, for the
+/// lanes `l` of `acc`: each lane still adds its coordinates one after the other.
+#[inline(always)]
+fn add_rows(kind: Distance, xs: &[f64], rows: &[f64], stride: usize, e0: usize, q0: usize, acc: &mut [f64]) {
+    let w = acc.len();
+    let mut c = 0;
+    while c + LANES <= w {
+        let mut r: [f64; LANES] = acc[c..c + LANES].try_into().expect("lanes");
+        for (g, &x) in xs.iter().enumerate() {
+            let at = (e0 + g) * stride + q0 + c;
+            let row: &[f64; LANES] = rows[at..at + LANES].try_into().expect("lanes");
+            accumulate(kind, &mut r, x, row);
+        }
+        acc[c..c + LANES].copy_from_slice(&r);
+        c += LANES;
+    }
+    if c < w {
+        for (g, &x) in xs.iter().enumerate() {
+            let at = (e0 + g) * stride + q0;
+            accumulate(kind, &mut acc[c..w], x, &rows[at + c..at + w]);
+        }
     }
 }
 
@@ -195,23 +226,39 @@ pub fn squared_norm(a: &[f64]) -> f64 {
     s
 }
 
-/// `acc += s * w`: independent lanes, which the compiler vectorises (with AVX when the CPU
-/// has it).
-pub fn axpy(acc: &mut [f64], s: f64, w: &[f64]) {
+/// The scatter step of the online novelty: `acc[(h + u) % m] += latest[k] * W[u, k]` for
+/// `k = 1..m`, `u = 0..m - k`, column by column in order, where column `k` of `W` is
+/// `w[(k - 1) * m..(k - 1) * m + m - k]` (a [`ScatterKernel`](super::kernel::ScatterKernel)'s
+/// dense layout) and `m = acc.len()`. Each column is one vector pass (AVX when the CPU has
+/// it), and the whole step one call.
+pub fn scatter(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU has AVX (checked just above).
-            return unsafe { axpy_avx(acc, s, w) };
+            return unsafe { scatter_avx(acc, h, latest, w) };
         }
     }
-    axpy_body(acc, s, w)
+    scatter_body(acc, h, latest, w)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn axpy_avx(acc: &mut [f64], s: f64, w: &[f64]) {
-    axpy_body(acc, s, w)
+fn scatter_avx(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
+    scatter_body(acc, h, latest, w)
+}
+
+#[inline(always)]
+fn scatter_body(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
+    let m = acc.len();
+    assert!(latest.len() >= m && w.len() >= m * (m - 1) && h < m);
+    for k in 1..m {
+        let (s, col) = (latest[k], &w[(k - 1) * m..(k - 1) * m + m - k]);
+        // u = 0..m-k, at ring positions h.. wrapping once at m
+        let run = (m - h).min(col.len());
+        axpy_body(&mut acc[h..h + run], s, &col[..run]);
+        axpy_body(&mut acc[..col.len() - run], s, &col[run..]);
+    }
 }
 
 #[inline(always)]

@@ -10,7 +10,7 @@
 
 use super::features::distance;
 use super::kernel::{ScatterKernel, filter_kernel};
-use super::lanes::{MAX_MANY, axpy, distances_many, distances_to, squared_norm};
+use super::lanes::{MAX_MANY, distances_many, distances_to, scatter, squared_norm};
 use super::params::{Distance, ParamError, SegmentParams};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -244,18 +244,11 @@ impl Level {
     /// The novelty of the step whose new frame has the distances `latest` to the frames
     /// before it.
     pub(crate) fn novelty_of(&mut self, latest: &[f64]) -> f64 {
-        let m = self.kernel.width();
         let h = self.acc_head;
-        for k in 1..m {
-            let (s, w) = (latest[k], self.kernel.column(k));
-            // u = 0..m-k, at ring positions h.. wrapping once at m
-            let run = (m - h).min(w.len());
-            axpy(&mut self.acc[h..h + run], s, &w[..run]);
-            axpy(&mut self.acc[..w.len() - run], s, &w[run..]);
-        }
+        scatter(&mut self.acc, h, latest, self.kernel.dense());
         let novelty = self.acc[h];
         self.acc[h] = 0.0;
-        self.acc_head = (h + 1) % m;
+        self.acc_head = (h + 1) % self.acc.len();
         novelty
     }
 
