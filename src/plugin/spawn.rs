@@ -76,7 +76,7 @@ struct KnownClip {
     clip: Handle<AnimationClip>,
 }
 
-/// The [`KnownClip`]s alive, by asset and settings (`None`: no segmenter). An entry is
+/// The shared analyses, clips and graphs alive, by asset and settings (`None`: no segmenter). An entry is
 /// dropped when its asset changes or is removed.
 #[derive(Resource, Default)]
 pub struct KnownClips(HashMap<(AssetId<MotionAsset>, Option<String>), Arc<KnownClip>>);

@@ -22,6 +22,8 @@ use super::features::distance;
 use super::kernel::ScatterKernel;
 use super::lanes::{distances_to, squared_norm};
 use super::params::{Distance, SegmentParams};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Steps per matrix product (a block of distances and of products stays in cache).
 const CHUNK: usize = 256;
@@ -34,6 +36,70 @@ const DOT_BLOCK: usize = 32;
 /// lost too many digits to cancellation: it is computed directly.
 pub const CANCEL: f64 = 1.0 / 1_048_576.0;
 
+/// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
+static THREADS: AtomicUsize = AtomicUsize::new(1);
+
+/// Lets the whole-clip novelty of one call use up to `n` threads (at least 1). The library
+/// starts at 1: the plugin and `batch` already spread their work over the cores; the
+/// `segment`, `cut` and `bench` commands set the number of cores. The result does not
+/// depend on it (blocks of steps are summed in the same order whoever computes them).
+pub fn set_threads(n: usize) {
+    THREADS.store(n.max(1), Ordering::Relaxed);
+}
+
+/// The number of threads set by [`set_threads`].
+pub fn threads() -> usize {
+    THREADS.load(Ordering::Relaxed)
+}
+
+/// What every block of steps reads: the clip, its padding and the levels.
+struct Clip<'a> {
+    features: &'a [f64],
+    dim: usize,
+    frames: usize,
+    kmax: usize,
+    kind: Distance,
+    zeros: Vec<f64>,
+    kernels: Vec<Arc<ScatterKernel>>,
+    steps: Vec<usize>,
+}
+
+impl Clip<'_> {
+    /// Padded frame `j` (`j >= kmax` is step `j - kmax`'s new frame): `kmax` zero frames,
+    /// the clip, zero frames.
+    fn frame(&self, j: usize) -> &[f64] {
+        match j.checked_sub(self.kmax) {
+            Some(i) if i < self.frames => &self.features[i * self.dim..(i + 1) * self.dim],
+            _ => &self.zeros,
+        }
+    }
+}
+
+/// One worker's buffers.
+struct Scratch {
+    /// The frames a block reads, coordinate by coordinate (`kmax + CHUNK` columns).
+    block: Vec<f64>,
+    norms: Vec<f64>,
+    gram: Vec<f64>,
+    /// Distances, one row per step: `dist[c * kmax + q]` = d(new frame of step `t0 + c`,
+    /// the frame `kmax - q` before it).
+    dist: Vec<f64>,
+    product: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(clip: &Clip) -> Self {
+        let (dim, kmax) = (clip.dim, clip.kmax);
+        Scratch {
+            block: vec![0.0; dim * (kmax + CHUNK)],
+            norms: vec![0.0; kmax + CHUNK],
+            gram: vec![0.0; DOT_BLOCK * (DOT_BLOCK + kmax - 1)],
+            dist: vec![0.0; CHUNK * kmax],
+            product: vec![0.0; (kmax + 1) * CHUNK],
+        }
+    }
+}
+
 /// The raw novelty of every step of an online run over `features` (`frames * dim` values,
 /// at least `n_nov` frames) for each level: `frames + flush_len` values for each, equal to
 /// what [`OnlineSegmenter`](super::OnlineSegmenter) computes up to rounding.
@@ -42,86 +108,123 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
     let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return Vec::new() };
     let kind = levels[0].distance;
     debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
-    let kmax = width - 1;
-    // step t's new frame is frame t - kmax of the clip: the stream starts on kmax zero frames
-    let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
-    let total = steps.iter().copied().max().unwrap_or(0);
-    let kernels: Vec<_> = levels.iter().map(|p| ScatterKernel::shared(p.n_nov, p.alpha_nov)).collect();
-    let mut novelty: Vec<Vec<f64>> = steps.iter().map(|&s| vec![0.0; s]).collect();
-
-    let zeros = vec![0.0; dim];
-    // padded frame `j` (j >= kmax is step j - kmax's new frame)
-    let frame = |j: usize| -> &[f64] {
-        match j.checked_sub(kmax) {
-            Some(i) if i < frames => &features[i * dim..(i + 1) * dim],
-            _ => &zeros,
-        }
+    let clip = Clip {
+        features,
+        dim,
+        frames,
+        // step t's new frame is frame t - kmax of the clip: the stream starts on kmax zeros
+        kmax: width - 1,
+        kind,
+        zeros: vec![0.0; dim],
+        kernels: levels.iter().map(|p| ScatterKernel::shared(p.n_nov, p.alpha_nov)).collect(),
+        steps: levels.iter().map(|p| frames + p.flush_len()).collect(),
     };
-    // per chunk: the frames it reads, coordinate by coordinate (kmax + CHUNK columns)
-    let block_len = kmax + CHUNK;
-    let mut block = vec![0.0; dim * block_len];
-    let mut norms = vec![0.0; block_len];
-    let gram_width = DOT_BLOCK + kmax - 1;
-    let mut gram = vec![0.0; DOT_BLOCK * gram_width];
-    // distances, one row per step: dist[c * kmax + q] = d(new frame of step t0 + c, the
-    // frame kmax - q before it)
-    let mut dist = vec![0.0; CHUNK * kmax];
-    let mut product = vec![0.0; width * CHUNK];
-
-    let mut t0 = 0;
-    while t0 < total {
-        let cols = CHUNK.min(total - t0);
-        // block column jj is padded frame t0 + jj
-        for jj in 0..kmax + cols {
-            let f = frame(t0 + jj);
-            for (e, &x) in f.iter().enumerate() {
-                block[e * block_len + jj] = x;
-            }
-            norms[jj] = squared_norm(f);
-        }
-        if kind == Distance::Cityblock {
-            // no dot-product form: each lane sums its own coordinates
-            for c in 0..cols {
-                let a = frame(t0 + kmax + c);
-                distances_to(kind, a, 0.0, &block[c..], block_len, &[], &mut dist[c * kmax..(c + 1) * kmax]);
-            }
-        } else {
-            let mut c0 = 0;
-            while c0 < cols {
-                let rows = DOT_BLOCK.min(cols - c0);
-                let width = rows + kmax - 1;
-                dots(&block, block_len, dim, kmax + c0, c0, rows, width, &mut gram[..rows * width]);
-                for c in c0..c0 + rows {
-                    let g = &gram[(c - c0) * width + (c - c0)..][..kmax];
-                    let out = &mut dist[c * kmax..(c + 1) * kmax];
-                    let na = norms[kmax + c];
-                    let nb = &norms[c..c + kmax];
-                    // predecessor q of step t0 + c is padded frame t0 + c + q
-                    let direct = |q: usize| distance(kind, frame(t0 + kmax + c), frame(t0 + c + q));
-                    from_dots(kind, na, nb, g, out, direct);
-                }
-                c0 += rows;
-            }
-        }
-        for ((kernel, nov), &level_steps) in kernels.iter().zip(&mut novelty).zip(&steps) {
-            let m = kernel.width();
-            scatter_product(kernel, &dist, kmax, cols, &mut product[..m * cols]);
-            // step t0 + c + u receives P[u, c]
-            for u in 0..m {
-                let row = &product[u * cols..(u + 1) * cols];
-                let start = t0 + u;
-                if start >= level_steps {
-                    break;
-                }
-                let n = cols.min(level_steps - start);
-                for (o, p) in nov[start..start + n].iter_mut().zip(row) {
+    let total = clip.steps.iter().copied().max().unwrap_or(0);
+    let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
+    let chunks = total.div_ceil(CHUNK);
+    // each block of steps adds to the novelty of its steps and the window's width after:
+    // the blocks' parts are added in block order, so the sums do not depend on the threads
+    let merge = |novelty: &mut Vec<Vec<f64>>, t0: usize, parts: &[Vec<f64>]| {
+        for ((nov, part), &level_steps) in novelty.iter_mut().zip(parts).zip(&clip.steps) {
+            let end = (t0 + part.len()).min(level_steps);
+            if end > t0 {
+                for (o, p) in nov[t0..end].iter_mut().zip(part) {
                     *o += p;
                 }
             }
         }
-        t0 += cols;
+    };
+    let workers = threads().min(chunks).max(1);
+    if workers == 1 {
+        let mut scratch = Scratch::new(&clip);
+        let mut parts: Vec<Vec<f64>> = Vec::new();
+        for c in 0..chunks {
+            block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
+            merge(&mut novelty, c * CHUNK, &parts);
+        }
+        return novelty;
+    }
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, Vec<Vec<f64>>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut scratch = Scratch::new(&clip);
+                    let mut mine = Vec::new();
+                    loop {
+                        let c = next.fetch_add(1, Ordering::Relaxed);
+                        if c >= chunks {
+                            break mine;
+                        }
+                        let mut parts = Vec::new();
+                        block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
+                        mine.push((c, parts));
+                    }
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("a novelty worker panicked")).collect()
+    });
+    done.sort_by_key(|(c, _)| *c);
+    for (c, parts) in &done {
+        merge(&mut novelty, c * CHUNK, parts);
     }
     novelty
+}
+
+/// The novelty contributions of the block of steps from `t0`: `parts[l][i]` is what it adds
+/// to step `t0 + i` of level `l`.
+fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch, parts: &mut Vec<Vec<f64>>) {
+    let (dim, kmax, kind) = (clip.dim, clip.kmax, clip.kind);
+    let total = clip.steps.iter().copied().max().unwrap_or(0);
+    let cols = CHUNK.min(total - t0);
+    let block_len = kmax + CHUNK;
+    let Scratch { block, norms, gram, dist, product } = scratch;
+    // block column jj is padded frame t0 + jj
+    for jj in 0..kmax + cols {
+        let f = clip.frame(t0 + jj);
+        for (e, &x) in f.iter().enumerate() {
+            block[e * block_len + jj] = x;
+        }
+        norms[jj] = squared_norm(f);
+    }
+    if kind == Distance::Cityblock {
+        // no dot-product form: each lane sums its own coordinates
+        for c in 0..cols {
+            let a = clip.frame(t0 + kmax + c);
+            distances_to(kind, a, 0.0, &block[c..], block_len, &[], &mut dist[c * kmax..(c + 1) * kmax]);
+        }
+    } else {
+        let mut c0 = 0;
+        while c0 < cols {
+            let rows = DOT_BLOCK.min(cols - c0);
+            let width = rows + kmax - 1;
+            dots(block, block_len, dim, kmax + c0, c0, rows, width, &mut gram[..rows * width]);
+            for c in c0..c0 + rows {
+                let g = &gram[(c - c0) * width + (c - c0)..][..kmax];
+                let out = &mut dist[c * kmax..(c + 1) * kmax];
+                let na = norms[kmax + c];
+                let nb = &norms[c..c + kmax];
+                // predecessor q of step t0 + c is padded frame t0 + c + q
+                let direct = |q: usize| distance(kind, clip.frame(t0 + kmax + c), clip.frame(t0 + c + q));
+                from_dots(kind, na, nb, g, out, direct);
+            }
+            c0 += rows;
+        }
+    }
+    parts.resize_with(clip.kernels.len(), Vec::new);
+    for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
+        let m = kernel.width();
+        scatter_product(kernel, dist, kmax, cols, &mut product[..m * cols]);
+        // step t0 + c + u receives P[u, c]
+        part.clear();
+        part.resize(cols + m - 1, 0.0);
+        for u in 0..m {
+            for (o, p) in part[u..u + cols].iter_mut().zip(&product[u * cols..(u + 1) * cols]) {
+                *o += p;
+            }
+        }
+    }
 }
 
 /// `gram[r * width + i] = a_r . b_i` where coordinate `e` of frame `a_r` is
@@ -357,6 +460,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The result does not depend on the number of threads, bit for bit.
+    #[test]
+    fn threads_do_not_change_the_novelty() {
+        let dim = 3;
+        let f: Vec<f64> = (0..2000 * dim).map(|i| (i as f64 * 0.37).sin() * 3.0 + (i / 600) as f64).collect();
+        let levels = [SegmentParams::new(40, 9, 0.0).unwrap(), SegmentParams::new(16, 5, 0.0).unwrap()];
+        let one = online_novelty(&f, dim, &levels);
+        set_threads(3);
+        let three = online_novelty(&f, dim, &levels);
+        set_threads(1);
+        assert_eq!(one, three);
     }
 
     #[test]

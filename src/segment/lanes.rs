@@ -52,9 +52,9 @@ fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: 
     while q0 < count {
         let w = BLOCK.min(count - q0);
         let mut acc = [0.0f64; BLOCK];
-        for e0 in (0..dim).step_by(GROUP) {
-            let xs = &a[e0..(e0 + GROUP).min(dim)];
-            add_rows(kind, xs, rows, stride, e0, q0, &mut acc[..w]);
+        for (e, &x) in a.iter().enumerate() {
+            let row = &rows[e * stride + q0..e * stride + q0 + w];
+            accumulate(kind, &mut acc[..w], x, row);
         }
         finish(
             kind,
@@ -137,11 +137,11 @@ fn many_body(
     while q0 < count {
         let w = MANY_BLOCK.min(count - q0);
         acc.iter_mut().take(frames).for_each(|x| x.iter_mut().for_each(|v| *v = 0.0));
-        for e0 in (0..dim).step_by(GROUP) {
-            // a group of coordinate rows, read from memory once for every frame of the block
-            let e1 = (e0 + GROUP).min(dim);
+        for e in 0..dim {
+            // one coordinate row, read once for every frame of the block
+            let row = &rows[e * stride + q0..e * stride + q0 + w];
             for (b, sums) in acc.iter_mut().enumerate().take(frames) {
-                add_rows(kind, &a[b * dim + e0..b * dim + e1], rows, stride, e0, q0, &mut sums[..w]);
+                accumulate(kind, &mut sums[..w], a[b * dim + e], row);
             }
         }
         for (b, sums) in acc.iter().enumerate().take(frames) {
@@ -150,36 +150,6 @@ fn many_body(
             finish(kind, &sums[..w], norm_a, norms_q, &mut out[b * count + q0..b * count + q0 + w]);
         }
         q0 += w;
-    }
-}
-
-/// Coordinate rows summed per pass over the lanes: the running sums are loaded and stored
-/// once per group, and the group's rows stream in together (few enough for the prefetcher).
-const GROUP: usize = 8;
-/// Lanes whose sums stay in registers during a group (4 AVX registers).
-const LANES: usize = 16;
-
-/// `acc[l] += term(xs[g], rows[(e0 + g) * stride + q0 + l])` for each `g` in order, for the
-/// lanes `l` of `acc`: each lane still adds its coordinates one after the other.
-#[inline(always)]
-fn add_rows(kind: Distance, xs: &[f64], rows: &[f64], stride: usize, e0: usize, q0: usize, acc: &mut [f64]) {
-    let w = acc.len();
-    let mut c = 0;
-    while c + LANES <= w {
-        let mut r: [f64; LANES] = acc[c..c + LANES].try_into().expect("lanes");
-        for (g, &x) in xs.iter().enumerate() {
-            let at = (e0 + g) * stride + q0 + c;
-            let row: &[f64; LANES] = rows[at..at + LANES].try_into().expect("lanes");
-            accumulate(kind, &mut r, x, row);
-        }
-        acc[c..c + LANES].copy_from_slice(&r);
-        c += LANES;
-    }
-    if c < w {
-        for (g, &x) in xs.iter().enumerate() {
-            let at = (e0 + g) * stride + q0;
-            accumulate(kind, &mut acc[c..w], x, &rows[at + c..at + w]);
-        }
     }
 }
 

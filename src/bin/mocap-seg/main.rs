@@ -225,13 +225,26 @@ fn bundled_clip() -> PathBuf {
     if here.is_file() { here } else { PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/86_01.amc") }
 }
 
+/// Lets one clip's novelty use every core of the machine.
+fn all_cores() {
+    let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+    bevy_mocap_seg::segment::batch::set_threads(n);
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let ok = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
     let result = match cli.command {
-        Some(Command::Segment(cmd)) => ok(segment(&cmd)),
+        Some(Command::Segment(cmd)) => {
+            // one file: its novelty may use every core (batch spreads files over them instead)
+            all_cores();
+            ok(segment(&cmd))
+        }
         Some(Command::Positions(cmd)) => ok(positions(&cmd)),
-        Some(Command::Cut(cmd)) => ok(clips::cut(&cmd)),
+        Some(Command::Cut(cmd)) => {
+            all_cores();
+            ok(clips::cut(&cmd))
+        }
         Some(Command::Convert(cmd)) => ok(clips::convert(&cmd)),
         Some(Command::Plot(cmd)) => ok(clips::plot(&cmd)),
         Some(Command::Batch(cmd)) => batch::batch(&cmd),
@@ -445,6 +458,20 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
             off,
             s.paper_ratio,
             on / s.paper_ratio
+        );
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores > 1 {
+        // the heaviest setting again, its novelty spread over every core
+        bevy_mocap_seg::segment::batch::set_threads(cores);
+        let s = &PAPER_TABLE_1[6];
+        let r = run_setting(s, cmd.seconds)?;
+        bevy_mocap_seg::segment::batch::set_threads(1);
+        println!(
+            "{} on {cores} threads: online T/T {:.0}, offline T/T {:.0}",
+            s.label,
+            r.data_seconds / r.online_seconds,
+            r.data_seconds / r.offline_seconds
         );
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
