@@ -4,7 +4,10 @@
 //! ```text
 //! cargo run --release --example plugin_bench -- 1 100 1000
 //! cargo run --release --example plugin_bench -- --frames 300 1000
+//! cargo run --release --example plugin_bench -- --paper 1000
 //! ```
+//! `--paper` uses [`Segmenter::paper`] (world velocities, 93 values per frame for 31 joints,
+//! 8 s window) instead of the default segmenter (body features, 189 values, the clip's window).
 //! For each N it prints: the time to spawn N entities of one clip (load excluded), the median
 //! over the timed frames of the whole frame, of the animation systems (Bevy's
 //! `AnimationSystems`: sampling the clip into the joints) and of the segmentation systems
@@ -58,17 +61,18 @@ fn main() {
         .filter_map(|(_, a)| a.parse().ok())
         .collect();
     let counts = if counts.is_empty() { vec![1, 100, 1000] } else { counts };
+    let paper = args.iter().any(|a| a == "--paper");
     println!("{frames} frames timed at 1/30 s each; medians in ms per frame");
     println!(
         "{:>6} {:>10} {:>10} {:>11} {:>14} {:>16} {:>13}",
         "N", "spawn s", "frame", "animation", "segmentation", "seg. us/skel.", "KB per skel."
     );
     for n in counts {
-        run(n, frames);
+        run(n, frames, paper);
     }
 }
 
-fn run(n: usize, frames: usize) {
+fn run(n: usize, frames: usize, paper: bool) {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
@@ -101,7 +105,7 @@ fn run(n: usize, frames: usize) {
         app.world_mut().spawn((
             MotionClipRoot(handle.clone()),
             Transform::from_xyz(i as f32, 0.0, 0.0),
-            Segmenter::default(),
+            if paper { Segmenter::paper() } else { Segmenter::default() },
         ));
     }
     let t = Instant::now();
