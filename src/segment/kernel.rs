@@ -77,46 +77,6 @@ impl<T> Recent<T> {
     }
 }
 
-/// The strict upper triangle (`i < j`) of a [`novelty_kernel`], row by row: all the online
-/// algorithm reads. Segmenters with the same width and alpha share one copy
-/// ([`UpperKernel::shared`]), so a thousand live skeletons do not stream a thousand kernels
-/// through the cache every frame.
-#[derive(Debug, PartialEq)]
-pub struct UpperKernel {
-    n: usize,
-    data: Vec<f64>,
-}
-
-impl UpperKernel {
-    /// The upper triangle of the width-`n` kernel.
-    pub fn new(n: usize, alpha: f64) -> Self {
-        let full = novelty_kernel(n, alpha);
-        let mut data = Vec::with_capacity(n * (n - 1) / 2);
-        for i in 0..n {
-            data.extend_from_slice(&full[i * n + i + 1..(i + 1) * n]);
-        }
-        UpperKernel { n, data }
-    }
-
-    /// A shared copy for this width and alpha (built on first use, freed when unused).
-    pub fn shared(n: usize, alpha: f64) -> Arc<Self> {
-        static CACHE: OnceLock<Cache<UpperKernel>> = OnceLock::new();
-        shared(&CACHE, n, alpha, UpperKernel::new)
-    }
-
-    /// Kernel width.
-    pub fn width(&self) -> usize {
-        self.n
-    }
-
-    /// `K(i, j)` for `j` in `i + 1..n`.
-    #[inline]
-    pub fn row(&self, i: usize) -> &[f64] {
-        let start = i * self.n - i * (i + 1) / 2;
-        &self.data[start..start + self.n - 1 - i]
-    }
-}
-
 /// The novelty kernel laid out for the online scatter form (issue 9): when frame `b`
 /// arrives, its distance `s_k` to frame `b - k` (k = 1..m) enters the novelty of the next
 /// `m - k` steps with the weights `W[u, k] = K(m-1-k-u, m-1-u)`, u = 0..m-k: at step `b + u`
@@ -126,7 +86,9 @@ impl UpperKernel {
 /// `W` is stored dense, column-major, `m` rows by `m - 1` columns (`k = 1..m`), zero where
 /// `u >= m - k`: column `k` is contiguous, so a stream adds `s_k * W[.., k]` in one vector
 /// pass, and a block of columns from many frames or many streams is one matrix product
-/// ([`super::batch`]). No distance matrix is kept. Shared like [`UpperKernel`].
+/// ([`super::batch`]). No distance matrix is kept. Streams with the same width and alpha
+/// share one copy ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a
+/// thousand kernels through the cache every frame.
 #[derive(Debug, PartialEq)]
 pub struct ScatterKernel {
     m: usize,
@@ -253,17 +215,11 @@ mod tests {
     }
 
     #[test]
-    fn upper_triangle_rows_and_sharing() {
-        let n = 10;
-        let full = novelty_kernel(n, 2.5);
-        let up = UpperKernel::new(n, 2.5);
-        for i in 0..n {
-            assert_eq!(up.row(i), &full[i * n + i + 1..(i + 1) * n]);
-        }
-        let a = UpperKernel::shared(n, 2.5);
-        let b = UpperKernel::shared(n, 2.5);
+    fn scatter_kernels_are_shared() {
+        let a = ScatterKernel::shared(10, 2.5);
+        let b = ScatterKernel::shared(10, 2.5);
         assert!(Arc::ptr_eq(&a, &b));
-        assert!(!Arc::ptr_eq(&a, &UpperKernel::shared(n, 2.0)));
+        assert!(!Arc::ptr_eq(&a, &ScatterKernel::shared(10, 2.0)));
     }
 
     #[test]

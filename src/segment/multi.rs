@@ -2,7 +2,7 @@
 //! `n_nov` holds every smaller window as its newest frames, so one distance matrix serves
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
-use super::online::{Boundary, Level, LevelResult, Step, Window, clip_too_short};
+use super::online::{Boundary, Level, LevelResult, Step, Window};
 use super::params::{ParamError, SegmentParams};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
@@ -22,16 +22,7 @@ pub struct MultiSegmenter {
 impl MultiSegmenter {
     /// A segmenter for the given levels (any order; all must use the same distance).
     pub fn new(levels: &[SegmentParams], dim: usize) -> Result<Self, ParamError> {
-        let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
-        for p in levels {
-            p.validate()?;
-        }
-        if levels.iter().any(|p| p.distance != first.distance) {
-            return Err(ParamError("all levels must use the same distance".into()));
-        }
-        if dim == 0 {
-            return Err(ParamError("feature frames must have at least one value".into()));
-        }
+        let first = check_levels(levels, dim)?;
         let n = levels.iter().map(|p| p.n_nov).max().unwrap_or(first.n_nov);
         Ok(MultiSegmenter {
             window: Window::new(n, dim, first.distance),
@@ -146,6 +137,22 @@ impl MultiSegmenter {
     }
 }
 
+/// Checks levels that are to share one window: at least one, each valid, one distance, and
+/// frames of at least one value. Returns the first level.
+pub(crate) fn check_levels(levels: &[SegmentParams], dim: usize) -> Result<&SegmentParams, ParamError> {
+    let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
+    for p in levels {
+        p.validate()?;
+    }
+    if levels.iter().any(|p| p.distance != first.distance) {
+        return Err(ParamError("all levels must use the same distance".into()));
+    }
+    if dim == 0 {
+        return Err(ParamError("feature frames must have at least one value".into()));
+    }
+    Ok(first)
+}
+
 /// Runs several levels online over a finite clip in one pass.
 pub fn segment_online_multi(
     features: &[f64],
@@ -153,10 +160,6 @@ pub fn segment_online_multi(
     levels: &[SegmentParams],
     want_curve: bool,
 ) -> Result<Vec<LevelResult>, ParamError> {
-    let m = features.len() / dim.max(1);
-    if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
-        return Err(clip_too_short(p, m));
-    }
     super::online::segment_online_batched(features, dim, levels, want_curve)
 }
 

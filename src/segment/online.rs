@@ -323,10 +323,7 @@ pub struct OnlineSegmenter {
 impl OnlineSegmenter {
     /// A segmenter for feature frames of `dim` values. All memory is allocated here.
     pub fn new(params: SegmentParams, dim: usize) -> Result<Self, ParamError> {
-        params.validate()?;
-        if dim == 0 {
-            return Err(ParamError("feature frames must have at least one value".into()));
-        }
+        super::multi::check_levels(std::slice::from_ref(&params), dim)?;
         Ok(OnlineSegmenter {
             window: Window::new(params.n_nov, dim, params.distance),
             level: Level::new(params),
@@ -422,10 +419,6 @@ pub fn segment_online(
     params: SegmentParams,
     want_curve: bool,
 ) -> Result<LevelResult, ParamError> {
-    let m = features.len() / dim.max(1);
-    if m < params.n_nov {
-        return Err(clip_too_short(&params, m));
-    }
     let mut out = segment_online_batched(features, dim, &[params], want_curve)?;
     Ok(out.remove(0))
 }
@@ -440,18 +433,11 @@ pub(crate) fn segment_online_batched(
     want_curve: bool,
 ) -> Result<Vec<LevelResult>, ParamError> {
     let m = features.len() / dim.max(1);
-    for p in levels {
-        p.validate()?;
-        if m < p.n_nov {
-            return Err(clip_too_short(p, m));
-        }
+    // a clip shorter than a window is named first, as the frame-by-frame runs named it
+    if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
+        return Err(clip_too_short(p, m));
     }
-    if dim == 0 {
-        return Err(ParamError("feature frames must have at least one value".into()));
-    }
-    if levels.iter().any(|p| p.distance != levels[0].distance) {
-        return Err(ParamError("all levels must use the same distance".into()));
-    }
+    super::multi::check_levels(levels, dim)?;
     let novelty = super::batch::online_novelty(features, dim, levels);
     Ok(levels
         .iter()
