@@ -1,40 +1,32 @@
-//! The online algorithm over a whole clip as matrix products (issue 9).
+//! The online algorithm over a whole clip as blocks of steps (issue 9).
 //!
 //! In the scatter form (see [`ScatterKernel`]) the novelty of step `t` is
 //! `N(t) = sum_u sum_k W[u, k] S[k, t - u]`, where column `S[.., b]` holds the distances of
 //! the frame that arrives at step `b` to the `k`-th frames before it. For a block of steps
 //! `b0..b0 + C` that is one matrix product `P = W S` (`m x (m - 1)` times `(m - 1) x C`)
-//! followed by `N(b + u) += P[u, b]`: the same novelty as the frame-by-frame segmenter, in
-//! the same online semantics (zero frames before the clip, the zero flush after it), with
-//! the arithmetic done at matrix-multiply speed. `W` is zero below its anti-diagonal
-//! (`u + k >= m`), so the product is taken in bands of rows, each only as wide as its
-//! non-zero columns.
+//! added along anti-diagonals, `N(b + u) += P[u, b]`: the same novelty as the frame-by-frame
+//! segmenter, in the same online semantics (zero frames before the clip, the zero flush
+//! after it), with the arithmetic done in register tiles ([`super::tiles`]) at close to the
+//! core's multiply-add rate. `W` is zero below its anti-diagonal (`u + k >= m`); its bands
+//! are only as deep as their non-zero columns.
 //!
-//! Several levels share the distances: a narrower level reads the first rows of `S`.
+//! Several levels share the distances: a narrower level reads the first lags of `S`. The
+//! distances are computed directly (difference, square, sum), many frames and lags per
+//! tile, so no distance loses digits to cancellation.
 //!
-//! The distances are matrix products too: `|a - b|^2 = |a|^2 + |b|^2 - 2 a.b` with the dot
-//! products of a block of new frames and the frames before them taken as one product
-//! (Euclidean and cosine). Where that difference cancels (two nearly equal frames: the
-//! squared distance under [`CANCEL`] times the squared norms) the distance is computed
-//! directly instead, so every distance keeps a relative error under about `1e-9`.
+//! Blocks are independent: one clip's blocks may run on several threads ([`set_threads`]),
+//! their parts added in block order, so the result does not depend on the threads.
 
-use super::features::distance;
-use super::kernel::ScatterKernel;
-use super::lanes::{distances_to, squared_norm};
+use super::kernel::{MR, ScatterKernel};
+use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
+use super::tiles::{NR, band_distances, scatter_add};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Steps per matrix product (a block of distances and of products stays in cache).
-const CHUNK: usize = 256;
-/// Rows of `W` per product: the zero triangle is skipped in bands this tall.
-const ROW_BAND: usize = 48;
-/// New frames per dot-product block (the block also reads the `n_nov - 2` frames before
-/// its first frame, so a short block wastes little of its product).
-const DOT_BLOCK: usize = 32;
-/// A squared distance from dot products below this fraction of the two squared norms has
-/// lost too many digits to cancellation: it is computed directly.
-pub const CANCEL: f64 = 1.0 / 1_048_576.0;
+/// Steps per block: a block's distances (`n_nov x CHUNK`) stay in the core's cache, and a
+/// clip of a minute has enough blocks to share among threads.
+const CHUNK: usize = 128;
 
 /// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
 static THREADS: AtomicUsize = AtomicUsize::new(1);
@@ -80,11 +72,9 @@ struct Scratch {
     /// The frames a block reads, coordinate by coordinate (`kmax + CHUNK` columns).
     block: Vec<f64>,
     norms: Vec<f64>,
-    gram: Vec<f64>,
-    /// Distances, one row per step: `dist[c * kmax + q]` = d(new frame of step `t0 + c`,
+    /// Distances, one row per lag: `dist[q * CHUNK + c]` = d(new frame of step `t0 + c`,
     /// the frame `kmax - q` before it).
     dist: Vec<f64>,
-    product: Vec<f64>,
 }
 
 impl Scratch {
@@ -93,9 +83,7 @@ impl Scratch {
         Scratch {
             block: vec![0.0; dim * (kmax + CHUNK)],
             norms: vec![0.0; kmax + CHUNK],
-            gram: vec![0.0; DOT_BLOCK * (DOT_BLOCK + kmax - 1)],
             dist: vec![0.0; CHUNK * kmax],
-            product: vec![0.0; (kmax + 1) * CHUNK],
         }
     }
 }
@@ -178,136 +166,41 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch, parts: &mut Vec<
     let (dim, kmax, kind) = (clip.dim, clip.kmax, clip.kind);
     let total = clip.steps.iter().copied().max().unwrap_or(0);
     let cols = CHUNK.min(total - t0);
+    // the tiles take whole groups of steps; the steps past the last add nothing
+    let padded = cols.next_multiple_of(NR);
     let block_len = kmax + CHUNK;
-    let Scratch { block, norms, gram, dist, product } = scratch;
-    // block column jj is padded frame t0 + jj
-    for jj in 0..kmax + cols {
-        let f = clip.frame(t0 + jj);
-        for (e, &x) in f.iter().enumerate() {
-            block[e * block_len + jj] = x;
-        }
-        norms[jj] = squared_norm(f);
-    }
-    if kind == Distance::Cityblock {
-        // no dot-product form: each lane sums its own coordinates
-        for c in 0..cols {
-            let a = clip.frame(t0 + kmax + c);
-            distances_to(kind, a, 0.0, &block[c..], block_len, &[], &mut dist[c * kmax..(c + 1) * kmax]);
-        }
-    } else {
-        let mut c0 = 0;
-        while c0 < cols {
-            let rows = DOT_BLOCK.min(cols - c0);
-            let width = rows + kmax - 1;
-            dots(block, block_len, dim, kmax + c0, c0, rows, width, &mut gram[..rows * width]);
-            for c in c0..c0 + rows {
-                let g = &gram[(c - c0) * width + (c - c0)..][..kmax];
-                let out = &mut dist[c * kmax..(c + 1) * kmax];
-                let na = norms[kmax + c];
-                let nb = &norms[c..c + kmax];
-                // predecessor q of step t0 + c is padded frame t0 + c + q
-                let direct = |q: usize| distance(kind, clip.frame(t0 + kmax + c), clip.frame(t0 + c + q));
-                from_dots(kind, na, nb, g, out, direct);
+    let Scratch { block, norms, dist } = scratch;
+    // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a
+    // coordinate row fills a cache line
+    let filled = kmax + padded;
+    for j0 in (0..filled).step_by(8) {
+        let group = 8.min(filled - j0);
+        let frames: [&[f64]; 8] = std::array::from_fn(|i| clip.frame(t0 + j0 + i.min(group - 1)));
+        for e in 0..dim {
+            let row = &mut block[e * block_len + j0..e * block_len + j0 + group];
+            for (x, f) in row.iter_mut().zip(&frames) {
+                *x = f[e];
             }
-            c0 += rows;
+        }
+        if kind == Distance::Cosine {
+            for (n, f) in norms[j0..j0 + group].iter_mut().zip(&frames) {
+                *n = squared_norm(f);
+            }
+        }
+    }
+    band_distances(kind, block, block_len, dim, kmax, padded, norms, dist, CHUNK);
+    if padded > cols {
+        for q in 0..kmax {
+            dist[q * CHUNK + cols..q * CHUNK + padded].fill(0.0);
         }
     }
     parts.resize_with(clip.kernels.len(), Vec::new);
     for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
-        let m = kernel.width();
-        scatter_product(kernel, dist, kmax, cols, &mut product[..m * cols]);
-        // step t0 + c + u receives P[u, c]
+        // step t0 + c + u receives sum_k W[u, k] S[k, c]
         part.clear();
-        part.resize(cols + m - 1, 0.0);
-        for u in 0..m {
-            for (o, p) in part[u..u + cols].iter_mut().zip(&product[u * cols..(u + 1) * cols]) {
-                *o += p;
-            }
-        }
-    }
-}
-
-/// `gram[r * width + i] = a_r . b_i` where coordinate `e` of frame `a_r` is
-/// `block[e * stride + a0 + r]` and of `b_i` is `block[e * stride + b0 + i]`.
-#[allow(clippy::too_many_arguments)]
-fn dots(block: &[f64], stride: usize, dim: usize, a0: usize, b0: usize, rows: usize, width: usize, gram: &mut [f64]) {
-    let s = stride as isize;
-    gemm(
-        [rows, dim, width],
-        View::new(block, a0, 1, s),
-        View::new(block, b0, s, 1),
-        View::new_mut(gram, 0, width as isize, 1),
-    );
-}
-
-/// Distances from dot products `g[q] = a . b_q` and squared norms; a Euclidean distance
-/// whose squared value cancels below [`CANCEL`] of the norms is taken from `direct(q)`.
-fn from_dots(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64], direct: impl Fn(usize) -> f64) {
-    #[cfg(target_arch = "x86_64")]
-    let cancelled = if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU has AVX (checked just above).
-        unsafe { from_dots_avx(kind, na, nb, g, out) }
-    } else {
-        from_dots_body(kind, na, nb, g, out)
-    };
-    #[cfg(not(target_arch = "x86_64"))]
-    let cancelled = from_dots_body(kind, na, nb, g, out);
-    if cancelled {
-        for (q, ((o, &ab), &bb)) in out.iter_mut().zip(g).zip(nb).enumerate() {
-            if (na + bb) - 2.0 * ab < CANCEL * (na + bb) {
-                *o = direct(q);
-            }
-        }
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn from_dots_avx(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64]) -> bool {
-    from_dots_body(kind, na, nb, g, out)
-}
-
-/// The distances; whether any Euclidean one cancelled (and must be computed directly).
-#[inline(always)]
-fn from_dots_body(kind: Distance, na: f64, nb: &[f64], g: &[f64], out: &mut [f64]) -> bool {
-    let mut cancelled = false;
-    match kind {
-        Distance::Cosine => {
-            for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
-                *o = super::lanes::cosine(ab, na, bb);
-            }
-        }
-        _ => {
-            for ((o, &ab), &bb) in out.iter_mut().zip(g).zip(nb) {
-                let d2 = (na + bb) - 2.0 * ab;
-                cancelled |= d2 < CANCEL * (na + bb);
-                *o = d2.max(0.0).sqrt();
-            }
-        }
-    }
-    cancelled
-}
-
-/// `P = W S` for a block of `cols` steps, `P` row-major `m x cols`, where
-/// `S[k, c] = dist[c * kmax + kmax - k]` for `k = 1..m` (`kmax >= m - 1`).
-fn scatter_product(kernel: &ScatterKernel, dist: &[f64], kmax: usize, cols: usize, product: &mut [f64]) {
-    let m = kernel.width();
-    assert!(kmax >= m - 1 && dist.len() >= cols * kmax && product.len() >= m * cols);
-    let w = kernel.dense();
-    let mut u0 = 0;
-    while u0 < m {
-        let rows = ROW_BAND.min(m - u0);
-        // rows u0.. have non-zero weights for k = 1..=m-1-u0 only
-        let depth = m - 1 - u0;
-        if depth == 0 {
-            product[u0 * cols..(u0 + rows) * cols].iter_mut().for_each(|v| *v = 0.0);
-        } else {
-            // A = W[u0.., 1..=depth]; S[k, c] walks `dist` backwards in k from kmax - 1
-            let a = View::new(w, u0, 1, m as isize);
-            let b = View::new(dist, kmax - 1, -1, kmax as isize);
-            gemm([rows, depth, cols], a, b, View::new_mut(product, u0 * cols, cols as isize, 1));
-        }
-        u0 += rows;
+        part.resize(padded + kernel.packed().bands() * MR, 0.0);
+        scatter_add(kernel, dist, CHUNK, kmax, padded, part);
+        part.truncate(cols + kernel.width() - 1);
     }
 }
 

@@ -93,6 +93,49 @@ impl<T> Recent<T> {
 pub struct ScatterKernel {
     m: usize,
     data: Vec<f64>,
+    /// The bands of `W` for the batched product, built on first use.
+    packed: OnceLock<PackedScatter>,
+}
+
+/// Rows of `W` per band of [`PackedScatter`] (the height of a scatter tile).
+pub(crate) const MR: usize = 6;
+
+/// `W` in bands of [`MR`] rows for the register tiles of [`super::tiles`]: band `b` holds
+/// rows `b * MR..` for `k = 1..=depth_b` (`depth_b = m - 1 - b * MR`, the top row's non-zero
+/// columns), `MR` values per `k` (zero past each row's own columns and past `m`).
+#[derive(Debug, PartialEq)]
+pub(crate) struct PackedScatter {
+    data: Vec<f64>,
+    /// Start of each band in `data`, and its depth.
+    bands: Vec<(usize, usize)>,
+}
+
+impl PackedScatter {
+    fn new(m: usize, dense: &[f64]) -> Self {
+        let mut data = Vec::new();
+        let mut bands = Vec::new();
+        for u0 in (0..m).step_by(MR) {
+            let depth = m - 1 - u0;
+            bands.push((data.len(), depth));
+            for k in 1..=depth {
+                for u in u0..u0 + MR {
+                    data.push(if u < m && k < m - u { dense[(k - 1) * m + u] } else { 0.0 });
+                }
+            }
+        }
+        PackedScatter { data, bands }
+    }
+
+    /// Number of bands.
+    pub(crate) fn bands(&self) -> usize {
+        self.bands.len()
+    }
+
+    /// Band `b`'s values (`MR` per `k`) and its depth.
+    pub(crate) fn band(&self, b: usize) -> (&[f64], usize) {
+        let (start, depth) = self.bands[b];
+        (&self.data[start..start + depth * MR], depth)
+    }
 }
 
 impl ScatterKernel {
@@ -105,7 +148,7 @@ impl ScatterKernel {
                 data[(k - 1) * m + u] = full[(m - 1 - k - u) * m + (m - 1 - u)];
             }
         }
-        ScatterKernel { m, data }
+        ScatterKernel { m, data, packed: OnceLock::new() }
     }
 
     /// A shared copy for this width and alpha (built on first use, freed when unused).
@@ -132,6 +175,11 @@ impl ScatterKernel {
     /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
     pub fn dense(&self) -> &[f64] {
         &self.data
+    }
+
+    /// `W` in bands for the batched product (built once per kernel).
+    pub(crate) fn packed(&self) -> &PackedScatter {
+        self.packed.get_or_init(|| PackedScatter::new(self.m, &self.data))
     }
 }
 

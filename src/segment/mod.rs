@@ -17,6 +17,7 @@ pub mod offline;
 pub mod online;
 pub mod params;
 pub mod peaks;
+mod tiles;
 
 pub use features::{Derivative, distance, features};
 pub use multi::{MultiSegmenter, segment_online_multi};

@@ -1,0 +1,420 @@
+//! Register-tiled kernels of the batched online novelty ([`super::batch`], issue 9).
+//!
+//! Both products of a block of steps have a fixed, banded shape, so they are written out
+//! here rather than handed to a general matrix multiply: no packing per call, no
+//! process-wide set-up on the first call (a general library reads the CPU's cache sizes
+//! from the file system then, which alone costs more than segmenting a short clip), and
+//! none of the work in the zero triangle of `W` or outside the distance band.
+//!
+//! - [`band_distances`]: the distances of each new frame to the `kmax` frames before it,
+//!   directly (difference, square, sum: no dot-product form, so nothing cancels), 4 steps
+//!   by 8 lags per tile, each coordinate row loaded once per tile.
+//! - [`scatter_add`]: `N(t0 + c + u) += sum_k W[u, k] S[k, c]`, 6 rows of `W` by 8 steps
+//!   per tile, `W` packed once per kernel ([`ScatterKernel::packed`]).
+//!
+//! Each has an AVX2 + FMA version chosen at run time and a portable one with the same loop
+//! order (other CPUs; the two differ only by the rounding of fused multiply-adds).
+
+use super::kernel::{MR, ScatterKernel};
+use super::lanes::cosine;
+use super::params::Distance;
+
+/// Steps per distance tile (one vector of 4 lanes).
+const STEPS: usize = 4;
+/// Lags per distance tile (8 accumulators and the new frame's vector stay in registers).
+const LAGS: usize = 8;
+/// Steps per scatter tile (two vectors).
+pub(crate) const NR: usize = 8;
+/// Steps per panel: `W` is streamed once per panel, each band of it reused `NC / NR` times.
+const NC: usize = 64;
+
+/// Whether the AVX2 + FMA kernels can run here (checked once per call, cheaply).
+fn fast() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// The distance band of a block: `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in
+/// `0..kmax` and `c` in `0..cols`, where coordinate `e` of block frame `j` is
+/// `block[e * stride + j]` and `norms[j]` its squared norm (read for the cosine distance
+/// only). `cols` is a multiple of 4 and the block holds `kmax + cols` frames.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn band_distances(
+    kind: Distance,
+    block: &[f64],
+    stride: usize,
+    dim: usize,
+    kmax: usize,
+    cols: usize,
+    norms: &[f64],
+    out: &mut [f64],
+    ld: usize,
+) {
+    assert!(cols.is_multiple_of(STEPS) && kmax + cols <= stride && ld >= cols, "bad block shape");
+    assert!(dim == 0 || block.len() >= (dim - 1) * stride + kmax + cols, "block too short");
+    assert!(out.len() >= kmax.saturating_sub(1) * ld + cols && norms.len() >= kmax + cols, "output too short");
+    let use_fast = fast();
+    for c in (0..cols).step_by(STEPS) {
+        let mut q0 = 0;
+        while q0 < kmax {
+            let lags = LAGS.min(kmax - q0);
+            let at = q0 * ld + c;
+            #[cfg(target_arch = "x86_64")]
+            if use_fast {
+                // SAFETY: AVX2 and FMA are present (`fast`); the tile reads block columns
+                // `kmax + c .. kmax + c + 4` and `c + q0 .. c + q0 + lags + 3` of rows
+                // `0..dim`, all below `kmax + cols` (q0 + lags <= kmax) and in the slice,
+                // and writes `out[at + j * ld..][..4]` for j < lags, inside `out` (asserted
+                // above).
+                unsafe { avx::distance_tile(kind, block, stride, dim, kmax + c, c + q0, lags, out, at, ld) };
+            } else {
+                distance_tile(kind, block, stride, dim, kmax + c, c + q0, lags, out, at, ld);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            distance_tile(kind, block, stride, dim, kmax + c, c + q0, lags, out, at, ld);
+            if kind == Distance::Cosine {
+                // the tiles leave dot products
+                for j in 0..lags {
+                    for l in 0..STEPS {
+                        let o = &mut out[at + j * ld + l];
+                        *o = cosine(*o, norms[kmax + c + l], norms[c + q0 + j + l]);
+                    }
+                }
+            }
+            q0 += lags;
+        }
+    }
+}
+
+/// Portable distance tile: for the 4 steps whose new frames are block frames `new..` and
+/// their predecessors `pred + j..` (`j < lags`), `out[at + j * ld + l]` = the distance (for
+/// the cosine distance, the dot product) of frames `new + l` and `pred + j + l`.
+#[allow(clippy::too_many_arguments)]
+fn distance_tile(
+    kind: Distance,
+    block: &[f64],
+    stride: usize,
+    dim: usize,
+    new: usize,
+    pred: usize,
+    lags: usize,
+    out: &mut [f64],
+    at: usize,
+    ld: usize,
+) {
+    let mut sums = [[0.0f64; STEPS]; LAGS];
+    for e in 0..dim {
+        let row = &block[e * stride..];
+        let n = &row[new..new + STEPS];
+        for (j, s) in sums.iter_mut().enumerate().take(lags) {
+            let p = &row[pred + j..pred + j + STEPS];
+            for l in 0..STEPS {
+                s[l] += match kind {
+                    Distance::Euclidean => (n[l] - p[l]) * (n[l] - p[l]),
+                    Distance::Cityblock => (n[l] - p[l]).abs(),
+                    Distance::Cosine => n[l] * p[l],
+                };
+            }
+        }
+    }
+    for (j, s) in sums.iter().enumerate().take(lags) {
+        for (o, &v) in out[at + j * ld..at + j * ld + STEPS].iter_mut().zip(s) {
+            *o = if kind == Distance::Euclidean { v.sqrt() } else { v };
+        }
+    }
+}
+
+/// Adds the block's novelty contributions: `out[c + u] += sum_k W[u, k] S[k, c]` for `u` in
+/// `0..m` and `c` in `0..cols`, where `S[k, c] = dist[(kmax - k) * ld + c]` (`k = 1..m`).
+/// `cols` is a multiple of [`NR`]; `out` holds at least `cols + bands * MR` values (the rows
+/// past `m` in the last band add zeros).
+pub(crate) fn scatter_add(kernel: &ScatterKernel, dist: &[f64], ld: usize, kmax: usize, cols: usize, out: &mut [f64]) {
+    let m = kernel.width();
+    let packed = kernel.packed();
+    assert!(cols.is_multiple_of(NR) && ld >= cols && kmax + 1 >= m, "bad block shape");
+    assert!(dist.len() >= kmax.saturating_sub(1) * ld + cols, "distances too short");
+    assert!(out.len() >= cols + packed.bands() * MR, "output too short");
+    let use_fast = fast();
+    for c0 in (0..cols).step_by(NC) {
+        let panel = NC.min(cols - c0);
+        for b in 0..packed.bands() {
+            let (w, depth) = packed.band(b);
+            if depth == 0 {
+                continue;
+            }
+            for c in (c0..c0 + panel).step_by(NR) {
+                let at = b * MR + c;
+                #[cfg(target_arch = "x86_64")]
+                if use_fast {
+                    // SAFETY: AVX2 and FMA are present; the tile reads `w[..depth * MR]`
+                    // (the band's length), `dist[(kmax - k) * ld + c ..][..NR]` for
+                    // k = 1..=depth <= m - 1 <= kmax, and writes `out[at..at + MR + NR - 1]`,
+                    // all in their slices (asserted above).
+                    unsafe { avx::scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]) };
+                } else {
+                    scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]);
+                }
+                #[cfg(not(target_arch = "x86_64"))]
+                scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]);
+            }
+        }
+    }
+}
+
+/// Portable scatter tile: rows `r` of the band times `NR` steps from `dist[s0 - (k-1) ld..]`,
+/// row `r`'s sums added to `out[r..r + NR]`.
+fn scatter_tile(w: &[f64], depth: usize, dist: &[f64], s0: usize, ld: usize, out: &mut [f64]) {
+    let mut acc = [[0.0f64; NR]; MR];
+    for k in 0..depth {
+        let s = &dist[s0 - k * ld..s0 - k * ld + NR];
+        let wk = &w[k * MR..(k + 1) * MR];
+        for (a, &wr) in acc.iter_mut().zip(wk) {
+            for (x, &sv) in a.iter_mut().zip(s) {
+                *x += wr * sv;
+            }
+        }
+    }
+    for (r, a) in acc.iter().enumerate() {
+        for (o, &x) in out[r..r + NR].iter_mut().zip(a) {
+            *o += x;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    //! The tiles with AVX2 and FMA: the same loops as the portable ones, in registers.
+    use super::{LAGS, MR, NR, STEPS};
+    use crate::segment::params::Distance;
+    use std::arch::x86_64::*;
+
+    /// [`super::distance_tile`] in registers.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA; `block` holds columns `new..new + 4` and
+    /// `pred..pred + lags + 3` of rows `0..dim` (row `e` starting at `e * stride`); `out`
+    /// holds `at + (lags - 1) * ld + 4` values.
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) unsafe fn distance_tile(
+        kind: Distance,
+        block: &[f64],
+        stride: usize,
+        dim: usize,
+        new: usize,
+        pred: usize,
+        lags: usize,
+        out: &mut [f64],
+        at: usize,
+        ld: usize,
+    ) {
+        debug_assert!(lags >= 1 && out.len() >= at + (lags - 1) * ld + STEPS);
+        let base = block.as_ptr();
+        let mut acc = [_mm256_setzero_pd(); LAGS];
+        let sign = _mm256_set1_pd(-0.0);
+        // SAFETY (all loads): rows 0..dim, columns as the caller guarantees.
+        macro_rules! run {
+            ($lags:expr, $term:expr) => {
+                for e in 0..dim {
+                    let row = unsafe { base.add(e * stride) };
+                    let n = unsafe { _mm256_loadu_pd(row.add(new)) };
+                    for j in 0..$lags {
+                        let p = unsafe { _mm256_loadu_pd(row.add(pred + j)) };
+                        acc[j] = $term(acc[j], n, p);
+                    }
+                }
+            };
+        }
+        let sq = |a, n, p| {
+            let d = _mm256_sub_pd(n, p);
+            _mm256_fmadd_pd(d, d, a)
+        };
+        let abs = |a, n, p| _mm256_add_pd(a, _mm256_andnot_pd(sign, _mm256_sub_pd(n, p)));
+        let dot = |a, n, p| _mm256_fmadd_pd(n, p, a);
+        // a full tile has a constant trip count, so its loop over lags unrolls
+        match (kind, lags == LAGS) {
+            (Distance::Euclidean, true) => run!(LAGS, sq),
+            (Distance::Euclidean, false) => run!(lags, sq),
+            (Distance::Cityblock, true) => run!(LAGS, abs),
+            (Distance::Cityblock, false) => run!(lags, abs),
+            (Distance::Cosine, true) => run!(LAGS, dot),
+            (Distance::Cosine, false) => run!(lags, dot),
+        }
+        let op = out.as_mut_ptr();
+        for (j, &a) in acc.iter().enumerate().take(lags) {
+            let v = if kind == Distance::Euclidean { _mm256_sqrt_pd(a) } else { a };
+            // SAFETY: `out[at + j * ld..][..4]` is inside `out` (j < lags).
+            unsafe { _mm256_storeu_pd(op.add(at + j * ld), v) };
+        }
+    }
+
+    /// [`super::scatter_tile`] in registers: 6 rows by 8 steps, 12 accumulators.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA; `w` holds `depth * MR` values, `dist` holds
+    /// `s0 - (depth - 1) * ld .. s0 + NR`, `out` at least `MR + NR - 1` values.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn scatter_tile(w: &[f64], depth: usize, dist: &[f64], s0: usize, ld: usize, out: &mut [f64]) {
+        debug_assert!(
+            w.len() >= depth * MR && s0 >= (depth - 1) * ld && dist.len() >= s0 + NR && out.len() >= MR + NR - 1
+        );
+        let mut acc = [[_mm256_setzero_pd(); 2]; MR];
+        let wp = w.as_ptr();
+        // SAFETY (all loads): inside `w` and `dist` as the caller guarantees.
+        let mut sp = unsafe { dist.as_ptr().add(s0) };
+        for k in 0..depth {
+            let s = unsafe { [_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4))] };
+            for (r, a) in acc.iter_mut().enumerate() {
+                let x = unsafe { _mm256_broadcast_sd(&*wp.add(k * MR + r)) };
+                a[0] = _mm256_fmadd_pd(x, s[0], a[0]);
+                a[1] = _mm256_fmadd_pd(x, s[1], a[1]);
+            }
+            if k + 1 < depth {
+                sp = unsafe { sp.sub(ld) };
+            }
+        }
+        let op = out.as_mut_ptr();
+        for (r, a) in acc.iter().enumerate() {
+            // SAFETY: `out[r..r + 8]` is inside `out` (r < MR).
+            unsafe {
+                let o = op.add(r);
+                _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), a[0]));
+                _mm256_storeu_pd(o.add(4), _mm256_add_pd(_mm256_loadu_pd(o.add(4)), a[1]));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::segment::distance;
+
+    fn block(dim: usize, frames: usize, stride: usize) -> Vec<f64> {
+        let mut b = vec![f64::NAN; dim * stride];
+        for e in 0..dim {
+            for j in 0..frames {
+                b[e * stride + j] = ((e * 31 + j * 7) as f64 * 0.173).sin() * (1.0 + e as f64);
+            }
+        }
+        b
+    }
+
+    /// Each tile's distance equals the scalar distance of the two frames (the direct form
+    /// loses nothing to cancellation), with a number of lags that is not a multiple of 8.
+    #[test]
+    fn band_distances_are_the_distances() {
+        let (dim, kmax, cols, stride) = (5, 13, 12, 40);
+        let b = block(dim, kmax + cols, stride);
+        let frame = |j: usize| (0..dim).map(|e| b[e * stride + j]).collect::<Vec<f64>>();
+        let norms: Vec<f64> = (0..kmax + cols).map(|j| frame(j).iter().map(|x| x * x).sum()).collect();
+        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+            let mut out = vec![f64::NAN; kmax * cols];
+            band_distances(kind, &b, stride, dim, kmax, cols, &norms, &mut out, cols);
+            for q in 0..kmax {
+                for c in 0..cols {
+                    let want = distance(kind, &frame(kmax + c), &frame(c + q));
+                    let got = out[q * cols + c];
+                    assert!((got - want).abs() <= 1e-13 * (1.0 + want), "{kind:?} q {q} c {c}: {got} vs {want}");
+                }
+            }
+        }
+    }
+
+    /// The scatter tiles add `W S` along anti-diagonals: checked against the sum written out
+    /// from the dense kernel, for widths that fill and do not fill the last band.
+    #[test]
+    fn scatter_add_is_the_product_along_diagonals() {
+        for m in [4usize, 10, 13, 20] {
+            let kernel = ScatterKernel::new(m, 2.5);
+            let (kmax, cols) = (m + 2, 16);
+            let dist: Vec<f64> = (0..kmax * cols).map(|i| ((i * 13) % 17) as f64 * 0.25 - 1.0).collect();
+            let mut out = vec![0.5; cols + kernel.packed().bands() * MR];
+            scatter_add(&kernel, &dist, cols, kmax, cols, &mut out);
+            let mut want = vec![0.5; out.len()];
+            for u in 0..m {
+                for c in 0..cols {
+                    for k in 1..m - u {
+                        want[c + u] += kernel.dense()[(k - 1) * m + u] * dist[(kmax - k) * cols + c];
+                    }
+                }
+            }
+            for (t, (g, w)) in out.iter().zip(&want).enumerate() {
+                assert!((g - w).abs() < 1e-14, "m {m} position {t}: {g} vs {w}");
+            }
+        }
+    }
+
+    /// The portable tiles give what the vector ones give (to the rounding of fused
+    /// multiply-adds), so a CPU without AVX2 segments the same.
+    #[test]
+    fn portable_tiles_match_the_vector_ones() {
+        let (dim, stride) = (7, 30);
+        let b = block(dim, 20, stride);
+        // five lags of four steps, rows 6 apart in the output
+        let ld = 6;
+        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+            let mut portable = vec![f64::NAN; 5 * ld];
+            distance_tile(kind, &b, stride, dim, 12, 2, 5, &mut portable, 1, ld);
+            for j in 0..5 {
+                for l in 0..STEPS {
+                    let (n, p) = (12 + l, 2 + j + l);
+                    let sum: f64 = (0..dim)
+                        .map(|e| {
+                            let (x, y) = (b[e * stride + n], b[e * stride + p]);
+                            match kind {
+                                Distance::Euclidean => (x - y) * (x - y),
+                                Distance::Cityblock => (x - y).abs(),
+                                Distance::Cosine => x * y,
+                            }
+                        })
+                        .sum();
+                    let want = if kind == Distance::Euclidean { sum.sqrt() } else { sum };
+                    assert!((portable[1 + j * ld + l] - want).abs() < 1e-12, "{kind:?}");
+                }
+            }
+            #[cfg(target_arch = "x86_64")]
+            if fast() {
+                let mut vector = vec![f64::NAN; 5 * ld];
+                // SAFETY: AVX2 and FMA checked; columns 12..16 and 2..10 of 7 rows are in
+                // `b`, and the writes reach index 1 + 4 * 6 + 3 < 30.
+                unsafe { avx::distance_tile(kind, &b, stride, dim, 12, 2, 5, &mut vector, 1, ld) };
+                for (p, v) in portable.iter().zip(&vector) {
+                    // the places no tile writes stay NaN in both
+                    assert!(
+                        (p.is_nan() && v.is_nan()) || (p - v).abs() < 1e-12 * (1.0 + p.abs()),
+                        "{kind:?}: {p} vs {v}"
+                    );
+                }
+            }
+        }
+        let w: Vec<f64> = (0..9 * MR).map(|i| (i as f64 * 0.7).cos()).collect();
+        let dist: Vec<f64> = (0..10 * 16).map(|i| (i as f64 * 0.3).sin()).collect();
+        let mut portable = vec![1.0; MR + NR];
+        scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut portable);
+        let mut want = vec![1.0; MR + NR];
+        for r in 0..MR {
+            for j in 0..NR {
+                want[r + j] += (0..9).map(|k| w[k * MR + r] * dist[(9 - k) * 16 + 3 + j]).sum::<f64>();
+            }
+        }
+        for (p, v) in portable.iter().zip(&want) {
+            assert!((p - v).abs() < 1e-12, "portable scatter: {p} vs {v}");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if fast() {
+            let mut vector = vec![1.0; MR + NR];
+            // SAFETY: AVX2 and FMA checked; the reads and writes are inside the slices.
+            unsafe { avx::scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut vector) };
+            for (p, v) in portable.iter().zip(&vector) {
+                assert!((p - v).abs() < 1e-12, "vector scatter: {p} vs {v}");
+            }
+        }
+    }
+}
