@@ -21,8 +21,8 @@ use super::kernel::{MR, ScatterKernel};
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
 use super::tiles::{NR, band_distances, scatter_add};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Steps per block: a block's distances (`n_nov x CHUNK`) stay in the core's cache, and a
 /// clip of a minute has enough blocks to share among threads.
@@ -30,13 +30,32 @@ const CHUNK: usize = 128;
 
 /// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
 static THREADS: AtomicUsize = AtomicUsize::new(1);
+/// The pool those threads live in: made by [`set_threads`], so they are running on their
+/// cores by the time a clip arrives (a thread made for one short clip often starts only
+/// after the clip is done, on the core of the thread that made it).
+static POOL: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
 
-/// Lets the whole-clip novelty of one call use up to `n` threads (at least 1). The library
-/// starts at 1: the plugin and `batch` already spread their work over the cores; the
-/// `segment`, `cut` and `bench` commands set the number of cores. The result does not
-/// depend on it (blocks of steps are summed in the same order whoever computes them).
+/// Lets the whole-clip novelty of one call use up to `n` threads (at least 1), made now and
+/// kept. The library starts at 1: the plugin and `batch` already spread their work over
+/// the cores; the `segment`, `cut` and `bench` commands set the number of cores. The result
+/// does not depend on it (blocks of steps are summed in the same order whoever computes
+/// them). If the threads cannot be made, the novelty runs on the calling thread.
 pub fn set_threads(n: usize) {
-    THREADS.store(n.max(1), Ordering::Relaxed);
+    let n = n.max(1);
+    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
+    if pool.as_ref().map(|p| p.current_num_threads()) != Some(n) {
+        *pool = if n > 1 {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .thread_name(|i| format!("novelty-{i}"))
+                .build()
+                .ok()
+                .map(Arc::new)
+        } else {
+            None
+        };
+    }
+    THREADS.store(if pool.is_some() { n } else { 1 }, Ordering::Relaxed);
 }
 
 /// The number of threads set by [`set_threads`].
@@ -123,7 +142,8 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
         }
     };
     let workers = threads().min(chunks).max(1);
-    if workers == 1 {
+    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let Some(pool) = pool.filter(|_| workers > 1) else {
         let mut scratch = Scratch::new(&clip);
         let mut parts: Vec<Vec<f64>> = Vec::new();
         for c in 0..chunks {
@@ -131,28 +151,35 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
             merge(&mut novelty, c * CHUNK, &parts);
         }
         return novelty;
-    }
+    };
+    // every worker takes the next block until none is left; this thread is one of them, so
+    // the work starts at once and the pool's threads join in as they wake
     let next = AtomicUsize::new(0);
-    let mut done: Vec<(usize, Vec<Vec<f64>>)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut scratch = Scratch::new(&clip);
-                    let mut mine = Vec::new();
-                    loop {
-                        let c = next.fetch_add(1, Ordering::Relaxed);
-                        if c >= chunks {
-                            break mine;
-                        }
-                        let mut parts = Vec::new();
-                        block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
-                        mine.push((c, parts));
-                    }
-                })
-            })
-            .collect();
-        handles.into_iter().flat_map(|h| h.join().expect("a novelty worker panicked")).collect()
+    let work = || {
+        let mut scratch = Scratch::new(&clip);
+        let mut mine = Vec::new();
+        loop {
+            let c = next.fetch_add(1, Ordering::Relaxed);
+            if c >= chunks {
+                break mine;
+            }
+            let mut parts = Vec::new();
+            block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
+            mine.push((c, parts));
+        }
+    };
+    let helped = Mutex::new(Vec::new());
+    let mut done: Vec<(usize, Vec<Vec<f64>>)> = pool.in_place_scope(|scope| {
+        for _ in 1..workers {
+            scope.spawn(|_| {
+                let mine = work();
+                helped.lock().unwrap_or_else(|e| e.into_inner()).extend(mine);
+            });
+        }
+        work()
     });
+    done.extend(helped.into_inner().unwrap_or_else(|e| e.into_inner()));
+    // the blocks' parts in block order, whichever thread computed each
     done.sort_by_key(|(c, _)| *c);
     for (c, parts) in &done {
         merge(&mut novelty, c * CHUNK, parts);

@@ -200,7 +200,7 @@ pub(crate) struct Level {
     acc: Vec<f64>,
     acc_head: usize,
     filter: Vec<f64>,
-    /// Ring of the last `n_filt` novelty values (empty without a filter).
+    /// Ring of the last `n_filt` novelty values, held twice (empty without a filter).
     nov: Vec<f64>,
     nov_head: usize,
     /// The last three smoothed values, oldest first.
@@ -216,7 +216,8 @@ impl Level {
             kernel: ScatterKernel::shared(params.n_nov, params.alpha_nov),
             acc: vec![0.0; params.n_nov],
             acc_head: 0,
-            nov: vec![0.0; filter.len()],
+            // twice over, so the last `n_filt` values are always one contiguous run
+            nov: vec![0.0; 2 * filter.len()],
             filter,
             nov_head: 0,
             p: [0.0; 3],
@@ -268,13 +269,14 @@ impl Level {
         let smoothed = if self.filter.is_empty() {
             novelty
         } else {
-            let len = self.nov.len();
+            let len = self.filter.len();
             self.nov[self.nov_head] = novelty;
+            self.nov[self.nov_head + len] = novelty;
             self.nov_head = (self.nov_head + 1) % len;
             // oldest value first; the kernel is symmetric, the order is kept for clarity
             let mut acc = 0.0;
-            for (k, w) in self.filter.iter().enumerate() {
-                acc += w * self.nov[(self.nov_head + k) % len];
+            for (w, v) in self.filter.iter().zip(&self.nov[self.nov_head..self.nov_head + len]) {
+                acc += w * v;
             }
             acc
         };

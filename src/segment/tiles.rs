@@ -63,6 +63,11 @@ pub(crate) fn band_distances(
     for c in (0..cols).step_by(STEPS) {
         let mut q0 = 0;
         while q0 < kmax {
+            // the last group of a band wider than a tile is a whole tile that overlaps the
+            // one before it (its common lags are computed the same way, so written alike)
+            if q0 + LAGS > kmax && kmax >= LAGS {
+                q0 = kmax - LAGS;
+            }
             let lags = LAGS.min(kmax - q0);
             let at = q0 * ld + c;
             #[cfg(target_arch = "x86_64")]
