@@ -24,9 +24,11 @@ use super::tiles::{NR, band_distances, scatter_add};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// Steps per block: a block's distances (`n_nov x CHUNK`) stay in the core's cache, and a
-/// clip of a minute has enough blocks to share among threads.
+/// Steps per block (the unit of work of a thread): a clip of a minute has a dozen, enough
+/// to share among cores, and each reads its `n_nov - 1` frames of context only once.
 const CHUNK: usize = 128;
+/// Steps per panel of a block: distances computed and scattered while in cache.
+const PANEL: usize = 64;
 
 /// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
 static THREADS: AtomicUsize = AtomicUsize::new(1);
@@ -91,8 +93,8 @@ struct Scratch {
     /// The frames a block reads, coordinate by coordinate (`kmax + CHUNK` columns).
     block: Vec<f64>,
     norms: Vec<f64>,
-    /// Distances, one row per lag: `dist[q * CHUNK + c]` = d(new frame of step `t0 + c`,
-    /// the frame `kmax - q` before it).
+    /// A panel's distances, one row per lag: `dist[q * PANEL + c]` = d(new frame of step
+    /// `t0 + c0 + c`, the frame `kmax - q` before it).
     dist: Vec<f64>,
 }
 
@@ -102,7 +104,7 @@ impl Scratch {
         Scratch {
             block: vec![0.0; dim * (kmax + CHUNK)],
             norms: vec![0.0; kmax + CHUNK],
-            dist: vec![0.0; CHUNK * kmax],
+            dist: vec![0.0; PANEL * kmax],
         }
     }
 }
@@ -215,18 +217,30 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch, parts: &mut Vec<
             }
         }
     }
-    band_distances(kind, block, block_len, dim, kmax, padded, norms, dist, CHUNK);
-    if padded > cols {
-        for q in 0..kmax {
-            dist[q * CHUNK + cols..q * CHUNK + padded].fill(0.0);
-        }
-    }
     parts.resize_with(clip.kernels.len(), Vec::new);
     for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
-        // step t0 + c + u receives sum_k W[u, k] S[k, c]
         part.clear();
-        part.resize(padded + kernel.packed().bands() * MR, 0.0);
-        scatter_add(kernel, dist, CHUNK, kmax, padded, part);
+        // (the bands counted, not built: the first scatter builds them, while another thread
+        // may already be computing distances)
+        part.resize(padded + kernel.width().div_ceil(MR) * MR, 0.0);
+    }
+    // a panel of steps at a time: its distances are still in cache when W meets them
+    for c0 in (0..padded).step_by(PANEL) {
+        let width = PANEL.min(padded - c0);
+        band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
+        if c0 + width > cols {
+            // the steps past the last add nothing
+            let real = cols.saturating_sub(c0);
+            for q in 0..kmax {
+                dist[q * PANEL + real..q * PANEL + width].fill(0.0);
+            }
+        }
+        // step t0 + c + u receives sum_k W[u, k] S[k, c]
+        for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
+            scatter_add(kernel, dist, PANEL, kmax, width, &mut part[c0..]);
+        }
+    }
+    for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
         part.truncate(cols + kernel.width() - 1);
     }
 }

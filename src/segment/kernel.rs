@@ -11,34 +11,41 @@ use std::sync::{Arc, Mutex, OnceLock, Weak};
 /// `n` must be even and at least 4 (checked by [`super::SegmentParams`]): at `n = 2` all four
 /// Gaussian values are equal, so subtracting the minimum leaves nothing to normalise.
 pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
-    debug_assert!(n >= 4 && n.is_multiple_of(2));
-    // Half-integer grid: the paper's printed x = 1..n puts the centre off the corner.
-    let centre = (n as f64 - 1.0) / 2.0;
-    let sigma = (n as f64 - 1.0) / (2.0 * alpha);
-    let two_s2 = 2.0 * sigma * sigma;
-    // the Gaussian is separable: n exponentials instead of n^2
-    let e: Vec<f64> = (0..n).map(|i| i as f64 - centre).map(|u| (-(u * u) / two_s2).exp()).collect();
-    let mut g: Vec<f64> = Vec::with_capacity(n * n);
-    for &ei in &e {
-        for &ej in &e {
-            g.push(ei * ej);
-        }
+    let k = Checkerboard::new(n, alpha);
+    (0..n * n).map(|ij| k.at(ij / n, ij % n)).collect()
+}
+
+/// The checkerboard's entries one at a time, without the `n x n` matrix (the scatter
+/// layouts take only half of them, in their own order).
+struct Checkerboard {
+    /// The Gaussian's values on the half-integer grid.
+    e: Vec<f64>,
+    min: f64,
+    sum: f64,
+}
+
+impl Checkerboard {
+    fn new(n: usize, alpha: f64) -> Self {
+        debug_assert!(n >= 4 && n.is_multiple_of(2));
+        // Half-integer grid: the paper's printed x = 1..n puts the centre off the corner.
+        let centre = (n as f64 - 1.0) / 2.0;
+        let sigma = (n as f64 - 1.0) / (2.0 * alpha);
+        let two_s2 = 2.0 * sigma * sigma;
+        // the Gaussian is separable: n exponentials instead of n^2
+        let e: Vec<f64> = (0..n).map(|i| i as f64 - centre).map(|u| (-(u * u) / two_s2).exp()).collect();
+        let min = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej)).fold(f64::INFINITY, f64::min);
+        // the shifted values summed in row-major order
+        let sum = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej - min)).sum();
+        Checkerboard { e, min, sum }
     }
-    let min = g.iter().copied().fold(f64::INFINITY, f64::min);
-    g.iter_mut().for_each(|v| *v -= min);
-    let sum: f64 = g.iter().sum();
-    let half = n / 2;
-    for i in 0..n {
-        for j in 0..n {
-            let same_half = (i < half) == (j < half);
-            let v = &mut g[i * n + j];
-            *v /= sum;
-            if same_half {
-                *v = -*v;
-            }
-        }
+
+    /// `K(i, j)`: the shifted Gaussian over its sum, negative within a half.
+    #[inline]
+    fn at(&self, i: usize, j: usize) -> f64 {
+        let half = self.e.len() / 2;
+        let v = (self.e[i] * self.e[j] - self.min) / self.sum;
+        if (i < half) == (j < half) { -v } else { v }
     }
-    g
 }
 
 /// Kernels alive somewhere, by width and alpha.
@@ -89,12 +96,22 @@ impl<T> Recent<T> {
 /// ([`super::batch`]). No distance matrix is kept. Streams with the same width and alpha
 /// share one copy ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a
 /// thousand kernels through the cache every frame.
-#[derive(Debug, PartialEq)]
+#[derive(Debug)]
 pub struct ScatterKernel {
     m: usize,
-    data: Vec<f64>,
-    /// The bands of `W` for the batched product, built on first use.
+    alpha: f64,
+    /// `W` dense, for the frame-by-frame streams; built on first use.
+    data: OnceLock<Vec<f64>>,
+    /// The bands of `W` for the batched product, built on first use (a file's run needs
+    /// only these, a live stream only the dense form).
     packed: OnceLock<PackedScatter>,
+}
+
+impl PartialEq for ScatterKernel {
+    /// The same width and alpha: the same weights (whichever layouts are built yet).
+    fn eq(&self, other: &Self) -> bool {
+        self.m == other.m && self.alpha.to_bits() == other.alpha.to_bits()
+    }
 }
 
 /// Rows of `W` per band of [`PackedScatter`] (the height of a scatter tile).
@@ -111,7 +128,8 @@ pub(crate) struct PackedScatter {
 }
 
 impl PackedScatter {
-    fn new(m: usize, dense: &[f64]) -> Self {
+    /// The bands of the kernel (`W[u, k] = K(m-1-k-u, m-1-u)`).
+    fn new(m: usize, full: &Checkerboard) -> Self {
         let mut data = Vec::new();
         let mut bands = Vec::new();
         for u0 in (0..m).step_by(MR) {
@@ -119,7 +137,7 @@ impl PackedScatter {
             bands.push((data.len(), depth));
             for k in 1..=depth {
                 for u in u0..u0 + MR {
-                    data.push(if u < m && k < m - u { dense[(k - 1) * m + u] } else { 0.0 });
+                    data.push(if u < m && k < m - u { full.at(m - 1 - k - u, m - 1 - u) } else { 0.0 });
                 }
             }
         }
@@ -139,16 +157,22 @@ impl PackedScatter {
 }
 
 impl ScatterKernel {
-    /// The scatter matrix of the width-`m` kernel.
+    /// The scatter matrix of the width-`m` kernel (its two layouts are built when first
+    /// asked for).
     pub fn new(m: usize, alpha: f64) -> Self {
-        let full = novelty_kernel(m, alpha);
+        ScatterKernel { m, alpha, data: OnceLock::new(), packed: OnceLock::new() }
+    }
+
+    /// `W` dense, column-major.
+    fn build_dense(m: usize, alpha: f64) -> Vec<f64> {
+        let full = Checkerboard::new(m, alpha);
         let mut data = vec![0.0; m * (m - 1)];
         for k in 1..m {
             for u in 0..m - k {
-                data[(k - 1) * m + u] = full[(m - 1 - k - u) * m + (m - 1 - u)];
+                data[(k - 1) * m + u] = full.at(m - 1 - k - u, m - 1 - u);
             }
         }
-        ScatterKernel { m, data, packed: OnceLock::new() }
+        data
     }
 
     /// A shared copy for this width and alpha (built on first use, freed when unused).
@@ -169,17 +193,17 @@ impl ScatterKernel {
     #[inline]
     pub fn column(&self, k: usize) -> &[f64] {
         let start = (k - 1) * self.m;
-        &self.data[start..start + self.m - k]
+        &self.dense()[start..start + self.m - k]
     }
 
     /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
     pub fn dense(&self) -> &[f64] {
-        &self.data
+        self.data.get_or_init(|| Self::build_dense(self.m, self.alpha))
     }
 
     /// `W` in bands for the batched product (built once per kernel).
     pub(crate) fn packed(&self) -> &PackedScatter {
-        self.packed.get_or_init(|| PackedScatter::new(self.m, &self.data))
+        self.packed.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha)))
     }
 }
 

@@ -26,7 +26,7 @@ impl MultiSegmenter {
         let n = levels.iter().map(|p| p.n_nov).max().unwrap_or(first.n_nov);
         Ok(MultiSegmenter {
             window: Window::new(n, dim, first.distance),
-            levels: levels.iter().copied().map(Level::new).collect(),
+            levels: levels.iter().copied().map(Level::streaming).collect(),
             dim,
             data_frames: 0,
             zeros: vec![0.0; dim],

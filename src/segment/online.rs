@@ -210,6 +210,15 @@ pub(crate) struct Level {
 }
 
 impl Level {
+    /// A level fed frame by frame: its kernel's dense layout is built now, so no frame
+    /// allocates.
+    pub(crate) fn streaming(params: SegmentParams) -> Self {
+        let level = Self::new(params);
+        level.kernel.dense();
+        level
+    }
+
+    /// A level for the filter and peak test (its novelty computed elsewhere).
     pub(crate) fn new(params: SegmentParams) -> Self {
         let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
@@ -328,7 +337,7 @@ impl OnlineSegmenter {
         super::multi::check_levels(std::slice::from_ref(&params), dim)?;
         Ok(OnlineSegmenter {
             window: Window::new(params.n_nov, dim, params.distance),
-            level: Level::new(params),
+            level: Level::streaming(params),
             dim,
             data_frames: 0,
             zeros: vec![0.0; dim],
