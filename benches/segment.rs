@@ -3,6 +3,9 @@
 //! - `online/1a`, `online/4a`: an online run over 300 s of synthetic motion at the paper's
 //!   settings 1a (27 markers, n_nov 144) and 4a (17 markers, n_nov 540), per analysis frame;
 //! - `stream/4a`: the frame-by-frame segmenter (what a live stream runs), per frame;
+//! - `crowd/1000_f64`, `crowd/1000_f32`: the segmentation of 1000 live skeletons (31 joints'
+//!   body features, 8 s window, blocks of 4 frames taken in turns, as the plugin runs them)
+//!   for 4 analysis frames, one thread, with each window store;
 //! - `recording1/*`: the paper's recording 1 (`../shared/data/mendoza`), the whole
 //!   computation of `mocap-seg segment` (features, segmentation, strengths), online at 1a and
 //!   1b and offline at 1a; skipped with a message when the file is not there.
@@ -10,7 +13,9 @@
 use bevy_mocap_seg::analysis::{AnalysisOptions, analyze_prepared, prepare};
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, synthetic_motion};
 use bevy_mocap_seg::motion::{LoadOptions, load};
-use bevy_mocap_seg::segment::{self, Mode, MultiSegmenter, OnlineSegmenter, SegmentOptions, SegmentParams, Width};
+use bevy_mocap_seg::segment::{
+    self, Mode, MultiSegmenter, OnlineSegmenter, SegmentOptions, SegmentParams, Store, Width,
+};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
@@ -75,6 +80,47 @@ fn online(c: &mut Criterion) {
     g.finish();
 }
 
+fn crowd(c: &mut Criterion) {
+    let mut g = c.benchmark_group("crowd");
+    g.sample_size(10);
+    let (dim, n, skeletons) = (189usize, 240usize, 1000usize);
+    let p = SegmentParams::new(n, 61, 0.0).expect("params");
+    // one motion per skeleton would be 1000 x 1200 frames: they share 64 clips, offset
+    let clips: Vec<Vec<f64>> = (0..64)
+        .map(|i| synthetic_motion(400, dim.div_ceil(3), 30.0, i as u64).into_iter().take(400 * dim).collect())
+        .collect();
+    for (label, store) in [("1000_f64", Store::F64), ("1000_f32", Store::F32)] {
+        let mut crowd: Vec<MultiSegmenter> = (0..skeletons)
+            .map(|_| {
+                let mut s = MultiSegmenter::with_store(&[p], dim, store).expect("segmenter");
+                s.reserve_block(4);
+                s
+            })
+            .collect();
+        // fill the windows first: the measured frames are a running crowd's
+        let mut t = 0usize;
+        let mut frames = |crowd: &mut Vec<MultiSegmenter>, count: usize| {
+            for _ in 0..count {
+                for (i, seg) in crowd.iter_mut().enumerate() {
+                    // skeleton i takes its block's turn when (t + i) % 4 == 0
+                    if (t + i).is_multiple_of(4) {
+                        let clip = &clips[i % clips.len()];
+                        let at = ((t + 7 * i) % 390) * dim;
+                        black_box(seg.push_block(&clip[at..at + 4 * dim]));
+                    }
+                }
+                t += 1;
+            }
+        };
+        frames(&mut crowd, n);
+        let kb = crowd[0].heap_bytes() as f64 / 1024.0;
+        eprintln!("crowd/{label}: {kb:.0} KB per skeleton's segmenter");
+        g.throughput(Throughput::Elements(4));
+        g.bench_function(label, |b| b.iter(|| frames(&mut crowd, 4)));
+    }
+    g.finish();
+}
+
 fn recording1(c: &mut Criterion) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/mendoza/man_heaven_six.tsv");
     let Ok(clip) = load(&path, &LoadOptions::default()) else {
@@ -103,5 +149,5 @@ fn recording1(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, online, recording1);
+criterion_group!(benches, online, crowd, recording1);
 criterion_main!(benches);

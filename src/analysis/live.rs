@@ -7,7 +7,7 @@
 use super::{AnalysisOptions, PeakRule};
 use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
 use crate::segment::peaks::PeakPicker;
-use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Width};
+use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
 /// Window used live for an automatic window when the clip is not known in advance (the
 /// median of the windows chosen on the labelled takes).
@@ -230,6 +230,16 @@ impl LiveAnalyzer {
         self.phase = phase % self.block;
         self.pending = Vec::with_capacity(self.block * self.dim);
         self.seg.reserve_block(self.block);
+    }
+
+    /// Keeps the window's feature frames in `store` (`Store::F32`: half a stream's memory;
+    /// see the README for its effect on boundaries). Starts the window afresh: call it before
+    /// the first frame.
+    pub fn set_store(&mut self, store: Store) {
+        if let Ok(mut seg) = MultiSegmenter::with_store(&self.params, self.dim, store) {
+            seg.reserve_block(self.block);
+            self.seg = seg;
+        }
     }
 
     /// Segments the pending block's frames.

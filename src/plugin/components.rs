@@ -6,7 +6,7 @@ use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment};
 pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
 use crate::segment::body::{BodyOptions, FeatureKind};
-use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams};
+use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams, Store};
 use bevy::prelude::*;
 
 pub use crate::analysis::granularity::Granularity;
@@ -271,6 +271,10 @@ pub struct MocapSegSettings {
     /// same, reported up to `live_block - 1` analysis frames later. Read when a live
     /// segmentation starts.
     pub live_block: usize,
+    /// How live windows keep their feature frames: `Store::F64` (default) or `Store::F32`
+    /// (half the memory per skeleton and per frame moved; the README gives its measured
+    /// effect on boundaries). Read when a live segmentation starts.
+    pub live_store: Store,
 }
 
 impl Default for MocapSegSettings {
@@ -281,6 +285,7 @@ impl Default for MocapSegSettings {
             joint_radius: 0.012,
             color_by: ColorBy::Segment,
             live_block: 4,
+            live_store: Store::F64,
         }
     }
 }

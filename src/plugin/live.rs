@@ -234,6 +234,7 @@ pub fn start_live_segmentation(
                 })
                 .collect();
             let mut state = LiveSegmentation::new(seg, joints, parents, params?)?;
+            state.seg.set_store(settings.live_store);
             // entities take their block's turn on different frames
             state.seg.set_block(settings.live_block, entity.index_u32() as usize);
             Ok(state)

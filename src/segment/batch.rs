@@ -374,7 +374,7 @@ mod tests {
                     .collect();
                 let batched = online_novelty(&f, dim, &levels);
                 let width = widths.iter().copied().max().unwrap();
-                let mut window = Window::new(width, dim, kind);
+                let mut window = Window::new(width, dim, kind, crate::segment::Store::F64);
                 let mut streaming: Vec<Level> = levels.iter().copied().map(Level::new).collect();
                 let zeros = vec![0.0; dim];
                 let total = batched.iter().map(Vec::len).max().unwrap();

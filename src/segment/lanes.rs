@@ -14,14 +14,37 @@ use super::params::Distance;
 /// register-sized block would jump between `dim` rows instead).
 const BLOCK: usize = 256;
 
+/// A stored coordinate: `f64`, or `f32` for a window kept at half the size
+/// ([`Store::F32`](super::Store)). Distances are always summed in `f64`: an `f32` value is
+/// widened exactly, so a distance to a stored frame is the scalar distance to that frame
+/// rounded to `f32`, bit for bit.
+pub trait Lane: Copy + Send + Sync + 'static {
+    /// The value as `f64` (exact).
+    fn value(self) -> f64;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self
+    }
+}
+
+impl Lane for f32 {
+    #[inline(always)]
+    fn value(self) -> f64 {
+        self as f64
+    }
+}
+
 /// `out[q] = d(a, b_q)` for `q` in `0..out.len()`, where coordinate `e` of frame `b_q` is
 /// `rows[e * stride + q]`. `norms[q]` is `b_q`'s squared norm and `norm_a` `a`'s (both
 /// summed in coordinate order; read only for the cosine distance).
-pub fn distances_to(
+pub fn distances_to<R: Lane>(
     kind: Distance,
     a: &[f64],
     norm_a: f64,
-    rows: &[f64],
+    rows: &[R],
     stride: usize,
     norms: &[f64],
     out: &mut [f64],
@@ -39,12 +62,28 @@ pub fn distances_to(
 /// [`distances_to`] compiled with AVX enabled.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn distances_avx(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: usize, norms: &[f64], out: &mut [f64]) {
+fn distances_avx<R: Lane>(
+    kind: Distance,
+    a: &[f64],
+    norm_a: f64,
+    rows: &[R],
+    stride: usize,
+    norms: &[f64],
+    out: &mut [f64],
+) {
     distances_body(kind, a, norm_a, rows, stride, norms, out)
 }
 
 #[inline(always)]
-fn distances_body(kind: Distance, a: &[f64], norm_a: f64, rows: &[f64], stride: usize, norms: &[f64], out: &mut [f64]) {
+fn distances_body<R: Lane>(
+    kind: Distance,
+    a: &[f64],
+    norm_a: f64,
+    rows: &[R],
+    stride: usize,
+    norms: &[f64],
+    out: &mut [f64],
+) {
     let count = out.len();
     let dim = a.len();
     assert!(dim == 0 || rows.len() >= (dim - 1) * stride + count, "rows too short");
@@ -74,12 +113,12 @@ pub const MAX_MANY: usize = 16;
 /// `a[b * dim..(b + 1) * dim]` (squared norm `norms_a[b]`), and
 /// `out[b * count + q] = d(a_b, b_q)` for `q` in `0..count`. At most [`MAX_MANY`] frames.
 #[allow(clippy::too_many_arguments)]
-pub fn distances_many(
+pub fn distances_many<R: Lane>(
     kind: Distance,
     a: &[f64],
     dim: usize,
     norms_a: &[f64],
-    rows: &[f64],
+    rows: &[R],
     stride: usize,
     norms: &[f64],
     count: usize,
@@ -98,12 +137,12 @@ pub fn distances_many(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[allow(clippy::too_many_arguments)]
-fn many_avx(
+fn many_avx<R: Lane>(
     kind: Distance,
     a: &[f64],
     dim: usize,
     norms_a: &[f64],
-    rows: &[f64],
+    rows: &[R],
     stride: usize,
     norms: &[f64],
     count: usize,
@@ -118,12 +157,12 @@ const MANY_BLOCK: usize = 256;
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn many_body(
+fn many_body<R: Lane>(
     kind: Distance,
     a: &[f64],
     dim: usize,
     norms_a: &[f64],
-    rows: &[f64],
+    rows: &[R],
     stride: usize,
     norms: &[f64],
     count: usize,
@@ -155,11 +194,12 @@ fn many_body(
 
 /// One coordinate's term added to every lane, as the scalar distance adds it.
 #[inline(always)]
-fn accumulate(kind: Distance, acc: &mut [f64], x: f64, row: &[f64]) {
+fn accumulate<R: Lane>(kind: Distance, acc: &mut [f64], x: f64, row: &[R]) {
+    let row = row.iter().map(|y| y.value());
     match kind {
-        Distance::Euclidean => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += (x - y) * (x - y)),
-        Distance::Cityblock => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += (x - y).abs()),
-        Distance::Cosine => acc.iter_mut().zip(row).for_each(|(s, &y)| *s += x * y),
+        Distance::Euclidean => acc.iter_mut().zip(row).for_each(|(s, y)| *s += (x - y) * (x - y)),
+        Distance::Cityblock => acc.iter_mut().zip(row).for_each(|(s, y)| *s += (x - y).abs()),
+        Distance::Cosine => acc.iter_mut().zip(row).for_each(|(s, y)| *s += x * y),
     }
 }
 

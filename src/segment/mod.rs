@@ -23,7 +23,7 @@ pub use features::{Derivative, distance, features};
 pub use multi::{MultiSegmenter, segment_online_multi};
 pub use offline::{DistanceBand, segment_offline, segment_offline_band};
 pub use online::{Boundary, LevelResult, OnlineSegmenter, Step, segment_online};
-pub use params::{Distance, ParamError, SegmentOptions, SegmentParams, Width};
+pub use params::{Distance, ParamError, SegmentOptions, SegmentParams, Store, Width};
 
 use serde::{Deserialize, Serialize};
 

@@ -3,7 +3,7 @@
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
 use super::online::{Boundary, Level, LevelResult, Step, Window};
-use super::params::{ParamError, SegmentParams};
+use super::params::{ParamError, SegmentParams, Store};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
 /// Each level gives exactly what an [`OnlineSegmenter`](super::OnlineSegmenter) with the
@@ -22,10 +22,16 @@ pub struct MultiSegmenter {
 impl MultiSegmenter {
     /// A segmenter for the given levels (any order; all must use the same distance).
     pub fn new(levels: &[SegmentParams], dim: usize) -> Result<Self, ParamError> {
+        Self::with_store(levels, dim, Store::F64)
+    }
+
+    /// [`new`](Self::new) with the window's frames kept in `store` (`Store::F32`: half the
+    /// memory, distances to frames rounded to `f32`).
+    pub fn with_store(levels: &[SegmentParams], dim: usize, store: Store) -> Result<Self, ParamError> {
         let first = check_levels(levels, dim)?;
         let n = levels.iter().map(|p| p.n_nov).max().unwrap_or(first.n_nov);
         Ok(MultiSegmenter {
-            window: Window::new(n, dim, first.distance),
+            window: Window::new(n, dim, first.distance, store),
             levels: levels.iter().copied().map(Level::streaming).collect(),
             dim,
             data_frames: 0,
@@ -169,19 +175,24 @@ mod tests {
     use super::*;
 
     /// Blocks of any length give, step for step and bit for bit, what single frames give:
-    /// blocks that wrap the ring, a block longer than a narrow level's window, every distance.
+    /// blocks that wrap the ring, a block longer than a narrow level's window, every distance,
+    /// both stores (values that `f32` cannot hold exactly).
     #[test]
     fn blocks_equal_single_frames_exactly() {
         let dim = 4;
-        let f: Vec<f64> =
-            (0..200 * dim).map(|i| ((i as f64 * 0.37).sin() * 3.0 + (i / 160) as f64).round() * 0.5).collect();
-        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+        let f: Vec<f64> = (0..200 * dim)
+            .map(|i| ((i as f64 * 0.37).sin() * 3.0 + (i / 160) as f64).round() * 0.5 + (i as f64 * 0.71).cos() * 1e-3)
+            .collect();
+        for (kind, store) in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine]
+            .into_iter()
+            .flat_map(|k| [(k, Store::F64), (k, Store::F32)])
+        {
             let levels: Vec<SegmentParams> = [12usize, 4]
                 .iter()
                 .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 3, 0.0).unwrap() })
                 .collect();
-            let mut one = MultiSegmenter::new(&levels, dim).unwrap();
-            let mut blocks = MultiSegmenter::new(&levels, dim).unwrap();
+            let mut one = MultiSegmenter::with_store(&levels, dim, store).unwrap();
+            let mut blocks = MultiSegmenter::with_store(&levels, dim, store).unwrap();
             let mut want = Vec::new();
             for frame in f.chunks_exact(dim) {
                 want.extend_from_slice(one.push(frame));
@@ -195,9 +206,10 @@ mod tests {
                 size = size % 7 + 1;
             }
             assert_eq!(got.len(), want.len());
+            assert!(want.iter().any(|s| s.smoothed != 0.0), "a curve to compare");
             for (i, (g, w)) in got.iter().zip(&want).enumerate() {
                 assert_eq!(g.frame, w.frame);
-                assert_eq!(g.smoothed.to_bits(), w.smoothed.to_bits(), "{kind:?} step {i}");
+                assert_eq!(g.smoothed.to_bits(), w.smoothed.to_bits(), "{kind:?} {store:?} step {i}");
                 assert_eq!(g.boundary, w.boundary);
             }
         }

@@ -8,10 +8,9 @@
 //! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
-use super::features::distance;
 use super::kernel::{ScatterKernel, filter_kernel};
 use super::lanes::{MAX_MANY, distances_many, distances_to, scatter, squared_norm};
-use super::params::{Distance, ParamError, SegmentParams};
+use super::params::{Distance, ParamError, SegmentParams, Store};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -36,6 +35,53 @@ pub struct Step {
     pub boundary: Option<Boundary>,
 }
 
+/// The window's frames, coordinate by coordinate, in the chosen [`Store`].
+#[derive(Clone, Debug)]
+enum Frames {
+    F64(Vec<f64>),
+    F32(Vec<f32>),
+}
+
+impl Frames {
+    fn new(len: usize, store: Store) -> Self {
+        match store {
+            Store::F64 => Frames::F64(vec![0.0; len]),
+            Store::F32 => Frames::F32(vec![0.0; len]),
+        }
+    }
+
+    /// The value at `i`, as stored.
+    #[inline]
+    fn get(&self, i: usize) -> f64 {
+        match self {
+            Frames::F64(v) => v[i],
+            Frames::F32(v) => v[i] as f64,
+        }
+    }
+
+    /// Stores `x` at `i` and returns what was stored.
+    #[inline]
+    fn set(&mut self, i: usize, x: f64) -> f64 {
+        match self {
+            Frames::F64(v) => {
+                v[i] = x;
+                x
+            }
+            Frames::F32(v) => {
+                v[i] = x as f32;
+                v[i] as f64
+            }
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        match self {
+            Frames::F64(v) => 8 * v.capacity(),
+            Frames::F32(v) => 4 * v.capacity(),
+        }
+    }
+}
+
 /// The sliding window of the newest feature frames, and the distances of the newest one to
 /// the others: all the scatter form needs (no distance matrix is kept).
 #[derive(Clone, Debug)]
@@ -46,8 +92,9 @@ pub(crate) struct Window {
     /// Ring of `n` frames stored coordinate by coordinate (`frames[e * n + slot]`), so the
     /// distances to all of them run in vector lanes ([`distances_to`]); before `n` frames
     /// have come, the rest are zero frames.
-    frames: Vec<f64>,
-    /// Squared norm of each slot's frame (the cosine distance's; empty for the others).
+    frames: Frames,
+    /// Squared norm of each slot's frame as stored (the cosine distance's; empty for the
+    /// others).
     norms: Vec<f64>,
     /// Distances of the newest frame to each slot.
     by_slot: Vec<f64>,
@@ -63,13 +110,13 @@ pub(crate) struct Window {
 }
 
 impl Window {
-    pub(crate) fn new(n: usize, dim: usize, distance: Distance) -> Self {
+    pub(crate) fn new(n: usize, dim: usize, distance: Distance, store: Store) -> Self {
         let norms = if distance == Distance::Cosine { vec![0.0; n] } else { Vec::new() };
         Window {
             n,
             dim,
             distance,
-            frames: vec![0.0; n * dim],
+            frames: Frames::new(n * dim, store),
             norms,
             by_slot: vec![0.0; n],
             latest: vec![0.0; n],
@@ -89,6 +136,70 @@ impl Window {
         self.block_norms.resize(frames, 0.0);
     }
 
+    /// The distances of `frames` (exact) to every slot, as stored.
+    fn distances_many(&mut self, block: &[f64], b: usize) {
+        let (n, dim) = (self.n, self.dim);
+        match &self.frames {
+            Frames::F64(rows) => distances_many(
+                self.distance,
+                block,
+                dim,
+                &self.block_norms[..b],
+                rows,
+                n,
+                &self.norms,
+                n,
+                &mut self.block_slots,
+            ),
+            Frames::F32(rows) => distances_many(
+                self.distance,
+                block,
+                dim,
+                &self.block_norms[..b],
+                rows,
+                n,
+                &self.norms,
+                n,
+                &mut self.block_slots,
+            ),
+        }
+    }
+
+    /// Stores `frame` in `slot` (and its norm as stored).
+    fn store(&mut self, slot: usize, frame: &[f64]) {
+        let n = self.n;
+        let mut norm = 0.0;
+        for (e, &x) in frame.iter().enumerate() {
+            let y = self.frames.set(e * n + slot, x);
+            // summed in coordinate order, as the scalar cosine distance sums it
+            norm += y * y;
+        }
+        if let Some(v) = self.norms.get_mut(slot) {
+            *v = norm;
+        }
+    }
+
+    /// The scalar distance of `a` to the frame in `slot` as stored (the same sums, in the
+    /// same order, as [`distance`], so equal to the lanes' bit for bit).
+    fn distance_to_slot(&self, a: &[f64], slot: usize) -> f64 {
+        let (n, f) = (self.n, &self.frames);
+        let y = |e: usize| f.get(e * n + slot);
+        match self.distance {
+            Distance::Euclidean => a.iter().enumerate().map(|(e, x)| (x - y(e)) * (x - y(e))).sum::<f64>().sqrt(),
+            Distance::Cityblock => a.iter().enumerate().map(|(e, x)| (x - y(e)).abs()).sum(),
+            Distance::Cosine => {
+                let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+                for (e, &x) in a.iter().enumerate() {
+                    let v = y(e);
+                    ab += x * v;
+                    aa += x * x;
+                    bb += v * v;
+                }
+                super::lanes::cosine(ab, aa, bb)
+            }
+        }
+    }
+
     /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
     /// the stored frames once for all of them (a live stream's memory traffic is the window,
     /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then holds
@@ -104,40 +215,25 @@ impl Window {
         for (i, f) in block.chunks_exact(dim).enumerate() {
             self.block_norms[i] = if cosine { squared_norm(f) } else { 0.0 };
         }
-        distances_many(
-            self.distance,
-            block,
-            dim,
-            &self.block_norms[..b],
-            &self.frames,
-            n,
-            &self.norms,
-            n,
-            &mut self.block_slots,
-        );
+        // the frames before the block, read once; then the block's own frames are stored
+        self.distances_many(block, b);
         let head = self.head;
+        for (i, f) in block.chunks_exact(dim).enumerate() {
+            self.store((head + i) % n, f);
+        }
         for i in 0..b {
             let new = &block[i * dim..(i + 1) * dim];
-            let latest = &mut self.block_latest[i * n..(i + 1) * n];
-            latest[0] = 0.0;
             for k in 1..n {
-                latest[k] = if k <= i {
-                    // a frame of this block
-                    distance(self.distance, new, &block[(i - k) * dim..(i - k + 1) * dim])
+                let d = if k <= i {
+                    // a frame of this block, as stored
+                    self.distance_to_slot(new, (head + i - k) % n)
                 } else {
                     // the (k - i)-th newest frame before the block
                     self.block_slots[i * n + (head + n - (k - i)) % n]
                 };
+                self.block_latest[i * n + k] = d;
             }
-        }
-        for (i, f) in block.chunks_exact(dim).enumerate() {
-            let s = (head + i) % n;
-            for (e, &x) in f.iter().enumerate() {
-                self.frames[e * n + s] = x;
-            }
-            if cosine {
-                self.norms[s] = self.block_norms[i];
-            }
+            self.block_latest[i * n] = 0.0;
         }
         self.head = (head + b) % n;
     }
@@ -148,7 +244,10 @@ impl Window {
     }
 
     pub(crate) fn reset(&mut self) {
-        self.frames.iter_mut().for_each(|v| *v = 0.0);
+        match &mut self.frames {
+            Frames::F64(v) => v.iter_mut().for_each(|x| *x = 0.0),
+            Frames::F32(v) => v.iter_mut().for_each(|x| *x = 0.0),
+        }
         self.norms.iter_mut().for_each(|v| *v = 0.0);
         self.latest.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
@@ -156,28 +255,26 @@ impl Window {
 
     /// Heap bytes held (for the per-stream memory figure).
     pub(crate) fn heap_bytes(&self) -> usize {
-        8 * (self.frames.capacity()
-            + self.norms.capacity()
-            + self.by_slot.capacity()
-            + self.latest.capacity()
-            + self.block_slots.capacity()
-            + self.block_latest.capacity()
-            + self.block_norms.capacity())
+        self.frames.bytes()
+            + 8 * (self.norms.capacity()
+                + self.by_slot.capacity()
+                + self.latest.capacity()
+                + self.block_slots.capacity()
+                + self.block_latest.capacity()
+                + self.block_norms.capacity())
     }
 
     /// Drops the oldest frame, appends `frame` and computes its distances to the others.
     pub(crate) fn push(&mut self, frame: &[f64]) {
         let n = self.n;
         let s = self.head;
-        for (e, &x) in frame.iter().enumerate() {
-            self.frames[e * n + s] = x;
-        }
+        self.store(s, frame);
         let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
-        if let Some(v) = self.norms.get_mut(s) {
-            *v = norm;
-        }
         self.head = (s + 1) % n;
-        distances_to(self.distance, frame, norm, &self.frames, n, &self.norms, &mut self.by_slot);
+        match &self.frames {
+            Frames::F64(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot),
+            Frames::F32(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot),
+        }
         // the k-th frame before the newest is in slot s - k (wrapping)
         for k in 1..n {
             self.latest[k] = self.by_slot[(s + n - k) % n];
@@ -336,7 +433,7 @@ impl OnlineSegmenter {
     pub fn new(params: SegmentParams, dim: usize) -> Result<Self, ParamError> {
         super::multi::check_levels(std::slice::from_ref(&params), dim)?;
         Ok(OnlineSegmenter {
-            window: Window::new(params.n_nov, dim, params.distance),
+            window: Window::new(params.n_nov, dim, params.distance, Store::F64),
             level: Level::streaming(params),
             dim,
             data_frames: 0,
@@ -503,7 +600,7 @@ mod tests {
         let small = super::super::kernel::novelty_kernel(4, 2.5);
         let p = |n_nov| SegmentParams::new(n_nov, 0, 0.0).unwrap();
         let (mut wide, mut narrow) = (Level::new(p(n)), Level::new(p(4)));
-        let mut w = Window::new(n, 2, Distance::Euclidean);
+        let mut w = Window::new(n, 2, Distance::Euclidean, Store::F64);
         let mut logical: Vec<Vec<f64>> = vec![vec![0.0, 0.0]; n];
         for t in 0..23 {
             let f = vec![(t as f64 * 0.7).sin(), (t as f64 * 0.3).cos() * t as f64];
@@ -514,6 +611,29 @@ mod tests {
             assert!((wide.novelty(&w) - direct).abs() < 1e-12, "step {t}");
             let sub = brute_novelty(&logical[n - 4..], &small, Distance::Euclidean);
             assert!((narrow.novelty(&w) - sub).abs() < 1e-12, "step {t}");
+        }
+    }
+
+    /// With the `f32` store a new frame's distances are the scalar distances from its exact
+    /// values to the earlier frames rounded to `f32`, bit for bit, in every distance.
+    #[test]
+    fn f32_store_distances_are_to_the_rounded_frames() {
+        let (n, dim) = (6, 5);
+        let frames: Vec<Vec<f64>> =
+            (0..15).map(|t| (0..dim).map(|e| ((t * 7 + e * 3) as f64 * 0.413).sin() * 1e3 + 0.1).collect()).collect();
+        let rounded = |f: &[f64]| f.iter().map(|&x| x as f32 as f64).collect::<Vec<f64>>();
+        for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+            let mut w = Window::new(n, dim, kind, Store::F32);
+            let mut exact_differs = false;
+            for (t, f) in frames.iter().enumerate() {
+                w.push(f);
+                for k in 1..n.min(t + 1) {
+                    let want = distance(kind, f, &rounded(&frames[t - k]));
+                    assert_eq!(w.latest()[k].to_bits(), want.to_bits(), "{kind:?} frame {t} k {k}");
+                    exact_differs |= distance(kind, f, &frames[t - k]) != want;
+                }
+            }
+            assert!(exact_differs, "{kind:?}: the rounding must show in these frames");
         }
     }
 

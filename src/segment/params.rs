@@ -48,6 +48,22 @@ impl std::str::FromStr for Distance {
     }
 }
 
+/// How a live window keeps its feature frames.
+///
+/// `F32` halves a stream's memory and the memory it moves per frame (for crowds of live
+/// skeletons); each new frame's distances are still summed in `f64`, from its exact values to
+/// the stored frames rounded to `f32`. The README gives its measured effect on real clips.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Store {
+    /// `f64`: the stored frames are the frames (the golden agreement holds).
+    #[default]
+    F64,
+    /// `f32`: half the bytes.
+    F32,
+}
+
 /// A kernel width, in seconds at the analysis rate or in analysis frames.
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq)]

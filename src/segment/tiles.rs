@@ -336,7 +336,7 @@ mod tests {
     /// from the dense kernel, for widths that fill and do not fill the last band.
     #[test]
     fn scatter_add_is_the_product_along_diagonals() {
-        for m in [4usize, 10, 13, 20] {
+        for m in [4usize, 10, 14, 20] {
             let kernel = ScatterKernel::new(m, 2.5);
             let (kmax, cols) = (m + 2, 16);
             let dist: Vec<f64> = (0..kmax * cols).map(|i| ((i * 13) % 17) as f64 * 0.25 - 1.0).collect();
