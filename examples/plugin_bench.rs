@@ -5,9 +5,11 @@
 //! cargo run --release --example plugin_bench -- 1 100 1000
 //! cargo run --release --example plugin_bench -- --frames 300 1000
 //! cargo run --release --example plugin_bench -- --paper 1000
+//! cargo run --release --example plugin_bench -- --f32 --paper 1000
 //! ```
 //! `--paper` uses [`Segmenter::paper`] (world velocities, 93 values per frame for 31 joints,
-//! 8 s window) instead of the default segmenter (body features, 189 values, the clip's window).
+//! 8 s window) instead of the default segmenter (body features, 189 values, the clip's window);
+//! `--f32` keeps the live windows in `f32` (`MocapSegSettings::live_store`).
 //! For each N it prints: the time to spawn N entities of one clip (load excluded), the median
 //! over the timed frames of the whole frame, of the animation systems (Bevy's
 //! `AnimationSystems`: sampling the clip into the joints) and of the segmentation systems
@@ -19,8 +21,10 @@ use bevy::app::AnimationSystems;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mocap_seg::plugin::{
-    LiveSegmentation, MocapSegPlugin, MocapSegSystems, MotionAsset, MotionClipRoot, MotionPlayback, Segmenter,
+    LiveSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset, MotionClipRoot, MotionPlayback,
+    Segmenter,
 };
+use bevy_mocap_seg::segment::Store;
 use std::time::{Duration, Instant};
 
 /// When each timed span of this frame started, and how long the spans took.
@@ -62,17 +66,18 @@ fn main() {
         .collect();
     let counts = if counts.is_empty() { vec![1, 100, 1000] } else { counts };
     let paper = args.iter().any(|a| a == "--paper");
-    println!("{frames} frames timed at 1/30 s each; medians in ms per frame");
+    let store = if args.iter().any(|a| a == "--f32") { Store::F32 } else { Store::F64 };
+    println!("{frames} frames timed at 1/30 s each; medians in ms per frame; window store {store:?}");
     println!(
         "{:>6} {:>10} {:>10} {:>11} {:>14} {:>16} {:>13}",
         "N", "spawn s", "frame", "animation", "segmentation", "seg. us/skel.", "KB per skel."
     );
     for n in counts {
-        run(n, frames, paper);
+        run(n, frames, paper, store);
     }
 }
 
-fn run(n: usize, frames: usize, paper: bool) {
+fn run(n: usize, frames: usize, paper: bool, store: Store) {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
@@ -82,6 +87,7 @@ fn run(n: usize, frames: usize, paper: bool) {
         MocapSegPlugin,
     ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 30.0)))
+    .insert_resource(MocapSegSettings { live_store: store, ..default() })
     .init_resource::<Spans>()
     .add_systems(PostUpdate, (start::<ANIMATION>.before(AnimationSystems), stop::<ANIMATION>.after(AnimationSystems)))
     .add_systems(

@@ -36,6 +36,7 @@ pub mod prelude {
         ColorBy, CurrentSegment, FinishSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset,
         MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments, StreamStatus,
     };
+    pub use crate::segment::Store;
 }
 
 pub mod analysis;

@@ -81,7 +81,7 @@ impl MultiSegmenter {
         let levels = self.levels.len();
         self.block_steps.clear();
         for i in 0..b {
-            let latest = self.window.block_latest(i);
+            let latest = self.window.block_latest(i, &frames[i * self.dim..(i + 1) * self.dim]);
             for level in &mut self.levels {
                 let novelty = level.novelty_of(latest);
                 self.block_steps.push(level.smooth_and_test(novelty));

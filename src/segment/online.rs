@@ -96,17 +96,16 @@ pub(crate) struct Window {
     /// Squared norm of each slot's frame as stored (the cosine distance's; empty for the
     /// others).
     norms: Vec<f64>,
-    /// Distances of the newest frame to each slot.
-    by_slot: Vec<f64>,
     /// `latest[k]`: distance of the newest frame to the `k`-th before it (`latest[0] = 0`).
     latest: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
     head: usize,
-    /// For [`push_block`](Self::push_block): each new frame's distances to every slot, then
-    /// its `latest` row, and the new frames' norms (empty until a block is pushed).
-    block_slots: Vec<f64>,
-    block_latest: Vec<f64>,
+    /// Each new frame's distances to every slot: one row for [`push`](Self::push), one per
+    /// frame of a block for [`push_block`](Self::push_block).
+    by_slot: Vec<f64>,
+    /// The new frames' norms, and the slot of the first, of the last block.
     block_norms: Vec<f64>,
+    block_head: usize,
 }
 
 impl Window {
@@ -118,21 +117,19 @@ impl Window {
             distance,
             frames: Frames::new(n * dim, store),
             norms,
-            by_slot: vec![0.0; n],
             latest: vec![0.0; n],
             head: 0,
-            block_slots: Vec::new(),
-            block_latest: Vec::new(),
+            by_slot: vec![0.0; n],
             block_norms: Vec::new(),
+            block_head: 0,
         }
     }
 
     /// Sets aside the buffers for blocks of up to `frames` frames (so pushing a block
     /// allocates nothing).
     pub(crate) fn reserve_block(&mut self, frames: usize) {
-        let frames = frames.min(MAX_MANY);
-        self.block_slots.resize(frames * self.n, 0.0);
-        self.block_latest.resize(frames * self.n, 0.0);
+        let frames = frames.clamp(1, MAX_MANY);
+        self.by_slot.resize(frames * self.n, 0.0);
         self.block_norms.resize(frames, 0.0);
     }
 
@@ -149,7 +146,7 @@ impl Window {
                 n,
                 &self.norms,
                 n,
-                &mut self.block_slots,
+                &mut self.by_slot,
             ),
             Frames::F32(rows) => distances_many(
                 self.distance,
@@ -160,7 +157,7 @@ impl Window {
                 n,
                 &self.norms,
                 n,
-                &mut self.block_slots,
+                &mut self.by_slot,
             ),
         }
     }
@@ -202,7 +199,7 @@ impl Window {
 
     /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
     /// the stored frames once for all of them (a live stream's memory traffic is the window,
-    /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then holds
+    /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then gives
     /// what `latest()` would have after the `i`-th of them, bit for bit.
     pub(crate) fn push_block(&mut self, block: &[f64]) {
         let (n, dim) = (self.n, self.dim);
@@ -221,26 +218,25 @@ impl Window {
         for (i, f) in block.chunks_exact(dim).enumerate() {
             self.store((head + i) % n, f);
         }
-        for i in 0..b {
-            let new = &block[i * dim..(i + 1) * dim];
-            for k in 1..n {
-                let d = if k <= i {
-                    // a frame of this block, as stored
-                    self.distance_to_slot(new, (head + i - k) % n)
-                } else {
-                    // the (k - i)-th newest frame before the block
-                    self.block_slots[i * n + (head + n - (k - i)) % n]
-                };
-                self.block_latest[i * n + k] = d;
-            }
-            self.block_latest[i * n] = 0.0;
-        }
+        self.block_head = head;
         self.head = (head + b) % n;
     }
 
-    /// The distances of the `i`-th frame of the last block to the `k`-th before it.
-    pub(crate) fn block_latest(&self, i: usize) -> &[f64] {
-        &self.block_latest[i * self.n..(i + 1) * self.n]
+    /// The distances of `new`, the `i`-th frame of the last block, to the `k`-th frames
+    /// before it (computed now, into the one `latest` row: a stream keeps no row per frame).
+    pub(crate) fn block_latest(&mut self, i: usize, new: &[f64]) -> &[f64] {
+        let (n, head) = (self.n, self.block_head);
+        self.latest[0] = 0.0;
+        for k in 1..n {
+            self.latest[k] = if k <= i {
+                // a frame of this block, as stored
+                self.distance_to_slot(new, (head + i - k) % n)
+            } else {
+                // the (k - i)-th newest frame before the block
+                self.by_slot[i * n + (head + n - (k - i)) % n]
+            };
+        }
+        &self.latest
     }
 
     pub(crate) fn reset(&mut self) {
@@ -259,8 +255,6 @@ impl Window {
             + 8 * (self.norms.capacity()
                 + self.by_slot.capacity()
                 + self.latest.capacity()
-                + self.block_slots.capacity()
-                + self.block_latest.capacity()
                 + self.block_norms.capacity())
     }
 
@@ -272,8 +266,8 @@ impl Window {
         let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
         self.head = (s + 1) % n;
         match &self.frames {
-            Frames::F64(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot),
-            Frames::F32(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot),
+            Frames::F64(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
+            Frames::F32(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
         }
         // the k-th frame before the newest is in slot s - k (wrapping)
         for k in 1..n {
