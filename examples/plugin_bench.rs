@@ -18,6 +18,7 @@
 
 use bevy::animation::AnimationPlugin;
 use bevy::app::AnimationSystems;
+use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_mocap_seg::plugin::{
@@ -79,8 +80,21 @@ fn main() {
 
 fn run(n: usize, frames: usize, paper: bool, store: Store) {
     let mut app = App::new();
+    // Bevy's default task pools give a 2-core machine one compute thread (a quarter each to
+    // IO and async first): a crowd's systems get every core, as on a bigger machine
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pools = TaskPoolOptions {
+        compute: TaskPoolThreadAssignmentPolicy {
+            min_threads: cores,
+            max_threads: usize::MAX,
+            percent: 1.0,
+            on_thread_spawn: None,
+            on_thread_destroy: None,
+        },
+        ..default()
+    };
     app.add_plugins((
-        MinimalPlugins,
+        MinimalPlugins.set(TaskPoolPlugin { task_pool_options: pools }),
         AssetPlugin { file_path: concat!(env!("CARGO_MANIFEST_DIR"), "/assets").to_string(), ..default() },
         TransformPlugin,
         AnimationPlugin,
