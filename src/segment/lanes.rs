@@ -262,6 +262,8 @@ fn scatter_avx(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
 fn scatter_body(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
     let m = acc.len();
     assert!(latest.len() >= m && w.len() >= m * (m - 1) && h < m);
+    // column by column, each a contiguous run of W (tiles of rows held in registers across
+    // the columns read W with a stride of m and were slower in a crowd, measured)
     for k in 1..m {
         let (s, col) = (latest[k], &w[(k - 1) * m..(k - 1) * m + m - k]);
         // u = 0..m-k, at ring positions h.. wrapping once at m
@@ -282,6 +284,31 @@ fn axpy_body(acc: &mut [f64], s: f64, w: &[f64]) {
 mod tests {
     use super::super::distance;
     use super::*;
+
+    /// The scatter step is the sum written out, bit for bit, at every ring position (the runs
+    /// that wrap included).
+    #[test]
+    fn scatter_equals_column_by_column_exactly() {
+        for m in [4usize, 9, 16, 23] {
+            let w = super::super::kernel::ScatterKernel::new(m, 2.5);
+            let latest: Vec<f64> =
+                (0..m).map(|k| if k == 0 { 0.0 } else { (k as f64 * 0.77).sin().abs() * 3.0 }).collect();
+            for h in 0..m {
+                let start: Vec<f64> = (0..m).map(|i| (i as f64 * 0.31).cos()).collect();
+                let mut tiled = start.clone();
+                scatter(&mut tiled, h, &latest, w.dense());
+                let mut want = start.clone();
+                for k in 1..m {
+                    for u in 0..m - k {
+                        want[(h + u) % m] += latest[k] * w.dense()[(k - 1) * m + u];
+                    }
+                }
+                for (i, (a, b)) in tiled.iter().zip(&want).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "m {m} h {h} position {i}: {a} vs {b}");
+                }
+            }
+        }
+    }
 
     /// Bit-identical to the scalar distance, for every kind, full and partial blocks, zero
     /// frames included (the cosine's special cases).
