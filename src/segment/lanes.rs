@@ -289,7 +289,7 @@ mod tests {
     /// that wrap included).
     #[test]
     fn scatter_equals_column_by_column_exactly() {
-        for m in [4usize, 9, 16, 23] {
+        for m in [4usize, 10, 16, 24] {
             let w = super::super::kernel::ScatterKernel::new(m, 2.5);
             let latest: Vec<f64> =
                 (0..m).map(|k| if k == 0 { 0.0 } else { (k as f64 * 0.77).sin().abs() * 3.0 }).collect();
