@@ -18,6 +18,7 @@ pub mod online;
 pub mod params;
 pub mod peaks;
 mod tiles;
+mod window;
 
 pub use features::{Derivative, distance, features};
 pub use multi::{MultiSegmenter, segment_online_multi};

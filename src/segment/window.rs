@@ -1,0 +1,252 @@
+//! The live window (ALGORITHM.md section 3, step 1): the last `n_nov` feature frames, kept
+//! coordinate by coordinate in `f64` or `f32` ([`Store`]), and the newest frame's distances
+//! to the others, frame by frame or for a block of frames at once.
+
+use super::lanes::{MAX_MANY, distances_many, distances_to, squared_norm};
+use super::params::{Distance, Store};
+
+/// The window's frames, coordinate by coordinate, in the chosen [`Store`].
+#[derive(Clone, Debug)]
+enum Frames {
+    F64(Vec<f64>),
+    F32(Vec<f32>),
+}
+
+impl Frames {
+    fn new(len: usize, store: Store) -> Self {
+        match store {
+            Store::F64 => Frames::F64(vec![0.0; len]),
+            Store::F32 => Frames::F32(vec![0.0; len]),
+        }
+    }
+
+    /// The value at `i`, as stored.
+    #[inline]
+    fn get(&self, i: usize) -> f64 {
+        match self {
+            Frames::F64(v) => v[i],
+            Frames::F32(v) => v[i] as f64,
+        }
+    }
+
+    /// Stores `x` at `i` and returns what was stored.
+    #[inline]
+    fn set(&mut self, i: usize, x: f64) -> f64 {
+        match self {
+            Frames::F64(v) => {
+                v[i] = x;
+                x
+            }
+            Frames::F32(v) => {
+                v[i] = x as f32;
+                v[i] as f64
+            }
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        match self {
+            Frames::F64(v) => 8 * v.capacity(),
+            Frames::F32(v) => 4 * v.capacity(),
+        }
+    }
+}
+
+/// The sliding window of the newest feature frames, and the distances of the newest one to
+/// the others: all the scatter form needs (no distance matrix is kept).
+#[derive(Clone, Debug)]
+pub(crate) struct Window {
+    n: usize,
+    dim: usize,
+    distance: Distance,
+    /// Ring of `n` frames stored coordinate by coordinate (`frames[e * n + slot]`), so the
+    /// distances to all of them run in vector lanes ([`distances_to`]); before `n` frames
+    /// have come, the rest are zero frames.
+    frames: Frames,
+    /// Squared norm of each slot's frame as stored (the cosine distance's; empty for the
+    /// others).
+    norms: Vec<f64>,
+    /// `latest[k]`: distance of the newest frame to the `k`-th before it (`latest[0] = 0`).
+    latest: Vec<f64>,
+    /// Slot of the oldest frame; the newest is in `head - 1`.
+    head: usize,
+    /// Each new frame's distances to every slot: one row for [`push`](Self::push), one per
+    /// frame of a block for [`push_block`](Self::push_block).
+    by_slot: Vec<f64>,
+    /// The new frames' norms, and the slot of the first, of the last block.
+    block_norms: Vec<f64>,
+    block_head: usize,
+}
+
+impl Window {
+    pub(crate) fn new(n: usize, dim: usize, distance: Distance, store: Store) -> Self {
+        let norms = if distance == Distance::Cosine { vec![0.0; n] } else { Vec::new() };
+        Window {
+            n,
+            dim,
+            distance,
+            frames: Frames::new(n * dim, store),
+            norms,
+            latest: vec![0.0; n],
+            head: 0,
+            by_slot: vec![0.0; n],
+            block_norms: Vec::new(),
+            block_head: 0,
+        }
+    }
+
+    /// Sets aside the buffers for blocks of up to `frames` frames (so pushing a block
+    /// allocates nothing).
+    pub(crate) fn reserve_block(&mut self, frames: usize) {
+        let frames = frames.clamp(1, MAX_MANY);
+        self.by_slot.resize(frames * self.n, 0.0);
+        self.block_norms.resize(frames, 0.0);
+    }
+
+    /// The distances of `frames` (exact) to every slot, as stored.
+    fn distances_many(&mut self, block: &[f64], b: usize) {
+        let (n, dim) = (self.n, self.dim);
+        match &self.frames {
+            Frames::F64(rows) => distances_many(
+                self.distance,
+                block,
+                dim,
+                &self.block_norms[..b],
+                rows,
+                n,
+                &self.norms,
+                n,
+                &mut self.by_slot,
+            ),
+            Frames::F32(rows) => distances_many(
+                self.distance,
+                block,
+                dim,
+                &self.block_norms[..b],
+                rows,
+                n,
+                &self.norms,
+                n,
+                &mut self.by_slot,
+            ),
+        }
+    }
+
+    /// Stores `frame` in `slot` (and its norm as stored).
+    fn store(&mut self, slot: usize, frame: &[f64]) {
+        let n = self.n;
+        let mut norm = 0.0;
+        for (e, &x) in frame.iter().enumerate() {
+            let y = self.frames.set(e * n + slot, x);
+            // summed in coordinate order, as the scalar cosine distance sums it
+            norm += y * y;
+        }
+        if let Some(v) = self.norms.get_mut(slot) {
+            *v = norm;
+        }
+    }
+
+    /// The scalar distance of `a` to the frame in `slot` as stored (the same sums, in the
+    /// same order, as [`distance`], so equal to the lanes' bit for bit).
+    fn distance_to_slot(&self, a: &[f64], slot: usize) -> f64 {
+        let (n, f) = (self.n, &self.frames);
+        let y = |e: usize| f.get(e * n + slot);
+        match self.distance {
+            Distance::Euclidean => a.iter().enumerate().map(|(e, x)| (x - y(e)) * (x - y(e))).sum::<f64>().sqrt(),
+            Distance::Cityblock => a.iter().enumerate().map(|(e, x)| (x - y(e)).abs()).sum(),
+            Distance::Cosine => {
+                let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+                for (e, &x) in a.iter().enumerate() {
+                    let v = y(e);
+                    ab += x * v;
+                    aa += x * x;
+                    bb += v * v;
+                }
+                super::lanes::cosine(ab, aa, bb)
+            }
+        }
+    }
+
+    /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
+    /// the stored frames once for all of them (a live stream's memory traffic is the window,
+    /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then gives
+    /// what `latest()` would have after the `i`-th of them, bit for bit.
+    pub(crate) fn push_block(&mut self, block: &[f64]) {
+        let (n, dim) = (self.n, self.dim);
+        let b = block.len() / dim;
+        assert!(b <= MAX_MANY, "at most {MAX_MANY} frames per block");
+        if self.block_norms.len() < b {
+            self.reserve_block(b);
+        }
+        let cosine = self.distance == Distance::Cosine;
+        for (i, f) in block.chunks_exact(dim).enumerate() {
+            self.block_norms[i] = if cosine { squared_norm(f) } else { 0.0 };
+        }
+        // the frames before the block, read once; then the block's own frames are stored
+        self.distances_many(block, b);
+        let head = self.head;
+        for (i, f) in block.chunks_exact(dim).enumerate() {
+            self.store((head + i) % n, f);
+        }
+        self.block_head = head;
+        self.head = (head + b) % n;
+    }
+
+    /// The distances of `new`, the `i`-th frame of the last block, to the `k`-th frames
+    /// before it (computed now, into the one `latest` row: a stream keeps no row per frame).
+    pub(crate) fn block_latest(&mut self, i: usize, new: &[f64]) -> &[f64] {
+        let (n, head) = (self.n, self.block_head);
+        self.latest[0] = 0.0;
+        for k in 1..n {
+            self.latest[k] = if k <= i {
+                // a frame of this block, as stored
+                self.distance_to_slot(new, (head + i - k) % n)
+            } else {
+                // the (k - i)-th newest frame before the block
+                self.by_slot[i * n + (head + n - (k - i)) % n]
+            };
+        }
+        &self.latest
+    }
+
+    pub(crate) fn reset(&mut self) {
+        match &mut self.frames {
+            Frames::F64(v) => v.iter_mut().for_each(|x| *x = 0.0),
+            Frames::F32(v) => v.iter_mut().for_each(|x| *x = 0.0),
+        }
+        self.norms.iter_mut().for_each(|v| *v = 0.0);
+        self.latest.iter_mut().for_each(|v| *v = 0.0);
+        self.head = 0;
+    }
+
+    /// Heap bytes held (for the per-stream memory figure).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.frames.bytes()
+            + 8 * (self.norms.capacity()
+                + self.by_slot.capacity()
+                + self.latest.capacity()
+                + self.block_norms.capacity())
+    }
+
+    /// Drops the oldest frame, appends `frame` and computes its distances to the others.
+    pub(crate) fn push(&mut self, frame: &[f64]) {
+        let n = self.n;
+        let s = self.head;
+        self.store(s, frame);
+        let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
+        self.head = (s + 1) % n;
+        match &self.frames {
+            Frames::F64(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
+            Frames::F32(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
+        }
+        // the k-th frame before the newest is in slot s - k (wrapping)
+        for k in 1..n {
+            self.latest[k] = self.by_slot[(s + n - k) % n];
+        }
+    }
+
+    /// Distances of the newest frame to the `k`-th before it, `k` in `0..n`.
+    pub(crate) fn latest(&self) -> &[f64] {
+        &self.latest
+    }
+}
