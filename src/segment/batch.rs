@@ -45,10 +45,11 @@ static POOL: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
 pub fn set_threads(n: usize) {
     let n = n.max(1);
     let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    if pool.as_ref().map(|p| p.current_num_threads()) != Some(n) {
+    // the calling thread is one of the n: the pool holds the others
+    if pool.as_ref().map(|p| p.current_num_threads() + 1) != Some(n) {
         *pool = if n > 1 {
             rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
+                .num_threads(n - 1)
                 .thread_name(|i| format!("novelty-{i}"))
                 .build()
                 .ok()

@@ -29,18 +29,12 @@ impl Frames {
         }
     }
 
-    /// Stores `x` at `i` and returns what was stored.
+    /// Stores `x` at `i` (rounded to the store's type).
     #[inline]
-    fn set(&mut self, i: usize, x: f64) -> f64 {
+    fn set(&mut self, i: usize, x: f64) {
         match self {
-            Frames::F64(v) => {
-                v[i] = x;
-                x
-            }
-            Frames::F32(v) => {
-                v[i] = x as f32;
-                v[i] as f64
-            }
+            Frames::F64(v) => v[i] = x,
+            Frames::F32(v) => v[i] = x as f32,
         }
     }
 
@@ -50,6 +44,17 @@ impl Frames {
             Frames::F32(v) => 4 * v.capacity(),
         }
     }
+}
+
+/// Runs `$body` with `$rows` bound to the stored values, whichever their type (the lanes
+/// are generic over it).
+macro_rules! with_rows {
+    ($frames:expr, $rows:ident => $body:expr) => {
+        match $frames {
+            Frames::F64($rows) => $body,
+            Frames::F32($rows) => $body,
+        }
+    };
 }
 
 /// The sliding window of the newest feature frames, and the distances of the newest one to
@@ -106,43 +111,29 @@ impl Window {
     /// The distances of `frames` (exact) to every slot, as stored.
     fn distances_many(&mut self, block: &[f64], b: usize) {
         let (n, dim) = (self.n, self.dim);
-        match &self.frames {
-            Frames::F64(rows) => distances_many(
-                self.distance,
-                block,
-                dim,
-                &self.block_norms[..b],
-                rows,
-                n,
-                &self.norms,
-                n,
-                &mut self.by_slot,
-            ),
-            Frames::F32(rows) => distances_many(
-                self.distance,
-                block,
-                dim,
-                &self.block_norms[..b],
-                rows,
-                n,
-                &self.norms,
-                n,
-                &mut self.by_slot,
-            ),
-        }
+        with_rows!(&self.frames, rows => distances_many(
+            self.distance,
+            block,
+            dim,
+            &self.block_norms[..b],
+            rows,
+            n,
+            &self.norms,
+            n,
+            &mut self.by_slot,
+        ));
     }
 
     /// Stores `frame` in `slot` (and its norm as stored).
     fn store(&mut self, slot: usize, frame: &[f64]) {
         let n = self.n;
-        let mut norm = 0.0;
         for (e, &x) in frame.iter().enumerate() {
-            let y = self.frames.set(e * n + slot, x);
-            // summed in coordinate order, as the scalar cosine distance sums it
-            norm += y * y;
+            self.frames.set(e * n + slot, x);
         }
+        // the cosine distance's norm of the frame as stored, summed in coordinate order as
+        // the scalar distance sums it (the other distances keep no norms)
         if let Some(v) = self.norms.get_mut(slot) {
-            *v = norm;
+            *v = (0..frame.len()).map(|e| self.frames.get(e * n + slot)).fold(0.0, |s, y| s + y * y);
         }
     }
 
@@ -235,10 +226,7 @@ impl Window {
         self.store(s, frame);
         let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
         self.head = (s + 1) % n;
-        match &self.frames {
-            Frames::F64(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
-            Frames::F32(rows) => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]),
-        }
+        with_rows!(&self.frames, rows => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]));
         // the k-th frame before the newest is in slot s - k (wrapping)
         for k in 1..n {
             self.latest[k] = self.by_slot[(s + n - k) % n];
