@@ -12,15 +12,18 @@
 //! `--f32` keeps the live windows in `f32` (`MocapSegSettings::live_store`).
 //! For each N it prints: the time to spawn N entities of one clip (load excluded), the median
 //! over the timed frames of the whole frame, of the animation systems (Bevy's
-//! `AnimationSystems`: sampling the clip into the joints) and of the segmentation systems
-//! (the plugin's `Segment` and `Present` sets: sampling the joints, features, novelty,
-//! boundaries, current segment), and the heap memory of one skeleton's live segmentation.
+//! `AnimationSystems`: sampling the clip into the joints), of transform propagation (Bevy's:
+//! the joints' world positions, which any animated skeleton needs), of the segmentation
+//! systems (the plugin's `Segment` and `Present` sets: sampling the joints, features,
+//! novelty, boundaries, current segment) and of its parallel part alone
+//! (`sample_live_segmentation`), and the heap memory of one skeleton's live segmentation.
 
 use bevy::animation::AnimationPlugin;
 use bevy::app::AnimationSystems;
 use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_mocap_seg::plugin::live::{sample_live_segmentation, start_live_segmentation};
 use bevy_mocap_seg::plugin::{
     LiveSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset, MotionClipRoot, MotionPlayback,
     Segmenter,
@@ -31,13 +34,17 @@ use std::time::{Duration, Instant};
 /// When each timed span of this frame started, and how long the spans took.
 #[derive(Resource, Default)]
 struct Spans {
-    started: [Option<Instant>; 2],
-    took: [Vec<f64>; 2],
+    started: [Option<Instant>; 4],
+    took: [Vec<f64>; 4],
     on: bool,
 }
 
 const ANIMATION: usize = 0;
-const SEGMENTATION: usize = 1;
+const TRANSFORMS: usize = 1;
+const SEGMENTATION: usize = 2;
+/// The part of the segmentation that runs in parallel over entities (joints sampled, frames
+/// segmented).
+const SAMPLING: usize = 3;
 
 fn start<const I: usize>(mut s: ResMut<Spans>) {
     s.started[I] = Some(Instant::now());
@@ -70,8 +77,8 @@ fn main() {
     let store = if args.iter().any(|a| a == "--f32") { Store::F32 } else { Store::F64 };
     println!("{frames} frames timed at 1/30 s each; medians in ms per frame; window store {store:?}");
     println!(
-        "{:>6} {:>10} {:>10} {:>11} {:>14} {:>16} {:>13}",
-        "N", "spawn s", "frame", "animation", "segmentation", "seg. us/skel.", "KB per skel."
+        "{:>6} {:>10} {:>10} {:>11} {:>11} {:>14} {:>10} {:>16} {:>13}",
+        "N", "spawn s", "frame", "animation", "transforms", "segmentation", "sampling", "seg. us/skel.", "KB per skel."
     );
     for n in counts {
         run(n, frames, paper, store);
@@ -107,8 +114,12 @@ fn run(n: usize, frames: usize, paper: bool, store: Store) {
     .add_systems(
         PostUpdate,
         (
-            start::<SEGMENTATION>.before(MocapSegSystems::Segment).after(AnimationSystems),
+            start::<TRANSFORMS>.before(TransformSystems::Propagate).after(AnimationSystems),
+            stop::<TRANSFORMS>.after(TransformSystems::Propagate).before(MocapSegSystems::Segment),
+            start::<SEGMENTATION>.before(MocapSegSystems::Segment).after(stop::<TRANSFORMS>),
             stop::<SEGMENTATION>.after(MocapSegSystems::Present),
+            start::<SAMPLING>.before(sample_live_segmentation).after(start_live_segmentation),
+            stop::<SAMPLING>.after(sample_live_segmentation),
         ),
     );
     app.finish();
@@ -154,9 +165,11 @@ fn run(n: usize, frames: usize, paper: bool, store: Store) {
     let mut spans = std::mem::take(&mut app.world_mut().resource_mut::<Spans>().took);
     let seg = median(&mut spans[SEGMENTATION]);
     println!(
-        "{n:>6} {spawn:>10.2} {:>10.3} {:>11.3} {seg:>14.3} {:>16.2} {:>13.1}",
+        "{n:>6} {spawn:>10.2} {:>10.3} {:>11.3} {:>11.3} {seg:>14.3} {:>10.3} {:>16.2} {:>13.1}",
         median(&mut whole),
         median(&mut spans[ANIMATION]),
+        median(&mut spans[TRANSFORMS]),
+        median(&mut spans[SAMPLING]),
         seg * 1000.0 / n as f64,
         bytes as f64 / 1024.0
     );

@@ -90,21 +90,23 @@ impl<T> Recent<T> {
 /// the window's newest frame `b + u` sits at logical index `m - 1`, so frame `b` is at
 /// `m - 1 - u` and frame `b - k` at `m - 1 - k - u`.
 ///
-/// `W` is stored dense, column-major, `m` rows by `m - 1` columns (`k = 1..m`), zero where
-/// `u >= m - k`: column `k` is contiguous, so a stream adds `s_k * W[.., k]` in one vector
-/// pass, and a block of columns from many frames or many streams is one matrix product
-/// ([`super::batch`]). No distance matrix is kept. Streams with the same width and alpha
-/// share one copy ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a
-/// thousand kernels through the cache every frame.
+/// `W` is `m` rows by `m - 1` columns (`k = 1..m`), zero where `u >= m - k`. The distances of
+/// a block of frames are a block of columns `S`, and their contributions are one product
+/// `W S` added along anti-diagonals ([`super::tiles`]); `W` is kept in bands of rows for
+/// those products (one band height for files, one for live streams) and dense for plain
+/// use. No distance matrix is kept. Streams with the same width and alpha share one copy
+/// ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a thousand
+/// kernels through the cache every frame.
 #[derive(Debug)]
 pub struct ScatterKernel {
     m: usize,
     alpha: f64,
-    /// `W` dense, for the frame-by-frame streams; built on first use.
+    /// `W` dense (the plain layout, for checks and callers); built on first use.
     data: OnceLock<Vec<f64>>,
-    /// The bands of `W` for the batched product, built on first use (a file's run needs
-    /// only these, a live stream only the dense form).
+    /// The bands of `W` for a file's batched product, built on first use.
     packed: OnceLock<PackedScatter>,
+    /// The bands of `W` for live streams (frame by frame or in blocks), built on first use.
+    live: OnceLock<PackedScatter>,
 }
 
 impl PartialEq for ScatterKernel {
@@ -114,34 +116,40 @@ impl PartialEq for ScatterKernel {
     }
 }
 
-/// Rows of `W` per band of [`PackedScatter`] (the height of a scatter tile).
+/// Rows of `W` per band of [`ScatterKernel::packed`] (the height of a file's scatter tile:
+/// 6 rows of `W` broadcast against 8 steps).
 pub(crate) const MR: usize = 6;
 
-/// `W` in bands of [`MR`] rows for the register tiles of [`super::tiles`]: band `b` holds
-/// rows `b * MR..` for `k = 1..=depth_b` (`depth_b = m - 1 - b * MR`, the top row's non-zero
-/// columns), `MR` values per `k` (zero past each row's own columns and past `m`).
+/// Rows of `W` per band of [`ScatterKernel::live`] (the height of a live block's tile: two
+/// vectors of `W` against up to 4 frames' distances).
+pub(crate) const LIVE_ROWS: usize = 8;
+
+/// `W` in bands of `rows` rows for the register tiles of [`super::tiles`]: band `b` holds
+/// rows `b * rows..` for `k = 1..=depth_b` (`depth_b = m - 1 - b * rows`, the top row's
+/// non-zero columns), `rows` values per `k` (zero past each row's own columns and past `m`).
 #[derive(Debug, PartialEq)]
 pub(crate) struct PackedScatter {
+    rows: usize,
     data: Vec<f64>,
     /// Start of each band in `data`, and its depth.
     bands: Vec<(usize, usize)>,
 }
 
 impl PackedScatter {
-    /// The bands of the kernel (`W[u, k] = K(m-1-k-u, m-1-u)`).
-    fn new(m: usize, full: &Checkerboard) -> Self {
+    /// The bands of the kernel (`W[u, k] = K(m-1-k-u, m-1-u)`), `rows` rows each.
+    fn new(m: usize, full: &Checkerboard, rows: usize) -> Self {
         let mut data = Vec::new();
         let mut bands = Vec::new();
-        for u0 in (0..m).step_by(MR) {
+        for u0 in (0..m).step_by(rows) {
             let depth = m - 1 - u0;
             bands.push((data.len(), depth));
             for k in 1..=depth {
-                for u in u0..u0 + MR {
+                for u in u0..u0 + rows {
                     data.push(if u < m && k < m - u { full.at(m - 1 - k - u, m - 1 - u) } else { 0.0 });
                 }
             }
         }
-        PackedScatter { data, bands }
+        PackedScatter { rows, data, bands }
     }
 
     /// Number of bands.
@@ -149,18 +157,18 @@ impl PackedScatter {
         self.bands.len()
     }
 
-    /// Band `b`'s values (`MR` per `k`) and its depth.
+    /// Band `b`'s values (`rows` per `k`) and its depth.
     pub(crate) fn band(&self, b: usize) -> (&[f64], usize) {
         let (start, depth) = self.bands[b];
-        (&self.data[start..start + depth * MR], depth)
+        (&self.data[start..start + depth * self.rows], depth)
     }
 }
 
 impl ScatterKernel {
-    /// The scatter matrix of the width-`m` kernel (its two layouts are built when first
+    /// The scatter matrix of the width-`m` kernel (its layouts are built when first
     /// asked for).
     pub fn new(m: usize, alpha: f64) -> Self {
-        ScatterKernel { m, alpha, data: OnceLock::new(), packed: OnceLock::new() }
+        ScatterKernel { m, alpha, data: OnceLock::new(), packed: OnceLock::new(), live: OnceLock::new() }
     }
 
     /// `W` dense, column-major.
@@ -203,7 +211,12 @@ impl ScatterKernel {
 
     /// `W` in bands for the batched product (built once per kernel).
     pub(crate) fn packed(&self) -> &PackedScatter {
-        self.packed.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha)))
+        self.packed.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha), MR))
+    }
+
+    /// `W` in bands for live streams (built once per kernel).
+    pub(crate) fn live(&self) -> &PackedScatter {
+        self.live.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha), LIVE_ROWS))
     }
 }
 

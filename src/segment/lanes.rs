@@ -236,79 +236,10 @@ pub fn squared_norm(a: &[f64]) -> f64 {
     s
 }
 
-/// The scatter step of the online novelty: `acc[(h + u) % m] += latest[k] * W[u, k]` for
-/// `k = 1..m`, `u = 0..m - k`, column by column in order, where column `k` of `W` is
-/// `w[(k - 1) * m..(k - 1) * m + m - k]` (a [`ScatterKernel`](super::kernel::ScatterKernel)'s
-/// dense layout) and `m = acc.len()`. Each column is one vector pass (AVX when the CPU has
-/// it), and the whole step one call.
-pub fn scatter(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (checked just above).
-            return unsafe { scatter_avx(acc, h, latest, w) };
-        }
-    }
-    scatter_body(acc, h, latest, w)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn scatter_avx(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
-    scatter_body(acc, h, latest, w)
-}
-
-#[inline(always)]
-fn scatter_body(acc: &mut [f64], h: usize, latest: &[f64], w: &[f64]) {
-    let m = acc.len();
-    assert!(latest.len() >= m && w.len() >= m * (m - 1) && h < m);
-    // column by column, each a contiguous run of W (tiles of rows held in registers across
-    // the columns read W with a stride of m and were slower in a crowd, measured)
-    for k in 1..m {
-        let (s, col) = (latest[k], &w[(k - 1) * m..(k - 1) * m + m - k]);
-        // u = 0..m-k, at ring positions h.. wrapping once at m
-        let run = (m - h).min(col.len());
-        axpy_body(&mut acc[h..h + run], s, &col[..run]);
-        axpy_body(&mut acc[..col.len() - run], s, &col[run..]);
-    }
-}
-
-#[inline(always)]
-fn axpy_body(acc: &mut [f64], s: f64, w: &[f64]) {
-    for (a, &x) in acc.iter_mut().zip(w) {
-        *a += s * x;
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::super::distance;
     use super::*;
-
-    /// The scatter step is the sum written out, bit for bit, at every ring position (the runs
-    /// that wrap included).
-    #[test]
-    fn scatter_equals_column_by_column_exactly() {
-        for m in [4usize, 10, 16, 24] {
-            let w = super::super::kernel::ScatterKernel::new(m, 2.5);
-            let latest: Vec<f64> =
-                (0..m).map(|k| if k == 0 { 0.0 } else { (k as f64 * 0.77).sin().abs() * 3.0 }).collect();
-            for h in 0..m {
-                let start: Vec<f64> = (0..m).map(|i| (i as f64 * 0.31).cos()).collect();
-                let mut tiled = start.clone();
-                scatter(&mut tiled, h, &latest, w.dense());
-                let mut want = start.clone();
-                for k in 1..m {
-                    for u in 0..m - k {
-                        want[(h + u) % m] += latest[k] * w.dense()[(k - 1) * m + u];
-                    }
-                }
-                for (i, (a, b)) in tiled.iter().zip(&want).enumerate() {
-                    assert_eq!(a.to_bits(), b.to_bits(), "m {m} h {h} position {i}: {a} vs {b}");
-                }
-            }
-        }
-    }
 
     /// Bit-identical to the scalar distance, for every kind, full and partial blocks, zero
     /// frames included (the cosine's special cases).

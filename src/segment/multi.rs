@@ -76,18 +76,26 @@ impl MultiSegmenter {
     pub fn push_block(&mut self, frames: &[f64]) -> &[Step] {
         assert!(frames.len().is_multiple_of(self.dim), "feature frame length");
         let b = frames.len() / self.dim;
+        assert!(b <= super::lanes::MAX_MANY, "at most {} frames per block", super::lanes::MAX_MANY);
         self.data_frames += b;
-        self.window.push_block(frames);
         let levels = self.levels.len();
         self.block_steps.clear();
-        for i in 0..b {
-            let latest = self.window.block_latest(i, &frames[i * self.dim..(i + 1) * self.dim]);
-            for level in &mut self.levels {
-                let novelty = level.novelty_of(latest);
-                self.block_steps.push(level.smooth_and_test(novelty));
+        self.block_steps.resize(b * levels, Step { frame: 0, smoothed: 0.0, boundary: None });
+        // a block holds at most a window of frames, so each stays in its slot while the
+        // others of its block are measured against it
+        let n = self.window.width();
+        let mut novelty = [0.0; super::lanes::MAX_MANY];
+        for (part, chunk) in frames.chunks(n * self.dim).enumerate() {
+            let c = chunk.len() / self.dim;
+            self.window.push_block(chunk);
+            let rows = self.window.rows(c);
+            for (l, level) in self.levels.iter_mut().enumerate() {
+                level.novelties(rows, n, &mut novelty[..c]);
+                for (i, &v) in novelty[..c].iter().enumerate() {
+                    self.block_steps[(part * n + i) * levels + l] = level.smooth_and_test(v);
+                }
             }
         }
-        debug_assert_eq!(self.block_steps.len(), b * levels);
         &self.block_steps
     }
 
@@ -175,8 +183,8 @@ mod tests {
     use super::*;
 
     /// Blocks of any length give, step for step and bit for bit, what single frames give:
-    /// blocks that wrap the ring, a block longer than a narrow level's window, every distance,
-    /// both stores (values that `f32` cannot hold exactly).
+    /// blocks that wrap the ring, a block longer than a narrow level's window or than the
+    /// whole window, every distance, both stores (values that `f32` cannot hold exactly).
     #[test]
     fn blocks_equal_single_frames_exactly() {
         let dim = 4;
@@ -187,30 +195,33 @@ mod tests {
             .into_iter()
             .flat_map(|k| [(k, Store::F64), (k, Store::F32)])
         {
-            let levels: Vec<SegmentParams> = [12usize, 4]
-                .iter()
-                .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 3, 0.0).unwrap() })
-                .collect();
-            let mut one = MultiSegmenter::with_store(&levels, dim, store).unwrap();
-            let mut blocks = MultiSegmenter::with_store(&levels, dim, store).unwrap();
-            let mut want = Vec::new();
-            for frame in f.chunks_exact(dim) {
-                want.extend_from_slice(one.push(frame));
-            }
-            let mut got = Vec::new();
-            let (mut at, mut size) = (0, 1);
-            while at < 200 {
-                let b = size.min(200 - at);
-                got.extend_from_slice(blocks.push_block(&f[at * dim..(at + b) * dim]));
-                at += b;
-                size = size % 7 + 1;
-            }
-            assert_eq!(got.len(), want.len());
-            assert!(want.iter().any(|s| s.smoothed != 0.0), "a curve to compare");
-            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-                assert_eq!(g.frame, w.frame);
-                assert_eq!(g.smoothed.to_bits(), w.smoothed.to_bits(), "{kind:?} {store:?} step {i}");
-                assert_eq!(g.boundary, w.boundary);
+            // a narrow window alone: blocks longer than the window are split
+            for widths in [&[12usize, 4][..], &[4][..]] {
+                let levels: Vec<SegmentParams> = widths
+                    .iter()
+                    .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 3, 0.0).unwrap() })
+                    .collect();
+                let mut one = MultiSegmenter::with_store(&levels, dim, store).unwrap();
+                let mut blocks = MultiSegmenter::with_store(&levels, dim, store).unwrap();
+                let mut want = Vec::new();
+                for frame in f.chunks_exact(dim) {
+                    want.extend_from_slice(one.push(frame));
+                }
+                let mut got = Vec::new();
+                let (mut at, mut size) = (0, 1);
+                while at < 200 {
+                    let b = size.min(200 - at);
+                    got.extend_from_slice(blocks.push_block(&f[at * dim..(at + b) * dim]));
+                    at += b;
+                    size = size % 7 + 1;
+                }
+                assert_eq!(got.len(), want.len());
+                assert!(want.iter().any(|s| s.smoothed != 0.0), "a curve to compare");
+                for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert_eq!(g.frame, w.frame);
+                    assert_eq!(g.smoothed.to_bits(), w.smoothed.to_bits(), "{kind:?} {store:?} step {i}");
+                    assert_eq!(g.boundary, w.boundary);
+                }
             }
         }
     }

@@ -8,9 +8,10 @@
 //! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
 //! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
 
-use super::kernel::{ScatterKernel, filter_kernel};
-use super::lanes::scatter;
+use super::kernel::{LIVE_ROWS, ScatterKernel, filter_kernel};
+use super::lanes::MAX_MANY;
 use super::params::{ParamError, SegmentParams, Store};
+use super::tiles::scatter_frames;
 pub(crate) use super::window::Window;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -41,10 +42,9 @@ pub struct Step {
 pub(crate) struct Level {
     pub(crate) params: SegmentParams,
     kernel: Arc<ScatterKernel>,
-    /// Ring of the novelty partial sums of the next `n_nov` steps: `acc[(acc_head + u) % n]`
-    /// is what the pairs seen so far add to the novelty `u` steps ahead.
+    /// The novelty partial sums of the next steps: `acc[u]` is what the pairs seen so far add
+    /// to the novelty `u` steps ahead (room for a block's frames and a tile's overhang).
     acc: Vec<f64>,
-    acc_head: usize,
     filter: Vec<f64>,
     /// Ring of the last `n_filt` novelty values, held twice (empty without a filter).
     nov: Vec<f64>,
@@ -56,11 +56,11 @@ pub(crate) struct Level {
 }
 
 impl Level {
-    /// A level fed frame by frame: its kernel's dense layout is built now, so no frame
-    /// allocates.
+    /// A level fed frame by frame or in blocks: its kernel's live layout is built now, so no
+    /// frame allocates.
     pub(crate) fn streaming(params: SegmentParams) -> Self {
         let level = Self::new(params);
-        level.kernel.dense();
+        level.kernel.live();
         level
     }
 
@@ -69,8 +69,7 @@ impl Level {
         let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
             kernel: ScatterKernel::shared(params.n_nov, params.alpha_nov),
-            acc: vec![0.0; params.n_nov],
-            acc_head: 0,
+            acc: vec![0.0; params.n_nov.div_ceil(LIVE_ROWS) * LIVE_ROWS + MAX_MANY],
             // twice over, so the last `n_filt` values are always one contiguous run
             nov: vec![0.0; 2 * filter.len()],
             filter,
@@ -83,7 +82,6 @@ impl Level {
 
     pub(crate) fn reset(&mut self) {
         self.acc.iter_mut().for_each(|v| *v = 0.0);
-        self.acc_head = 0;
         self.nov.iter_mut().for_each(|v| *v = 0.0);
         self.nov_head = 0;
         self.p = [0.0; 3];
@@ -94,18 +92,23 @@ impl Level {
     /// its distances are spread over the next steps' partial sums, then the current one is
     /// complete.
     pub(crate) fn novelty(&mut self, window: &Window) -> f64 {
-        self.novelty_of(window.latest())
+        let mut out = [0.0];
+        self.novelties(window.latest(), window.width(), &mut out);
+        out[0]
     }
 
-    /// The novelty of the step whose new frame has the distances `latest` to the frames
-    /// before it.
-    pub(crate) fn novelty_of(&mut self, latest: &[f64]) -> f64 {
-        let h = self.acc_head;
-        scatter(&mut self.acc, h, latest, self.kernel.dense());
-        let novelty = self.acc[h];
-        self.acc[h] = 0.0;
-        self.acc_head = (h + 1) % self.acc.len();
-        novelty
+    /// The novelties of `out.len()` steps (at most [`MAX_MANY`]) whose new frames have the
+    /// distances `rows[c * stride + k]` to the `k`-th frames before them: the same values,
+    /// bit for bit, as one step per frame.
+    pub(crate) fn novelties(&mut self, rows: &[f64], stride: usize, out: &mut [f64]) {
+        let b = out.len();
+        assert!(b <= MAX_MANY, "at most {MAX_MANY} frames per block");
+        scatter_frames(&self.kernel, rows, stride, b, &mut self.acc);
+        out.copy_from_slice(&self.acc[..b]);
+        // the steps done leave; the partial sums move up and the new last ones start at zero
+        let len = self.acc.len();
+        self.acc.copy_within(b.., 0);
+        self.acc[len - b..].iter_mut().for_each(|v| *v = 0.0);
     }
 
     /// Heap bytes held (for the per-stream memory figure; the shared kernel not counted).

@@ -11,11 +11,14 @@
 //!   by 8 lags per tile, each coordinate row loaded once per tile.
 //! - [`scatter_add`]: `N(t0 + c + u) += sum_k W[u, k] S[k, c]`, 6 rows of `W` by 8 steps
 //!   per tile, `W` packed once per kernel ([`ScatterKernel::packed`]).
+//! - [`scatter_frames`]: the same product for a live stream's block of frames (or one
+//!   frame), 8 rows of `W` by up to 4 frames per tile ([`ScatterKernel::live`]), in an order
+//!   that makes a block's result that of its frames one at a time, bit for bit.
 //!
 //! Each has an AVX2 + FMA version chosen at run time and a portable one with the same loop
 //! order (other CPUs; the two differ only by the rounding of fused multiply-adds).
 
-use super::kernel::{MR, ScatterKernel};
+use super::kernel::{LIVE_ROWS, MR, ScatterKernel};
 use super::lanes::cosine;
 use super::params::Distance;
 
@@ -27,6 +30,8 @@ const LAGS: usize = 8;
 pub(crate) const NR: usize = 8;
 /// Steps per panel: `W` is streamed once per panel, each band of it reused `NC / NR` times.
 const NC: usize = 64;
+/// Frames per live scatter tile (8 accumulators, two vectors of `W`).
+const LIVE_COLS: usize = 4;
 
 /// Whether the AVX2 + FMA kernels can run here (checked once per call, cheaply).
 fn fast() -> bool {
@@ -192,10 +197,79 @@ fn scatter_tile(w: &[f64], depth: usize, dist: &[f64], s0: usize, ld: usize, out
     }
 }
 
+/// The novelty contributions of `b` live frames: `out[c + u] += sum_k W[u, k] S_c[k]` for
+/// `c` in `0..b`, `u` in `0..m`, where `S_c[k] = rows[c * stride + k]` (`k = 1..m`) is frame
+/// `c`'s distance to the `k`-th frame before it. `out` holds at least
+/// `b - 1 + bands * LIVE_ROWS` values (rows past `m` add zeros).
+///
+/// `W` is read once for the whole block. The order is fixed so that blocks change nothing:
+/// each sum `sum_k` runs over `k` in order from zero, whatever the tile, and each position
+/// receives the frames' sums in frame order (bands from the last to the first, frames in
+/// order within a band: frame `c` reaches position `p` through row `p - c`, so a later
+/// frame arrives through an earlier band). A block gives what its frames give one at a
+/// time, bit for bit.
+pub(crate) fn scatter_frames(kernel: &ScatterKernel, rows: &[f64], stride: usize, b: usize, out: &mut [f64]) {
+    let m = kernel.width();
+    let w = kernel.live();
+    assert!(b >= 1 && stride >= m && rows.len() >= (b - 1) * stride + m, "rows too short");
+    assert!(out.len() >= b - 1 + w.bands() * LIVE_ROWS, "output too short");
+    let use_fast = fast();
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = use_fast;
+    for band in (0..w.bands()).rev() {
+        let (wb, depth) = w.band(band);
+        if depth == 0 {
+            continue;
+        }
+        let u0 = band * LIVE_ROWS;
+        for c0 in (0..b).step_by(LIVE_COLS) {
+            let cols = LIVE_COLS.min(b - c0);
+            let (s0, out) = (c0 * stride, &mut out[c0 + u0..]);
+            #[cfg(target_arch = "x86_64")]
+            if use_fast {
+                // SAFETY: AVX2 and FMA are present; the tile reads `wb[..depth * LIVE_ROWS]`
+                // (the band), `rows[s0 + c * stride + k]` for c < cols, k <= depth <= m - 1
+                // (inside `rows`: c0 + cols <= b) and writes `out[..cols - 1 + LIVE_ROWS]`
+                // (inside: c0 + cols - 1 + u0 + LIVE_ROWS <= b - 1 + bands * LIVE_ROWS).
+                unsafe {
+                    match cols {
+                        1 => avx::live_tile::<1>(wb, depth, rows, s0, stride, out),
+                        2 => avx::live_tile::<2>(wb, depth, rows, s0, stride, out),
+                        3 => avx::live_tile::<3>(wb, depth, rows, s0, stride, out),
+                        _ => avx::live_tile::<4>(wb, depth, rows, s0, stride, out),
+                    }
+                }
+                continue;
+            }
+            live_tile(wb, depth, rows, s0, stride, cols, out);
+        }
+    }
+}
+
+/// Portable live scatter tile: the band's `LIVE_ROWS` rows times `cols` frames, frame `c`'s
+/// sums added to `out[c..c + LIVE_ROWS]`, frames in order.
+fn live_tile(w: &[f64], depth: usize, rows: &[f64], s0: usize, stride: usize, cols: usize, out: &mut [f64]) {
+    let mut acc = [[0.0f64; LIVE_ROWS]; LIVE_COLS];
+    for k in 1..=depth {
+        let wk = &w[(k - 1) * LIVE_ROWS..k * LIVE_ROWS];
+        for (c, a) in acc.iter_mut().enumerate().take(cols) {
+            let s = rows[s0 + c * stride + k];
+            for (x, &wr) in a.iter_mut().zip(wk) {
+                *x += wr * s;
+            }
+        }
+    }
+    for (c, a) in acc.iter().enumerate().take(cols) {
+        for (o, &x) in out[c..c + LIVE_ROWS].iter_mut().zip(a) {
+            *o += x;
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx {
     //! The tiles with AVX2 and FMA: the same loops as the portable ones, in registers.
-    use super::{LAGS, MR, NR, STEPS};
+    use super::{LAGS, LIVE_ROWS, MR, NR, STEPS};
     use crate::segment::params::Distance;
     use std::arch::x86_64::*;
 
@@ -294,6 +368,52 @@ mod avx {
             }
         }
     }
+
+    /// [`super::live_tile`] in registers for `C` frames: two vectors of `W` per `k`, each
+    /// frame's distance broadcast.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and FMA; `w` holds `depth * LIVE_ROWS` values, `rows` holds
+    /// `s0 + (C - 1) * stride + depth + 1`, `out` at least `C - 1 + LIVE_ROWS`.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn live_tile<const C: usize>(
+        w: &[f64],
+        depth: usize,
+        rows: &[f64],
+        s0: usize,
+        stride: usize,
+        out: &mut [f64],
+    ) {
+        debug_assert!(
+            w.len() >= depth * LIVE_ROWS
+                && rows.len() > s0 + (C - 1) * stride + depth
+                && out.len() >= C - 1 + LIVE_ROWS
+        );
+        let mut acc = [[_mm256_setzero_pd(); 2]; C];
+        let wp = w.as_ptr();
+        // SAFETY (all loads): inside `w` and `rows` as the caller guarantees.
+        let sp = unsafe { rows.as_ptr().add(s0) };
+        for k in 1..=depth {
+            let (w0, w1) = unsafe {
+                let at = wp.add((k - 1) * LIVE_ROWS);
+                (_mm256_loadu_pd(at), _mm256_loadu_pd(at.add(4)))
+            };
+            for (c, a) in acc.iter_mut().enumerate() {
+                let s = unsafe { _mm256_broadcast_sd(&*sp.add(c * stride + k)) };
+                a[0] = _mm256_fmadd_pd(w0, s, a[0]);
+                a[1] = _mm256_fmadd_pd(w1, s, a[1]);
+            }
+        }
+        let op = out.as_mut_ptr();
+        for (c, a) in acc.iter().enumerate() {
+            // SAFETY: `out[c..c + 8]` is inside `out` (c < C).
+            unsafe {
+                let o = op.add(c);
+                _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), a[0]));
+                _mm256_storeu_pd(o.add(4), _mm256_add_pd(_mm256_loadu_pd(o.add(4)), a[1]));
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -356,6 +476,40 @@ mod tests {
         }
     }
 
+    /// A live block's contributions are `W S` along anti-diagonals (against the sum written
+    /// out from the dense kernel), and a block adds, bit for bit, what its frames added one
+    /// at a time add: blocks of 1 to 9 frames (two tiles and a part), widths that fill and do
+    /// not fill the last band, rows wider than the kernel (a narrower level's window).
+    #[test]
+    fn live_blocks_are_the_product_and_their_frames_exactly() {
+        for m in [4usize, 10, 14, 20, 24] {
+            let kernel = ScatterKernel::new(m, 2.5);
+            let stride = m + 3;
+            for b in 1..=9 {
+                let rows: Vec<f64> =
+                    (0..b * stride).map(|i| ((i * 13) % 17) as f64 * 0.25 + (i as f64 * 0.1).sin()).collect();
+                let len = b - 1 + kernel.live().bands() * LIVE_ROWS;
+                let start: Vec<f64> = (0..len).map(|i| (i as f64 * 0.31).cos()).collect();
+                let mut block = start.clone();
+                scatter_frames(&kernel, &rows, stride, b, &mut block);
+                let mut want = start.clone();
+                let mut singles = start.clone();
+                for c in 0..b {
+                    for u in 0..m {
+                        for k in 1..m - u {
+                            want[c + u] += kernel.dense()[(k - 1) * m + u] * rows[c * stride + k];
+                        }
+                    }
+                    scatter_frames(&kernel, &rows[c * stride..], stride, 1, &mut singles[c..]);
+                }
+                for (p, ((g, w), one)) in block.iter().zip(&want).zip(&singles).enumerate() {
+                    assert!((g - w).abs() < 1e-14, "m {m} b {b} position {p}: {g} vs {w}");
+                    assert_eq!(g.to_bits(), one.to_bits(), "m {m} b {b} position {p}: block vs frames");
+                }
+            }
+        }
+    }
+
     /// The portable tiles give what the vector ones give (to the rounding of fused
     /// multiply-adds), so a CPU without AVX2 segments the same.
     #[test]
@@ -397,6 +551,28 @@ mod tests {
                         "{kind:?}: {p} vs {v}"
                     );
                 }
+            }
+        }
+        let w: Vec<f64> = (0..9 * LIVE_ROWS).map(|i| (i as f64 * 0.7).cos()).collect();
+        let rows: Vec<f64> = (0..3 * 12).map(|i| (i as f64 * 0.3).sin()).collect();
+        let mut portable = vec![1.0; 2 + LIVE_ROWS];
+        live_tile(&w, 9, &rows, 1, 12, 3, &mut portable);
+        let mut want = vec![1.0; 2 + LIVE_ROWS];
+        for c in 0..3 {
+            for r in 0..LIVE_ROWS {
+                want[c + r] += (1..=9).map(|k| w[(k - 1) * LIVE_ROWS + r] * rows[1 + c * 12 + k]).sum::<f64>();
+            }
+        }
+        for (p, v) in portable.iter().zip(&want) {
+            assert!((p - v).abs() < 1e-12, "portable live scatter: {p} vs {v}");
+        }
+        #[cfg(target_arch = "x86_64")]
+        if fast() {
+            let mut vector = vec![1.0; 2 + LIVE_ROWS];
+            // SAFETY: AVX2 and FMA checked; rows up to 1 + 2 * 12 + 9 < 36, writes to 2 + 8.
+            unsafe { avx::live_tile::<3>(&w, 9, &rows, 1, 12, &mut vector) };
+            for (p, v) in portable.iter().zip(&vector) {
+                assert!((p - v).abs() < 1e-12, "vector live scatter: {p} vs {v}");
             }
         }
         let w: Vec<f64> = (0..9 * MR).map(|i| (i as f64 * 0.7).cos()).collect();

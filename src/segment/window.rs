@@ -71,16 +71,15 @@ pub(crate) struct Window {
     /// Squared norm of each slot's frame as stored (the cosine distance's; empty for the
     /// others).
     norms: Vec<f64>,
-    /// `latest[k]`: distance of the newest frame to the `k`-th before it (`latest[0] = 0`).
-    latest: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
     head: usize,
-    /// Each new frame's distances to every slot: one row for [`push`](Self::push), one per
-    /// frame of a block for [`push_block`](Self::push_block).
-    by_slot: Vec<f64>,
-    /// The new frames' norms, and the slot of the first, of the last block.
+    /// Each new frame's distances, one row of `n` per frame of the last push (one for
+    /// [`push`](Self::push), one per frame of a block for [`push_block`](Self::push_block)):
+    /// first to every slot, then in place in lag order, `rows[i * n + k]` the distance of
+    /// new frame `i` to the `k`-th frame before it (`k = 0`: zero).
+    rows: Vec<f64>,
+    /// The new frames' norms of the last block.
     block_norms: Vec<f64>,
-    block_head: usize,
 }
 
 impl Window {
@@ -92,11 +91,9 @@ impl Window {
             distance,
             frames: Frames::new(n * dim, store),
             norms,
-            latest: vec![0.0; n],
             head: 0,
-            by_slot: vec![0.0; n],
+            rows: vec![0.0; n],
             block_norms: Vec::new(),
-            block_head: 0,
         }
     }
 
@@ -104,7 +101,7 @@ impl Window {
     /// allocates nothing).
     pub(crate) fn reserve_block(&mut self, frames: usize) {
         let frames = frames.clamp(1, MAX_MANY);
-        self.by_slot.resize(frames * self.n, 0.0);
+        self.rows.resize(frames * self.n, 0.0);
         self.block_norms.resize(frames, 0.0);
     }
 
@@ -120,7 +117,7 @@ impl Window {
             n,
             &self.norms,
             n,
-            &mut self.by_slot,
+            &mut self.rows,
         ));
     }
 
@@ -160,8 +157,8 @@ impl Window {
 
     /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
     /// the stored frames once for all of them (a live stream's memory traffic is the window,
-    /// so a block of `b` frames costs about what one frame did); `block_latest(i)` then gives
-    /// what `latest()` would have after the `i`-th of them, bit for bit.
+    /// so a block of `b` frames costs about what one frame did). Then `rows(b)` holds, for
+    /// each of them, what `latest()` would have held after it, bit for bit.
     pub(crate) fn push_block(&mut self, block: &[f64]) {
         let (n, dim) = (self.n, self.dim);
         let b = block.len() / dim;
@@ -179,25 +176,36 @@ impl Window {
         for (i, f) in block.chunks_exact(dim).enumerate() {
             self.store((head + i) % n, f);
         }
-        self.block_head = head;
         self.head = (head + b) % n;
+        for (i, new) in block.chunks_exact(dim).enumerate() {
+            self.to_lags(i, (head + i) % n);
+            // lags 1..=i are frames of this block, as stored (the row has the distances to
+            // the frames those slots held before)
+            for k in 1..=i.min(n - 1) {
+                self.rows[i * n + k] = self.distance_to_slot(new, (head + i - k) % n);
+            }
+        }
     }
 
-    /// The distances of `new`, the `i`-th frame of the last block, to the `k`-th frames
-    /// before it (computed now, into the one `latest` row: a stream keeps no row per frame).
-    pub(crate) fn block_latest(&mut self, i: usize, new: &[f64]) -> &[f64] {
-        let (n, head) = (self.n, self.block_head);
-        self.latest[0] = 0.0;
-        for k in 1..n {
-            self.latest[k] = if k <= i {
-                // a frame of this block, as stored
-                self.distance_to_slot(new, (head + i - k) % n)
-            } else {
-                // the (k - i)-th newest frame before the block
-                self.by_slot[i * n + (head + n - (k - i)) % n]
-            };
-        }
-        &self.latest
+    /// Row `i`, distances to the slots of a frame stored in `slot`, rewritten in place in lag
+    /// order: lag `k` is the frame in slot `slot - k` (wrapping), so the row is read backwards
+    /// from `slot` (a reversal, then a rotation).
+    fn to_lags(&mut self, i: usize, slot: usize) {
+        let n = self.n;
+        let row = &mut self.rows[i * n..(i + 1) * n];
+        row.reverse();
+        row.rotate_left(n - 1 - slot);
+        row[0] = 0.0;
+    }
+
+    /// The rows of the last push: `b` rows of `n` (see [`Window::push_block`]).
+    pub(crate) fn rows(&self, b: usize) -> &[f64] {
+        &self.rows[..b * self.n]
+    }
+
+    /// Frames kept (the rows' stride).
+    pub(crate) fn width(&self) -> usize {
+        self.n
     }
 
     pub(crate) fn reset(&mut self) {
@@ -206,17 +214,13 @@ impl Window {
             Frames::F32(v) => v.iter_mut().for_each(|x| *x = 0.0),
         }
         self.norms.iter_mut().for_each(|v| *v = 0.0);
-        self.latest.iter_mut().for_each(|v| *v = 0.0);
+        self.rows.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
     }
 
     /// Heap bytes held (for the per-stream memory figure).
     pub(crate) fn heap_bytes(&self) -> usize {
-        self.frames.bytes()
-            + 8 * (self.norms.capacity()
-                + self.by_slot.capacity()
-                + self.latest.capacity()
-                + self.block_norms.capacity())
+        self.frames.bytes() + 8 * (self.norms.capacity() + self.rows.capacity() + self.block_norms.capacity())
     }
 
     /// Drops the oldest frame, appends `frame` and computes its distances to the others.
@@ -226,15 +230,13 @@ impl Window {
         self.store(s, frame);
         let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
         self.head = (s + 1) % n;
-        with_rows!(&self.frames, rows => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.by_slot[..n]));
-        // the k-th frame before the newest is in slot s - k (wrapping)
-        for k in 1..n {
-            self.latest[k] = self.by_slot[(s + n - k) % n];
-        }
+        with_rows!(&self.frames, rows => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.rows[..n]));
+        self.to_lags(0, s);
     }
 
-    /// Distances of the newest frame to the `k`-th before it, `k` in `0..n`.
+    /// Distances of the newest frame to the `k`-th before it, `k` in `0..n` (after
+    /// [`push`](Self::push); after a block, its first frame's).
     pub(crate) fn latest(&self) -> &[f64] {
-        &self.latest
+        &self.rows[..self.n]
     }
 }
