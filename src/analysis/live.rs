@@ -267,8 +267,8 @@ impl LiveAnalyzer {
     }
 
     /// Heap bytes this stream holds: the window of feature frames, the partial sums, the
-    /// feature and peak buffers (the kernels, shared by every stream of the same widths, not
-    /// counted).
+    /// feature and peak buffers (not counted: the kernels, shared by every stream of the same
+    /// widths, and the new frames' distances, one buffer per thread).
     pub fn heap_bytes(&self) -> usize {
         let stage = match &self.stage {
             Stage::World(d) => d.heap_bytes(),

@@ -98,8 +98,9 @@ impl LiveSegmentation {
         self.resampler.start()
     }
 
-    /// Heap bytes this entity's live segmentation holds (the kernels, shared by every
-    /// stream of the same widths, not counted): the issue-9 memory figure per skeleton.
+    /// Heap bytes this entity's live segmentation holds (not counted: the kernels, shared by
+    /// every stream of the same widths, and the new frames' distances, one buffer per
+    /// thread): the issue-9 memory figure per skeleton.
     pub fn heap_bytes(&self) -> usize {
         self.seg.heap_bytes()
             + self.resampler.heap_bytes()

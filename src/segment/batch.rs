@@ -376,13 +376,14 @@ mod tests {
                 let batched = online_novelty(&f, dim, &levels);
                 let width = widths.iter().copied().max().unwrap();
                 let mut window = Window::new(width, dim, kind, crate::segment::Store::F64);
+                let mut row = vec![f64::NAN; width];
                 let mut streaming: Vec<Level> = levels.iter().copied().map(Level::new).collect();
                 let zeros = vec![0.0; dim];
                 let total = batched.iter().map(Vec::len).max().unwrap();
                 for t in 0..total {
-                    window.push(if t < frames { &f[t * dim..(t + 1) * dim] } else { &zeros });
+                    window.push(if t < frames { &f[t * dim..(t + 1) * dim] } else { &zeros }, &mut row);
                     for (l, (level, nov)) in streaming.iter_mut().zip(&batched).enumerate() {
-                        let direct = level.novelty(&window);
+                        let direct = level.novelty(&row);
                         if t < nov.len() {
                             let scale = 1.0 + direct.abs();
                             assert!(

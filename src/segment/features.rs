@@ -21,7 +21,8 @@ pub struct Derivative {
     order: u8,
     dim: usize,
     seen: usize,
-    /// Last input frame, and for order 2 the last first difference.
+    /// Last input frame (orders 1 and 2), and for order 2 the last first difference (empty
+    /// where the order does not use them).
     prev: Vec<f64>,
     prev_diff: Vec<f64>,
     out: Vec<f64>,
@@ -38,7 +39,9 @@ impl Derivative {
         if dim == 0 {
             return Err(ParamError("no points selected: feature frames would be empty".into()));
         }
-        Ok(Derivative { order, dim, seen: 0, prev: vec![0.0; dim], prev_diff: vec![0.0; dim], out: vec![0.0; dim] })
+        // only what the order reads is kept (a live crowd holds one per skeleton)
+        let held = |from: u8| vec![0.0; if order >= from { dim } else { 0 }];
+        Ok(Derivative { order, dim, seen: 0, prev: held(1), prev_diff: held(2), out: vec![0.0; dim] })
     }
 
     /// Heap bytes held.

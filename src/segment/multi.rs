@@ -2,7 +2,7 @@
 //! `n_nov` holds every smaller window as its newest frames, so one distance matrix serves
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
-use super::online::{Boundary, Level, LevelResult, Step, Window};
+use super::online::{Boundary, Level, LevelResult, Step, Window, with_rows_buffer};
 use super::params::{ParamError, SegmentParams, Store};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
@@ -14,7 +14,6 @@ pub struct MultiSegmenter {
     levels: Vec<Level>,
     dim: usize,
     data_frames: usize,
-    zeros: Vec<f64>,
     steps: Vec<Step>,
     block_steps: Vec<Step>,
 }
@@ -35,7 +34,6 @@ impl MultiSegmenter {
             levels: levels.iter().copied().map(Level::streaming).collect(),
             dim,
             data_frames: 0,
-            zeros: vec![0.0; dim],
             steps: vec![Step { frame: 0, smoothed: 0.0, boundary: None }; levels.len()],
             block_steps: Vec::new(),
         })
@@ -58,10 +56,13 @@ impl MultiSegmenter {
     pub fn push(&mut self, frame: &[f64]) -> &[Step] {
         assert_eq!(frame.len(), self.dim, "feature frame length");
         self.data_frames += 1;
-        self.window.push(frame);
-        for (level, out) in self.levels.iter_mut().zip(&mut self.steps) {
-            *out = level.step(&self.window);
-        }
+        let (window, levels, steps) = (&mut self.window, &mut self.levels, &mut self.steps);
+        with_rows_buffer(window.width(), |row| {
+            window.push(frame, row);
+            for (level, out) in levels.iter_mut().zip(steps.iter_mut()) {
+                *out = level.step(row);
+            }
+        });
         &self.steps
     }
 
@@ -83,18 +84,20 @@ impl MultiSegmenter {
         self.block_steps.resize(b * levels, Step { frame: 0, smoothed: 0.0, boundary: None });
         // a block holds at most a window of frames, so each stays in its slot while the
         // others of its block are measured against it
-        let n = self.window.width();
+        let (n, dim) = (self.window.width(), self.dim);
         let mut novelty = [0.0; super::lanes::MAX_MANY];
-        for (part, chunk) in frames.chunks(n * self.dim).enumerate() {
-            let c = chunk.len() / self.dim;
-            self.window.push_block(chunk);
-            let rows = self.window.rows(c);
-            for (l, level) in self.levels.iter_mut().enumerate() {
-                level.novelties(rows, n, &mut novelty[..c]);
-                for (i, &v) in novelty[..c].iter().enumerate() {
-                    self.block_steps[(part * n + i) * levels + l] = level.smooth_and_test(v);
+        let (window, all, steps) = (&mut self.window, &mut self.levels, &mut self.block_steps);
+        for (part, chunk) in frames.chunks(n * dim).enumerate() {
+            let c = chunk.len() / dim;
+            with_rows_buffer(c * n, |rows| {
+                window.push_block(chunk, rows);
+                for (l, level) in all.iter_mut().enumerate() {
+                    level.novelties(rows, n, &mut novelty[..c]);
+                    for (i, &v) in novelty[..c].iter().enumerate() {
+                        steps[(part * n + i) * levels + l] = level.smooth_and_test(v);
+                    }
                 }
-            }
+            });
         }
         &self.block_steps
     }
@@ -112,17 +115,23 @@ impl MultiSegmenter {
     pub fn finish_steps(&mut self, mut on_step: impl FnMut(usize, Step)) {
         let m = self.data_frames;
         let longest = self.levels.iter().map(|l| l.params.flush_len()).max().unwrap_or(0);
-        for k in 0..longest {
-            self.window.push(&self.zeros);
-            for (i, level) in self.levels.iter_mut().enumerate() {
-                // a level stops where its own run would, so results are identical
-                if k < level.params.flush_len() {
-                    let mut s = level.step(&self.window);
-                    s.boundary = s.boundary.filter(|b| b.frame < m);
-                    on_step(i, s);
+        let (n, dim) = (self.window.width(), self.dim);
+        let (window, levels) = (&mut self.window, &mut self.levels);
+        with_rows_buffer(n + dim, |buf| {
+            let (row, zeros) = buf.split_at_mut(n);
+            zeros.iter_mut().for_each(|v| *v = 0.0);
+            for k in 0..longest {
+                window.push(zeros, row);
+                for (i, level) in levels.iter_mut().enumerate() {
+                    // a level stops where its own run would, so results are identical
+                    if k < level.params.flush_len() {
+                        let mut s = level.step(row);
+                        s.boundary = s.boundary.filter(|b| b.frame < m);
+                        on_step(i, s);
+                    }
                 }
             }
-        }
+        });
         self.reset();
     }
 
@@ -133,13 +142,12 @@ impl MultiSegmenter {
         out
     }
 
-    /// Heap bytes this segmenter holds (the kernels, shared by every segmenter of the same
-    /// widths, not counted).
+    /// Heap bytes this segmenter holds (not counted: the kernels, shared by every segmenter
+    /// of the same widths, and the new frames' distances, one buffer per thread).
     pub fn heap_bytes(&self) -> usize {
         self.window.heap_bytes()
             + self.levels.iter().map(Level::heap_bytes).sum::<usize>()
             + self.levels.capacity() * size_of::<Level>()
-            + 8 * self.zeros.capacity()
             + (self.steps.capacity() + self.block_steps.capacity()) * size_of::<Step>()
     }
 

@@ -12,7 +12,7 @@ use super::kernel::{LIVE_ROWS, ScatterKernel, filter_kernel};
 use super::lanes::MAX_MANY;
 use super::params::{ParamError, SegmentParams, Store};
 use super::tiles::scatter_frames;
-pub(crate) use super::window::Window;
+pub(crate) use super::window::{Window, with_rows_buffer};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -88,12 +88,12 @@ impl Level {
         self.steps = 0;
     }
 
-    /// The novelty of the step whose newest frame just entered `window` (the scatter form):
-    /// its distances are spread over the next steps' partial sums, then the current one is
-    /// complete.
-    pub(crate) fn novelty(&mut self, window: &Window) -> f64 {
+    /// The novelty of the step whose new frame has the distances `latest[k]` to the `k`-th
+    /// frames before it (the scatter form): they are spread over the next steps' partial
+    /// sums, then the current one is complete.
+    pub(crate) fn novelty(&mut self, latest: &[f64]) -> f64 {
         let mut out = [0.0];
-        self.novelties(window.latest(), window.width(), &mut out);
+        self.novelties(latest, latest.len(), &mut out);
         out[0]
     }
 
@@ -116,9 +116,9 @@ impl Level {
         8 * (self.acc.capacity() + self.filter.capacity() + self.nov.capacity())
     }
 
-    /// One feed step on a window that already holds the new frame.
-    pub(crate) fn step(&mut self, window: &Window) -> Step {
-        let novelty = self.novelty(window);
+    /// One feed step, from the new frame's distances to the frames before it.
+    pub(crate) fn step(&mut self, latest: &[f64]) -> Step {
+        let novelty = self.novelty(latest);
         self.smooth_and_test(novelty)
     }
 
@@ -177,7 +177,6 @@ pub struct OnlineSegmenter {
     level: Level,
     dim: usize,
     data_frames: usize,
-    zeros: Vec<f64>,
 }
 
 impl OnlineSegmenter {
@@ -189,7 +188,6 @@ impl OnlineSegmenter {
             level: Level::streaming(params),
             dim,
             data_frames: 0,
-            zeros: vec![0.0; dim],
         })
     }
 
@@ -220,8 +218,11 @@ impl OnlineSegmenter {
     pub fn push_step(&mut self, frame: &[f64]) -> Step {
         assert_eq!(frame.len(), self.dim, "feature frame length");
         self.data_frames += 1;
-        self.window.push(frame);
-        self.level.step(&self.window)
+        let (window, level) = (&mut self.window, &mut self.level);
+        with_rows_buffer(window.width(), |row| {
+            window.push(frame, row);
+            level.step(row)
+        })
     }
 
     /// Ends a finite clip: feeds the zero flush so that peaks near the end are confirmed,
@@ -236,12 +237,18 @@ impl OnlineSegmenter {
     /// or past the clip's end already removed).
     pub fn finish_steps(&mut self, mut on_step: impl FnMut(Step)) {
         let m = self.data_frames;
-        for _ in 0..self.level.params.flush_len() {
-            self.window.push(&self.zeros);
-            let mut s = self.level.step(&self.window);
-            s.boundary = s.boundary.filter(|b| b.frame < m);
-            on_step(s);
-        }
+        let (n, dim) = (self.window.width(), self.dim);
+        let (window, level) = (&mut self.window, &mut self.level);
+        with_rows_buffer(n + dim, |buf| {
+            let (row, zeros) = buf.split_at_mut(n);
+            zeros.iter_mut().for_each(|v| *v = 0.0);
+            for _ in 0..level.params.flush_len() {
+                window.push(zeros, row);
+                let mut s = level.step(row);
+                s.boundary = s.boundary.filter(|b| b.frame < m);
+                on_step(s);
+            }
+        });
         self.reset();
     }
 
@@ -252,10 +259,10 @@ impl OnlineSegmenter {
         self.data_frames = 0;
     }
 
-    /// Heap bytes this segmenter holds (its kernel, shared by every segmenter of the same
-    /// width, not counted).
+    /// Heap bytes this segmenter holds (not counted: its kernel, shared by every segmenter of
+    /// the same width, and the new frame's distances, one buffer per thread).
     pub fn heap_bytes(&self) -> usize {
-        self.window.heap_bytes() + self.level.heap_bytes() + 8 * self.zeros.capacity()
+        self.window.heap_bytes() + self.level.heap_bytes()
     }
 }
 
@@ -355,15 +362,16 @@ mod tests {
         let (mut wide, mut narrow) = (Level::new(p(n)), Level::new(p(4)));
         let mut w = Window::new(n, 2, Distance::Euclidean, Store::F64);
         let mut logical: Vec<Vec<f64>> = vec![vec![0.0, 0.0]; n];
+        let mut row = vec![f64::NAN; n];
         for t in 0..23 {
             let f = vec![(t as f64 * 0.7).sin(), (t as f64 * 0.3).cos() * t as f64];
-            w.push(&f);
+            w.push(&f, &mut row);
             logical.remove(0);
             logical.push(f);
             let direct = brute_novelty(&logical, &kernel, Distance::Euclidean);
-            assert!((wide.novelty(&w) - direct).abs() < 1e-12, "step {t}");
+            assert!((wide.novelty(&row) - direct).abs() < 1e-12, "step {t}");
             let sub = brute_novelty(&logical[n - 4..], &small, Distance::Euclidean);
-            assert!((narrow.novelty(&w) - sub).abs() < 1e-12, "step {t}");
+            assert!((narrow.novelty(&row) - sub).abs() < 1e-12, "step {t}");
         }
     }
 
@@ -378,11 +386,13 @@ mod tests {
         for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
             let mut w = Window::new(n, dim, kind, Store::F32);
             let mut exact_differs = false;
+            let mut row = vec![f64::NAN; n];
             for (t, f) in frames.iter().enumerate() {
-                w.push(f);
+                w.push(f, &mut row);
+                assert_eq!(row[0], 0.0);
                 for k in 1..n.min(t + 1) {
                     let want = distance(kind, f, &rounded(&frames[t - k]));
-                    assert_eq!(w.latest()[k].to_bits(), want.to_bits(), "{kind:?} frame {t} k {k}");
+                    assert_eq!(row[k].to_bits(), want.to_bits(), "{kind:?} frame {t} k {k}");
                     exact_differs |= distance(kind, f, &frames[t - k]) != want;
                 }
             }

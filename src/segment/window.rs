@@ -4,6 +4,43 @@
 
 use super::lanes::{MAX_MANY, distances_many, distances_to, squared_norm};
 use super::params::{Distance, Store};
+use std::cell::RefCell;
+
+thread_local! {
+    /// This thread's rows of new frames' distances. They live only through one push, so the
+    /// streams a thread runs share one buffer instead of holding one each (a live crowd's
+    /// memory per skeleton is its window).
+    static ROWS: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Makes this thread's rows buffer at least `len` long (a thread's first push of a longer
+/// block grows it once; nothing is allocated per frame after that).
+pub(crate) fn reserve_rows(len: usize) {
+    ROWS.with(|r| {
+        let mut r = r.borrow_mut();
+        if r.len() < len {
+            r.resize(len, 0.0);
+        }
+    });
+}
+
+/// Runs `f` with this thread's rows buffer, `len` values long. The buffer is taken out
+/// while `f` runs, so a push inside `f` (a flush's callback feeding another stream) gets a
+/// buffer of its own rather than a conflict.
+pub(crate) fn with_rows_buffer<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    let mut buf = ROWS.with(|r| std::mem::take(&mut *r.borrow_mut()));
+    if buf.len() < len {
+        buf.resize(len, 0.0);
+    }
+    let out = f(&mut buf[..len]);
+    ROWS.with(|r| {
+        let mut r = r.borrow_mut();
+        if r.len() < buf.len() {
+            *r = buf;
+        }
+    });
+    out
+}
 
 /// The window's frames, coordinate by coordinate, in the chosen [`Store`].
 #[derive(Clone, Debug)]
@@ -73,40 +110,28 @@ pub(crate) struct Window {
     norms: Vec<f64>,
     /// Slot of the oldest frame; the newest is in `head - 1`.
     head: usize,
-    /// Each new frame's distances, one row of `n` per frame of the last push (one for
-    /// [`push`](Self::push), one per frame of a block for [`push_block`](Self::push_block)):
-    /// first to every slot, then in place in lag order, `rows[i * n + k]` the distance of
-    /// new frame `i` to the `k`-th frame before it (`k = 0`: zero).
-    rows: Vec<f64>,
     /// The new frames' norms of the last block.
     block_norms: Vec<f64>,
 }
 
 impl Window {
     pub(crate) fn new(n: usize, dim: usize, distance: Distance, store: Store) -> Self {
+        // a frame's row and a zero frame (the flush's), on the thread that builds it
+        reserve_rows(n + dim);
         let norms = if distance == Distance::Cosine { vec![0.0; n] } else { Vec::new() };
-        Window {
-            n,
-            dim,
-            distance,
-            frames: Frames::new(n * dim, store),
-            norms,
-            head: 0,
-            rows: vec![0.0; n],
-            block_norms: Vec::new(),
-        }
+        Window { n, dim, distance, frames: Frames::new(n * dim, store), norms, head: 0, block_norms: Vec::new() }
     }
 
     /// Sets aside the buffers for blocks of up to `frames` frames (so pushing a block
     /// allocates nothing).
     pub(crate) fn reserve_block(&mut self, frames: usize) {
         let frames = frames.clamp(1, MAX_MANY);
-        self.rows.resize(frames * self.n, 0.0);
+        reserve_rows(frames * self.n);
         self.block_norms.resize(frames, 0.0);
     }
 
-    /// The distances of `frames` (exact) to every slot, as stored.
-    fn distances_many(&mut self, block: &[f64], b: usize) {
+    /// The distances of `frames` (exact) to every slot, as stored, into `rows`.
+    fn distances_many(&mut self, block: &[f64], b: usize, rows_out: &mut [f64]) {
         let (n, dim) = (self.n, self.dim);
         with_rows!(&self.frames, rows => distances_many(
             self.distance,
@@ -117,7 +142,7 @@ impl Window {
             n,
             &self.norms,
             n,
-            &mut self.rows,
+            rows_out,
         ));
     }
 
@@ -157,50 +182,37 @@ impl Window {
 
     /// Appends the frames of `block` (`b * dim` values, `b <= MAX_MANY`) in order, reading
     /// the stored frames once for all of them (a live stream's memory traffic is the window,
-    /// so a block of `b` frames costs about what one frame did). Then `rows(b)` holds, for
-    /// each of them, what `latest()` would have held after it, bit for bit.
-    pub(crate) fn push_block(&mut self, block: &[f64]) {
+    /// so a block of `b` frames costs about what one frame did). Fills `b` rows of `n` in
+    /// `rows`: row `i`, `rows[i * n + k]`, holds new frame `i`'s distance to the `k`-th frame
+    /// before it (`k = 0`: zero), what [`push`](Self::push) would have given for it, bit for
+    /// bit.
+    pub(crate) fn push_block(&mut self, block: &[f64], rows: &mut [f64]) {
         let (n, dim) = (self.n, self.dim);
         let b = block.len() / dim;
-        assert!(b <= MAX_MANY, "at most {MAX_MANY} frames per block");
+        assert!(b <= MAX_MANY.min(n), "at most {MAX_MANY} frames and a window per block");
         if self.block_norms.len() < b {
-            self.reserve_block(b);
+            self.block_norms.resize(b, 0.0);
         }
         let cosine = self.distance == Distance::Cosine;
         for (i, f) in block.chunks_exact(dim).enumerate() {
             self.block_norms[i] = if cosine { squared_norm(f) } else { 0.0 };
         }
         // the frames before the block, read once; then the block's own frames are stored
-        self.distances_many(block, b);
+        self.distances_many(block, b, rows);
         let head = self.head;
         for (i, f) in block.chunks_exact(dim).enumerate() {
             self.store((head + i) % n, f);
         }
         self.head = (head + b) % n;
         for (i, new) in block.chunks_exact(dim).enumerate() {
-            self.to_lags(i, (head + i) % n);
+            let row = &mut rows[i * n..(i + 1) * n];
+            to_lags(row, (head + i) % n);
             // lags 1..=i are frames of this block, as stored (the row has the distances to
             // the frames those slots held before)
-            for k in 1..=i.min(n - 1) {
-                self.rows[i * n + k] = self.distance_to_slot(new, (head + i - k) % n);
+            for (k, d) in row.iter_mut().enumerate().take(i + 1).skip(1) {
+                *d = self.distance_to_slot(new, (head + i - k) % n);
             }
         }
-    }
-
-    /// Row `i`, distances to the slots of a frame stored in `slot`, rewritten in place in lag
-    /// order: lag `k` is the frame in slot `slot - k` (wrapping), so the row is read backwards
-    /// from `slot` (a reversal, then a rotation).
-    fn to_lags(&mut self, i: usize, slot: usize) {
-        let n = self.n;
-        let row = &mut self.rows[i * n..(i + 1) * n];
-        row.reverse();
-        row.rotate_left(n - 1 - slot);
-        row[0] = 0.0;
-    }
-
-    /// The rows of the last push: `b` rows of `n` (see [`Window::push_block`]).
-    pub(crate) fn rows(&self, b: usize) -> &[f64] {
-        &self.rows[..b * self.n]
     }
 
     /// Frames kept (the rows' stride).
@@ -214,29 +226,34 @@ impl Window {
             Frames::F32(v) => v.iter_mut().for_each(|x| *x = 0.0),
         }
         self.norms.iter_mut().for_each(|v| *v = 0.0);
-        self.rows.iter_mut().for_each(|v| *v = 0.0);
         self.head = 0;
     }
 
     /// Heap bytes held (for the per-stream memory figure).
     pub(crate) fn heap_bytes(&self) -> usize {
-        self.frames.bytes() + 8 * (self.norms.capacity() + self.rows.capacity() + self.block_norms.capacity())
+        self.frames.bytes() + 8 * (self.norms.capacity() + self.block_norms.capacity())
     }
 
-    /// Drops the oldest frame, appends `frame` and computes its distances to the others.
-    pub(crate) fn push(&mut self, frame: &[f64]) {
+    /// Drops the oldest frame, appends `frame` and puts its distance to the `k`-th frame
+    /// before it in `row[k]` (`k` in `0..n`; `row[0] = 0`).
+    pub(crate) fn push(&mut self, frame: &[f64], row: &mut [f64]) {
         let n = self.n;
         let s = self.head;
         self.store(s, frame);
         let norm = if self.distance == Distance::Cosine { squared_norm(frame) } else { 0.0 };
         self.head = (s + 1) % n;
-        with_rows!(&self.frames, rows => distances_to(self.distance, frame, norm, rows, n, &self.norms, &mut self.rows[..n]));
-        self.to_lags(0, s);
+        let row = &mut row[..n];
+        with_rows!(&self.frames, rows => distances_to(self.distance, frame, norm, rows, n, &self.norms, row));
+        to_lags(row, s);
     }
+}
 
-    /// Distances of the newest frame to the `k`-th before it, `k` in `0..n` (after
-    /// [`push`](Self::push); after a block, its first frame's).
-    pub(crate) fn latest(&self) -> &[f64] {
-        &self.rows[..self.n]
-    }
+/// A row of distances to the slots, for a frame stored in `slot`, rewritten in place in lag
+/// order: lag `k` is the frame in slot `slot - k` (wrapping), so the row is read backwards
+/// from `slot` (a reversal, then a rotation).
+fn to_lags(row: &mut [f64], slot: usize) {
+    let n = row.len();
+    row.reverse();
+    row.rotate_left(n - 1 - slot);
+    row[0] = 0.0;
 }
