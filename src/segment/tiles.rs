@@ -65,15 +65,17 @@ pub(crate) fn band_distances(
     assert!(dim == 0 || block.len() >= (dim - 1) * stride + kmax + cols, "block too short");
     assert!(out.len() >= kmax.saturating_sub(1) * ld + cols && norms.len() >= kmax + cols, "output too short");
     let use_fast = fast();
-    for c in (0..cols).step_by(STEPS) {
-        let mut q0 = 0;
-        while q0 < kmax {
-            // the last group of a band wider than a tile is a whole tile that overlaps the
-            // one before it (its common lags are computed the same way, so written alike)
-            if q0 + LAGS > kmax && kmax >= LAGS {
-                q0 = kmax - LAGS;
-            }
-            let lags = LAGS.min(kmax - q0);
+    let mut q0 = 0;
+    while q0 < kmax {
+        // the last group of a band wider than a tile is a whole tile that overlaps the
+        // one before it (its common lags are computed the same way, so written alike)
+        if q0 + LAGS > kmax && kmax >= LAGS {
+            q0 = kmax - LAGS;
+        }
+        let lags = LAGS.min(kmax - q0);
+        // steps inside, lags outside: the next tile's frames are the last one's moved by 4
+        // columns, mostly still in L1 (the other way round, each tile's rows came from L2)
+        for c in (0..cols).step_by(STEPS) {
             let at = q0 * ld + c;
             #[cfg(target_arch = "x86_64")]
             if use_fast {
@@ -97,8 +99,8 @@ pub(crate) fn band_distances(
                     }
                 }
             }
-            q0 += lags;
         }
+        q0 += lags;
     }
 }
 
