@@ -6,10 +6,13 @@
 //! cargo run --release --example plugin_bench -- --frames 300 1000
 //! cargo run --release --example plugin_bench -- --paper 1000
 //! cargo run --release --example plugin_bench -- --f32 --paper 1000
+//! cargo run --release --example plugin_bench -- --block 8 1000
 //! ```
 //! `--paper` uses [`Segmenter::paper`] (world velocities, 93 values per frame for 31 joints,
 //! 8 s window) instead of the default segmenter (body features, 189 values, the clip's window);
-//! `--f32` keeps the live windows in `f32` (`MocapSegSettings::live_store`).
+//! `--f32` keeps the live windows in `f32` (`MocapSegSettings::live_store`); `--block N`
+//! segments each skeleton's frames in blocks of N (`MocapSegSettings::live_block`, default
+//! 4: each window is read from memory once per block).
 //! For each N it prints: the time to spawn N entities of one clip (load excluded), the median
 //! over the timed frames of the whole frame, of the animation systems (Bevy's
 //! `AnimationSystems`: sampling the clip into the joints), of transform propagation (Bevy's:
@@ -65,27 +68,31 @@ fn median(v: &mut [f64]) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let frames = args.iter().position(|a| a == "--frames").and_then(|i| args.get(i + 1)?.parse().ok()).unwrap_or(300);
+    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)?.parse().ok());
+    let frames = value("--frames").unwrap_or(300);
+    let block = value("--block").unwrap_or(MocapSegSettings::default().live_block);
     let counts: Vec<usize> = args
         .iter()
         .enumerate()
-        .filter(|(i, _)| *i == 0 || args[i - 1] != "--frames")
+        .filter(|(i, _)| *i == 0 || (args[i - 1] != "--frames" && args[i - 1] != "--block"))
         .filter_map(|(_, a)| a.parse().ok())
         .collect();
     let counts = if counts.is_empty() { vec![1, 100, 1000] } else { counts };
     let paper = args.iter().any(|a| a == "--paper");
     let store = if args.iter().any(|a| a == "--f32") { Store::F32 } else { Store::F64 };
-    println!("{frames} frames timed at 1/30 s each; medians in ms per frame; window store {store:?}");
+    println!(
+        "{frames} frames timed at 1/30 s each; medians in ms per frame; window store {store:?}, blocks of {block}"
+    );
     println!(
         "{:>6} {:>10} {:>10} {:>11} {:>11} {:>14} {:>10} {:>16} {:>13}",
         "N", "spawn s", "frame", "animation", "transforms", "segmentation", "sampling", "seg. us/skel.", "KB per skel."
     );
     for n in counts {
-        run(n, frames, paper, store);
+        run(n, frames, paper, store, block);
     }
 }
 
-fn run(n: usize, frames: usize, paper: bool, store: Store) {
+fn run(n: usize, frames: usize, paper: bool, store: Store, block: usize) {
     let mut app = App::new();
     // Bevy's default task pools give a 2-core machine one compute thread (a quarter each to
     // IO and async first): a crowd's systems get every core, as on a bigger machine
@@ -108,7 +115,7 @@ fn run(n: usize, frames: usize, paper: bool, store: Store) {
         MocapSegPlugin,
     ))
     .insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 30.0)))
-    .insert_resource(MocapSegSettings { live_store: store, ..default() })
+    .insert_resource(MocapSegSettings { live_store: store, live_block: block, ..default() })
     .init_resource::<Spans>()
     .add_systems(PostUpdate, (start::<ANIMATION>.before(AnimationSystems), stop::<ANIMATION>.after(AnimationSystems)))
     .add_systems(
