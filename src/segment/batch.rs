@@ -6,7 +6,7 @@
 //! `b0..b0 + C` that is one matrix product `P = W S` (`m x (m - 1)` times `(m - 1) x C`)
 //! added along anti-diagonals, `N(b + u) += P[u, b]`: the same novelty as the frame-by-frame
 //! segmenter, in the same online semantics (zero frames before the clip, the zero flush
-//! after it), with the arithmetic done in register tiles (`segment/tiles.rs`) at close to the
+//! after it), with the arithmetic done in register tiles (`segment/tiles/`) at close to the
 //! core's multiply-add rate. `W` is zero below its anti-diagonal (`u + k >= m`); its bands
 //! are only as deep as their non-zero columns.
 //!

@@ -92,7 +92,7 @@ impl<T> Recent<T> {
 ///
 /// `W` is `m` rows by `m - 1` columns (`k = 1..m`), zero where `u >= m - k`. The distances of
 /// a block of frames are a block of columns `S`, and their contributions are one product
-/// `W S` added along anti-diagonals (`segment/tiles.rs`); `W` is kept in bands of rows for
+/// `W S` added along anti-diagonals (`segment/tiles/`); `W` is kept in bands of rows for
 /// those products (one band height for files, one for live streams) and dense for plain
 /// use. No distance matrix is kept. Streams with the same width and alpha share one copy
 /// ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a thousand

@@ -1,0 +1,179 @@
+//! Tests of the register tiles: against the sums written out, and portable against vector.
+
+use super::*;
+use crate::segment::distance;
+
+fn block(dim: usize, frames: usize, stride: usize) -> Vec<f64> {
+    let mut b = vec![f64::NAN; dim * stride];
+    for e in 0..dim {
+        for j in 0..frames {
+            b[e * stride + j] = ((e * 31 + j * 7) as f64 * 0.173).sin() * (1.0 + e as f64);
+        }
+    }
+    b
+}
+
+/// Each tile's distance equals the scalar distance of the two frames (the direct form
+/// loses nothing to cancellation), with a number of lags that is not a multiple of 8.
+#[test]
+fn band_distances_are_the_distances() {
+    let (dim, kmax, cols, stride) = (5, 13, 12, 40);
+    let b = block(dim, kmax + cols, stride);
+    let frame = |j: usize| (0..dim).map(|e| b[e * stride + j]).collect::<Vec<f64>>();
+    let norms: Vec<f64> = (0..kmax + cols).map(|j| frame(j).iter().map(|x| x * x).sum()).collect();
+    for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+        let mut out = vec![f64::NAN; kmax * cols];
+        band_distances(kind, &b, stride, dim, kmax, cols, &norms, &mut out, cols);
+        for q in 0..kmax {
+            for c in 0..cols {
+                let want = distance(kind, &frame(kmax + c), &frame(c + q));
+                let got = out[q * cols + c];
+                assert!((got - want).abs() <= 1e-13 * (1.0 + want), "{kind:?} q {q} c {c}: {got} vs {want}");
+            }
+        }
+    }
+}
+
+/// The scatter tiles add `W S` along anti-diagonals: checked against the sum written out
+/// from the dense kernel, for widths that fill and do not fill the last band.
+#[test]
+fn scatter_add_is_the_product_along_diagonals() {
+    for m in [4usize, 10, 14, 20] {
+        let kernel = ScatterKernel::new(m, 2.5);
+        let (kmax, cols) = (m + 2, 16);
+        let dist: Vec<f64> = (0..kmax * cols).map(|i| ((i * 13) % 17) as f64 * 0.25 - 1.0).collect();
+        let mut out = vec![0.5; cols + kernel.packed().bands() * MR];
+        scatter_add(&kernel, &dist, cols, kmax, cols, &mut out);
+        let mut want = vec![0.5; out.len()];
+        for u in 0..m {
+            for c in 0..cols {
+                for k in 1..m - u {
+                    want[c + u] += kernel.dense()[(k - 1) * m + u] * dist[(kmax - k) * cols + c];
+                }
+            }
+        }
+        for (t, (g, w)) in out.iter().zip(&want).enumerate() {
+            assert!((g - w).abs() < 1e-14, "m {m} position {t}: {g} vs {w}");
+        }
+    }
+}
+
+/// A live block's contributions are `W S` along anti-diagonals (against the sum written
+/// out from the dense kernel), and a block adds, bit for bit, what its frames added one
+/// at a time add: blocks of 1 to 9 frames (two tiles and a part), widths that fill and do
+/// not fill the last band, rows wider than the kernel (a narrower level's window).
+#[test]
+fn live_blocks_are_the_product_and_their_frames_exactly() {
+    for m in [4usize, 10, 14, 20, 24] {
+        let kernel = ScatterKernel::new(m, 2.5);
+        let stride = m + 3;
+        for b in 1..=9 {
+            let rows: Vec<f64> =
+                (0..b * stride).map(|i| ((i * 13) % 17) as f64 * 0.25 + (i as f64 * 0.1).sin()).collect();
+            let len = b - 1 + kernel.live().bands() * LIVE_ROWS;
+            let start: Vec<f64> = (0..len).map(|i| (i as f64 * 0.31).cos()).collect();
+            let mut block = start.clone();
+            scatter_frames(&kernel, &rows, stride, b, &mut block);
+            let mut want = start.clone();
+            let mut singles = start.clone();
+            for c in 0..b {
+                for u in 0..m {
+                    for k in 1..m - u {
+                        want[c + u] += kernel.dense()[(k - 1) * m + u] * rows[c * stride + k];
+                    }
+                }
+                scatter_frames(&kernel, &rows[c * stride..], stride, 1, &mut singles[c..]);
+            }
+            for (p, ((g, w), one)) in block.iter().zip(&want).zip(&singles).enumerate() {
+                assert!((g - w).abs() < 1e-14, "m {m} b {b} position {p}: {g} vs {w}");
+                assert_eq!(g.to_bits(), one.to_bits(), "m {m} b {b} position {p}: block vs frames");
+            }
+        }
+    }
+}
+
+/// The portable tiles give what the vector ones give (to the rounding of fused
+/// multiply-adds), so a CPU without AVX2 segments the same.
+#[test]
+fn portable_tiles_match_the_vector_ones() {
+    let (dim, stride) = (7, 30);
+    let b = block(dim, 20, stride);
+    // five lags of four steps, rows 6 apart in the output
+    let ld = 6;
+    for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+        let mut portable = vec![f64::NAN; 5 * ld];
+        distance_tile(kind, &b, stride, dim, 12, 2, 5, &mut portable, 1, ld);
+        for j in 0..5 {
+            for l in 0..STEPS {
+                let (n, p) = (12 + l, 2 + j + l);
+                let sum: f64 = (0..dim)
+                    .map(|e| {
+                        let (x, y) = (b[e * stride + n], b[e * stride + p]);
+                        match kind {
+                            Distance::Euclidean => (x - y) * (x - y),
+                            Distance::Cityblock => (x - y).abs(),
+                            Distance::Cosine => x * y,
+                        }
+                    })
+                    .sum();
+                let want = if kind == Distance::Euclidean { sum.sqrt() } else { sum };
+                assert!((portable[1 + j * ld + l] - want).abs() < 1e-12, "{kind:?}");
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        if fast() {
+            let mut vector = vec![f64::NAN; 5 * ld];
+            // SAFETY: AVX2 and FMA checked; columns 12..16 and 2..10 of 7 rows are in
+            // `b`, and the writes reach index 1 + 4 * 6 + 3 < 30.
+            unsafe { avx::distance_tile(kind, &b, stride, dim, 12, 2, 5, &mut vector, 1, ld) };
+            for (p, v) in portable.iter().zip(&vector) {
+                // the places no tile writes stay NaN in both
+                assert!((p.is_nan() && v.is_nan()) || (p - v).abs() < 1e-12 * (1.0 + p.abs()), "{kind:?}: {p} vs {v}");
+            }
+        }
+    }
+    let w: Vec<f64> = (0..9 * LIVE_ROWS).map(|i| (i as f64 * 0.7).cos()).collect();
+    let rows: Vec<f64> = (0..3 * 12).map(|i| (i as f64 * 0.3).sin()).collect();
+    let mut portable = vec![1.0; 2 + LIVE_ROWS];
+    live_tile(&w, 9, &rows, 1, 12, 3, &mut portable);
+    let mut want = vec![1.0; 2 + LIVE_ROWS];
+    for c in 0..3 {
+        for r in 0..LIVE_ROWS {
+            want[c + r] += (1..=9).map(|k| w[(k - 1) * LIVE_ROWS + r] * rows[1 + c * 12 + k]).sum::<f64>();
+        }
+    }
+    for (p, v) in portable.iter().zip(&want) {
+        assert!((p - v).abs() < 1e-12, "portable live scatter: {p} vs {v}");
+    }
+    #[cfg(target_arch = "x86_64")]
+    if fast() {
+        let mut vector = vec![1.0; 2 + LIVE_ROWS];
+        // SAFETY: AVX2 and FMA checked; rows up to 1 + 2 * 12 + 9 < 36, writes to 2 + 8.
+        unsafe { avx::live_tile::<3>(&w, 9, &rows, 1, 12, &mut vector) };
+        for (p, v) in portable.iter().zip(&vector) {
+            assert!((p - v).abs() < 1e-12, "vector live scatter: {p} vs {v}");
+        }
+    }
+    let w: Vec<f64> = (0..9 * MR).map(|i| (i as f64 * 0.7).cos()).collect();
+    let dist: Vec<f64> = (0..10 * 16).map(|i| (i as f64 * 0.3).sin()).collect();
+    let mut portable = vec![1.0; MR + NR];
+    scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut portable);
+    let mut want = vec![1.0; MR + NR];
+    for r in 0..MR {
+        for j in 0..NR {
+            want[r + j] += (0..9).map(|k| w[k * MR + r] * dist[(9 - k) * 16 + 3 + j]).sum::<f64>();
+        }
+    }
+    for (p, v) in portable.iter().zip(&want) {
+        assert!((p - v).abs() < 1e-12, "portable scatter: {p} vs {v}");
+    }
+    #[cfg(target_arch = "x86_64")]
+    if fast() {
+        let mut vector = vec![1.0; MR + NR];
+        // SAFETY: AVX2 and FMA checked; the reads and writes are inside the slices.
+        unsafe { avx::scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut vector) };
+        for (p, v) in portable.iter().zip(&vector) {
+            assert!((p - v).abs() < 1e-12, "vector scatter: {p} vs {v}");
+        }
+    }
+}
