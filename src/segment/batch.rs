@@ -21,6 +21,7 @@ use super::kernel::{MR, ScatterKernel};
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
 use super::tiles::{NR, band_distances, scatter_add};
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -48,12 +49,13 @@ pub fn set_threads(n: usize) {
     // the calling thread is one of the n: the pool holds the others
     if pool.as_ref().map(|p| p.current_num_threads() + 1) != Some(n) {
         *pool = if n > 1 {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n - 1)
-                .thread_name(|i| format!("novelty-{i}"))
-                .build()
-                .ok()
-                .map(Arc::new)
+            rayon::ThreadPoolBuilder::new().num_threads(n - 1).thread_name(|i| format!("novelty-{i}")).build().ok().map(
+                |pool| {
+                    // the threads make their buffers now, while the caller goes on
+                    pool.spawn_broadcast(|_| Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back());
+                    Arc::new(pool)
+                },
+            )
         } else {
             None
         };
@@ -90,6 +92,7 @@ impl Clip<'_> {
 }
 
 /// One worker's buffers.
+#[derive(Default)]
 struct Scratch {
     /// The frames a block reads, coordinate by coordinate (`kmax + CHUNK` columns).
     block: Vec<f64>,
@@ -99,14 +102,40 @@ struct Scratch {
     dist: Vec<f64>,
 }
 
+thread_local! {
+    /// Each thread's buffers, kept between clips: a thread's first clip (or a larger one)
+    /// grows them, later ones reuse them without new pages to touch.
+    static SCRATCH: RefCell<Scratch> = const {
+        RefCell::new(Scratch { block: Vec::new(), norms: Vec::new(), dist: Vec::new() })
+    };
+}
+
+/// The size the pool's threads make their buffers when the pool is made (frames of up to
+/// this many values, windows up to this wide): a thread's first clip then finds its memory
+/// touched already, which a fresh process otherwise pays for on the clock (about 3 us a page
+/// on a virtual machine), while the file is still loading.
+const WARM_DIM: usize = 128;
+const WARM_WIDTH: usize = 256;
+
 impl Scratch {
-    fn new(clip: &Clip) -> Self {
-        let (dim, kmax) = (clip.dim, clip.kmax);
-        Scratch {
-            block: vec![0.0; dim * (kmax + CHUNK)],
-            norms: vec![0.0; kmax + CHUNK],
-            dist: vec![0.0; PANEL * kmax],
+    /// Takes this thread's buffers, at least the size `dim` and `kmax` need (what they held
+    /// is never read: every block writes what it reads first).
+    fn take(dim: usize, kmax: usize) -> Self {
+        let mut s = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
+        for (v, len) in
+            [(&mut s.block, dim * (kmax + CHUNK)), (&mut s.norms, kmax + CHUNK), (&mut s.dist, PANEL * kmax)]
+        {
+            if v.len() < len {
+                // written out, so the pages are touched now, once per thread
+                v.resize(len, 0.0);
+            }
         }
+        s
+    }
+
+    /// Gives the buffers back to this thread for its next clip.
+    fn put_back(self) {
+        SCRATCH.with(|s| *s.borrow_mut() = self);
     }
 }
 
@@ -147,23 +176,25 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
     let workers = threads().min(chunks).max(1);
     let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
     let Some(pool) = pool.filter(|_| workers > 1) else {
-        let mut scratch = Scratch::new(&clip);
+        let mut scratch = Scratch::take(dim, clip.kmax);
         let mut parts: Vec<Vec<f64>> = Vec::new();
         for c in 0..chunks {
             block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
             merge(&mut novelty, c * CHUNK, &parts);
         }
+        scratch.put_back();
         return novelty;
     };
     // every worker takes the next block until none is left; this thread is one of them, so
     // the work starts at once and the pool's threads join in as they wake
     let next = AtomicUsize::new(0);
     let work = || {
-        let mut scratch = Scratch::new(&clip);
+        let mut scratch = Scratch::take(dim, clip.kmax);
         let mut mine = Vec::new();
         loop {
             let c = next.fetch_add(1, Ordering::Relaxed);
             if c >= chunks {
+                scratch.put_back();
                 break mine;
             }
             let mut parts = Vec::new();
