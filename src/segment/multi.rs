@@ -2,7 +2,7 @@
 //! `n_nov` holds every smaller window as its newest frames, so one distance matrix serves
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
-use super::online::{Boundary, Level, LevelResult, Step, Window, with_rows_buffer};
+use super::online::{Boundary, Level, LevelResult, Step, Window, with_flush_buffers, with_rows_buffer};
 use super::params::{ParamError, SegmentParams, Store};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
@@ -117,9 +117,7 @@ impl MultiSegmenter {
         let longest = self.levels.iter().map(|l| l.params.flush_len()).max().unwrap_or(0);
         let (n, dim) = (self.window.width(), self.dim);
         let (window, levels) = (&mut self.window, &mut self.levels);
-        with_rows_buffer(n + dim, |buf| {
-            let (row, zeros) = buf.split_at_mut(n);
-            zeros.iter_mut().for_each(|v| *v = 0.0);
+        with_flush_buffers(n, dim, |row, zeros| {
             for k in 0..longest {
                 window.push(zeros, row);
                 for (i, level) in levels.iter_mut().enumerate() {

@@ -12,7 +12,7 @@ use super::kernel::{LIVE_ROWS, ScatterKernel, filter_kernel};
 use super::lanes::MAX_MANY;
 use super::params::{ParamError, SegmentParams, Store};
 use super::tiles::scatter_frames;
-pub(crate) use super::window::{Window, with_rows_buffer};
+pub(crate) use super::window::{Window, with_flush_buffers, with_rows_buffer};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -239,9 +239,7 @@ impl OnlineSegmenter {
         let m = self.data_frames;
         let (n, dim) = (self.window.width(), self.dim);
         let (window, level) = (&mut self.window, &mut self.level);
-        with_rows_buffer(n + dim, |buf| {
-            let (row, zeros) = buf.split_at_mut(n);
-            zeros.iter_mut().for_each(|v| *v = 0.0);
+        with_flush_buffers(n, dim, |row, zeros| {
             for _ in 0..level.params.flush_len() {
                 window.push(zeros, row);
                 let mut s = level.step(row);

@@ -42,6 +42,17 @@ pub(crate) fn with_rows_buffer<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -
     out
 }
 
+/// Runs `f` with a row of `n` values and a zero frame of `dim` values from this thread's
+/// buffer: what a flush pushes (its zero frames) and gets back (their distances), with no
+/// zero frame kept per stream.
+pub(crate) fn with_flush_buffers<R>(n: usize, dim: usize, f: impl FnOnce(&mut [f64], &[f64]) -> R) -> R {
+    with_rows_buffer(n + dim, |buf| {
+        let (row, zeros) = buf.split_at_mut(n);
+        zeros.iter_mut().for_each(|v| *v = 0.0);
+        f(row, zeros)
+    })
+}
+
 /// The window's frames, coordinate by coordinate, in the chosen [`Store`].
 #[derive(Clone, Debug)]
 enum Frames {
