@@ -105,9 +105,7 @@ struct Scratch {
 thread_local! {
     /// Each thread's buffers, kept between clips: a thread's first clip (or a larger one)
     /// grows them, later ones reuse them without new pages to touch.
-    static SCRATCH: RefCell<Scratch> = const {
-        RefCell::new(Scratch { block: Vec::new(), norms: Vec::new(), dist: Vec::new() })
-    };
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
 }
 
 /// The size the pool's threads make their buffers when the pool is made (frames of up to
