@@ -263,6 +263,8 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         return Err(ParamError("at least one level is needed".into()));
     }
     let start = Instant::now();
+    // the novelty's threads wake while the features are computed
+    segment::batch::wake();
     let (features, dim) = feature_frames(clip, opts)?;
     let mut window_choice = None;
     let mut level_opts = opts.levels.clone();

@@ -17,19 +17,19 @@
 //! Blocks are independent: one clip's blocks may run on several threads ([`set_threads`]),
 //! their parts added in block order, so the result does not depend on the threads.
 
-use super::kernel::{MR, ScatterKernel};
+use super::diagonal::{DiagonalKernel, Diagonals, PANEL_STEPS};
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
-use super::tiles::{NR, band_distances, scatter_add};
+use super::tiles::band_distances;
 use std::cell::RefCell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Steps per block (the unit of work of a thread): a clip of a minute has a dozen, enough
 /// to share among cores, and each reads its `n_nov - 1` frames of context only once.
 const CHUNK: usize = 128;
-/// Steps per panel of a block: distances computed and scattered while in cache.
-const PANEL: usize = 64;
+/// Steps per panel of a block: distances computed and summed while in cache.
+const PANEL: usize = PANEL_STEPS;
 
 /// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
 static THREADS: AtomicUsize = AtomicUsize::new(1);
@@ -51,8 +51,13 @@ pub fn set_threads(n: usize) {
         *pool = if n > 1 {
             rayon::ThreadPoolBuilder::new().num_threads(n - 1).thread_name(|i| format!("novelty-{i}")).build().ok().map(
                 |pool| {
-                    // the threads make their buffers now, while the caller goes on
-                    pool.spawn_broadcast(|_| Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back());
+                    // the threads make their buffers now, while the caller goes on (loading
+                    // a file, most often), then stay awake for the clip
+                    WANTED.store(false, Ordering::Relaxed);
+                    pool.spawn_broadcast(|_| {
+                        Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back();
+                        stay_awake();
+                    });
                     Arc::new(pool)
                 },
             )
@@ -61,6 +66,36 @@ pub fn set_threads(n: usize) {
         };
     }
     THREADS.store(if pool.is_some() { n } else { 1 }, Ordering::Relaxed);
+}
+
+/// Tells the pool's threads (if any) that a clip's novelty is coming soon: they stay awake
+/// for it, spinning for at most [`AWAKE`], rather than sleep. On a virtual machine a
+/// sleeping thread's core is woken in 0.1 to 1 ms and starts cold, which for a clip of a
+/// minute (2 ms of work) costs a third of the time; `analyze` calls this before it computes
+/// the features, and [`set_threads`] before the caller loads its file.
+pub fn wake() {
+    if threads() <= 1 {
+        return;
+    }
+    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    if let Some(pool) = pool {
+        WANTED.store(false, Ordering::Relaxed);
+        pool.spawn_broadcast(|_| stay_awake());
+    }
+}
+
+/// The longest the pool's threads wait awake for a clip after [`wake`].
+pub const AWAKE: std::time::Duration = std::time::Duration::from_millis(30);
+
+/// Set when a clip's novelty starts: the threads kept awake for it go to work.
+static WANTED: AtomicBool = AtomicBool::new(false);
+
+/// Spins until a clip's novelty starts or [`AWAKE`] has passed.
+fn stay_awake() {
+    let start = std::time::Instant::now();
+    while !WANTED.load(Ordering::Relaxed) && start.elapsed() < AWAKE {
+        std::hint::spin_loop();
+    }
 }
 
 /// The number of threads set by [`set_threads`].
@@ -76,7 +111,7 @@ struct Clip<'a> {
     kmax: usize,
     kind: Distance,
     zeros: Vec<f64>,
-    kernels: Vec<Arc<ScatterKernel>>,
+    kernels: Vec<Arc<DiagonalKernel>>,
     steps: Vec<usize>,
 }
 
@@ -153,80 +188,87 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
         kmax: width - 1,
         kind,
         zeros: vec![0.0; dim],
-        kernels: levels.iter().map(|p| ScatterKernel::shared(p.n_nov, p.alpha_nov)).collect(),
+        kernels: levels.iter().map(|p| DiagonalKernel::shared(p.n_nov, p.alpha_nov)).collect(),
         steps: levels.iter().map(|p| frames + p.flush_len()).collect(),
     };
     let total = clip.steps.iter().copied().max().unwrap_or(0);
-    let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
     let chunks = total.div_ceil(CHUNK);
-    // each block of steps adds to the novelty of its steps and the window's width after:
-    // the blocks' parts are added in block order, so the sums do not depend on the threads
-    let merge = |novelty: &mut Vec<Vec<f64>>, t0: usize, parts: &[Vec<f64>]| {
-        for ((nov, part), &level_steps) in novelty.iter_mut().zip(parts).zip(&clip.steps) {
-            let end = (t0 + part.len()).min(level_steps);
+    // the threads kept awake for this clip take its blocks
+    WANTED.store(true, Ordering::Relaxed);
+    let workers = threads().min(chunks).max(1);
+    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let mut done: Vec<(usize, BlockOut)> = match pool.filter(|_| workers > 1) {
+        None => {
+            let mut scratch = Scratch::take(dim, clip.kmax);
+            let done = (0..chunks).map(|c| (c, block_novelty(&clip, c * CHUNK, &mut scratch))).collect();
+            scratch.put_back();
+            done
+        }
+        Some(pool) => {
+            // every worker takes the next block until none is left; this thread is one of
+            // them, so the work starts at once and the pool's threads join in as they wake
+            let next = AtomicUsize::new(0);
+            let work = || {
+                let mut scratch = Scratch::take(dim, clip.kmax);
+                let mut mine = Vec::new();
+                loop {
+                    let c = next.fetch_add(1, Ordering::Relaxed);
+                    if c >= chunks {
+                        scratch.put_back();
+                        break mine;
+                    }
+                    mine.push((c, block_novelty(&clip, c * CHUNK, &mut scratch)));
+                }
+            };
+            let helped = Mutex::new(Vec::new());
+            let mut done = pool.in_place_scope(|scope| {
+                for _ in 1..workers {
+                    scope.spawn(|_| {
+                        let mine = work();
+                        helped.lock().unwrap_or_else(|e| e.into_inner()).extend(mine);
+                    });
+                }
+                work()
+            });
+            done.extend(helped.into_inner().unwrap_or_else(|e| e.into_inner()));
+            done
+        }
+    };
+    // the blocks in block order, whichever thread computed each
+    done.sort_by_key(|(c, _)| *c);
+    merge_blocks(&clip, &done)
+}
+
+/// What one block of steps adds: `parts[l][i]` to step `t0 + i` of level `l`, from the pairs
+/// whose newer frame is in the block.
+struct BlockOut {
+    parts: Vec<Vec<f64>>,
+}
+
+/// The novelty of every level: its blocks' parts added in block order.
+fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
+    let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
+    for (c, out) in done {
+        let t0 = c * CHUNK;
+        for ((nov, part), &steps) in novelty.iter_mut().zip(&out.parts).zip(&clip.steps) {
+            let end = (t0 + part.len()).min(steps);
             if end > t0 {
                 for (o, p) in nov[t0..end].iter_mut().zip(part) {
                     *o += p;
                 }
             }
         }
-    };
-    let workers = threads().min(chunks).max(1);
-    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    let Some(pool) = pool.filter(|_| workers > 1) else {
-        let mut scratch = Scratch::take(dim, clip.kmax);
-        let mut parts: Vec<Vec<f64>> = Vec::new();
-        for c in 0..chunks {
-            block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
-            merge(&mut novelty, c * CHUNK, &parts);
-        }
-        scratch.put_back();
-        return novelty;
-    };
-    // every worker takes the next block until none is left; this thread is one of them, so
-    // the work starts at once and the pool's threads join in as they wake
-    let next = AtomicUsize::new(0);
-    let work = || {
-        let mut scratch = Scratch::take(dim, clip.kmax);
-        let mut mine = Vec::new();
-        loop {
-            let c = next.fetch_add(1, Ordering::Relaxed);
-            if c >= chunks {
-                scratch.put_back();
-                break mine;
-            }
-            let mut parts = Vec::new();
-            block_novelty(&clip, c * CHUNK, &mut scratch, &mut parts);
-            mine.push((c, parts));
-        }
-    };
-    let helped = Mutex::new(Vec::new());
-    let mut done: Vec<(usize, Vec<Vec<f64>>)> = pool.in_place_scope(|scope| {
-        for _ in 1..workers {
-            scope.spawn(|_| {
-                let mine = work();
-                helped.lock().unwrap_or_else(|e| e.into_inner()).extend(mine);
-            });
-        }
-        work()
-    });
-    done.extend(helped.into_inner().unwrap_or_else(|e| e.into_inner()));
-    // the blocks' parts in block order, whichever thread computed each
-    done.sort_by_key(|(c, _)| *c);
-    for (c, parts) in &done {
-        merge(&mut novelty, c * CHUNK, parts);
     }
     novelty
 }
 
-/// The novelty contributions of the block of steps from `t0`: `parts[l][i]` is what it adds
-/// to step `t0 + i` of level `l`.
-fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch, parts: &mut Vec<Vec<f64>>) {
+/// The novelty contributions of the block of steps from `t0` (see [`BlockOut`]).
+fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     let (dim, kmax, kind) = (clip.dim, clip.kmax, clip.kind);
     let total = clip.steps.iter().copied().max().unwrap_or(0);
     let cols = CHUNK.min(total - t0);
-    // the tiles take whole groups of steps; the steps past the last add nothing
-    let padded = cols.next_multiple_of(NR);
+    // the distance tiles take whole groups of 4 steps; the steps past the last are not used
+    let padded = cols.next_multiple_of(4);
     let block_len = kmax + CHUNK;
     let Scratch { block, norms, dist } = scratch;
     // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a
@@ -247,32 +289,27 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch, parts: &mut Vec<
             }
         }
     }
-    parts.resize_with(clip.kernels.len(), Vec::new);
-    for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
-        part.clear();
-        // (the bands counted, not built: the first scatter builds them, while another thread
-        // may already be computing distances)
-        part.resize(padded + kernel.width().div_ceil(MR) * MR, 0.0);
-    }
-    // a panel of steps at a time: its distances are still in cache when W meets them
+    // a block counts the pairs whose newer frame is in it; their running sums go on along
+    // the anti-diagonals for up to n / 2 steps past the block (with no new pairs), and what
+    // they add there is this block's too: so blocks need nothing from each other
+    let mut parts: Vec<Vec<f64>> = clip.kernels.iter().map(|k| vec![0.0; cols + k.width() / 2 + k.width()]).collect();
+    let mut sums: Vec<Diagonals> = clip.kernels.iter().map(|k| Diagonals::new(k.width())).collect();
+    // a panel of steps at a time: its distances are still in cache when the sums meet them
     for c0 in (0..padded).step_by(PANEL) {
         let width = PANEL.min(padded - c0);
         band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
-        if c0 + width > cols {
-            // the steps past the last add nothing
-            let real = cols.saturating_sub(c0);
-            for q in 0..kmax {
-                dist[q * PANEL + real..q * PANEL + width].fill(0.0);
-            }
-        }
-        // step t0 + c + u receives sum_k W[u, k] S[k, c]
-        for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
-            scatter_add(kernel, dist, PANEL, kmax, width, &mut part[c0..]);
+        let real = width.min(cols - c0);
+        for ((kernel, part), state) in clip.kernels.iter().zip(&mut parts).zip(&mut sums) {
+            kernel.advance_panel(state, Some(&dist[..]), PANEL, kmax, real, &mut part[c0..]);
         }
     }
-    for (kernel, part) in clip.kernels.iter().zip(parts.iter_mut()) {
-        part.truncate(cols + kernel.width() - 1);
+    for ((kernel, part), state) in clip.kernels.iter().zip(&mut parts).zip(&mut sums) {
+        let tail = kernel.width() / 2;
+        for c0 in (0..tail).step_by(PANEL) {
+            kernel.advance_panel(state, None, PANEL, kmax, PANEL.min(tail - c0), &mut part[cols + c0..]);
+        }
     }
+    BlockOut { parts }
 }
 
 /// A strided matrix inside a slice: element `(i, j)` at `offset + i * rs + j * cs`.
@@ -360,16 +397,26 @@ pub fn matmul_gflops(n: usize, reps: usize) -> f64 {
     2.0 * (n as f64).powi(3) / best / 1e9
 }
 
-/// Floating-point operations of an online run of `frames` frames of `dim` values at these
-/// levels, as the algorithm needs them (not as any implementation spends them): per step,
-/// `3 dim` per distance to each of the `n_nov - 1` frames before it (difference, square or
-/// product, sum), and `2` per non-zero kernel weight of each level (`n (n - 1) / 2` of them).
+/// Floating-point operations an online run of `frames` frames of `dim` values at these
+/// levels spends here: per step, `3 dim` per distance to each of the `n_nov - 1` frames
+/// before it (difference, square, sum), and for each level the diagonal form's `8` per lag
+/// (`n_nov - 1` of them) and `5` per lag below `n_nov / 2 - 1`, over every step of the
+/// widest level and the `n_nov / 2` steps each block's sums run on past it. (The matrix
+/// form, `2` per kernel weight, `n_nov (n_nov - 1)` per step, would be 4 to 30 times as
+/// many for the paper's widths.)
 pub fn online_flops(frames: usize, dim: usize, levels: &[SegmentParams]) -> f64 {
-    let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0) as f64;
-    let steps = levels.iter().map(|p| frames + p.flush_len()).max().unwrap_or(0) as f64;
-    let distances = steps * (width - 1.0) * 3.0 * dim as f64;
-    let scatter: f64 = levels.iter().map(|p| (frames + p.flush_len()) as f64 * (p.n_nov * (p.n_nov - 1)) as f64).sum();
-    distances + scatter
+    let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
+    let steps = levels.iter().map(|p| frames + p.flush_len()).max().unwrap_or(0);
+    let distances = (steps * (width - 1) * 3 * dim) as f64;
+    let blocks = steps.div_ceil(CHUNK);
+    let sums: usize = levels
+        .iter()
+        .map(|p| {
+            let (n, h) = (p.n_nov, p.n_nov / 2);
+            (steps + blocks * h) * (8 * (n - 1) + 5 * h.saturating_sub(2))
+        })
+        .sum();
+    distances + sums as f64
 }
 
 #[cfg(test)]
@@ -385,7 +432,8 @@ mod tests {
         // the third clip holds each frame three times, far from the origin (positions in
         // millimetres): dot products cancel there, and the direct distances take over
         for (frames, widths, far) in
-            [(40usize, vec![16usize], false), (300, vec![24, 10, 6], false), (150, vec![140], true)]
+            // (the last: a window wider than two blocks, whose sums run on past the next block)
+            [(40usize, vec![16usize], false), (300, vec![24, 10, 6], false), (150, vec![140], true), (700, vec![300, 4], false)]
         {
             let f: Vec<f64> = (0..frames * dim)
                 .map(|i| {
@@ -442,9 +490,9 @@ mod tests {
 
     #[test]
     fn flop_count_by_hand() {
-        // n = 4, 10 frames, no filter: flush 4/2 + 0 + 1 = 3, so 13 steps;
-        // distances 13 * 3 * 3 * 2 = 234, scatter 13 * 4 * 3 = 156
+        // n = 4, 10 frames, no filter: flush 4/2 + 0 + 1 = 3, so 13 steps in one block;
+        // distances 13 * 3 * 3 * 2 = 234; sums (13 + 2) steps * (8 * 3 + 5 * 0) = 360
         let p = SegmentParams::new(4, 0, 0.0).unwrap();
-        assert_eq!(online_flops(10, 2, &[p]), 234.0 + 156.0);
+        assert_eq!(online_flops(10, 2, &[p]), 234.0 + 360.0);
     }
 }

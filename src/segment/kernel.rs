@@ -17,15 +17,19 @@ pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
 
 /// The checkerboard's entries one at a time, without the `n x n` matrix (the scatter
 /// layouts take only half of them, in their own order).
-struct Checkerboard {
+pub(crate) struct Checkerboard {
     /// The Gaussian's values on the half-integer grid.
     e: Vec<f64>,
-    min: f64,
-    sum: f64,
+    /// The smallest product (a corner), subtracted from every one.
+    pub(crate) min: f64,
+    /// The sum of the shifted products (the divisor).
+    pub(crate) sum: f64,
+    /// `2 sigma^2`.
+    pub(crate) two_s2: f64,
 }
 
 impl Checkerboard {
-    fn new(n: usize, alpha: f64) -> Self {
+    pub(crate) fn new(n: usize, alpha: f64) -> Self {
         debug_assert!(n >= 4 && n.is_multiple_of(2));
         // Half-integer grid: the paper's printed x = 1..n puts the centre off the corner.
         let centre = (n as f64 - 1.0) / 2.0;
@@ -36,7 +40,7 @@ impl Checkerboard {
         let min = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej)).fold(f64::INFINITY, f64::min);
         // the shifted values summed in row-major order
         let sum = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej - min)).sum();
-        Checkerboard { e, min, sum }
+        Checkerboard { e, min, sum, two_s2 }
     }
 
     /// `K(i, j)`: the shifted Gaussian over its sum, negative within a half.
@@ -49,10 +53,10 @@ impl Checkerboard {
 }
 
 /// Kernels alive somewhere, by width and alpha.
-type Cache<T> = Mutex<HashMap<(usize, u64), Weak<T>>>;
+pub(crate) type Cache<T> = Mutex<HashMap<(usize, u64), Weak<T>>>;
 
 /// The kernel of this width and alpha from `cache`, built by `make` if none is alive.
-fn shared<T>(cache: &OnceLock<Cache<T>>, n: usize, alpha: f64, make: fn(usize, f64) -> T) -> Arc<T> {
+pub(crate) fn shared_kernel<T>(cache: &OnceLock<Cache<T>>, n: usize, alpha: f64, make: fn(usize, f64) -> T) -> Arc<T> {
     let cache = cache.get_or_init(Default::default);
     // a poisoned lock only means another thread panicked mid-insert: the map is still valid
     let mut map = cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -92,9 +96,9 @@ impl<T> Recent<T> {
 ///
 /// `W` is `m` rows by `m - 1` columns (`k = 1..m`), zero where `u >= m - k`. The distances of
 /// a block of frames are a block of columns `S`, and their contributions are one product
-/// `W S` added along anti-diagonals (`segment/tiles/`); `W` is kept in bands of rows for
-/// those products (one band height for files, one for live streams) and dense for plain
-/// use. No distance matrix is kept. Streams with the same width and alpha share one copy
+/// `W S` added along anti-diagonals (`segment/tiles/`); `W` is kept in bands of rows for a
+/// live stream's products and dense for plain use. No distance matrix is kept. (A file's
+/// novelty takes the diagonal form instead, `O(n)` per step: see `segment/diagonal.rs`.) Streams with the same width and alpha share one copy
 /// ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a thousand
 /// kernels through the cache every frame.
 #[derive(Debug)]
@@ -103,8 +107,6 @@ pub struct ScatterKernel {
     alpha: f64,
     /// `W` dense (the plain layout, for checks and callers); built on first use.
     data: OnceLock<Vec<f64>>,
-    /// The bands of `W` for a file's batched product, built on first use.
-    packed: OnceLock<PackedScatter>,
     /// The bands of `W` for live streams (frame by frame or in blocks), built on first use.
     live: OnceLock<PackedScatter>,
 }
@@ -115,10 +117,6 @@ impl PartialEq for ScatterKernel {
         self.m == other.m && self.alpha.to_bits() == other.alpha.to_bits()
     }
 }
-
-/// Rows of `W` per band of [`ScatterKernel::packed`] (the height of a file's scatter tile:
-/// 6 rows of `W` broadcast against 8 steps).
-pub(crate) const MR: usize = 6;
 
 /// Rows of `W` per band of [`ScatterKernel::live`] (the height of a live block's tile: two
 /// vectors of `W` against up to 4 frames' distances).
@@ -168,7 +166,7 @@ impl ScatterKernel {
     /// The scatter matrix of the width-`m` kernel (its layouts are built when first
     /// asked for).
     pub fn new(m: usize, alpha: f64) -> Self {
-        ScatterKernel { m, alpha, data: OnceLock::new(), packed: OnceLock::new(), live: OnceLock::new() }
+        ScatterKernel { m, alpha, data: OnceLock::new(), live: OnceLock::new() }
     }
 
     /// `W` dense, column-major.
@@ -187,7 +185,7 @@ impl ScatterKernel {
     pub fn shared(m: usize, alpha: f64) -> Arc<Self> {
         static CACHE: OnceLock<Cache<ScatterKernel>> = OnceLock::new();
         static RECENT: Recent<ScatterKernel> = Recent(Mutex::new(Vec::new()));
-        let k = shared(&CACHE, m, alpha, ScatterKernel::new);
+        let k = shared_kernel(&CACHE, m, alpha, ScatterKernel::new);
         RECENT.keep(&k);
         k
     }
@@ -207,11 +205,6 @@ impl ScatterKernel {
     /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
     pub fn dense(&self) -> &[f64] {
         self.data.get_or_init(|| Self::build_dense(self.m, self.alpha))
-    }
-
-    /// `W` in bands for the batched product (built once per kernel).
-    pub(crate) fn packed(&self) -> &PackedScatter {
-        self.packed.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha), MR))
     }
 
     /// `W` in bands for live streams (built once per kernel).

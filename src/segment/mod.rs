@@ -9,6 +9,7 @@
 
 pub mod batch;
 pub mod body;
+mod diagonal;
 pub mod features;
 pub mod kernel;
 pub mod lanes;

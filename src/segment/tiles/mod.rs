@@ -1,6 +1,6 @@
 //! Register-tiled kernels of the batched online novelty ([`super::batch`], issue 9).
 //!
-//! Both products of a block of steps have a fixed, banded shape, so they are written out
+//! Both products have a fixed, banded shape, so they are written out
 //! here rather than handed to a general matrix multiply: no packing per call, no
 //! process-wide set-up on the first call (a general library reads the CPU's cache sizes
 //! from the file system then, which alone costs more than segmenting a short clip), and
@@ -9,16 +9,15 @@
 //! - [`band_distances`]: the distances of each new frame to the `kmax` frames before it,
 //!   directly (difference, square, sum: no dot-product form, so nothing cancels), 4 steps
 //!   by 8 lags per tile, each coordinate row loaded once per tile.
-//! - [`scatter_add`]: `N(t0 + c + u) += sum_k W[u, k] S[k, c]`, 6 rows of `W` by 8 steps
-//!   per tile, `W` packed once per kernel ([`ScatterKernel::packed`]).
-//! - [`scatter_frames`]: the same product for a live stream's block of frames (or one
-//!   frame), 8 rows of `W` by up to 4 frames per tile ([`ScatterKernel::live`]), in an order
-//!   that makes a block's result that of its frames one at a time, bit for bit.
+//! - [`scatter_frames`]: `N(b + c + u) += sum_k W[u, k] S_c[k]` for a live stream's block
+//!   of frames (or one frame), 8 rows of `W` by up to 4 frames per tile
+//!   ([`ScatterKernel::live`]), in an order that makes a block's result that of its frames
+//!   one at a time, bit for bit. (A file's novelty needs no `W`: `super::diagonal`.)
 //!
 //! Each has an AVX2 + FMA version chosen at run time and a portable one with the same loop
 //! order (other CPUs; the two differ only by the rounding of fused multiply-adds).
 
-use super::kernel::{LIVE_ROWS, MR, ScatterKernel};
+use super::kernel::{LIVE_ROWS, ScatterKernel};
 use super::lanes::cosine;
 use super::params::Distance;
 
@@ -26,10 +25,6 @@ use super::params::Distance;
 const STEPS: usize = 4;
 /// Lags per distance tile (8 accumulators and the new frame's vector stay in registers).
 const LAGS: usize = 8;
-/// Steps per scatter tile (two vectors).
-pub(crate) const NR: usize = 8;
-/// Steps per panel: `W` is streamed once per panel, each band of it reused `NC / NR` times.
-const NC: usize = 64;
 /// Frames per live scatter tile (8 accumulators, two vectors of `W`).
 const LIVE_COLS: usize = 4;
 
@@ -142,63 +137,6 @@ fn distance_tile(
     }
 }
 
-/// Adds the block's novelty contributions: `out[c + u] += sum_k W[u, k] S[k, c]` for `u` in
-/// `0..m` and `c` in `0..cols`, where `S[k, c] = dist[(kmax - k) * ld + c]` (`k = 1..m`).
-/// `cols` is a multiple of [`NR`]; `out` holds at least `cols + bands * MR` values (the rows
-/// past `m` in the last band add zeros).
-pub(crate) fn scatter_add(kernel: &ScatterKernel, dist: &[f64], ld: usize, kmax: usize, cols: usize, out: &mut [f64]) {
-    let m = kernel.width();
-    let packed = kernel.packed();
-    assert!(cols.is_multiple_of(NR) && ld >= cols && kmax + 1 >= m, "bad block shape");
-    assert!(dist.len() >= kmax.saturating_sub(1) * ld + cols, "distances too short");
-    assert!(out.len() >= cols + packed.bands() * MR, "output too short");
-    let use_fast = fast();
-    for c0 in (0..cols).step_by(NC) {
-        let panel = NC.min(cols - c0);
-        for b in 0..packed.bands() {
-            let (w, depth) = packed.band(b);
-            if depth == 0 {
-                continue;
-            }
-            for c in (c0..c0 + panel).step_by(NR) {
-                let at = b * MR + c;
-                #[cfg(target_arch = "x86_64")]
-                if use_fast {
-                    // SAFETY: AVX2 and FMA are present; the tile reads `w[..depth * MR]`
-                    // (the band's length), `dist[(kmax - k) * ld + c ..][..NR]` for
-                    // k = 1..=depth <= m - 1 <= kmax, and writes `out[at..at + MR + NR - 1]`,
-                    // all in their slices (asserted above).
-                    unsafe { avx::scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]) };
-                } else {
-                    scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]);
-                }
-                #[cfg(not(target_arch = "x86_64"))]
-                scatter_tile(w, depth, dist, (kmax - 1) * ld + c, ld, &mut out[at..]);
-            }
-        }
-    }
-}
-
-/// Portable scatter tile: rows `r` of the band times `NR` steps from `dist[s0 - (k-1) ld..]`,
-/// row `r`'s sums added to `out[r..r + NR]`.
-fn scatter_tile(w: &[f64], depth: usize, dist: &[f64], s0: usize, ld: usize, out: &mut [f64]) {
-    let mut acc = [[0.0f64; NR]; MR];
-    for k in 0..depth {
-        let s = &dist[s0 - k * ld..s0 - k * ld + NR];
-        let wk = &w[k * MR..(k + 1) * MR];
-        for (a, &wr) in acc.iter_mut().zip(wk) {
-            for (x, &sv) in a.iter_mut().zip(s) {
-                *x += wr * sv;
-            }
-        }
-    }
-    for (r, a) in acc.iter().enumerate() {
-        for (o, &x) in out[r..r + NR].iter_mut().zip(a) {
-            *o += x;
-        }
-    }
-}
-
 /// The novelty contributions of `b` live frames: `out[c + u] += sum_k W[u, k] S_c[k]` for
 /// `c` in `0..b`, `u` in `0..m`, where `S_c[k] = rows[c * stride + k]` (`k = 1..m`) is frame
 /// `c`'s distance to the `k`-th frame before it. `out` holds at least
@@ -271,7 +209,7 @@ fn live_tile(w: &[f64], depth: usize, rows: &[f64], s0: usize, stride: usize, co
 #[cfg(target_arch = "x86_64")]
 mod avx {
     //! The tiles with AVX2 and FMA: the same loops as the portable ones, in registers.
-    use super::{LAGS, LIVE_ROWS, MR, NR, STEPS};
+    use super::{LAGS, LIVE_ROWS, STEPS};
     use crate::segment::params::Distance;
     use std::arch::x86_64::*;
 
@@ -332,42 +270,6 @@ mod avx {
             let v = if kind == Distance::Euclidean { _mm256_sqrt_pd(a) } else { a };
             // SAFETY: `out[at + j * ld..][..4]` is inside `out` (j < lags).
             unsafe { _mm256_storeu_pd(op.add(at + j * ld), v) };
-        }
-    }
-
-    /// [`super::scatter_tile`] in registers: 6 rows by 8 steps, 12 accumulators.
-    ///
-    /// # Safety
-    /// The CPU has AVX2 and FMA; `w` holds `depth * MR` values, `dist` holds
-    /// `s0 - (depth - 1) * ld .. s0 + NR`, `out` at least `MR + NR - 1` values.
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn scatter_tile(w: &[f64], depth: usize, dist: &[f64], s0: usize, ld: usize, out: &mut [f64]) {
-        debug_assert!(
-            w.len() >= depth * MR && s0 >= (depth - 1) * ld && dist.len() >= s0 + NR && out.len() >= MR + NR - 1
-        );
-        let mut acc = [[_mm256_setzero_pd(); 2]; MR];
-        let wp = w.as_ptr();
-        // SAFETY (all loads): inside `w` and `dist` as the caller guarantees.
-        let mut sp = unsafe { dist.as_ptr().add(s0) };
-        for k in 0..depth {
-            let s = unsafe { [_mm256_loadu_pd(sp), _mm256_loadu_pd(sp.add(4))] };
-            for (r, a) in acc.iter_mut().enumerate() {
-                let x = unsafe { _mm256_broadcast_sd(&*wp.add(k * MR + r)) };
-                a[0] = _mm256_fmadd_pd(x, s[0], a[0]);
-                a[1] = _mm256_fmadd_pd(x, s[1], a[1]);
-            }
-            if k + 1 < depth {
-                sp = unsafe { sp.sub(ld) };
-            }
-        }
-        let op = out.as_mut_ptr();
-        for (r, a) in acc.iter().enumerate() {
-            // SAFETY: `out[r..r + 8]` is inside `out` (r < MR).
-            unsafe {
-                let o = op.add(r);
-                _mm256_storeu_pd(o, _mm256_add_pd(_mm256_loadu_pd(o), a[0]));
-                _mm256_storeu_pd(o.add(4), _mm256_add_pd(_mm256_loadu_pd(o.add(4)), a[1]));
-            }
         }
     }
 

@@ -36,28 +36,6 @@ fn band_distances_are_the_distances() {
 
 /// The scatter tiles add `W S` along anti-diagonals: checked against the sum written out
 /// from the dense kernel, for widths that fill and do not fill the last band.
-#[test]
-fn scatter_add_is_the_product_along_diagonals() {
-    for m in [4usize, 10, 14, 20] {
-        let kernel = ScatterKernel::new(m, 2.5);
-        let (kmax, cols) = (m + 2, 16);
-        let dist: Vec<f64> = (0..kmax * cols).map(|i| ((i * 13) % 17) as f64 * 0.25 - 1.0).collect();
-        let mut out = vec![0.5; cols + kernel.packed().bands() * MR];
-        scatter_add(&kernel, &dist, cols, kmax, cols, &mut out);
-        let mut want = vec![0.5; out.len()];
-        for u in 0..m {
-            for c in 0..cols {
-                for k in 1..m - u {
-                    want[c + u] += kernel.dense()[(k - 1) * m + u] * dist[(kmax - k) * cols + c];
-                }
-            }
-        }
-        for (t, (g, w)) in out.iter().zip(&want).enumerate() {
-            assert!((g - w).abs() < 1e-14, "m {m} position {t}: {g} vs {w}");
-        }
-    }
-}
-
 /// A live block's contributions are `W S` along anti-diagonals (against the sum written
 /// out from the dense kernel), and a block adds, bit for bit, what its frames added one
 /// at a time add: blocks of 1 to 9 frames (two tiles and a part), widths that fill and do
@@ -152,28 +130,6 @@ fn portable_tiles_match_the_vector_ones() {
         unsafe { avx::live_tile::<3>(&w, 9, &rows, 1, 12, &mut vector) };
         for (p, v) in portable.iter().zip(&vector) {
             assert!((p - v).abs() < 1e-12, "vector live scatter: {p} vs {v}");
-        }
-    }
-    let w: Vec<f64> = (0..9 * MR).map(|i| (i as f64 * 0.7).cos()).collect();
-    let dist: Vec<f64> = (0..10 * 16).map(|i| (i as f64 * 0.3).sin()).collect();
-    let mut portable = vec![1.0; MR + NR];
-    scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut portable);
-    let mut want = vec![1.0; MR + NR];
-    for r in 0..MR {
-        for j in 0..NR {
-            want[r + j] += (0..9).map(|k| w[k * MR + r] * dist[(9 - k) * 16 + 3 + j]).sum::<f64>();
-        }
-    }
-    for (p, v) in portable.iter().zip(&want) {
-        assert!((p - v).abs() < 1e-12, "portable scatter: {p} vs {v}");
-    }
-    #[cfg(target_arch = "x86_64")]
-    if fast() {
-        let mut vector = vec![1.0; MR + NR];
-        // SAFETY: AVX2 and FMA checked; the reads and writes are inside the slices.
-        unsafe { avx::scatter_tile(&w, 9, &dist, 9 * 16 + 3, 16, &mut vector) };
-        for (p, v) in portable.iter().zip(&vector) {
-            assert!((p - v).abs() < 1e-12, "vector scatter: {p} vs {v}");
         }
     }
 }
