@@ -102,7 +102,7 @@ pub struct BenchRow {
     pub offline_seconds: f64,
     /// Boundaries found online (a sanity figure: the work was done).
     pub boundaries: usize,
-    /// Floating-point operations the online algorithm needs for this run
+    /// Floating-point operations the online run spends
     /// ([`online_flops`](segment::batch::online_flops)).
     pub online_flops: f64,
 }

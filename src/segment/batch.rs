@@ -1,21 +1,19 @@
 //! The online algorithm over a whole clip as blocks of steps (issue 9).
 //!
-//! In the scatter form (see [`ScatterKernel`]) the novelty of step `t` is
-//! `N(t) = sum_u sum_k W[u, k] S[k, t - u]`, where column `S[.., b]` holds the distances of
-//! the frame that arrives at step `b` to the `k`-th frames before it. For a block of steps
-//! `b0..b0 + C` that is one matrix product `P = W S` (`m x (m - 1)` times `(m - 1) x C`)
-//! added along anti-diagonals, `N(b + u) += P[u, b]`: the same novelty as the frame-by-frame
-//! segmenter, in the same online semantics (zero frames before the clip, the zero flush
-//! after it), with the arithmetic done in register tiles (`segment/tiles/`) at close to the
-//! core's multiply-add rate. `W` is zero below its anti-diagonal (`u + k >= m`); its bands
-//! are only as deep as their non-zero columns.
+//! Each block of steps computes the distances of its new frames to the `n_nov - 1` frames
+//! before them, a panel of 64 steps at a time in register tiles (`segment/tiles/`: directly,
+//! difference, square, sum, so no distance loses digits to cancellation), and while they are
+//! in cache feeds them to the novelty's diagonal form (`segment/diagonal.rs`): running sums
+//! along the distance matrix's anti-diagonals, `O(n)` work per step instead of the `O(n^2)`
+//! of the kernel dot product. It is the novelty of the frame-by-frame segmenter, in the same
+//! online semantics (zero frames before the clip, the zero flush after it), up to rounding.
 //!
-//! Several levels share the distances: a narrower level reads the first lags of `S`. The
-//! distances are computed directly (difference, square, sum), many frames and lags per
-//! tile, so no distance loses digits to cancellation.
-//!
-//! Blocks are independent: one clip's blocks may run on several threads ([`set_threads`]),
-//! their parts added in block order, so the result does not depend on the threads.
+//! A block counts only the pairs whose newer frame is in it, and runs their sums on for
+//! `n_nov / 2` steps past its end with no new pairs (the anti-diagonals they lie on have left
+//! every window by then), so blocks need nothing from each other: one clip's blocks may run
+//! on several threads ([`set_threads`]), their parts added in block order, so the result does
+//! not depend on the threads. Several levels share the distances: a narrower level reads the
+//! first lags.
 
 use super::diagonal::{DiagonalKernel, Diagonals, PANEL_STEPS};
 use super::lanes::squared_norm;

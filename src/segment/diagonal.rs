@@ -30,7 +30,12 @@
 //! step a handful of passes over `n` values, no kernel matrix, and the state of a stream is
 //! two rows of `n` values and the partial sums. It is the same novelty as the matrix form
 //! (the tests hold it against [`ScatterKernel`](super::kernel::ScatterKernel)'s `W`), in a
-//! different summation order.
+//! different summation order: the running sums add distances with positive weights, and the
+//! signs enter only in the last few differences.
+//!
+//! Files use it ([`super::batch`]); live streams keep the matrix form, whose state is `n`
+//! partial sums a level against the `3 n` here (a thousand skeletons' memory is a target of
+//! their own), and whose cost is a vector pass over a `W` they all share.
 
 use super::kernel::{Checkerboard, shared_kernel};
 use std::sync::{Arc, OnceLock};

@@ -476,9 +476,9 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
     println!(
-        "GFLOP/s = the arithmetic the online algorithm needs (3 per coordinate of each distance, 2 per kernel weight)"
+        "GFLOP/s = the arithmetic the online run spends (3 per coordinate of each distance, 8 per lag of each step's"
     );
-    println!("per second of the online run; `of mm` = that as a share of the matrix-multiply rate above.");
+    println!("running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above.");
     Ok(())
 }
 
