@@ -110,7 +110,13 @@ struct Clip<'a> {
     kind: Distance,
     zeros: Vec<f64>,
     kernels: Vec<Arc<DiagonalKernel>>,
+    /// Each level's steps (its novelty's length).
     steps: Vec<usize>,
+    /// The steps that bring a new frame (the rest only run the sums on).
+    rows: usize,
+    /// Whether the frames outside the clip are zero frames (the online run's start and
+    /// flush) or make no pairs at all (the offline variant's in-clip sum).
+    zero_frames: bool,
 }
 
 impl Clip<'_> {
@@ -175,6 +181,31 @@ impl Scratch {
 /// what [`OnlineSegmenter`](super::OnlineSegmenter) computes up to rounding.
 pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<Vec<f64>> {
     let frames = features.len() / dim.max(1);
+    let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
+    let rows = steps.iter().copied().max().unwrap_or(0);
+    novelty_steps(features, dim, levels, steps, rows, true)
+}
+
+/// The sums over the pairs of clip frames alone (`frames * dim` values, at least `n_nov`
+/// frames) for each level: step `t` (of `frames + n_nov / 2`) sums `K(i, j) d(a_i, a_j)` over
+/// its window of frames `t - n_nov + 1 ..= t`, pairs with a frame outside the clip left out.
+/// The offline variant adds those pairs (its padded corners) in closed form.
+pub(crate) fn clip_pairs_novelty(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<Vec<f64>> {
+    let frames = features.len() / dim.max(1);
+    let steps = levels.iter().map(|p| frames + p.n_nov / 2).collect();
+    novelty_steps(features, dim, levels, steps, frames, false)
+}
+
+/// The novelty of `steps[l]` steps of each level, the first `rows` of them bringing a frame.
+fn novelty_steps(
+    features: &[f64],
+    dim: usize,
+    levels: &[SegmentParams],
+    steps: Vec<usize>,
+    rows: usize,
+    zero_frames: bool,
+) -> Vec<Vec<f64>> {
+    let frames = features.len() / dim.max(1);
     let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return Vec::new() };
     let kind = levels[0].distance;
     debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
@@ -187,9 +218,11 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
         kind,
         zeros: vec![0.0; dim],
         kernels: levels.iter().map(|p| DiagonalKernel::shared(p.n_nov, p.alpha_nov)).collect(),
-        steps: levels.iter().map(|p| frames + p.flush_len()).collect(),
+        steps,
+        rows,
+        zero_frames,
     };
-    let total = clip.steps.iter().copied().max().unwrap_or(0);
+    let total = clip.rows;
     let chunks = total.div_ceil(CHUNK);
     // the threads kept awake for this clip take its blocks
     WANTED.store(true, Ordering::Relaxed);
@@ -263,8 +296,7 @@ fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
 /// The novelty contributions of the block of steps from `t0` (see [`BlockOut`]).
 fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     let (dim, kmax, kind) = (clip.dim, clip.kmax, clip.kind);
-    let total = clip.steps.iter().copied().max().unwrap_or(0);
-    let cols = CHUNK.min(total - t0);
+    let cols = CHUNK.min(clip.rows - t0);
     // the distance tiles take whole groups of 4 steps; the steps past the last are not used
     let padded = cols.next_multiple_of(4);
     let block_len = kmax + CHUNK;
@@ -297,6 +329,15 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
         let width = PANEL.min(padded - c0);
         band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
         let real = width.min(cols - c0);
+        if !clip.zero_frames {
+            // no pairs with the frames before the clip: step t has only t of them
+            for c in 0..real {
+                let t = t0 + c0 + c;
+                for k in t + 1..=kmax {
+                    dist[(kmax - k) * PANEL + c] = 0.0;
+                }
+            }
+        }
         for ((kernel, part), state) in clip.kernels.iter().zip(&mut parts).zip(&mut sums) {
             kernel.advance_panel(state, Some(&dist[..]), PANEL, kmax, real, &mut part[c0..]);
         }

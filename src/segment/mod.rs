@@ -50,7 +50,8 @@ impl Mode {
     }
 }
 
-/// Most distances the offline band may hold (frames x widest window; 800 MB of `f64`).
+/// Most distances a [`DistanceBand`] is meant to hold (frames x widest window; 800 MB of
+/// `f64`). `segment_levels` keeps no band: its offline sums take the diagonal form.
 pub const MAX_BAND_VALUES: usize = 100_000_000;
 
 /// Segments feature frames (`frames * dim`) at one or several levels. Offline levels
@@ -76,24 +77,19 @@ pub fn segment_levels(
             if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
                 return Err(online::clip_too_short(p, m));
             }
-            let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
-            // the band is frames x width values: refuse what would not fit in memory
-            if (m as f64) * (width as f64) > MAX_BAND_VALUES as f64 {
-                return Err(ParamError(format!(
-                    "offline mode would keep {m} x {width} distances, more than the limit of {MAX_BAND_VALUES}: \
-                     use --mode online (memory grows with the window, not the clip) or a shorter window"
-                )));
-            }
-            let mut out = Vec::with_capacity(levels.len());
-            // one band per distance kind (levels normally share one)
-            let mut bands: Vec<(Distance, DistanceBand)> = Vec::new();
+            // levels with one distance share their distances (they normally all do)
+            let mut out: Vec<Option<LevelResult>> = vec![None; levels.len()];
             for p in levels {
-                if !bands.iter().any(|(d, _)| *d == p.distance) {
-                    bands.push((p.distance, DistanceBand::new(features, dim, width, p.distance)));
+                let same: Vec<usize> = (0..levels.len()).filter(|&i| levels[i].distance == p.distance).collect();
+                if out[same[0]].is_some() {
+                    continue;
                 }
-                let band = &bands.iter().find(|(d, _)| *d == p.distance).expect("inserted").1;
-                out.push(segment_offline_band(band, *p, want_curve));
+                let group: Vec<SegmentParams> = same.iter().map(|&i| levels[i]).collect();
+                for (i, r) in same.into_iter().zip(offline::segment_offline_levels(features, dim, &group, want_curve)) {
+                    out[i] = Some(r);
+                }
             }
+            let out = out.into_iter().map(|r| r.expect("every level segmented")).collect();
             Ok(out)
         }
     }

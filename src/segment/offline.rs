@@ -83,24 +83,57 @@ pub fn segment_offline(
     if m < params.n_nov {
         return Err(clip_too_short(&params, m));
     }
-    if (m as f64) * (params.n_nov as f64) > super::MAX_BAND_VALUES as f64 {
-        return Err(ParamError(format!(
-            "offline mode would keep {m} x {} distances, more than the limit of {}",
-            params.n_nov,
-            super::MAX_BAND_VALUES
-        )));
-    }
-    let band = DistanceBand::new(features, dim, params.n_nov, params.distance);
-    Ok(segment_offline_band(&band, params, want_curve))
+    Ok(segment_offline_levels(features, dim, &[params], want_curve).remove(0))
+}
+
+/// Offline segmentation of a clip at several levels sharing one distance (each level's clip
+/// at least `n_nov` frames long, checked by the caller). The sums over the pairs inside the
+/// clip take the diagonal form ([`super::batch`]), `O(n_nov)` per window and no band kept;
+/// the padded corners come in closed form. The same result as [`segment_offline_band`] up to
+/// rounding.
+pub(crate) fn segment_offline_levels(
+    features: &[f64],
+    dim: usize,
+    levels: &[SegmentParams],
+    want_curve: bool,
+) -> Vec<LevelResult> {
+    let m = features.len() / dim.max(1);
+    let inner = super::batch::clip_pairs_novelty(features, dim, levels);
+    levels
+        .iter()
+        .zip(inner)
+        .map(|(&params, inner)| {
+            let (n, h) = (params.n_nov, params.n_nov / 2);
+            // window w of the padded matrix holds clip frames w - h .. w - h + n: the
+            // window of step w + h - 1
+            let mut nov = vec![0.0; m + 2];
+            nov[..=m].copy_from_slice(&inner[h - 1..h + m]);
+            let mean = |start: usize, len: usize| {
+                let frame = |i: usize| &features[i * dim..(i + 1) * dim];
+                let mut sum = 0.0;
+                for i in start..start + len {
+                    for j in start..start + len {
+                        sum += if i == j { 0.0 } else { super::features::distance(params.distance, frame(i), frame(j)) };
+                    }
+                }
+                sum / (len * len) as f64
+            };
+            add_corners(&mut nov, m, n, params.alpha_nov, mean(0, h), mean(m - h - 1, h + 1));
+            finish(nov, params, m, want_curve)
+        })
+        .collect()
 }
 
 /// Offline segmentation from a precomputed band at least `params.n_nov` wide (so several
 /// levels can share one band). The clip must have at least `n_nov` frames.
 pub fn segment_offline_band(band: &DistanceBand, params: SegmentParams, want_curve: bool) -> LevelResult {
     assert!(band.width >= params.n_nov, "band narrower than the kernel");
-    let m = band.m;
-    let n = params.n_nov;
-    let nov = novelty(band, n, params.alpha_nov);
+    let nov = novelty(band, params.n_nov, params.alpha_nov);
+    finish(nov, params, band.m, want_curve)
+}
+
+/// The smoothing and the peak test of the padded novelty of a clip of `m` frames.
+fn finish(nov: Vec<f64>, params: SegmentParams, m: usize, want_curve: bool) -> LevelResult {
     let (smoothed, shift) = if params.has_filter() {
         let k = filter_kernel(params.n_filt, params.alpha_filt);
         (full_convolution(&nov, &k), (params.n_filt - 1) / 2)
@@ -181,9 +214,16 @@ fn novelty(band: &DistanceBand, n: usize, alpha: f64) -> Vec<f64> {
         }
         r0 += rows;
     }
-    // the padded corners
-    let mean_first = band.block_mean(0, h);
-    let mean_last = band.block_mean(m - h - 1, h + 1);
+    add_corners(&mut nov, m, n, alpha, band.block_mean(0, h), band.block_mean(m - h - 1, h + 1));
+    nov
+}
+
+/// Adds the pairs with a padded frame to the in-clip half-sums `nov[w]` (`w = 0..=m`): the
+/// corner blocks' means times sums of the kernel over squares on its diagonal; then clamps
+/// at 0.
+fn add_corners(nov: &mut [f64], m: usize, n: usize, alpha: f64, mean_first: f64, mean_last: f64) {
+    let h = n / 2;
+    let kernel = novelty_kernel(n, alpha);
     let sq = square_sums(&kernel, n);
     for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
         // in window coordinates: the clip, the last corner block, the first one
@@ -194,7 +234,6 @@ fn novelty(band: &DistanceBand, n: usize, alpha: f64) -> Vec<f64> {
         let in_first = sq(first) - sq(meet(first, last)) - sq(meet(first, clip)) + sq(meet(meet(first, last), clip));
         *out = (*out + (mean_last * in_last + mean_first * in_first) / 2.0).max(0.0);
     }
-    nov
 }
 
 /// `[a, b)` of the padded matrix in the coordinates of the window starting at `w` (width n).
@@ -301,6 +340,34 @@ mod tests {
             let scale = want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             for (w, (g, r)) in got.iter().zip(&want).enumerate() {
                 assert!((g - r).abs() <= 1e-12 * scale, "m {m} n {n} window {w}: {g} vs {r}");
+            }
+        }
+    }
+
+    /// The diagonal form (no band) gives the band form's curves and boundaries, for short
+    /// clips (one window), several levels sharing distances, and every distance.
+    #[test]
+    fn diagonal_form_equals_the_band_form() {
+        let dim = 3;
+        for (m, widths) in [(8usize, vec![8usize]), (9, vec![8, 4]), (40, vec![16, 6]), (300, vec![70, 24, 10]), (700, vec![300])] {
+            let f: Vec<f64> = (0..m * dim).map(|i| (i as f64 * 0.61).sin() * 2.0 + (i / 90) as f64).collect();
+            for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
+                let levels: Vec<SegmentParams> = widths
+                    .iter()
+                    .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, if n > 8 { 5 } else { 0 }, 0.0).unwrap() })
+                    .collect();
+                let band = DistanceBand::new(&f, dim, widths[0], kind);
+                let got = segment_offline_levels(&f, dim, &levels, true);
+                for (p, g) in levels.iter().zip(&got) {
+                    let want = segment_offline_band(&band, *p, true);
+                    let scale = want.curve.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+                    for (w, (a, b)) in g.curve.iter().zip(&want.curve).enumerate() {
+                        let (a, b) = (a.unwrap(), b.unwrap());
+                        assert!((a - b).abs() <= 1e-12 * scale.max(1e-300), "{kind:?} m {m} n {} frame {w}: {a} vs {b}", p.n_nov);
+                    }
+                    let frames = |r: &LevelResult| r.boundaries.iter().map(|b| b.frame).collect::<Vec<_>>();
+                    assert_eq!(frames(g), frames(&want), "{kind:?} m {m} n {}", p.n_nov);
+                }
             }
         }
     }
