@@ -23,9 +23,18 @@ use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// Steps per block (the unit of work of a thread): a clip of a minute has a dozen, enough
-/// to share among cores, and each reads its `n_nov - 1` frames of context only once.
+/// Steps per block (the unit of work of a thread) for windows up to 128 frames: a clip of a
+/// minute has a dozen, enough to share among cores, and each reads its `n_nov - 1` frames
+/// of context only once.
 const CHUNK: usize = 128;
+
+/// Steps per block for a window of `kmax + 1` frames: at least [`CHUNK`], and at least the
+/// window in whole panels, since every block also runs its sums on for half a window past
+/// its end and reads a window of frames before it.
+fn chunk(kmax: usize) -> usize {
+    CHUNK.max((kmax + 1).next_multiple_of(PANEL))
+}
+
 /// Steps per panel of a block: distances computed and summed while in cache.
 const PANEL: usize = PANEL_STEPS;
 
@@ -133,7 +142,7 @@ impl Clip<'_> {
 /// One worker's buffers.
 #[derive(Default)]
 struct Scratch {
-    /// The frames a block reads, coordinate by coordinate (`kmax + CHUNK` columns).
+    /// The frames a block reads, coordinate by coordinate (`kmax + chunk(kmax)` columns).
     block: Vec<f64>,
     norms: Vec<f64>,
     /// A panel's distances, one row per lag: `dist[q * PANEL + c]` = d(new frame of step
@@ -159,9 +168,11 @@ impl Scratch {
     /// is never read: every block writes what it reads first).
     fn take(dim: usize, kmax: usize) -> Self {
         let mut s = SCRATCH.with(|s| std::mem::take(&mut *s.borrow_mut()));
-        for (v, len) in
-            [(&mut s.block, dim * (kmax + CHUNK)), (&mut s.norms, kmax + CHUNK), (&mut s.dist, PANEL * kmax)]
-        {
+        for (v, len) in [
+            (&mut s.block, dim * (kmax + chunk(kmax))),
+            (&mut s.norms, kmax + chunk(kmax)),
+            (&mut s.dist, PANEL * kmax),
+        ] {
             if v.len() < len {
                 // written out, so the pages are touched now, once per thread
                 v.resize(len, 0.0);
@@ -223,7 +234,7 @@ fn novelty_steps(
         zero_frames,
     };
     let total = clip.rows;
-    let chunks = total.div_ceil(CHUNK);
+    let chunks = total.div_ceil(chunk(clip.kmax));
     // the threads kept awake for this clip take its blocks
     WANTED.store(true, Ordering::Relaxed);
     let workers = threads().min(chunks).max(1);
@@ -231,7 +242,7 @@ fn novelty_steps(
     let mut done: Vec<(usize, BlockOut)> = match pool.filter(|_| workers > 1) {
         None => {
             let mut scratch = Scratch::take(dim, clip.kmax);
-            let done = (0..chunks).map(|c| (c, block_novelty(&clip, c * CHUNK, &mut scratch))).collect();
+            let done = (0..chunks).map(|c| (c, block_novelty(&clip, c * chunk(clip.kmax), &mut scratch))).collect();
             scratch.put_back();
             done
         }
@@ -248,7 +259,7 @@ fn novelty_steps(
                         scratch.put_back();
                         break mine;
                     }
-                    mine.push((c, block_novelty(&clip, c * CHUNK, &mut scratch)));
+                    mine.push((c, block_novelty(&clip, c * chunk(clip.kmax), &mut scratch)));
                 }
             };
             let helped = Mutex::new(Vec::new());
@@ -280,7 +291,7 @@ struct BlockOut {
 fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
     let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
     for (c, out) in done {
-        let t0 = c * CHUNK;
+        let t0 = c * chunk(clip.kmax);
         for ((nov, part), &steps) in novelty.iter_mut().zip(&out.parts).zip(&clip.steps) {
             let end = (t0 + part.len()).min(steps);
             if end > t0 {
@@ -296,10 +307,10 @@ fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
 /// The novelty contributions of the block of steps from `t0` (see [`BlockOut`]).
 fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     let (dim, kmax, kind) = (clip.dim, clip.kmax, clip.kind);
-    let cols = CHUNK.min(clip.rows - t0);
+    let cols = chunk(kmax).min(clip.rows - t0);
     // the distance tiles take whole groups of 4 steps; the steps past the last are not used
     let padded = cols.next_multiple_of(4);
-    let block_len = kmax + CHUNK;
+    let block_len = kmax + chunk(kmax);
     let Scratch { block, norms, dist } = scratch;
     // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a
     // coordinate row fills a cache line
@@ -447,7 +458,7 @@ pub fn online_flops(frames: usize, dim: usize, levels: &[SegmentParams]) -> f64 
     let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
     let steps = levels.iter().map(|p| frames + p.flush_len()).max().unwrap_or(0);
     let distances = (steps * (width - 1) * 3 * dim) as f64;
-    let blocks = steps.div_ceil(CHUNK);
+    let blocks = steps.div_ceil(chunk(width - 1));
     let sums: usize = levels
         .iter()
         .map(|p| {
@@ -471,8 +482,13 @@ mod tests {
         // the third clip holds each frame three times, far from the origin (positions in
         // millimetres): dot products cancel there, and the direct distances take over
         for (frames, widths, far) in
-            // (the last: a window wider than two blocks, whose sums run on past the next block)
-            [(40usize, vec![16usize], false), (300, vec![24, 10, 6], false), (150, vec![140], true), (700, vec![300, 4], false)]
+            // (the last: a window wider than the usual block, so its blocks are wider too)
+            [
+                (40usize, vec![16usize], false),
+                (300, vec![24, 10, 6], false),
+                (150, vec![140], true),
+                (700, vec![300, 4], false),
+            ]
         {
             let f: Vec<f64> = (0..frames * dim)
                 .map(|i| {

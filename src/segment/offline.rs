@@ -113,7 +113,8 @@ pub(crate) fn segment_offline_levels(
                 let mut sum = 0.0;
                 for i in start..start + len {
                     for j in start..start + len {
-                        sum += if i == j { 0.0 } else { super::features::distance(params.distance, frame(i), frame(j)) };
+                        sum +=
+                            if i == j { 0.0 } else { super::features::distance(params.distance, frame(i), frame(j)) };
                     }
                 }
                 sum / (len * len) as f64
@@ -349,12 +350,17 @@ mod tests {
     #[test]
     fn diagonal_form_equals_the_band_form() {
         let dim = 3;
-        for (m, widths) in [(8usize, vec![8usize]), (9, vec![8, 4]), (40, vec![16, 6]), (300, vec![70, 24, 10]), (700, vec![300])] {
+        for (m, widths) in
+            [(8usize, vec![8usize]), (9, vec![8, 4]), (40, vec![16, 6]), (300, vec![70, 24, 10]), (700, vec![300])]
+        {
             let f: Vec<f64> = (0..m * dim).map(|i| (i as f64 * 0.61).sin() * 2.0 + (i / 90) as f64).collect();
             for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
                 let levels: Vec<SegmentParams> = widths
                     .iter()
-                    .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, if n > 8 { 5 } else { 0 }, 0.0).unwrap() })
+                    .map(|&n| SegmentParams {
+                        distance: kind,
+                        ..SegmentParams::new(n, if n > 8 { 5 } else { 0 }, 0.0).unwrap()
+                    })
                     .collect();
                 let band = DistanceBand::new(&f, dim, widths[0], kind);
                 let got = segment_offline_levels(&f, dim, &levels, true);
@@ -363,7 +369,11 @@ mod tests {
                     let scale = want.curve.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
                     for (w, (a, b)) in g.curve.iter().zip(&want.curve).enumerate() {
                         let (a, b) = (a.unwrap(), b.unwrap());
-                        assert!((a - b).abs() <= 1e-12 * scale.max(1e-300), "{kind:?} m {m} n {} frame {w}: {a} vs {b}", p.n_nov);
+                        assert!(
+                            (a - b).abs() <= 1e-12 * scale.max(1e-300),
+                            "{kind:?} m {m} n {} frame {w}: {a} vs {b}",
+                            p.n_nov
+                        );
                     }
                     let frames = |r: &LevelResult| r.boundaries.iter().map(|b| b.frame).collect::<Vec<_>>();
                     assert_eq!(frames(g), frames(&want), "{kind:?} m {m} n {}", p.n_nov);

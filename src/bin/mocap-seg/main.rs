@@ -478,7 +478,9 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     println!(
         "GFLOP/s = the arithmetic the online run spends (3 per coordinate of each distance, 8 per lag of each step's"
     );
-    println!("running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above.");
+    println!(
+        "running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above."
+    );
     Ok(())
 }
 
