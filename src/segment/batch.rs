@@ -20,7 +20,7 @@ use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
 use super::tiles::band_distances;
 use std::cell::RefCell;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Steps per block (the unit of work of a thread) for windows up to 128 frames: a clip of a
@@ -60,10 +60,10 @@ pub fn set_threads(n: usize) {
                 |pool| {
                     // the threads make their buffers now, while the caller goes on (loading
                     // a file, most often), then stay awake for the clip
-                    WANTED.store(false, Ordering::Relaxed);
-                    pool.spawn_broadcast(|_| {
+                    let since = STARTS.load(Ordering::Relaxed);
+                    pool.spawn_broadcast(move |_| {
                         Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back();
-                        stay_awake();
+                        stay_awake(since);
                     });
                     Arc::new(pool)
                 },
@@ -77,31 +77,36 @@ pub fn set_threads(n: usize) {
 
 /// Tells the pool's threads (if any) that a clip's novelty is coming soon: they stay awake
 /// for it, spinning for at most [`AWAKE`], rather than sleep. On a virtual machine a
-/// sleeping thread's core is woken in 0.1 to 1 ms and starts cold, which for a clip of a
-/// minute (2 ms of work) costs a third of the time; `analyze` calls this before it computes
-/// the features, and [`set_threads`] before the caller loads its file.
+/// sleeping thread's core is woken in 0.1 to 1 ms and starts cold, a sizeable share of a
+/// minute-long clip's 2 ms of work; `analyze` calls this before it computes the features,
+/// and [`set_threads`] before the caller loads its file. Work queued in the pool meanwhile
+/// (another caller's clip) is run by the waiting threads.
 pub fn wake() {
     if threads() <= 1 {
         return;
     }
     let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
     if let Some(pool) = pool {
-        WANTED.store(false, Ordering::Relaxed);
-        pool.spawn_broadcast(|_| stay_awake());
+        let since = STARTS.load(Ordering::Relaxed);
+        pool.spawn_broadcast(move |_| stay_awake(since));
     }
 }
 
 /// The longest the pool's threads wait awake for a clip after [`wake`].
 pub const AWAKE: std::time::Duration = std::time::Duration::from_millis(30);
 
-/// Set when a clip's novelty starts: the threads kept awake for it go to work.
-static WANTED: AtomicBool = AtomicBool::new(false);
+/// How many clips' novelties have started: the threads kept awake for the next one go to
+/// work when it moves.
+static STARTS: AtomicUsize = AtomicUsize::new(0);
 
-/// Spins until a clip's novelty starts or [`AWAKE`] has passed.
-fn stay_awake() {
+/// Spins until a clip's novelty starts after the `since`-th or [`AWAKE`] has passed, running
+/// whatever work the pool is given meanwhile.
+fn stay_awake(since: usize) {
     let start = std::time::Instant::now();
-    while !WANTED.load(Ordering::Relaxed) && start.elapsed() < AWAKE {
-        std::hint::spin_loop();
+    while STARTS.load(Ordering::Relaxed) == since && start.elapsed() < AWAKE {
+        if rayon::yield_now() != Some(rayon::Yield::Executed) {
+            std::hint::spin_loop();
+        }
     }
 }
 
@@ -236,7 +241,7 @@ fn novelty_steps(
     let total = clip.rows;
     let chunks = total.div_ceil(chunk(clip.kmax));
     // the threads kept awake for this clip take its blocks
-    WANTED.store(true, Ordering::Relaxed);
+    STARTS.fetch_add(1, Ordering::Relaxed);
     let workers = threads().min(chunks).max(1);
     let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
     let mut done: Vec<(usize, BlockOut)> = match pool.filter(|_| workers > 1) {
