@@ -8,7 +8,7 @@
 //!
 //! - [`band_distances`]: the distances of each new frame to the `kmax` frames before it,
 //!   directly (difference, square, sum: no dot-product form, so nothing cancels), 4 steps
-//!   by 8 lags per tile, each coordinate row loaded once per tile.
+//!   by 12 lags per tile, each coordinate row loaded once per tile.
 //! - [`scatter_frames`]: `N(b + c + u) += sum_k W[u, k] S_c[k]` for a live stream's block
 //!   of frames (or one frame), 8 rows of `W` by up to 4 frames per tile
 //!   ([`ScatterKernel::live`]), in an order that makes a block's result that of its frames
@@ -23,8 +23,9 @@ use super::params::Distance;
 
 /// Steps per distance tile (one vector of 4 lanes).
 const STEPS: usize = 4;
-/// Lags per distance tile (8 accumulators and the new frame's vector stay in registers).
-const LAGS: usize = 8;
+/// Lags per distance tile (12 accumulators, the new frames' vector and a difference stay in
+/// registers: enough independent multiply-adds to hide their latency).
+const LAGS: usize = 12;
 /// Frames per live scatter tile (8 accumulators, two vectors of `W`).
 const LIVE_COLS: usize = 4;
 

@@ -14,7 +14,7 @@ fn block(dim: usize, frames: usize, stride: usize) -> Vec<f64> {
 }
 
 /// Each tile's distance equals the scalar distance of the two frames (the direct form
-/// loses nothing to cancellation), with a number of lags that is not a multiple of 8.
+/// loses nothing to cancellation), with a number of lags that is not a multiple of a tile's.
 #[test]
 fn band_distances_are_the_distances() {
     let (dim, kmax, cols, stride) = (5, 13, 12, 40);
