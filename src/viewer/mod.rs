@@ -13,28 +13,23 @@
 
 mod controls;
 pub mod live;
+mod open;
 pub mod scene;
 pub mod timeline;
 
 use crate::analysis::{self, Analysis, AnalysisOptions};
-use crate::motion::skeleton::PosedSkeleton;
-use crate::motion::{self, Clip, Format, LoadOptions, asf, bvh, gltf as core_gltf};
-use crate::plugin::asset::build_clip;
-use crate::plugin::{
-    ClipClock, CurrentSegment, Granularity, MocapSegPlugin, MotionAsset, MotionClipRoot, Segments, SkeletonJoints,
-};
+use crate::motion::{Clip, LoadOptions};
+use crate::plugin::{ClipClock, CurrentSegment, Granularity, MocapSegPlugin, Segments, SkeletonJoints};
 use crate::segment::{SegmentOptions, Width};
 use bevy::animation::RepeatAnimation;
 use bevy::asset::UnapprovedPathMode;
-use bevy::gltf::{Gltf, GltfAssetLabel};
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
-use bevy::window::{FileDragAndDrop, WindowResolution};
-use bevy::world_serialization::WorldAssetRoot;
+use bevy::window::WindowResolution;
 use bevy_egui::input::EguiWantsInput;
 use bevy_egui::{EguiPlugin, EguiPrimaryContextPass};
-use scene::{OrbitCamera, SolidParts, SolidSkeleton};
-use std::path::{Path, PathBuf};
+use scene::{OrbitCamera, SolidParts};
+use std::path::PathBuf;
 
 /// Render one frame at a clip time to a PNG, print a JSON line, exit.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,9 +94,9 @@ impl Plugin for ViewerPlugin {
             .add_systems(
                 Update,
                 (
-                    file_drops,
-                    open_pending,
-                    finish_gltf_avatar,
+                    open::file_drops,
+                    open::open_pending,
+                    open::finish_gltf_avatar,
                     resegment,
                     keyboard,
                     apply_playback,
@@ -242,213 +237,6 @@ impl Viewer {
             (Some(f), None) => format!("window {:.1} s (auto x{f})", self.window_s),
             (None, _) => format!("window {:.1} s", self.window_s),
         }
-    }
-}
-
-/// Where to put an avatar: scaled so its largest extent is 1.7 m, standing on the ground,
-/// starting at the origin. BVH, AMC and glTF are Y-up by convention; for marker tables
-/// (Qualisys exports are Z-up) the axis along which the body is tallest becomes up.
-fn framing(clip: &Clip) -> Transform {
-    let n = clip.points();
-    let step = (clip.frames / 50).max(1);
-    let mut spread = [0.0f64; 3];
-    let mut samples = 0.0f64;
-    for f in (0..clip.frames).step_by(step) {
-        for (axis, s) in spread.iter_mut().enumerate() {
-            let vals = (0..n).map(|p| clip.point(f, p)[axis]).filter(|v| v.is_finite() && *v != 0.0);
-            let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
-            if hi > lo {
-                *s += hi - lo;
-            }
-        }
-        samples += 1.0;
-    }
-    let largest = (0..3).max_by(|&a, &b| spread[a].total_cmp(&spread[b])).unwrap_or(1);
-    let up = if clip.format.is_markers() { largest } else { 1 };
-    let height = (spread[largest] / samples.max(1.0)).max(1e-9);
-    let rotation = match up {
-        0 => Quat::from_rotation_z(std::f32::consts::FRAC_PI_2),
-        2 => Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2),
-        _ => Quat::IDENTITY,
-    };
-    let scale = (1.7 / height) as f32;
-    // ground: lowest point over the clip; start: first frame's centre
-    let mut lowest = f32::INFINITY;
-    let mut centre = Vec3::ZERO;
-    let mut count = 0.0;
-    for f in (0..clip.frames).step_by(step) {
-        for p in 0..n {
-            let v = clip.point(f, p);
-            if v.iter().all(|x| x.is_finite()) && v.iter().any(|x| *x != 0.0) {
-                let w = rotation * Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32) * scale;
-                lowest = lowest.min(w.y);
-                if f == 0 {
-                    centre += w;
-                    count += 1.0;
-                }
-            }
-        }
-    }
-    let centre = if count > 0.0 { centre / count } else { Vec3::ZERO };
-    let lowest = if lowest.is_finite() { lowest } else { 0.0 };
-    Transform { translation: Vec3::new(-centre.x, -lowest, -centre.z), rotation, scale: Vec3::splat(scale) }
-}
-
-/// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH, AMC and
-/// FBX; markers (gaps filled) as unconnected points.
-fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Result<PosedSkeleton, String> {
-    match format {
-        Format::Bvh => Ok(bvh::read(path).map_err(|e| e.to_string())?.posed(load.end_sites)),
-        Format::Amc => {
-            let skel_path = match &load.skeleton {
-                Some(p) => p.clone(),
-                None => asf::find_skeleton(path).map_err(|e| e.to_string())?,
-            };
-            let skel = asf::read_asf(&skel_path).map_err(|e| e.to_string())?;
-            let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let amc = skel.parse_amc(&text).map_err(|e| e.in_file(path).to_string())?;
-            Ok(skel.posed(&amc, clip.fps))
-        }
-        Format::Fbx => motion::fbx::read(path)
-            .map_err(|e| e.to_string())?
-            .posed(load.animation.as_ref(), load.source_fps)
-            .map_err(|m| format!("{}: {m}", path.display())),
-        _ => Ok(PosedSkeleton::from_markers(clip)),
-    }
-}
-
-/// A glTF avatar waiting for its scene: the animation to play once its player exists.
-#[derive(Component, Clone, Debug)]
-struct PendingGltf {
-    gltf: Handle<Gltf>,
-    animation: usize,
-}
-
-fn file_drops(mut drops: MessageReader<FileDragAndDrop>, mut viewer: ResMut<Viewer>) {
-    for d in drops.read() {
-        if let FileDragAndDrop::DroppedFile { path_buf, .. } = d {
-            viewer.pending_open = Some(path_buf.clone());
-        }
-    }
-}
-
-fn open_pending(
-    mut commands: Commands,
-    mut viewer: ResMut<Viewer>,
-    assets: Res<AssetServer>,
-    mut motions: ResMut<Assets<MotionAsset>>,
-    mut clips: ResMut<Assets<AnimationClip>>,
-    parts: Query<&SolidParts>,
-) {
-    let Some(path) = viewer.pending_open.take() else { return };
-    match open(&path, &mut viewer, &mut commands, &assets, &mut motions, &mut clips) {
-        Ok(loaded) => {
-            if let Some(old) = viewer.loaded.take() {
-                if let Ok(p) = parts.get(old.avatar) {
-                    p.entities().for_each(|e| commands.entity(e).despawn());
-                }
-                commands.entity(old.avatar).despawn();
-            }
-            viewer.error = None;
-            viewer.message = Some(format!("opened {}", path.display()));
-            viewer.time = 0.0;
-            viewer.loaded = Some(loaded);
-            viewer.show_params();
-        }
-        // the viewer keeps running with what it had
-        Err(e) => viewer.error = Some(e),
-    }
-}
-
-fn open(
-    path: &Path,
-    viewer: &mut Viewer,
-    commands: &mut Commands,
-    assets: &AssetServer,
-    motions: &mut Assets<MotionAsset>,
-    clips: &mut Assets<AnimationClip>,
-) -> Result<Loaded, String> {
-    let format = Format::from_path(path)
-        .ok_or_else(|| format!("{}: not a motion file (.bvh, .amc, .gltf/.glb, .tsv, .csv)", path.display()))?;
-    let clip = motion::load(path, &viewer.load).map_err(|e| e.to_string())?;
-    let analysis = analysis::analyze(&clip, &viewer.opts).map_err(|e| format!("{}: {e}", path.display()))?;
-    let frame = framing(&clip);
-    let segments = Segments::from_analysis(&analysis);
-    let duration = clip.duration();
-    let abs = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
-    let avatar = if format == Format::Gltf {
-        let rig = core_gltf::read(path).map_err(|e| e.to_string())?;
-        let animation = rig.animation_index(viewer.load.animation.as_ref()).map_err(|e| e.in_file(path).to_string())?;
-        let asset_path = abs.to_string_lossy().to_string();
-        let scene = assets.load(GltfAssetLabel::Scene(0).from_asset(asset_path.clone()));
-        commands
-            .spawn((
-                WorldAssetRoot(scene),
-                frame,
-                PendingGltf { gltf: assets.load(asset_path), animation },
-                segments,
-                CurrentSegment::default(),
-            ))
-            .id()
-    } else {
-        let posed = posed_for(path, format, &clip, &viewer.load)?;
-        let (anim, targets, dur) = build_clip(&posed);
-        let motion = MotionAsset { skeleton: posed, clip: clips.add(anim), targets, duration: dur };
-        commands
-            .spawn((
-                MotionClipRoot(motions.add(motion)),
-                frame,
-                segments,
-                CurrentSegment::default(),
-                // body parts live in world space, where the avatar is 1.7 m tall
-                SolidSkeleton { radius: 0.03 },
-            ))
-            .id()
-    };
-    Ok(Loaded { path: path.to_path_buf(), clip, analysis, avatar, duration })
-}
-
-/// Plays the chosen animation of a glTF avatar once its scene is in, and follows its clock.
-fn finish_gltf_avatar(
-    mut commands: Commands,
-    mut viewer: ResMut<Viewer>,
-    pending: Query<(Entity, &PendingGltf)>,
-    clocks: Query<(Entity, &ClipClock), With<WorldAssetRoot>>,
-    children: Query<&Children>,
-    mut players: Query<&mut AnimationPlayer>,
-    gltfs: Res<Assets<Gltf>>,
-    mut graphs: ResMut<Assets<AnimationGraph>>,
-    assets: Res<AssetServer>,
-) {
-    // a scene respawns its instance while its file finishes loading: follow the new player
-    for (e, clock) in &clocks {
-        if players.get(clock.player).is_err()
-            && let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e)
-        {
-            let animation = core_gltf::read(&l.path)
-                .ok()
-                .and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok())
-                .unwrap_or(0);
-            let gltf =
-                assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
-            commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });
-        }
-    }
-    for (e, p) in &pending {
-        if let Some(bevy::asset::LoadState::Failed(err)) = assets.get_load_state(&p.gltf) {
-            viewer.error = Some(format!("{err}"));
-            commands.entity(e).remove::<PendingGltf>();
-            continue;
-        }
-        let Some(gltf) = gltfs.get(&p.gltf) else { continue };
-        let Some(player) = children.iter_descendants(e).find(|c| players.get(*c).is_ok()) else { continue };
-        let Some(clip) = gltf.animations.get(p.animation).cloned() else { continue };
-        let (graph, node) = AnimationGraph::from_clip(clip);
-        let Ok(mut pl) = players.get_mut(player) else { continue };
-        pl.play(node).repeat();
-        let duration = viewer.loaded.as_ref().map_or(0.0, |l| l.duration) as f32;
-        commands.entity(player).insert(AnimationGraphHandle(graphs.add(graph)));
-        commands.entity(e).remove::<PendingGltf>().insert(ClipClock { player, node, duration });
     }
 }
 
