@@ -1,8 +1,13 @@
 //! The offline variant (ALGORITHM.md section 5): the whole clip at once, with the padded
 //! corners filled by averages instead of zeros, so the clip's edges make no false peaks.
 //!
-//! Only the band `|i - j| < n_nov` of the distance matrix is ever touched by the kernel, so
-//! that is all that is computed and stored: memory `O(m * n_nov)`, not `O(m^2)`.
+//! Only the band `|i - j| < n_nov` of the distance matrix is ever touched by the kernel. The
+//! sums over the pairs inside the clip take the diagonal form ([`super::batch`]: `O(n_nov)`
+//! work per window and no band kept), and the pairs with a padded frame come in closed form
+//! from the corner blocks' means. [`DistanceBand`] and [`segment_offline_band`] keep the band
+//! form (the band times the kernel as a matrix product, memory `O(m * n_nov)`): the same
+//! result up to rounding, for callers that have a band, and a second implementation for the
+//! tests.
 
 use super::batch::{View, gemm};
 use super::kernel::{filter_kernel, novelty_kernel};
@@ -99,6 +104,11 @@ pub(crate) fn segment_offline_levels(
 ) -> Vec<LevelResult> {
     let m = features.len() / dim.max(1);
     let inner = super::batch::clip_pairs_novelty(features, dim, levels);
+    // the corner blocks of every level lie in the widest level's: their sums, once
+    let widest = levels.iter().map(|p| p.n_nov / 2).max().unwrap_or(0);
+    let kind = levels.first().map_or(Distance::Euclidean, |p| p.distance);
+    let first = block_sums(features, dim, kind, widest, |a| a);
+    let last = block_sums(features, dim, kind, widest + 1, |a| m - 1 - a);
     levels
         .iter()
         .zip(inner)
@@ -108,21 +118,33 @@ pub(crate) fn segment_offline_levels(
             // window of step w + h - 1
             let mut nov = vec![0.0; m + 2];
             nov[..=m].copy_from_slice(&inner[h - 1..h + m]);
-            let mean = |start: usize, len: usize| {
-                let frame = |i: usize| &features[i * dim..(i + 1) * dim];
-                let mut sum = 0.0;
-                for i in start..start + len {
-                    for j in start..start + len {
-                        sum +=
-                            if i == j { 0.0 } else { super::features::distance(params.distance, frame(i), frame(j)) };
-                    }
-                }
-                sum / (len * len) as f64
-            };
-            add_corners(&mut nov, m, n, params.alpha_nov, mean(0, h), mean(m - h - 1, h + 1));
+            let (mean_first, mean_last) = (first[h] / (h * h) as f64, last[h + 1] / ((h + 1) * (h + 1)) as f64);
+            add_corners(&mut nov, m, n, params.alpha_nov, mean_first, mean_last);
             finish(nov, params, m, want_curve)
         })
         .collect()
+}
+
+/// `sums[a]` = the sum of `d(x, y)` over the ordered pairs of the first `a` frames taken in
+/// the order `frame(0), frame(1), ...` (`a = 0..=count`): the sums of the square blocks at a
+/// clip's start (or, taken from the end, at its end) for every width at once.
+fn block_sums(features: &[f64], dim: usize, kind: Distance, count: usize, frame: impl Fn(usize) -> usize) -> Vec<f64> {
+    let at = |a: usize| &features[frame(a) * dim..(frame(a) + 1) * dim];
+    // the frames coordinate by coordinate, for the distances in vector lanes
+    let mut rows = vec![0.0; dim * count];
+    for a in 0..count {
+        for (e, &x) in at(a).iter().enumerate() {
+            rows[e * count + a] = x;
+        }
+    }
+    let norms: Vec<f64> = (0..count).map(|a| squared_norm(at(a))).collect();
+    let mut sums = vec![0.0; count + 1];
+    let mut row = vec![0.0; count];
+    for a in 0..count {
+        distances_to(kind, at(a), norms[a], &rows, count, &norms, &mut row[..a]);
+        sums[a + 1] = sums[a] + 2.0 * row[..a].iter().sum::<f64>();
+    }
+    sums
 }
 
 /// Offline segmentation from a precomputed band at least `params.n_nov` wide (so several
