@@ -43,6 +43,11 @@ impl Checkerboard {
         Checkerboard { e, min, sum, two_s2 }
     }
 
+    /// The Gaussian's values on the grid (`e_i`; `K`'s magnitude is `(e_i e_j - min) / sum`).
+    pub(crate) fn gaussian(&self) -> &[f64] {
+        &self.e
+    }
+
     /// `K(i, j)`: the shifted Gaussian over its sum, negative within a half.
     #[inline]
     fn at(&self, i: usize, j: usize) -> f64 {

@@ -10,7 +10,7 @@
 //! tests.
 
 use super::batch::{View, gemm};
-use super::kernel::{filter_kernel, novelty_kernel};
+use super::kernel::{Checkerboard, filter_kernel, novelty_kernel};
 use super::lanes::{distances_to, squared_norm};
 use super::online::{Boundary, LevelResult, clip_too_short};
 use super::params::{Distance, ParamError, SegmentParams};
@@ -246,8 +246,7 @@ fn novelty(band: &DistanceBand, n: usize, alpha: f64) -> Vec<f64> {
 /// at 0.
 fn add_corners(nov: &mut [f64], m: usize, n: usize, alpha: f64, mean_first: f64, mean_last: f64) {
     let h = n / 2;
-    let kernel = novelty_kernel(n, alpha);
-    let sq = square_sums(&kernel, n);
+    let sq = square_sums(n, alpha);
     for (w, out) in nov.iter_mut().enumerate().take(m + 1) {
         // in window coordinates: the clip, the last corner block, the first one
         let clip = span(h, h + m, w, n);
@@ -268,21 +267,24 @@ fn meet(x: (usize, usize), y: (usize, usize)) -> (usize, usize) {
     (x.0.max(y.0), x.1.min(y.1))
 }
 
-/// `sum K[i, j]` over `i, j` in `[lo, hi)`, from the kernel's 2-D prefix sums.
-fn square_sums(kernel: &[f64], n: usize) -> impl Fn((usize, usize)) -> f64 {
-    let mut p = vec![0.0; (n + 1) * (n + 1)];
-    for i in 0..n {
-        for j in 0..n {
-            p[(i + 1) * (n + 1) + j + 1] =
-                kernel[i * n + j] + p[i * (n + 1) + j + 1] + p[(i + 1) * (n + 1) + j] - p[i * (n + 1) + j];
-        }
+/// `sum K[i, j]` over `i, j` in `[lo, hi)`, in closed form: with `s_i = +1` in the first
+/// half and `-1` in the second, `K(i, j) = -s_i s_j (e_i e_j - min) / sum`, so the square's
+/// sum is `-((sum s_i e_i)^2 - min (sum s_i)^2) / sum` over the interval (prefix sums, `O(n)`
+/// once, `O(1)` a square).
+fn square_sums(n: usize, alpha: f64) -> impl Fn((usize, usize)) -> f64 {
+    let k = Checkerboard::new(n, alpha);
+    let (mut se, mut s1) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+    for (i, &e) in k.gaussian().iter().enumerate() {
+        let s = if i < n / 2 { 1.0 } else { -1.0 };
+        se[i + 1] = se[i] + s * e;
+        s1[i + 1] = s1[i] + s;
     }
     move |(lo, hi)| {
         if lo >= hi {
             return 0.0;
         }
-        let at = |a: usize, b: usize| p[a * (n + 1) + b];
-        at(hi, hi) - at(lo, hi) - at(hi, lo) + at(lo, lo)
+        let (a, b) = (se[hi] - se[lo], s1[hi] - s1[lo]);
+        -(a * a - k.min * b * b) / k.sum
     }
 }
 
@@ -400,6 +402,20 @@ mod tests {
                     let frames = |r: &LevelResult| r.boundaries.iter().map(|b| b.frame).collect::<Vec<_>>();
                     assert_eq!(frames(g), frames(&want), "{kind:?} m {m} n {}", p.n_nov);
                 }
+            }
+        }
+    }
+
+    /// The closed-form square sums are the kernel's entries summed.
+    #[test]
+    fn square_sums_are_the_kernel_summed() {
+        for n in [4usize, 8, 30, 144] {
+            let kernel = novelty_kernel(n, 2.5);
+            let sq = square_sums(n, 2.5);
+            for (lo, hi) in [(0, n), (0, n / 2), (n / 2, n), (1, n - 1), (3.min(n - 1), n), (0, 1), (2, 2)] {
+                let want: f64 =
+                    (lo..hi).flat_map(|i| (lo..hi).map(move |j| (i, j))).map(|(i, j)| kernel[i * n + j]).sum();
+                assert!((sq((lo, hi)) - want).abs() < 1e-15, "n {n} [{lo}, {hi}): {} vs {want}", sq((lo, hi)));
             }
         }
     }
