@@ -37,9 +37,13 @@ impl Checkerboard {
         let two_s2 = 2.0 * sigma * sigma;
         // the Gaussian is separable: n exponentials instead of n^2
         let e: Vec<f64> = (0..n).map(|i| i as f64 - centre).map(|u| (-(u * u) / two_s2).exp()).collect();
-        let min = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej)).fold(f64::INFINITY, f64::min);
-        // the shifted values summed in row-major order
-        let sum = e.iter().flat_map(|&ei| e.iter().map(move |&ej| ei * ej - min)).sum();
+        // the smallest product is the smallest value squared (all are positive, and rounding
+        // keeps the order), and the shifted products sum to (sum e)^2 - n^2 min: O(n), which
+        // matters at the widest windows (8192 frames: 67 million products otherwise)
+        let lowest = e.iter().copied().fold(f64::INFINITY, f64::min);
+        let min = lowest * lowest;
+        let total: f64 = e.iter().sum();
+        let sum = total * total - (n * n) as f64 * min;
         Checkerboard { e, min, sum, two_s2 }
     }
 
@@ -250,6 +254,19 @@ mod tests {
             let sum: f64 = k.iter().sum();
             assert!((abs - 1.0).abs() < 1e-12, "n={n} sum|K|={abs}");
             assert!(sum.abs() < 1e-12, "n={n} sum K={sum}");
+        }
+    }
+
+    /// The O(n) minimum and sum are those of the n^2 products.
+    #[test]
+    fn checkerboard_min_and_sum_are_the_products() {
+        for n in [4usize, 6, 74, 144, 540] {
+            let k = Checkerboard::new(n, 2.5);
+            let e = k.gaussian();
+            let min = e.iter().flat_map(|&a| e.iter().map(move |&b| a * b)).fold(f64::INFINITY, f64::min);
+            let sum: f64 = e.iter().flat_map(|&a| e.iter().map(move |&b| a * b - min)).sum();
+            assert_eq!(k.min, min, "n {n}");
+            assert!((k.sum - sum).abs() <= 1e-13 * sum, "n {n}: {} vs {sum}", k.sum);
         }
     }
 
