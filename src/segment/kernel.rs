@@ -107,9 +107,9 @@ impl<T> Recent<T> {
 /// a block of frames are a block of columns `S`, and their contributions are one product
 /// `W S` added along anti-diagonals (`segment/tiles/`); `W` is kept in bands of rows for a
 /// live stream's products and dense for plain use. No distance matrix is kept. (A file's
-/// novelty takes the diagonal form instead, `O(n)` per step: see `segment/diagonal.rs`.) Streams with the same width and alpha share one copy
-/// ([`ScatterKernel::shared`]), so a thousand live skeletons do not stream a thousand
-/// kernels through the cache every frame.
+/// novelty takes the diagonal form instead, `O(n)` per step: see `segment/diagonal.rs`.)
+/// Streams with the same width and alpha share one copy ([`ScatterKernel::shared`]), so a
+/// thousand live skeletons do not stream a thousand kernels through the cache every frame.
 #[derive(Debug)]
 pub struct ScatterKernel {
     m: usize,

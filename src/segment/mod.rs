@@ -79,14 +79,16 @@ pub fn segment_levels(
             }
             // levels with one distance share their distances (they normally all do)
             let mut out: Vec<Option<LevelResult>> = vec![None; levels.len()];
-            for p in levels {
-                let same: Vec<usize> = (0..levels.len()).filter(|&i| levels[i].distance == p.distance).collect();
-                if out[same[0]].is_some() {
+            for i in 0..levels.len() {
+                if out[i].is_some() {
                     continue;
                 }
-                let group: Vec<SegmentParams> = same.iter().map(|&i| levels[i]).collect();
-                for (i, r) in same.into_iter().zip(offline::segment_offline_levels(features, dim, &group, want_curve)) {
-                    out[i] = Some(r);
+                // this level and the later ones with its distance, in one pass
+                let same: Vec<usize> =
+                    (i..levels.len()).filter(|&j| levels[j].distance == levels[i].distance).collect();
+                let group: Vec<SegmentParams> = same.iter().map(|&j| levels[j]).collect();
+                for (j, r) in same.into_iter().zip(offline::segment_offline_levels(features, dim, &group, want_curve)) {
+                    out[j] = Some(r);
                 }
             }
             let out = out.into_iter().map(|r| r.expect("every level segmented")).collect();

@@ -30,15 +30,8 @@ impl DistanceBand {
     pub fn new(features: &[f64], dim: usize, width: usize, kind: Distance) -> Self {
         let m = features.len() / dim.max(1);
         let mut band = vec![0.0; m * width];
-        // the frames coordinate by coordinate, so each row of the band is one vector pass
-        // (bit-identical to the scalar distance)
-        let mut rows = vec![0.0; dim * m];
-        for (i, f) in features.chunks_exact(dim).enumerate() {
-            for (e, &x) in f.iter().enumerate() {
-                rows[e * m + i] = x;
-            }
-        }
-        let norms: Vec<f64> = features.chunks_exact(dim).map(squared_norm).collect();
+        // each row of the band is one vector pass (bit-identical to the scalar distance)
+        let (rows, norms) = by_coordinate(m, dim, |i| &features[i * dim..(i + 1) * dim]);
         for i in 0..m {
             let count = (width - 1).min(m - 1 - i);
             if count == 0 {
@@ -130,14 +123,7 @@ pub(crate) fn segment_offline_levels(
 /// clip's start (or, taken from the end, at its end) for every width at once.
 fn block_sums(features: &[f64], dim: usize, kind: Distance, count: usize, frame: impl Fn(usize) -> usize) -> Vec<f64> {
     let at = |a: usize| &features[frame(a) * dim..(frame(a) + 1) * dim];
-    // the frames coordinate by coordinate, for the distances in vector lanes
-    let mut rows = vec![0.0; dim * count];
-    for a in 0..count {
-        for (e, &x) in at(a).iter().enumerate() {
-            rows[e * count + a] = x;
-        }
-    }
-    let norms: Vec<f64> = (0..count).map(|a| squared_norm(at(a))).collect();
+    let (rows, norms) = by_coordinate(count, dim, at);
     let mut sums = vec![0.0; count + 1];
     let mut row = vec![0.0; count];
     for a in 0..count {
@@ -145,6 +131,19 @@ fn block_sums(features: &[f64], dim: usize, kind: Distance, count: usize, frame:
         sums[a + 1] = sums[a] + 2.0 * row[..a].iter().sum::<f64>();
     }
     sums
+}
+
+/// `count` frames of `dim` values coordinate by coordinate (`rows[e * count + a]` is
+/// coordinate `e` of `frame(a)`), as the vector distances read them, and their squared norms.
+fn by_coordinate<'a>(count: usize, dim: usize, frame: impl Fn(usize) -> &'a [f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut rows = vec![0.0; dim * count];
+    for a in 0..count {
+        for (e, &x) in frame(a).iter().enumerate() {
+            rows[e * count + a] = x;
+        }
+    }
+    let norms = (0..count).map(|a| squared_norm(frame(a))).collect();
+    (rows, norms)
 }
 
 /// Offline segmentation from a precomputed band at least `params.n_nov` wide (so several
