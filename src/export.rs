@@ -144,7 +144,7 @@ pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
                 "features": a.features.name(),
                 "peaks": match &a.peaks { Some(r) => json!({
                     "rule": "prominent",
-                    "min_segment_seconds": r.min_length.unwrap_or(p.n_nov as f64 / a.fps / 4.0),
+                    "min_segment_seconds": l.peaks.map_or(r.min_length.unwrap_or(p.n_nov as f64 / a.fps / 4.0), |k| k.gap as f64 / a.fps),
                     "min_prominence": r.min_prominence,
                     "min_strength": r.min_strength,
                     "horizon_windows": r.horizon,

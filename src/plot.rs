@@ -63,7 +63,7 @@ pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by
         let [r, g, b] = segment_color(*kind);
         top.draw(&Rectangle::new([(x, y), (x + 14, y + 14)], RGBColor(r, g, b).filled())).map_err(e)?;
         let plural = if *count == 1 { "" } else { "s" };
-        let text = format!("kind {kind}: {count} segment{plural}, {seconds:.1} s");
+        let text = format!("kind {}: {count} segment{plural}, {seconds:.1} s", kind + 1);
         top.draw(&Text::new(text, (x + 20, y), ("sans-serif", 14).into_font().color(&BLACK))).map_err(e)?;
     }
     let panels = body.split_evenly((a.levels.len(), 1));
@@ -158,7 +158,7 @@ fn draw_level<DB: DrawingBackend>(
         if let (ColorBy::Kind, Some(k)) = (color_by, s.kind) {
             // the legend is on the bands: which kind each one is
             let at = (s.start_time + 0.004 * duration, hi);
-            let label = Text::new(format!("kind {k}"), at, ("sans-serif", 13).into_font());
+            let label = Text::new(format!("kind {}", k + 1), at, ("sans-serif", 13).into_font());
             chart.draw_series(std::iter::once(label))?;
         }
     }

@@ -38,8 +38,8 @@ fn the_defaults_agree_with_the_labels() {
         all.push(s);
     }
     let m = eval::mean(&all).unwrap();
-    assert!(m.matches[1].f1 >= 0.85, "mean F1@1s {:.3}", m.matches[1].f1);
-    assert!(m.covering >= 0.80, "mean covering {:.3}", m.covering);
+    assert!(m.matches[1].f1 >= 0.90, "mean F1@1s {:.3}", m.matches[1].f1);
+    assert!(m.covering >= 0.85, "mean covering {:.3}", m.covering);
     // the paper's method on the same takes, for contrast: far more boundaries than labels
     let mut paper = Vec::new();
     for (file, truth) in common::labelled_takes(&data) {
@@ -52,17 +52,70 @@ fn the_defaults_agree_with_the_labels() {
     assert!(pm.matches[1].f1 < m.matches[1].f1);
 }
 
+/// Mean (F1 at 1 s, covering) of `opts` over every 15-40 s crop (every 5 s) of the labelled
+/// takes, and the number of crops.
+fn on_crops(data: &std::path::Path, opts: &AnalysisOptions) -> (f64, f64, usize) {
+    use bevy_mocap_seg::eval::crops::{crop_spans, crop_truth};
+    let load_opts = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
+    let mut all = Vec::new();
+    for (file, truth) in common::labelled_takes(data) {
+        let clip = load(&file, &load_opts).unwrap();
+        let duration = truth.duration.unwrap().min(clip.data_seconds());
+        for (start, end) in crop_spans(duration, "15:40:5".parse().unwrap()).unwrap() {
+            let t = crop_truth(&truth, start, end);
+            let crop = clip.frames_in((start * clip.fps).round() as usize..(end * clip.fps).round() as usize);
+            let a = analyze(&crop, opts).unwrap();
+            let p: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
+            all.push(eval::score(&p, &t.boundaries, t.duration.unwrap(), &DEFAULT_TOLERANCES));
+        }
+    }
+    let m = eval::mean(&all).unwrap();
+    (m.matches[1].f1, m.covering, all.len())
+}
+
 #[test]
-fn the_defaults_find_the_authors_boundaries_of_recording_1() {
+fn the_defaults_beat_every_fixed_window_on_crops() {
+    let Some(data) = common::shared_data("defaults_on_crops") else { return };
+    let (f1, covering, n) = on_crops(&data, &AnalysisOptions::default());
+    eprintln!("defaults on {n} crops: F1@1 {f1:.3} covering {covering:.3}");
+    // 15 crops each of 86_01, 86_09 and 14_14 (38.2, 39.95 and 38.8 s), 3 of 13_30 (20.6 s)
+    assert_eq!(n, 48);
+    assert!(f1 >= 0.82 && covering >= 0.85, "F1@1 {f1:.3} covering {covering:.3}");
+    // every window that fits a 15 s crop, by the mean of the two figures
+    for w in [4.0, 5.0, 6.3, 8.0, 10.0, 12.6] {
+        let (wf, wc, _) = on_crops(&data, &window(w));
+        eprintln!("window {w}: F1@1 {wf:.3} covering {wc:.3}");
+        assert!(f1 + covering >= wf + wc, "window {w}: {wf:.3} {wc:.3} against {f1:.3} {covering:.3}");
+    }
+}
+
+#[test]
+fn recording_1_gets_the_authors_boundaries_at_their_granularity() {
     let Some(data) = common::shared_data("authors_boundaries_of_recording_1") else { return };
     let clip = load(&data.join("mendoza/man_heaven_six.tsv"), &LoadOptions::default()).unwrap();
-    let a = analyze(&clip, &AnalysisOptions::default()).unwrap();
-    let got: Vec<f64> = a.levels[0].boundaries.iter().map(|b| b.time).collect();
-    // the boundaries the author chose for this recording (setting 1a of the paper)
+    // the boundaries the author chose for this recording (setting 1a of the paper, a 4.8 s
+    // kernel): moves of 1.2 to 2.8 s between rests
     let authors = [12.5, 13.7, 15.0, 17.8, 33.9, 36.4];
-    let pairs = eval::match_pairs(&got, &authors, 1.0);
-    assert_eq!(pairs.len(), 6, "found {got:?}");
+    let times = |a: &bevy_mocap_seg::analysis::Analysis| -> Vec<f64> {
+        a.levels[0].boundaries.iter().map(|b| b.time).collect()
+    };
+    // at that granularity (a 4 s window) all six within 1 s, with at most three others
+    let got = times(&analyze(&clip, &window(4.0)).unwrap());
+    assert_eq!(eval::match_pairs(&got, &authors, 1.0).len(), 6, "found {got:?}");
     assert!(got.len() <= 6 + 3, "at most three others: {got:?}");
+    // the defaults keep segments of at least 3 s, so of boundaries closer than that they can
+    // give only one: each of the author's boundaries is found, or lies within 3 s of a found
+    // one that is, and there are at most three others
+    let a = analyze(&clip, &AnalysisOptions::default()).unwrap();
+    let min_gap = a.levels[0].peaks.unwrap().gap as f64 / a.fps;
+    assert!((min_gap - 3.0).abs() < 1e-9);
+    let got = times(&a);
+    let pairs = eval::match_pairs(&got, &authors, 1.0);
+    let found: Vec<f64> = pairs.iter().map(|&(_, j)| authors[j]).collect();
+    for t in authors {
+        assert!(found.iter().any(|f| (f - t).abs() < min_gap), "{t} neither found nor masked: {got:?}");
+    }
+    assert!(found.len() >= 3 && got.len() <= pairs.len() + 3, "found {got:?}");
 }
 
 #[test]

@@ -42,7 +42,7 @@ fn the_bundled_clip_segments_with_the_defaults() {
     assert_eq!(v["source"]["points"], 31);
     assert_eq!(v["analysis"]["frames"], 1145);
     let p = &v["params"];
-    assert_eq!((p["mode"].as_str(), p["n_nov"].as_u64(), p["n_filt"].as_u64()), (Some("offline"), Some(240), Some(59)));
+    assert_eq!((p["mode"].as_str(), p["n_nov"].as_u64(), p["n_filt"].as_u64()), (Some("offline"), Some(270), Some(67)));
     let b = v["boundaries"].as_array().unwrap();
     let s = v["segments"].as_array().unwrap();
     assert!(!b.is_empty());
@@ -59,14 +59,21 @@ fn the_bundled_clip_segments_with_the_defaults() {
     }
     assert!(v["timing"]["realtime_factor"].as_f64().unwrap() > 1.0);
     assert!(v.get("curves").is_none());
-    // the window was chosen from the clip, among the ladder's widths, and says so
+    // the automatic level: the octave around the central window, each width's curve over its
+    // own mean, and the central window as the level's window
     let auto = &p["window_auto"];
     let chosen = auto["chosen_seconds"].as_f64().unwrap();
     assert_eq!(p["window_seconds"].as_f64(), Some(chosen));
+    assert_eq!(chosen, 9.0);
     let cands = auto["candidates"].as_array().unwrap();
-    assert_eq!(cands.len(), 9);
-    let best = cands.iter().map(|c| c["mean_strength"].as_f64().unwrap()).fold(0.0, f64::max);
-    assert!(cands.iter().any(|c| c["window"].as_f64() == Some(chosen) && c["mean_strength"].as_f64() == Some(best)));
+    let widths: Vec<f64> = cands.iter().map(|c| c["window"].as_f64().unwrap()).collect();
+    // 9 s times 2^(k/3), k = -1.5 .. 1.5, in whole even frames at 30 fps
+    assert_eq!(widths, vec![192.0 / 30.0, 242.0 / 30.0, 304.0 / 30.0, 382.0 / 30.0]);
+    assert!(cands.iter().all(|c| c["mean_novelty"].as_f64().unwrap() > 0.0));
+    // the boundaries are at least the minimum segment (a third of the window) apart
+    assert_eq!(p["peaks"]["min_segment_seconds"].as_f64(), Some(3.0));
+    let times: Vec<f64> = b.iter().map(|x| x["time"].as_f64().unwrap()).collect();
+    assert!(times.windows(2).all(|w| w[1] - w[0] > 3.0), "{times:?}");
     assert_eq!((p["features"].as_str(), p["peaks"]["rule"].as_str()), (Some("body"), Some("prominent")));
     for bd in b {
         let s = bd["strength"].as_f64().unwrap();

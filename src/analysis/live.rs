@@ -9,9 +9,9 @@ use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
 use crate::segment::peaks::PeakPicker;
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
-/// Window used live for an automatic window when the clip is not known in advance (the
-/// median of the windows chosen on the labelled takes).
-pub const LIVE_AUTO_WINDOW_SECONDS: f64 = 8.0;
+/// Window used live for an automatic window: one kernel of the file's central window (a file
+/// averages the octave around it, see [`granularity`](super::granularity)).
+pub const LIVE_AUTO_WINDOW_SECONDS: f64 = super::granularity::CENTRE_SECONDS;
 
 /// The levels of `opts` resolved for a live stream: an automatic window becomes
 /// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.

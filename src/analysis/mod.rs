@@ -9,7 +9,7 @@ use crate::motion::{Clip, gaps};
 use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
 use crate::segment::peaks::{PeakOptions, pick_peaks, prominence};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
-use granularity::{WindowChoice, choose_window};
+use granularity::{WindowChoice, analyze_auto};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -201,6 +201,8 @@ pub struct LevelAnalysis {
     /// The segments' descriptors, from which their kinds were formed (body-centric features
     /// only): what a library index keeps to group and search takes without reloading them.
     pub described: Option<crate::kinds::Described>,
+    /// The peak selection the boundaries were picked with (`None`: every local maximum).
+    pub peaks: Option<PeakOptions>,
 }
 
 /// Timing of the segmentation, in the paper's terms.
@@ -266,46 +268,48 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
     // the novelty's threads wake while the features are computed
     segment::batch::wake();
     let (features, dim) = feature_frames(clip, opts)?;
-    let mut window_choice = None;
-    let mut level_opts = opts.levels.clone();
-    if let Some(template) = opts.levels.iter().find(|l| matches!(l.window, Width::Auto(_))) {
-        for l in &opts.levels {
-            if let Width::Auto(f) = l.window
-                && !(f.is_finite() && f > 0.0 && f <= 100.0)
-            {
-                return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {f}")));
-            }
-        }
-        let rule = opts.peaks.unwrap_or_default();
-        let choice = choose_window(&features, dim, opts.fps, template, &rule)?;
-        for l in &mut level_opts {
-            if let Width::Auto(f) = l.window {
-                l.window = Width::Seconds(choice.window_for(f, clip.frames, opts.fps));
-            }
-        }
-        window_choice = Some(choice);
-    }
-    let levels: Vec<SegmentParams> = level_opts.iter().map(|l| l.resolve(opts.fps)).collect::<Result<_, _>>()?;
-    if let Some(l) = levels.iter().find(|l| l.n_nov > clip.frames) {
+    // the explicit levels in one pass (they share the distances), each automatic one as its
+    // octave of widths (granularity.rs)
+    let explicit: Vec<SegmentParams> = opts
+        .levels
+        .iter()
+        .filter(|l| !matches!(l.window, Width::Auto(_)))
+        .map(|l| l.resolve(opts.fps))
+        .collect::<Result<_, _>>()?;
+    if let Some(l) = explicit.iter().find(|l| l.n_nov > clip.frames) {
         l.check_clip_len(clip.frames, opts.fps)?;
     }
-    let rules = match &opts.peaks {
-        Some(r) => levels.iter().map(|l| r.resolve(l.n_nov, opts.fps).map(Some)).collect::<Result<Vec<_>, _>>()?,
-        None => vec![None; levels.len()],
-    };
-    let mut results = segment::segment_levels(&features, dim, &levels, opts.mode, true)?;
-    for (r, rule) in results.iter_mut().zip(&rules) {
-        if let Some(rule) = rule {
-            r.boundaries = pick_peaks(&r.curve, *rule)
-                .into_iter()
-                .filter(|p| p.index > 0 && p.index < clip.frames)
-                .map(|p| Boundary { frame: p.index, novelty: p.value })
-                .collect();
-        }
+    let mut fixed = if explicit.is_empty() {
+        Vec::new()
+    } else {
+        segment::segment_levels(&features, dim, &explicit, opts.mode, true)?
     }
-    let strengths: Vec<Vec<f64>> = results.iter().map(strengths).collect();
-    if !opts.curves {
-        results.iter_mut().for_each(|r| r.curve = Vec::new());
+    .into_iter();
+    let mut window_choice = None;
+    let mut picked = Vec::with_capacity(opts.levels.len());
+    for l in &opts.levels {
+        if let Width::Auto(f) = l.window {
+            let rule = opts.peaks.unwrap_or_default();
+            let auto = analyze_auto(&features, dim, opts.fps, f, l, &rule, opts.mode)?;
+            window_choice.get_or_insert(auto.choice);
+            picked.push((auto.result, auto.strengths, Some(auto.peaks)));
+            continue;
+        }
+        let mut r = fixed.next().expect("one result per explicit level");
+        match &opts.peaks {
+            Some(rule) => {
+                let peaks = rule.resolve(r.params.n_nov, opts.fps)?;
+                let kept: Vec<_> =
+                    pick_peaks(&r.curve, peaks).into_iter().filter(|p| p.index > 0 && p.index < clip.frames).collect();
+                r.boundaries = kept.iter().map(|p| Boundary { frame: p.index, novelty: p.value }).collect();
+                picked.push((r, kept.iter().map(|p| p.strength).collect(), Some(peaks)));
+            }
+            None => {
+                // the paper's rule keeps every maximum; a strength is still reported
+                let st = strengths(&r);
+                picked.push((r, st, None));
+            }
+        }
     }
     let compute_seconds = start.elapsed().as_secs_f64();
     let data_seconds = p.source_frames as f64 / p.source_fps;
@@ -321,11 +325,14 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         features: opts.features,
         body: opts.body,
         peaks: opts.peaks,
-        levels: results
+        levels: picked
             .into_iter()
-            .zip(strengths)
-            .map(|(r, st)| {
+            .map(|(mut r, st, peaks)| {
+                if !opts.curves {
+                    r.curve = Vec::new();
+                }
                 let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
+                l.peaks = peaks;
                 l.boundaries.iter_mut().zip(st).for_each(|(b, s)| b.strength = s);
                 if opts.features == FeatureKind::Body {
                     // kinds compare body-centric descriptors; world features depend on
@@ -377,8 +384,8 @@ pub fn body_rig(clip: &Clip) -> BodyRig {
     }
 }
 
-/// Each boundary's strength: its prominence over its height on the level's curve, bases
-/// looked for within half a window on each side.
+/// Each boundary's strength where every maximum is kept (the paper's rule): its prominence
+/// over its height on the level's curve, bases looked for within half a window on each side.
 fn strengths(r: &LevelResult) -> Vec<f64> {
     let h = (r.params.n_nov / 2).max(1);
     let at = |i: usize| r.curve.get(i).copied().flatten();
@@ -404,6 +411,7 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
         boundaries,
         curve: r.curve,
         described: None,
+        peaks: None,
     }
 }
 

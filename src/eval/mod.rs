@@ -5,6 +5,7 @@
 //! [`labels`] reads the label formats (the Zhou/HACA file, per-frame or per-block label
 //! files, plain lists of boundary times).
 
+pub mod crops;
 pub mod kinds;
 pub mod labels;
 

@@ -189,6 +189,21 @@ impl Clip {
     pub fn data_seconds(&self) -> f64 {
         self.frames as f64 / self.fps
     }
+
+    /// The frames `range` (clamped to the clip) as a clip of their own.
+    pub fn frames_in(&self, range: std::ops::Range<usize>) -> Clip {
+        let (a, b) = (range.start.min(self.frames), range.end.min(self.frames));
+        let b = b.max(a);
+        let d = self.dim();
+        Clip {
+            names: self.names.clone(),
+            parents: self.parents.clone(),
+            fps: self.fps,
+            frames: b - a,
+            positions: self.positions[a * d..b * d].to_vec(),
+            format: self.format,
+        }
+    }
 }
 
 /// A load failure: which file, where in it (when there is a line), and what is wrong.

@@ -158,9 +158,10 @@ pub(super) fn ui(
             let label = match (kind, kinds) {
                 (Some(k), Some(n)) => {
                     let times = first.segments.iter().filter(|s| s.kind == Some(k)).count();
-                    format!("segment {current} of {}, kind {k} of {n} ({times}x in the take)", first.segments.len())
+                    // on screen people count from 1 (the JSON keeps 0-based numbers)
+                    format!("segment {} of {}, kind {} of {n} ({times}x in the take)", current + 1, first.segments.len(), k + 1)
                 }
-                _ => format!("segment {current} of {}", first.segments.len()),
+                _ => format!("segment {} of {}", current + 1, first.segments.len()),
             };
             ui.colored_label(egui::Color32::from_rgb(r, g, b), label);
             // every kind, in its colour: a click steps to its next occurrence
@@ -169,7 +170,7 @@ pub(super) fn ui(
                 for k in 0..n {
                     let times = first.segments.iter().filter(|s| s.kind == Some(k)).count();
                     let [r, g, b] = crate::palette::segment_color(k);
-                    let text = egui::RichText::new(format!("{k} x{times}")).color(egui::Color32::from_rgb(r, g, b));
+                    let text = egui::RichText::new(format!("{} x{times}", k + 1)).color(egui::Color32::from_rgb(r, g, b));
                     if ui.button(text).on_hover_text("go to its next occurrence (K: the current kind's)").clicked() {
                         v.seek = super::timeline::next_of_kind(&first.segments, k, v.time);
                     }

@@ -141,7 +141,7 @@ fn panel(
         let [r, g, b] = current.copied().unwrap_or_default().srgb();
         ui.horizontal(|ui| {
             ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
-            ui.label(format!("segment {index} ({found} boundaries in this stream)"));
+            ui.label(format!("segment {} ({found} boundaries in this stream)", index + 1));
         });
     });
     Ok(())

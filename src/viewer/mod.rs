@@ -169,7 +169,7 @@ impl Viewer {
         let secs = |w: Width| match w {
             Width::Seconds(s) => s,
             Width::Frames(n) => n as f64 / opts.fps,
-            Width::Auto(f) => 8.0 * f,
+            Width::Auto(f) => crate::analysis::granularity::CENTRE_SECONDS * f,
         };
         let window_s = secs(first.window);
         Viewer {

@@ -126,7 +126,7 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                     let color = lane.colors.get(k).copied().unwrap_or(index);
                     p.polygon(
                         Polygon::new(
-                            format!("segment {index}"),
+                            format!("segment {}", index + 1),
                             PlotPoints::new(vec![[a, lo], [b, lo], [b, hi], [a, hi]]),
                         )
                         .fill_color(color32(color, 90))
@@ -163,7 +163,11 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
             let t = to_time(pos);
             if let Some(&(index, a, b)) = lane.segments.iter().find(|s| s.1 <= t && t < s.2) {
                 out.hovered = Some((k, index, a, b));
-                r.clone().on_hover_text_at_pointer(format!("segment {index}: {a:.2} s to {b:.2} s ({:.2} s)", b - a));
+                r.clone().on_hover_text_at_pointer(format!(
+                    "segment {}: {a:.2} s to {b:.2} s ({:.2} s)",
+                    index + 1,
+                    b - a
+                ));
             }
         }
     }

@@ -5,6 +5,7 @@ use super::walk::walk_files;
 use super::{ReadArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, AnalysisOptions};
+use bevy_mocap_seg::eval::crops::{CropSpec, crop_spans, crop_truth};
 use bevy_mocap_seg::eval::labels::{DEFAULT_BLOCK_RATE, LabelFormat, Truth, ZHOU_RATE, read_labels, take_name};
 use bevy_mocap_seg::eval::{self, MeanScores, Scores};
 use bevy_mocap_seg::motion::{self, Format};
@@ -53,6 +54,12 @@ pub struct EvalCmd {
     /// the other takes (mean of F1 at the widest tolerance and covering), for an honest figure.
     #[arg(long, requires = "sweep")]
     pub loto: bool,
+    /// Score every crop of each motion file instead of the whole take: `MIN:MAX:STEP`
+    /// seconds (lengths MIN, MIN+STEP, ... MAX, starting every STEP), labels cropped and
+    /// true boundaries within 1 s of a crop's edge dropped. With --loto a take's crops are
+    /// held out together.
+    #[arg(long, value_name = "MIN:MAX:STEP")]
+    pub crops: Option<CropSpec>,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -83,9 +90,11 @@ struct Job {
     truth: Truth,
 }
 
-/// One take's result.
+/// One take's (or crop's) result.
 struct TakeScore {
     take: String,
+    /// The take a crop was cut from (the take itself otherwise): what --loto holds out.
+    source: String,
     input: PathBuf,
     scores: Scores,
     window: Option<f64>,
@@ -172,15 +181,22 @@ fn objective(takes: &[&TakeScore]) -> f64 {
     takes.iter().map(|t| (t.scores.matches.last().map_or(0.0, |m| m.f1) + t.scores.covering) / 2.0).sum::<f64>() / n
 }
 
-/// For each take, the grid point best on the other takes, and the take's scores with it.
+/// For each take (with all its crops), the grid point best on the other takes, and the
+/// take's scores with it.
 fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -> (Vec<TakeScore>, String) {
     let mut held = Vec::new();
     let mut text = String::new();
-    let takes = per_point.first().map_or(0, |p| p.len());
-    for k in 0..takes {
+    let Some(first) = per_point.first() else { return (held, text) };
+    let mut sources: Vec<&str> = Vec::new();
+    for t in first {
+        if !sources.contains(&t.source.as_str()) {
+            sources.push(&t.source);
+        }
+    }
+    for source in sources {
         let mut best: Option<(usize, f64)> = None;
         for (g, point) in per_point.iter().enumerate() {
-            let others: Vec<&TakeScore> = point.iter().enumerate().filter(|(i, _)| *i != k).map(|(_, t)| t).collect();
+            let others: Vec<&TakeScore> = point.iter().filter(|t| t.source != source).collect();
             let o = objective(&others);
             // the first of equal scores: the grid's order decides ties
             if best.is_none_or(|(_, b)| o > b + 1e-12) {
@@ -188,23 +204,21 @@ fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -
             }
         }
         let (g, _) = best.expect("a grid point");
-        let t = &per_point[g][k];
-        let m = t.scores.matches.last();
-        let _ = writeln!(
-            text,
-            "  {:<10} with {:<28} F1 {:.3} covering {:.3}",
-            t.take,
-            describe(&grid[g]),
-            m.map_or(0.0, |m| m.f1),
-            t.scores.covering
-        );
-        held.push(TakeScore {
+        let mine: Vec<&TakeScore> = per_point[g].iter().filter(|t| t.source == source).collect();
+        let n = mine.len() as f64;
+        let f1 = mine.iter().map(|t| t.scores.matches.last().map_or(0.0, |m| m.f1)).sum::<f64>() / n;
+        let covering = mine.iter().map(|t| t.scores.covering).sum::<f64>() / n;
+        let crops = if mine.len() > 1 { format!(" ({} crops)", mine.len()) } else { String::new() };
+        let _ =
+            writeln!(text, "  {source:<10} with {:<28} F1 {f1:.3} covering {covering:.3}{crops}", describe(&grid[g]));
+        held.extend(mine.into_iter().map(|t| TakeScore {
             take: t.take.clone(),
+            source: t.source.clone(),
             input: t.input.clone(),
             scores: t.scores.clone(),
             window: t.window,
             kinds: t.kinds.clone(),
-        });
+        }));
     }
     (held, text)
 }
@@ -386,48 +400,86 @@ fn input_files(dir: &Path) -> Vec<PathBuf> {
 }
 
 fn score_all(jobs: &[Job], cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<Vec<TakeScore>> {
-    jobs.par_iter().map(|j| score_one(j, cmd, opts, tolerances)).collect()
+    let per_job: Vec<Vec<TakeScore>> =
+        jobs.par_iter().map(|j| score_job(j, cmd, opts, tolerances)).collect::<Result<_>>()?;
+    Ok(per_job.into_iter().flatten().collect())
 }
 
-fn score_one(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<TakeScore> {
-    let (predicted, pred_duration, window, kinds) = if Format::from_path(&job.input).is_some() {
-        let clip = motion::load(&job.input, &cmd.read.load_options())?;
-        // prepared once: the analysis and the kinds' descriptors read the same frames
-        let p = analysis::prepare(&clip, opts.points.as_deref(), opts.fps)
-            .with_context(|| job.input.display().to_string())?;
-        let a = analysis::analyze_prepared(&p, opts).with_context(|| job.input.display().to_string())?;
-        let l = &a.levels[0];
-        let own_kinds: Option<Vec<usize>> = l.segments.iter().map(|s| s.kind).collect();
-        let kinds = match own_kinds {
-            Some(own) if !job.truth.actions.is_empty() => {
-                let (features, dim) = analysis::feature_frames(&p.clip, opts)?;
-                let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
-                eval::kinds::kind_scores(&features, dim, opts.fps, &job.truth, Some((&spans, &own)))
-            }
-            _ => None,
-        };
-        (
-            l.boundaries.iter().map(|b| b.time).collect(),
-            Some(a.frames as f64 / a.fps),
-            Some(l.params.n_nov as f64 / a.fps),
-            kinds,
-        )
-    } else {
-        let t = read_labels(&job.input, Some(LabelFormat::Times), DEFAULT_BLOCK_RATE)?
-            .into_iter()
-            .next()
-            .context("no boundaries")?;
-        (t.boundaries, t.duration, None, None)
+/// A job's scores: the whole take, or with --crops each of its crops (motion files only).
+fn score_job(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64]) -> Result<Vec<TakeScore>> {
+    if Format::from_path(&job.input).is_none() {
+        if cmd.crops.is_some() {
+            bail!("{}: --crops needs motion files (a result file cannot be cropped)", job.input.display());
+        }
+        return Ok(vec![score_result_file(job, cmd, tolerances)?]);
+    }
+    let clip = motion::load(&job.input, &cmd.read.load_options())?;
+    let Some(spec) = cmd.crops else {
+        return Ok(vec![score_clip(&clip, job, &job.truth, opts, tolerances)?]);
     };
-    let duration = job.truth.duration.or(pred_duration).or(cmd.duration).with_context(|| {
+    // crops within both the motion and its labels
+    let duration = job.truth.duration.map_or(clip.data_seconds(), |d| d.min(clip.data_seconds()));
+    let spans = crop_spans(duration, spec).map_err(|e| anyhow::anyhow!("{}: --crops: {e}", job.input.display()))?;
+    spans
+        .into_iter()
+        .map(|(start, end)| {
+            let range = (start * clip.fps).round() as usize..(end * clip.fps).round() as usize;
+            let truth = crop_truth(&job.truth, start, end);
+            score_clip(&clip.frames_in(range), job, &truth, opts, tolerances)
+        })
+        .collect()
+}
+
+/// Segments a clip now and scores it against `truth`.
+fn score_clip(
+    clip: &motion::Clip,
+    job: &Job,
+    truth: &Truth,
+    opts: &AnalysisOptions,
+    tolerances: &[f64],
+) -> Result<TakeScore> {
+    // prepared once: the analysis and the kinds' descriptors read the same frames
+    let p =
+        analysis::prepare(clip, opts.points.as_deref(), opts.fps).with_context(|| job.input.display().to_string())?;
+    let a = analysis::analyze_prepared(&p, opts).with_context(|| job.input.display().to_string())?;
+    let l = &a.levels[0];
+    let own_kinds: Option<Vec<usize>> = l.segments.iter().map(|s| s.kind).collect();
+    let kinds = match own_kinds {
+        Some(own) if !truth.actions.is_empty() => {
+            let (features, dim) = analysis::feature_frames(&p.clip, opts)?;
+            let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
+            eval::kinds::kind_scores(&features, dim, opts.fps, truth, Some((&spans, &own)))
+        }
+        _ => None,
+    };
+    let predicted: Vec<f64> = l.boundaries.iter().map(|b| b.time).collect();
+    let duration = truth.duration.unwrap_or(a.frames as f64 / a.fps);
+    Ok(TakeScore {
+        take: truth.take.clone(),
+        source: job.truth.take.clone(),
+        input: job.input.clone(),
+        scores: eval::score(&predicted, &truth.boundaries, duration, tolerances),
+        window: Some(l.params.n_nov as f64 / a.fps),
+        kinds,
+    })
+}
+
+/// Scores a result file (segment/cut JSON, or a list of times).
+fn score_result_file(job: &Job, cmd: &EvalCmd, tolerances: &[f64]) -> Result<TakeScore> {
+    let t = read_labels(&job.input, Some(LabelFormat::Times), DEFAULT_BLOCK_RATE)?
+        .into_iter()
+        .next()
+        .context("no boundaries")?;
+    let duration = job.truth.duration.or(t.duration).or(cmd.duration).with_context(|| {
         format!("{}: the take's duration is unknown (give --duration SECONDS)", job.input.display())
     })?;
     Ok(TakeScore {
         take: job.truth.take.clone(),
+        source: job.truth.take.clone(),
         input: job.input.clone(),
-        scores: eval::score(&predicted, &job.truth.boundaries, duration, tolerances),
-        window,
-        kinds,
+        scores: eval::score(&t.boundaries, &job.truth.boundaries, duration, tolerances),
+        window: None,
+        kinds: None,
     })
 }
 
