@@ -126,15 +126,15 @@ pub fn octave(factor: f64, frames: usize, fps: f64) -> (f64, Vec<f64>) {
 
 /// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
 /// `factor`: the octave's curves averaged, peaks picked with `rule` (whose `min_length`, when
-/// `None`, is [`MIN_SEGMENT_FRACTION`] of the central window). The other settings of each
-/// width come from `template`.
+/// `None`, is [`MIN_SEGMENT_FRACTION`] of the central window), or every local maximum of the
+/// average without one. The other settings of each width come from `template`.
 pub fn analyze_auto(
     features: &[f64],
     dim: usize,
     fps: f64,
     factor: f64,
     template: &SegmentOptions,
-    rule: &super::PeakRule,
+    rule: Option<&super::PeakRule>,
     mode: Mode,
 ) -> Result<AutoLevel, ParamError> {
     if !(factor.is_finite() && factor > 0.0 && factor <= 100.0) {
@@ -175,11 +175,17 @@ pub fn analyze_auto(
     let results = segment::segment_levels(features, dim, &levels, mode, true)?;
     let (curve, candidates) = average_curves(&results, frames, fps);
     let widest = levels.iter().map(|p| p.n_nov).max().unwrap_or(centre_params.n_nov);
-    let rule = super::PeakRule {
-        min_length: Some(rule.min_length.unwrap_or(MIN_SEGMENT_FRACTION * centre_params.n_nov as f64 / fps)),
-        ..*rule
+    let peaks = match rule {
+        Some(rule) => {
+            let min_length = rule.min_length.unwrap_or(MIN_SEGMENT_FRACTION * centre_params.n_nov as f64 / fps);
+            super::PeakRule { min_length: Some(min_length), ..*rule }.resolve(centre_params.n_nov, fps)?
+        }
+        // every local maximum (the average has no units a theta could be given in)
+        None => {
+            PeakOptions { gap: 1, horizon: centre_params.n_nov / 2, min_prominence: 0.0, min_strength: 0.0, warm: 0 }
+        }
     };
-    let peaks = PeakOptions { warm: widest, ..rule.resolve(centre_params.n_nov, fps)? };
+    let peaks = PeakOptions { warm: widest, ..peaks };
     let picked: Vec<_> = pick_peaks(&curve, peaks).into_iter().filter(|p| p.index > 0 && p.index < frames).collect();
     Ok(AutoLevel {
         strengths: picked.iter().map(|p| p.strength).collect(),

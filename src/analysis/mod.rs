@@ -289,10 +289,9 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
     let mut picked = Vec::with_capacity(opts.levels.len());
     for l in &opts.levels {
         if let Width::Auto(f) = l.window {
-            let rule = opts.peaks.unwrap_or_default();
-            let auto = analyze_auto(&features, dim, opts.fps, f, l, &rule, opts.mode)?;
+            let auto = analyze_auto(&features, dim, opts.fps, f, l, opts.peaks.as_ref(), opts.mode)?;
             window_choice.get_or_insert(auto.choice);
-            picked.push((auto.result, auto.strengths, Some(auto.peaks)));
+            picked.push((auto.result, auto.strengths, opts.peaks.map(|_| auto.peaks)));
             continue;
         }
         let mut r = fixed.next().expect("one result per explicit level");
