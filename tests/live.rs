@@ -142,3 +142,66 @@ fn a_huge_time_in_a_stream_is_a_break_not_a_hang() {
     assert!(err.contains("stdin:5: time 1e308 is not after 1e308"), "{err}");
     assert!(err.contains("(3 faults reported)"), "{err}");
 }
+
+/// A marker CSV without a time column (read at `--source-fps 30`): 8 markers on circles whose
+/// radius, rate and phase change every 3 to 10 s, 7401 frames.
+fn synthetic_markers() -> String {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rand = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut text: String = (0..8).map(|m| format!("m{m}.x,m{m}.y,m{m}.z")).collect::<Vec<_>>().join(",") + "\n";
+    let base: Vec<[f64; 3]> = (0..8).map(|_| [rand() * 2.0 - 1.0, rand() * 2.0, rand() * 2.0 - 1.0]).collect();
+    let mut f = 0;
+    while f < 7401 {
+        let len = 90 + (rand() * 210.0) as usize;
+        let motion: Vec<[f64; 3]> = (0..8).map(|_| [0.05 + 0.35 * rand(), 0.3 + 1.7 * rand(), 6.28 * rand()]).collect();
+        for g in f..(f + len).min(7401) {
+            let t = g as f64 / 30.0;
+            let row: Vec<String> = base
+                .iter()
+                .zip(&motion)
+                .flat_map(|(b, [r, rate, phase])| {
+                    let a = std::f64::consts::TAU * rate * t + phase;
+                    [b[0] + r * a.cos(), b[1] + 0.5 * r * a.sin(), b[2] + r * a.sin()]
+                })
+                .map(|v| format!("{v:.6}"))
+                .collect();
+            text.push_str(&row.join(","));
+            text.push('\n');
+        }
+        f += len;
+    }
+    text
+}
+
+#[test]
+fn live_is_the_online_file_run_without_a_time_column_and_without_a_filter() {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-live-{}-synthetic", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("markers.csv");
+    let text = synthetic_markers();
+    assert_eq!(text.lines().count(), 7402);
+    std::fs::write(&csv, &text).unwrap();
+    let opts = ["--source-fps", "30", "--window", "4", "--filter", "1"];
+    let mut args = vec!["live"];
+    args.extend(opts);
+    let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+    child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let got = frames_of_lines(&String::from_utf8(out.stdout).unwrap());
+    let mut args = vec!["segment", csv.to_str().unwrap(), "--mode", "online"];
+    args.extend(opts);
+    let seg = common::run(&args);
+    assert!(seg.status.success(), "{}", String::from_utf8_lossy(&seg.stderr));
+    let v: Value = serde_json::from_slice(&seg.stdout).unwrap();
+    let want: Vec<u64> = v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+    std::fs::remove_dir_all(&dir).unwrap();
+    // one change of motion every 3 to 10 s: dozens of boundaries, every one the same
+    assert!(want.len() > 20, "{want:?}");
+    assert_eq!(got, want);
+}

@@ -82,11 +82,12 @@ pub struct SegArgs {
     /// Analysis frame rate.
     #[arg(long, default_value_t = DEFAULT_FPS)]
     pub fps: f64,
-    /// Novelty kernel width in seconds [default: chosen from the clip; 8 with --method
-    /// paper]. Odd frame counts round up to even.
+    /// Novelty kernel width in seconds [default: automatic, the octave of widths around 9 s
+    /// (one 9 s kernel live); 8 with --method paper]. Odd frame counts round up to even.
     #[arg(long, value_name = "SECONDS", conflicts_with_all = ["n_nov", "levels", "granularity"], allow_negative_numbers = true)]
     pub window: Option<f64>,
-    /// Granularity relative to the window chosen from the clip: coarse (x2), medium, fine (x0.5).
+    /// Granularity of the automatic window: the octave around 18 s (coarse), 9 s (medium) or
+    /// 4.5 s (fine).
     #[arg(long, value_enum, conflicts_with_all = ["n_nov", "levels"])]
     pub granularity: Option<GranularityArg>,
     /// Novelty kernel width in analysis frames (even).
