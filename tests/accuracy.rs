@@ -310,3 +310,43 @@ fn eval_folders_and_sweeps_on_the_labelled_takes() {
     assert_eq!(rows[1]["takes"][0]["window_seconds"], 8.0);
     assert_eq!(s["leave_one_take_out"]["takes"].as_array().unwrap().len(), 4);
 }
+
+#[test]
+fn eval_scores_each_crop_against_its_cropped_labels() {
+    use bevy_mocap_seg::eval::crops::{crop_spans, crop_truth};
+    use bevy_mocap_seg::eval::labels::read_labels;
+    let Some(data) = common::shared_data("eval_crops") else { return };
+    let labels = data.join("cmu/labels_86_zhou.txt");
+    let v = eval_json(&["assets/86_01.amc", "--labels", labels.to_str().unwrap(), "--crops", "20:30:5"]);
+    let takes = v["takes"].as_array().unwrap();
+    // 38.16 s: 20 s crops at 0, 5, 10, 15; 25 s at 0, 5, 10; 30 s at 0, 5
+    let truth = read_labels(&labels, None, 10.0).unwrap().into_iter().find(|t| t.take == "86_01").unwrap();
+    let spans = crop_spans(truth.duration.unwrap(), "20:30:5".parse().unwrap()).unwrap();
+    assert_eq!(spans.len(), 9);
+    assert_eq!(takes.len(), spans.len());
+    for (t, &(start, end)) in takes.iter().zip(&spans) {
+        let want = crop_truth(&truth, start, end);
+        assert_eq!(t["take"].as_str(), Some(want.take.as_str()));
+        let got: Vec<f64> = t["scores"]["truth"].as_array().unwrap().iter().map(f).collect();
+        assert_eq!(got, want.boundaries);
+        assert_eq!(f(&t["scores"]["duration"]), end - start);
+        // every predicted boundary lies inside its crop
+        assert!(t["scores"]["predicted"].as_array().unwrap().iter().all(|p| f(p) > 0.0 && f(p) < end - start));
+    }
+    // the mean is over the crops
+    let mean_cov = takes.iter().map(|t| f(&t["scores"]["covering"])).sum::<f64>() / takes.len() as f64;
+    assert!((f(&v["mean"]["covering"]) - mean_cov).abs() < 1e-12);
+    // a result file cannot be cropped: one error line, exit 2
+    let d = temp("crops");
+    let result = d.join("86_01.json");
+    std::fs::write(&result, r#"{"analysis":{"fps":30.0,"frames":1145},"boundaries":[{"frame":300,"time":10.0}]}"#)
+        .unwrap();
+    let out = run(&["eval", result.to_str().unwrap(), "--labels", labels.to_str().unwrap(), "--crops", "20:30:5"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--crops needs motion files"), "{err}");
+    // a bad specification is refused by name
+    let out = run(&["eval", "assets/86_01.amc", "--labels", labels.to_str().unwrap(), "--crops", "30:20:5"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("MIN <= MAX"));
+}
