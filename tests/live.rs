@@ -158,7 +158,8 @@ fn synthetic_markers() -> String {
     let mut f = 0;
     while f < 7401 {
         let len = 90 + (rand() * 210.0) as usize;
-        let motion: Vec<[f64; 3]> = (0..8).map(|_| [0.05 + 0.35 * rand(), 0.3 + 1.7 * rand(), 6.28 * rand()]).collect();
+        let motion: Vec<[f64; 3]> =
+            (0..8).map(|_| [0.05 + 0.35 * rand(), 0.3 + 1.7 * rand(), std::f64::consts::TAU * rand()]).collect();
         for g in f..(f + len).min(7401) {
             let t = g as f64 / 30.0;
             let row: Vec<String> = base

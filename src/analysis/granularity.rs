@@ -170,7 +170,8 @@ pub fn analyze_auto(
                 widths[widths.len() - 1]
             )
         });
-        (at(Width::Seconds(centre))?, levels, note)
+        // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
+        (at(Width::Seconds(centre.max(4.0 / fps)))?, levels, note)
     };
     let results = segment::segment_levels(features, dim, &levels, mode, true)?;
     let (curve, candidates) = average_curves(&results, frames, fps);
@@ -285,5 +286,29 @@ mod tests {
         for (g, w) in curve.iter().zip(want) {
             assert!((g.unwrap() - w).abs() < 1e-12, "{g:?} {w}");
         }
+    }
+
+    #[test]
+    fn every_clip_of_four_frames_or_more_is_segmented() {
+        // a step in the middle of short clips: never an error, the window never past the clip
+        for frames in 4..60 {
+            let features: Vec<f64> =
+                (0..frames).flat_map(|i| if 2 * i < frames { [0.0, 1.0] } else { [1.0, 0.0] }).collect();
+            let a = analyze_auto(
+                &features,
+                2,
+                30.0,
+                1.0,
+                &SegmentOptions::default(),
+                Some(&Default::default()),
+                Mode::Offline,
+            )
+            .unwrap_or_else(|e| panic!("{frames} frames: {e}"));
+            assert!(a.result.params.n_nov <= frames.max(4), "{frames}: {:?}", a.result.params);
+            assert!(a.result.boundaries.iter().all(|b| b.frame > 0 && b.frame < frames));
+            assert_eq!(a.strengths.len(), a.result.boundaries.len());
+        }
+        let e = analyze_auto(&[0.0; 6], 2, 30.0, 1.0, &SegmentOptions::default(), None, Mode::Offline).err().unwrap();
+        assert!(e.0.contains("at least 4"), "{e}");
     }
 }
