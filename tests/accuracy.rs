@@ -345,6 +345,20 @@ fn eval_scores_each_crop_against_its_cropped_labels() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--crops needs motion files"), "{err}");
+    // a window longer than a crop: the error names the crop
+    let out = run(&[
+        "eval",
+        "assets/86_01.amc",
+        "--labels",
+        labels.to_str().unwrap(),
+        "--crops",
+        "20:30:5",
+        "--window",
+        "25",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("86_01.amc (the crop 0-20 s): the window"), "{err}");
     // a bad specification is refused by name
     let out = run(&["eval", "assets/86_01.amc", "--labels", labels.to_str().unwrap(), "--crops", "30:20:5"]);
     assert_eq!(out.status.code(), Some(2));

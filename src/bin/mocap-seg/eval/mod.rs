@@ -345,7 +345,7 @@ fn score_job(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64
     }
     let clip = motion::load(&job.input, &cmd.read.load_options())?;
     let Some(spec) = cmd.crops else {
-        return Ok(vec![score_clip(&clip, job, &job.truth, opts, tolerances)?]);
+        return Ok(vec![score_clip(&clip, job, &job.truth, opts, tolerances, &job.input.display().to_string())?]);
     };
     // crops within both the motion and its labels
     let duration = job.truth.duration.map_or(clip.data_seconds(), |d| d.min(clip.data_seconds()));
@@ -355,23 +355,24 @@ fn score_job(job: &Job, cmd: &EvalCmd, opts: &AnalysisOptions, tolerances: &[f64
         .map(|(start, end)| {
             let range = (start * clip.fps).round() as usize..(end * clip.fps).round() as usize;
             let truth = crop_truth(&job.truth, start, end);
-            score_clip(&clip.frames_in(range), job, &truth, opts, tolerances)
+            let what = format!("{} (the crop {start}-{end} s)", job.input.display());
+            score_clip(&clip.frames_in(range), job, &truth, opts, tolerances, &what)
         })
         .collect()
 }
 
-/// Segments a clip now and scores it against `truth`.
+/// Segments a clip now and scores it against `truth`; errors name the clip as `what`.
 fn score_clip(
     clip: &motion::Clip,
     job: &Job,
     truth: &Truth,
     opts: &AnalysisOptions,
     tolerances: &[f64],
+    what: &str,
 ) -> Result<TakeScore> {
     // prepared once: the analysis and the kinds' descriptors read the same frames
-    let p =
-        analysis::prepare(clip, opts.points.as_deref(), opts.fps).with_context(|| job.input.display().to_string())?;
-    let a = analysis::analyze_prepared(&p, opts).with_context(|| job.input.display().to_string())?;
+    let p = analysis::prepare(clip, opts.points.as_deref(), opts.fps).with_context(|| what.to_string())?;
+    let a = analysis::analyze_prepared(&p, opts).with_context(|| what.to_string())?;
     let l = &a.levels[0];
     let own_kinds: Option<Vec<usize>> = l.segments.iter().map(|s| s.kind).collect();
     let kinds = match own_kinds {
