@@ -94,6 +94,7 @@ struct Job {
 }
 
 /// One take's (or crop's) result.
+#[derive(Clone)]
 struct TakeScore {
     take: String,
     /// The take a crop was cut from (the take itself otherwise): what --loto holds out.
@@ -214,14 +215,7 @@ fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -
         let crops = if mine.len() > 1 { format!(" ({} crops)", mine.len()) } else { String::new() };
         let _ =
             writeln!(text, "  {source:<10} with {:<28} F1 {f1:.3} covering {covering:.3}{crops}", describe(&grid[g]));
-        held.extend(mine.into_iter().map(|t| TakeScore {
-            take: t.take.clone(),
-            source: t.source.clone(),
-            input: t.input.clone(),
-            scores: t.scores.clone(),
-            window: t.window,
-            kinds: t.kinds.clone(),
-        }));
+        held.extend(mine.into_iter().cloned());
     }
     (held, text)
 }
