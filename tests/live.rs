@@ -206,3 +206,57 @@ fn live_is_the_online_file_run_without_a_time_column_and_without_a_filter() {
     assert!(want.len() > 20, "{want:?}");
     assert_eq!(got, want);
 }
+
+#[test]
+fn provisional_boundaries_come_early_and_settle_to_the_same_confirmed_ones() {
+    let (csv, want) = positions_and_file_boundaries("4", "provisional");
+    let run_live = |extra: &[&str]| {
+        let mut args = vec!["live", "--window", "4"];
+        args.extend_from_slice(extra);
+        let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+        child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success());
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let plain = run_live(&[]);
+    let lines = run_live(&["--provisional"]);
+    let of = |state: &str| -> Vec<&Value> { lines.iter().filter(|l| l["state"] == state).collect() };
+    // the confirmed lines are the plain run's, which are the file's
+    let confirmed: Vec<&Value> = of("confirmed");
+    assert_eq!(confirmed.len(), plain.len());
+    for (c, p) in confirmed.iter().zip(&plain) {
+        assert_eq!((&c["frame"], &c["novelty"], &c["index"]), (&p["frame"], &p["novelty"], &p["index"]));
+        assert_eq!(p["state"], "confirmed");
+    }
+    assert_eq!(confirmed.iter().map(|c| c["frame"].as_u64().unwrap()).collect::<Vec<_>>(), want);
+    // every withdrawn boundary was provisional before, with the same frame and novelty
+    let provisional = of("provisional");
+    for w in of("withdrawn") {
+        let at = lines.iter().position(|l| std::ptr::eq(l, w)).unwrap();
+        assert!(
+            lines[..at]
+                .iter()
+                .any(|l| l["state"] == "provisional" && l["frame"] == w["frame"] && l["novelty"] == w["novelty"])
+        );
+    }
+    // most confirmed ones were announced, each earlier than confirmed: the novelty's own
+    // delay (half the kernel and the filter, 2.5 s at 4 s) instead of that and the peak rule
+    let mut early = 0;
+    for c in &confirmed {
+        if let Some(p) = provisional.iter().find(|p| p["frame"] == c["frame"]) {
+            early += 1;
+            assert!(p["latency_frames"].as_u64() < c["latency_frames"].as_u64(), "{p} {c}");
+            assert!(p["latency_seconds"].as_f64().unwrap() <= 2.0 + 0.5 + 1e-9, "{p}");
+        }
+    }
+    assert!(early * 10 >= confirmed.len() * 8, "{early} of {} announced", confirmed.len());
+    // the paper's rule has no provisional state: a clear error
+    let out = bin().args(["live", "--method", "paper", "--provisional"]).stdin(Stdio::null()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--provisional needs prominent peaks"));
+}

@@ -6,7 +6,7 @@
 
 use super::{AnalysisOptions, PeakRule};
 use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
-use crate::segment::peaks::PeakPicker;
+use crate::segment::peaks::{PeakEvent, PeakPicker};
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
 /// Window used live for an automatic window: one kernel of the file's central window (a file
@@ -122,7 +122,31 @@ impl Resampler {
 /// Longest gap between two frames that [`Resampler::push`] interpolates across (seconds).
 pub const MAX_BRIDGE_SECONDS: f64 = 3600.0;
 
-/// A boundary confirmed live.
+/// Where a live boundary stands ([`LiveAnalyzer::set_provisional`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundaryState {
+    /// The novelty has just peaked; the peak rule has not decided yet.
+    Provisional,
+    /// Kept by the peak rule (the only state without provisional boundaries).
+    #[default]
+    Confirmed,
+    /// An earlier provisional boundary the peak rule did not keep.
+    Withdrawn,
+}
+
+impl BoundaryState {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryState::Provisional => "provisional",
+            BoundaryState::Confirmed => "confirmed",
+            BoundaryState::Withdrawn => "withdrawn",
+        }
+    }
+}
+
+/// A boundary found live.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiveBoundary {
     /// Level (index into the levels given).
@@ -132,8 +156,10 @@ pub struct LiveBoundary {
     /// Smoothed novelty at the peak.
     pub novelty: f64,
     /// Prominence over height, 0..1 (0 with the paper's rule, which decides before the
-    /// curve's fall after the peak is known).
+    /// curve's fall after the peak is known; from the left side only while provisional).
     pub strength: f64,
+    /// Confirmed, or provisional / withdrawn when those are asked for.
+    pub state: BoundaryState,
 }
 
 #[derive(Debug)]
@@ -153,6 +179,8 @@ pub struct LiveAnalyzer {
     stage: Stage,
     seg: MultiSegmenter,
     pickers: Option<Vec<PeakPicker>>,
+    /// Whether boundaries are announced provisionally before the peak rule decides.
+    provisional: bool,
     out: Vec<LiveBoundary>,
     frames: usize,
     /// Values per feature frame.
@@ -208,6 +236,7 @@ impl LiveAnalyzer {
             points,
             parents,
             pickers,
+            provisional: false,
             out: Vec::with_capacity(4 * params.len().max(1)),
             frames: 0,
             dim,
@@ -232,6 +261,15 @@ impl LiveAnalyzer {
         self.seg.reserve_block(self.block);
     }
 
+    /// Also reports each boundary as soon as the novelty has peaked (state
+    /// [`Provisional`](BoundaryState::Provisional), its strength so far), then confirms or
+    /// withdraws it when the peak rule decides, `max(gap + 1, horizon)` frames after the
+    /// peak. The confirmed boundaries are the same either way. Only with a peak rule (the
+    /// paper's rule decides at the peak already).
+    pub fn set_provisional(&mut self, on: bool) {
+        self.provisional = on;
+    }
+
     /// Keeps the window's feature frames in `store` (`Store::F32`: half a stream's memory;
     /// see the README for its effect on boundaries). Starts the window afresh: call it before
     /// the first frame.
@@ -250,7 +288,7 @@ impl LiveAnalyzer {
         let steps = self.seg.push_block(&self.pending);
         let levels = self.params.len();
         for row in steps.chunks_exact(levels) {
-            route(row.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+            route(row.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut self.out);
         }
         self.pending.clear();
         self.started_block = true;
@@ -334,7 +372,7 @@ impl LiveAnalyzer {
         if let Some(f) = feature {
             if self.block == 1 {
                 let steps = self.seg.push(f);
-                route(steps.iter().copied().enumerate(), &mut self.pickers, &mut self.out);
+                route(steps.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut self.out);
             } else {
                 self.pending.extend_from_slice(f);
                 let want = if self.started_block { self.block } else { self.block - self.phase };
@@ -357,7 +395,7 @@ impl LiveAnalyzer {
             let rest = b.finish();
             for f in rest.chunks_exact(self.dim) {
                 let steps = self.seg.push(f);
-                route(steps.iter().copied().enumerate(), &mut self.pickers, &mut out);
+                route(steps.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut out);
             }
         }
         let frames = self.frames;
@@ -368,15 +406,14 @@ impl LiveAnalyzer {
                 flushed.push((i, s));
             }
         });
-        route(flushed.into_iter(), &mut self.pickers, &mut out);
+        route(flushed.into_iter(), &mut self.pickers, self.provisional, &mut out);
         if let Some(p) = &mut self.pickers {
             for (level, picker) in p.iter_mut().enumerate() {
-                out.extend(picker.finish().into_iter().map(|k| LiveBoundary {
-                    level,
-                    frame: k.index,
-                    novelty: k.value,
-                    strength: k.strength,
-                }));
+                if self.provisional {
+                    picker.finish_events(|e| out.push(from_event(level, e)));
+                } else {
+                    out.extend(picker.finish().into_iter().map(|k| from_event(level, PeakEvent::Confirmed(k))));
+                }
             }
         }
         out.retain(|b| b.frame > 0 && b.frame < frames);
@@ -389,30 +426,55 @@ fn pickers_for(rule: &PeakRule, params: &[SegmentParams], fps: f64) -> Result<Ve
     params.iter().map(|p| Ok(PeakPicker::new(rule.resolve(p.n_nov, fps)?))).collect()
 }
 
-/// Hands each level's step to its peak picker (or takes the paper's boundary as it is).
+/// Hands each level's step to its peak picker (or takes the paper's boundary as it is);
+/// with `provisional`, the picker's provisional and withdrawn peaks too.
 fn route(
     steps: impl Iterator<Item = (usize, Step)>,
     pickers: &mut Option<Vec<PeakPicker>>,
+    provisional: bool,
     out: &mut Vec<LiveBoundary>,
 ) {
     for (level, s) in steps {
         match pickers {
-            Some(p) => {
-                // values belong to frames from 0 on; earlier steps fill the window
-                if s.frame >= 0
-                    && let Some(k) = p[level].push(s.smoothed)
+            // values belong to frames from 0 on; earlier steps fill the window
+            Some(p) if s.frame >= 0 => {
+                if provisional {
+                    p[level].push_events(s.smoothed, |e| {
+                        let b = from_event(level, e);
+                        if b.frame > 0 {
+                            out.push(b);
+                        }
+                    });
+                } else if let Some(k) = p[level].push(s.smoothed)
                     && k.index > 0
                 {
-                    out.push(LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength });
+                    out.push(from_event(level, PeakEvent::Confirmed(k)));
                 }
             }
+            Some(_) => {}
             None => {
                 if let Some(b) = s.boundary {
-                    out.push(LiveBoundary { level, frame: b.frame, novelty: b.novelty, strength: 0.0 });
+                    out.push(LiveBoundary {
+                        level,
+                        frame: b.frame,
+                        novelty: b.novelty,
+                        strength: 0.0,
+                        state: BoundaryState::Confirmed,
+                    });
                 }
             }
         }
     }
+}
+
+/// A picker's event as a live boundary of `level`.
+fn from_event(level: usize, e: PeakEvent) -> LiveBoundary {
+    let (k, state) = match e {
+        PeakEvent::Provisional(k) => (k, BoundaryState::Provisional),
+        PeakEvent::Confirmed(k) => (k, BoundaryState::Confirmed),
+        PeakEvent::Withdrawn(k) => (k, BoundaryState::Withdrawn),
+    };
+    LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength, state }
 }
 
 #[cfg(test)]

@@ -38,9 +38,10 @@ pub enum LineOutcome {
 pub struct StreamBoundary {
     /// The boundary (frame counted from the current stream's first frame, at the analysis rate).
     pub boundary: LiveBoundary,
-    /// 1 for the first boundary of its level in the current stream, and so on.
+    /// 1 for the first confirmed boundary of its level in the current stream, and so on (a
+    /// provisional or withdrawn one: the number the next confirmed one gets).
     pub index: usize,
-    /// Analysis frames fed when it was confirmed minus its frame.
+    /// Analysis frames fed when it was reported minus its frame.
     pub latency_frames: u64,
     /// Which stream (1 for the first; a break starts the next).
     pub stream: usize,
@@ -69,6 +70,8 @@ pub struct LiveStream {
     bridged: u64,
     /// Boundaries of one line (capacity kept between lines).
     scratch: Vec<LiveBoundary>,
+    /// Whether boundaries are announced provisionally ([`LiveAnalyzer::set_provisional`]).
+    provisional: bool,
 }
 
 /// An error that ends the stream: its header cannot be read, or the settings do not fit it.
@@ -106,7 +109,14 @@ impl LiveStream {
             steps: [0.0; STEPS],
             n_steps: 0,
             bridged: 0,
+            provisional: false,
         })
+    }
+
+    /// Announces boundaries provisionally, then confirms or withdraws them (see
+    /// [`LiveAnalyzer::set_provisional`]); for the streams that start after the call.
+    pub fn set_provisional(&mut self, on: bool) {
+        self.provisional = on;
     }
 
     /// The levels' parameters.
@@ -188,8 +198,9 @@ impl LiveStream {
         }
         if self.state.is_none() {
             let points = selected.len();
-            let live = LiveAnalyzer::new(&self.opts, &self.params, points, Some(self.parents()))
+            let mut live = LiveAnalyzer::new(&self.opts, &self.params, points, Some(self.parents()))
                 .map_err(|e| StreamError(e.to_string()))?;
+            live.set_provisional(self.provisional);
             self.state = Some((live, Resampler::new(self.opts.fps, 3 * points)));
         }
         let mut outcome = LineOutcome::Frame;
@@ -291,10 +302,14 @@ impl LiveStream {
     }
 
     fn record(&mut self, b: LiveBoundary, fed: u64) {
-        self.found[b.level] += 1;
+        // confirmed boundaries are counted; a provisional one carries the number it would get
+        let index = self.found[b.level] + 1;
+        if b.state == super::live::BoundaryState::Confirmed {
+            self.found[b.level] = index;
+        }
         self.out.push(StreamBoundary {
             boundary: b,
-            index: self.found[b.level],
+            index,
             latency_frames: fed.saturating_sub(b.frame as u64),
             stream: self.stream,
         });

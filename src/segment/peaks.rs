@@ -48,11 +48,27 @@ pub struct Peak {
     pub strength: f64,
 }
 
+/// What the streaming picker says about a peak as the curve arrives
+/// ([`PeakPicker::push_events`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PeakEvent {
+    /// A local maximum, one value after it, that is the highest within `gap` before it and
+    /// stands out on its left (prominence and strength so far, from the left side only); the
+    /// decision on it comes [`lag()`](PeakPicker::lag) values after it.
+    Provisional(Peak),
+    /// A kept peak (almost always announced as provisional before).
+    Confirmed(Peak),
+    /// A provisional peak that was not kept (as it was announced).
+    Withdrawn(Peak),
+}
+
 /// Streaming peak selection over a curve fed one value at a time.
 #[derive(Clone, Debug)]
 pub struct PeakPicker {
     opts: PeakOptions,
     reach: usize,
+    /// Provisional peaks not yet decided, oldest first (only with [`push_events`](Self::push_events)).
+    announced: Vec<Peak>,
     /// Ring of the last `2 * reach + 1` values (NaN where the curve has no value).
     ring: Vec<f64>,
     seen: usize,
@@ -65,7 +81,7 @@ pub struct PeakPicker {
 impl PeakPicker {
     /// Heap bytes held.
     pub fn heap_bytes(&self) -> usize {
-        8 * self.ring.capacity()
+        8 * self.ring.capacity() + self.announced.capacity() * size_of::<Peak>()
     }
 
     /// A picker with these settings.
@@ -77,6 +93,7 @@ impl PeakPicker {
             opts: PeakOptions { gap, ..opts },
             reach,
             ring: vec![f64::NAN; 2 * reach + 1],
+            announced: Vec::new(),
             seen: 0,
             sum: 0.0,
             count: 0,
@@ -98,6 +115,67 @@ impl PeakPicker {
     /// Takes the curve's next value (index `seen`); returns the peak decided at index
     /// `seen - lag()`, if it is kept.
     pub fn push(&mut self, value: f64) -> Option<Peak> {
+        self.store(value);
+        let c = self.seen.checked_sub(1 + self.reach)?;
+        self.decide(c, self.seen)
+    }
+
+    /// The decisions still owed at the end of the curve (the last `lag()` indices).
+    pub fn finish(&mut self) -> Vec<Peak> {
+        let end = self.seen;
+        (end.saturating_sub(self.reach)..end).filter_map(|c| self.decide(c, end)).collect()
+    }
+
+    /// [`push`](Self::push) that also announces peaks early: a provisional peak one value
+    /// after a local maximum, then its confirmation or withdrawal when it is decided. The
+    /// confirmed peaks are exactly those `push` returns. No allocation after the first call.
+    pub fn push_events(&mut self, value: f64, mut emit: impl FnMut(PeakEvent)) {
+        if self.announced.capacity() == 0 {
+            // at most one local maximum every other index among the undecided ones
+            self.announced.reserve(self.reach + 2);
+        }
+        self.store(value);
+        if let Some(p) = self.seen.checked_sub(2).and_then(|p| self.provisional(p)) {
+            self.announced.push(p);
+            emit(PeakEvent::Provisional(p));
+        }
+        if let Some(c) = self.seen.checked_sub(1 + self.reach) {
+            let kept = self.decide(c, self.seen);
+            self.settle(c, kept, &mut emit);
+        }
+    }
+
+    /// [`finish`](Self::finish) as events: the last decisions, and every provisional peak
+    /// still open withdrawn or confirmed.
+    pub fn finish_events(&mut self, mut emit: impl FnMut(PeakEvent)) {
+        let end = self.seen;
+        for c in end.saturating_sub(self.reach)..end {
+            let kept = self.decide(c, end);
+            self.settle(c, kept, &mut emit);
+        }
+        for p in self.announced.drain(..) {
+            emit(PeakEvent::Withdrawn(p));
+        }
+    }
+
+    /// Reports the decision on index `c`, settling its provisional announcement if any.
+    fn settle(&mut self, c: usize, kept: Option<Peak>, emit: &mut impl FnMut(PeakEvent)) {
+        // older announcements were settled at their own index
+        let open = self.announced.first().is_some_and(|p| p.index == c);
+        match kept {
+            Some(k) => {
+                if open {
+                    self.announced.remove(0);
+                }
+                emit(PeakEvent::Confirmed(k));
+            }
+            None if open => emit(PeakEvent::Withdrawn(self.announced.remove(0))),
+            None => {}
+        }
+    }
+
+    /// Stores the next value and counts it in the running mean.
+    fn store(&mut self, value: f64) {
         let slots = self.ring.len();
         self.ring[self.seen % slots] = value;
         if value.is_finite() {
@@ -110,14 +188,46 @@ impl PeakPicker {
             }
         }
         self.seen += 1;
-        let c = self.seen.checked_sub(1 + self.reach)?;
-        self.decide(c, self.seen)
     }
 
-    /// The decisions still owed at the end of the curve (the last `lag()` indices).
-    pub fn finish(&mut self) -> Vec<Peak> {
-        let end = self.seen;
-        (end.saturating_sub(self.reach)..end).filter_map(|c| self.decide(c, end)).collect()
+    /// Index `p` (the value before the newest) as a provisional peak: a local maximum, the
+    /// highest within `gap` before it, with its left side's prominence and strength meeting
+    /// the thresholds.
+    fn provisional(&self, p: usize) -> Option<Peak> {
+        let v = self.get(p);
+        if !(v.is_finite() && v > 0.0) {
+            return None;
+        }
+        let lo = p.saturating_sub(self.reach).max(self.seen.saturating_sub(self.ring.len()));
+        let at = |i: usize| if i >= lo && i < self.seen { self.get(i) } else { f64::NAN };
+        if p >= 1 && at(p - 1) >= v || at(p + 1) > v {
+            return None;
+        }
+        let is_peak = |i: usize| {
+            let x = at(i);
+            x.is_finite() && !(i >= 1 && at(i - 1) >= x) && !(at(i + 1) > x)
+        };
+        if (2..=self.opts.gap).any(|d| p >= d && is_peak(p - d) && at(p - d) >= v) {
+            return None;
+        }
+        let mut base = v;
+        for i in (p.saturating_sub(self.opts.horizon.max(1)).max(lo)..p).rev() {
+            let x = self.get(i);
+            if x > v {
+                break;
+            }
+            if x.is_finite() {
+                base = base.min(x);
+            }
+        }
+        let prominence = v - base;
+        let strength = (prominence / v).clamp(0.0, 1.0);
+        (prominence >= self.opts.min_prominence * self.scale() && strength >= self.opts.min_strength).then_some(Peak {
+            index: p,
+            value: v,
+            prominence,
+            strength,
+        })
     }
 
     fn get(&self, i: usize) -> f64 {
@@ -278,5 +388,67 @@ mod tests {
             }
         }
         assert_eq!(at, Some((5, 2)));
+    }
+
+    #[test]
+    fn provisional_peaks_are_settled_once_and_confirm_what_push_keeps() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (gap, horizon, prom, strength) in
+            [(1, 1, 0.0, 0.0), (3, 5, 0.5, 0.2), (8, 12, 0.25, 0.1), (2, 20, 1.0, 0.5)]
+        {
+            let o = PeakOptions { gap, horizon, min_prominence: prom, min_strength: strength, warm: 5 };
+            // a smooth random curve with plateaus (ties) and a gap of NaN
+            let mut x = 1.0;
+            let curve: Vec<f64> = (0..600)
+                .map(|i| {
+                    if i % 7 != 0 {
+                        x = (x + rand() - 0.5f64).max(0.0);
+                    }
+                    if (300..304).contains(&i) { f64::NAN } else { x }
+                })
+                .collect();
+            let mut plain = PeakPicker::new(o);
+            let mut want: Vec<Peak> = curve.iter().filter_map(|&v| plain.push(v)).collect();
+            want.extend(plain.finish());
+            let mut events = PeakPicker::new(o);
+            let mut log: Vec<(usize, PeakEvent)> = Vec::new();
+            for (i, &v) in curve.iter().enumerate() {
+                events.push_events(v, |e| log.push((i, e)));
+            }
+            events.finish_events(|e| log.push((curve.len(), e)));
+            let confirmed: Vec<Peak> =
+                log.iter().filter_map(|(_, e)| if let PeakEvent::Confirmed(p) = e { Some(*p) } else { None }).collect();
+            assert_eq!(confirmed, want, "{o:?}");
+            // every provisional peak is announced one value after it and settled exactly once
+            let mut open: Vec<Peak> = Vec::new();
+            let mut announced = 0;
+            for &(at, e) in &log {
+                match e {
+                    PeakEvent::Provisional(p) => {
+                        assert_eq!(at, p.index + 1);
+                        open.push(p);
+                        announced += 1;
+                    }
+                    PeakEvent::Withdrawn(p) => {
+                        let k = open.iter().position(|q| *q == p).expect("withdrawn without announcement");
+                        open.remove(k);
+                    }
+                    PeakEvent::Confirmed(p) => open.retain(|q| q.index != p.index),
+                }
+            }
+            assert!(open.is_empty() && announced >= want.len().min(1), "{o:?}: {announced} announced");
+            // a confirmed peak is announced first unless the thresholds moved with the mean
+            let early = confirmed
+                .iter()
+                .filter(|p| log.iter().any(|(_, e)| matches!(e, PeakEvent::Provisional(q) if q.index == p.index)))
+                .count();
+            assert!(early * 10 >= confirmed.len() * 9, "{o:?}: {early} of {} announced", confirmed.len());
+        }
     }
 }

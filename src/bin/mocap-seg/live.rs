@@ -1,5 +1,6 @@
 //! `live`: segment frames as they arrive, from standard input or a TCP connection, and print
-//! one JSON line per boundary as soon as it is confirmed.
+//! one JSON line per boundary as soon as it is confirmed (with `--provisional`, also as soon as
+//! the novelty peaks, then confirmed or withdrawn).
 
 use super::SegArgs;
 use anyhow::{Context, Result};
@@ -21,6 +22,10 @@ pub struct LiveCmd {
     /// Frames per second of CSV rows without a time column (overrides a BVH Frame Time).
     #[arg(long, value_name = "F")]
     pub source_fps: Option<f64>,
+    /// Also print each boundary as soon as the novelty peaks ("state": "provisional"), then
+    /// "confirmed" or "withdrawn" when the peak rule decides (prominent peaks only).
+    #[arg(long)]
+    pub provisional: bool,
     #[command(flatten)]
     pub seg: SegArgs,
 }
@@ -30,6 +35,10 @@ pub fn live(cmd: &LiveCmd) -> Result<()> {
     // the settings are checked before anything is read; one analysis serves every
     // connection in turn (each a new stream, numbered on)
     let mut live = LiveStream::new(&opts, cmd.source_fps)?;
+    if cmd.provisional && opts.peaks.is_none() {
+        anyhow::bail!("--provisional needs prominent peaks (the paper's rule decides at the peak already)");
+    }
+    live.set_provisional(cmd.provisional);
     match &cmd.listen {
         None => {
             let stdin = std::io::stdin();
@@ -66,7 +75,7 @@ fn run_stream(live: &mut LiveStream, input: impl BufRead, source: &str) -> Resul
         let line = json!({
             "stream": b.stream, "level": b.boundary.level, "index": b.index,
             "frame": b.boundary.frame, "time": b.boundary.frame as f64 / fps, "novelty": b.boundary.novelty,
-            "strength": b.boundary.strength, "latency_frames": b.latency_frames,
+            "strength": b.boundary.strength, "state": b.boundary.state.name(), "latency_frames": b.latency_frames,
             "latency_seconds": b.latency_frames as f64 / fps,
         });
         match writeln!(out, "{line}").and_then(|_| out.flush()) {
