@@ -11,8 +11,8 @@ use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
-    ClipClock, CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot,
-    PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
+    BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset,
+    MotionClipRoot, PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
 use std::collections::HashMap;
@@ -110,8 +110,14 @@ fn assert_within_one(live: &[usize], core: &[usize], what: &str) {
 
 /// Plays a clip once at the given time steps, flushes, returns live boundary frames.
 fn play_once(file: &str, window: f64, steps: &[f64]) -> Vec<usize> {
+    let (app, e) = play_once_with(file, Segmenter::window_seconds(window), steps);
+    live_frames(&app, e)
+}
+
+/// Plays a clip once with `seg` at the given time steps and flushes.
+fn play_once_with(file: &str, seg: Segmenter, steps: &[f64]) -> (App, Entity) {
     let mut app = headless_app();
-    let (e, _) = spawn(&mut app, file, Segmenter::window_seconds(window), true);
+    let (e, _) = spawn(&mut app, file, seg, true);
     wait_spawned(&mut app, e);
     let m = analysis_frames(file) as u64;
     let mut k = 0;
@@ -124,7 +130,26 @@ fn play_once(file: &str, window: f64, steps: &[f64]) -> Vec<usize> {
     }
     app.world_mut().trigger(FinishSegmentation { entity: e });
     app.update();
-    live_frames(&app, e)
+    (app, e)
+}
+
+#[test]
+fn provisional_boundaries_settle_to_the_confirmed_ones() {
+    let seg = Segmenter { provisional: true, ..Segmenter::window_seconds(4.0) };
+    let (app, e) = play_once_with("86_01.amc", seg, &[1.0 / FPS]);
+    let seen = &app.world().resource::<Seen>().boundaries[&e];
+    let of = |s: BoundaryState| seen.iter().filter(move |b| b.state == s);
+    // the confirmed boundaries are the core's, numbered 1.. as without provisional ones
+    let confirmed: Vec<usize> = of(BoundaryState::Confirmed).map(|b| b.frame).collect();
+    assert_eq!(confirmed, core_boundaries("86_01.amc", 4.0, Mode::Online));
+    assert!(of(BoundaryState::Confirmed).enumerate().all(|(k, b)| b.index == k + 1));
+    // each withdrawn one was provisional first; most confirmed ones were announced first
+    for (k, w) in seen.iter().enumerate().filter(|(_, b)| b.state == BoundaryState::Withdrawn) {
+        assert!(seen[..k].iter().any(|p| p.state == BoundaryState::Provisional && p.frame == w.frame), "{w:?}");
+    }
+    let announced =
+        of(BoundaryState::Confirmed).filter(|c| of(BoundaryState::Provisional).any(|p| p.frame == c.frame)).count();
+    assert!(announced * 10 >= confirmed.len() * 8, "{announced} of {}", confirmed.len());
 }
 
 #[test]

@@ -123,6 +123,7 @@ impl Resampler {
 pub const MAX_BRIDGE_SECONDS: f64 = 3600.0;
 
 /// Where a live boundary stands ([`LiveAnalyzer::set_provisional`]).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BoundaryState {

@@ -39,7 +39,7 @@ pub struct StreamBoundary {
     /// The boundary (frame counted from the current stream's first frame, at the analysis rate).
     pub boundary: LiveBoundary,
     /// 1 for the first confirmed boundary of its level in the current stream, and so on (a
-    /// provisional or withdrawn one: the number the next confirmed one gets).
+    /// provisional or withdrawn one: one more than the confirmed ones so far).
     pub index: usize,
     /// Analysis frames fed when it was reported minus its frame.
     pub latency_frames: u64,
@@ -302,7 +302,7 @@ impl LiveStream {
     }
 
     fn record(&mut self, b: LiveBoundary, fed: u64) {
-        // confirmed boundaries are counted; a provisional one carries the number it would get
+        // confirmed boundaries are counted; a provisional one carries one more than those
         let index = self.found[b.level] + 1;
         if b.state == super::live::BoundaryState::Confirmed {
             self.found[b.level] = index;

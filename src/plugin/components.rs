@@ -11,7 +11,7 @@ use bevy::prelude::*;
 
 pub use crate::analysis::granularity::Granularity;
 
-pub use crate::analysis::live::LIVE_AUTO_WINDOW_SECONDS;
+pub use crate::analysis::live::{BoundaryState, LIVE_AUTO_WINDOW_SECONDS};
 
 /// Segment this entity's skeleton: put it on a [`MotionClipRoot`](super::MotionClipRoot)
 /// entity, or on the root of a spawned glTF avatar (its joints are found from
@@ -36,6 +36,9 @@ pub struct Segmenter {
     pub body: BodyOptions,
     /// Peak selection (default by prominence; `None` is the paper's rule).
     pub peaks: Option<PeakRule>,
+    /// Also send each live boundary as soon as the novelty peaks, then again confirmed or
+    /// withdrawn ([`SegmentBoundary::state`]; prominent peaks only, default off).
+    pub provisional: bool,
 }
 
 impl Default for Segmenter {
@@ -49,6 +52,7 @@ impl Default for Segmenter {
             features: a.features,
             body: a.body,
             peaks: a.peaks,
+            provisional: false,
         }
     }
 }
@@ -227,8 +231,13 @@ pub struct SegmentBoundary {
     pub time: f64,
     /// Smoothed novelty at the peak.
     pub novelty: f64,
-    /// How much the peak stands out, 0..1 (prominence over height; 0 with the paper's rule).
+    /// How much the peak stands out, 0..1 (prominence over height; 0 with the paper's rule;
+    /// from the left side only while provisional).
     pub strength: f64,
+    /// Confirmed; or, with [`Segmenter::provisional`], provisional (the novelty has just
+    /// peaked; `index` is one more than the confirmed boundaries so far) or withdrawn. Only
+    /// confirmed boundaries count as segments.
+    pub state: BoundaryState,
 }
 
 /// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`

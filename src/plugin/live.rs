@@ -12,7 +12,7 @@ use super::components::{
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
-use crate::analysis::live::{LiveAnalyzer, LiveBoundary, Resampler};
+use crate::analysis::live::{BoundaryState, LiveAnalyzer, LiveBoundary, Resampler};
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
 use crate::segment::{ParamError, SegmentParams};
@@ -71,8 +71,10 @@ impl LiveSegmentation {
         params: Vec<SegmentParams>,
     ) -> Result<Self, ParamError> {
         let dim = 3 * joints.len();
+        let mut analyzer = LiveAnalyzer::new(&seg.analysis_options(), &params, joints.len(), Some(parents))?;
+        analyzer.set_provisional(seg.provisional && seg.peaks.is_some());
         Ok(LiveSegmentation {
-            seg: LiveAnalyzer::new(&seg.analysis_options(), &params, joints.len(), Some(parents))?,
+            seg: analyzer,
             cur: vec![0.0; dim],
             resampler: Resampler::new(seg.fps, dim),
             elapsed: 0.0,
@@ -335,8 +337,8 @@ pub fn sample_live_segmentation(
         }
         let live = &mut *live;
         for &b in &live.pending {
-            live.found[b.level] += 1;
-            let ev = emit(entity, live.found[b.level], b, live.fps, segments.as_deref_mut());
+            let index = next_index(&mut live.found, &b);
+            let ev = emit(entity, index, b, live.fps, segments.as_deref_mut());
             writer.write(ev);
             commands.trigger(ev);
         }
@@ -344,7 +346,17 @@ pub fn sample_live_segmentation(
     }
 }
 
-/// Builds the event and, for live tracks, records the boundary.
+/// The segment number a live boundary starts (counted on confirmed boundaries only: a
+/// provisional or withdrawn one gets one more than the confirmed ones so far).
+fn next_index(found: &mut [usize], b: &LiveBoundary) -> usize {
+    let index = found[b.level] + 1;
+    if b.state == BoundaryState::Confirmed {
+        found[b.level] = index;
+    }
+    index
+}
+
+/// Builds the event and, for live tracks, records the boundary (confirmed ones only).
 pub(super) fn emit(
     entity: Entity,
     index: usize,
@@ -360,8 +372,9 @@ pub(super) fn emit(
         time: b.frame as f64 / fps,
         novelty: b.novelty,
         strength: b.strength,
+        state: b.state,
     };
-    if let Some(s) = segments.filter(|s| !s.known_clip)
+    if let Some(s) = segments.filter(|s| !s.known_clip && b.state == BoundaryState::Confirmed)
         && let Some(track) = s.levels.get_mut(b.level)
     {
         let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
@@ -409,8 +422,8 @@ pub fn on_finish_segmentation(
     let fps = live.fps;
     let mut found = live.found.clone();
     for b in live.finish() {
-        found[b.level] += 1;
-        let e = emit(entity, found[b.level], b, fps, segments.as_deref_mut());
+        let index = next_index(&mut found, &b);
+        let e = emit(entity, index, b, fps, segments.as_deref_mut());
         writer.write(e);
         commands.trigger(e);
     }

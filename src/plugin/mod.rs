@@ -39,8 +39,8 @@ pub mod stream;
 
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
-    ColorBy, CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary, SegmentMarker,
-    SegmentTrack, Segmenter, Segments, SkeletonJoints,
+    BoundaryState, ColorBy, CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary,
+    SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
@@ -80,6 +80,7 @@ impl Plugin for MocapSegPlugin {
             .register_type::<Segments>()
             .register_type::<CurrentSegment>()
             .register_type::<SegmentBoundary>()
+            .register_type::<BoundaryState>()
             .register_type::<SegmentMarker>()
             .register_type::<FinishSegmentation>()
             .register_type::<MocapSegSettings>()

@@ -141,7 +141,10 @@ pub fn start_motion_streams(
         let seg = seg.cloned().unwrap_or_default();
         let opts = seg.analysis_options();
         let live = match LiveStream::new(&opts, ms.source_fps) {
-            Ok(l) => l,
+            Ok(mut l) => {
+                l.set_provisional(seg.provisional && opts.peaks.is_some());
+                l
+            }
             Err(err) => {
                 warn!("cannot segment the stream of {entity}: {err}");
                 let status = StreamStatus { last_fault: Some(err.to_string()), ..default() };
@@ -232,7 +235,9 @@ pub fn drive_motion_streams(
                             t.segments.clear();
                         });
                     }
-                    worker.found[b.boundary.level] = b.index;
+                    if b.boundary.state == crate::analysis::live::BoundaryState::Confirmed {
+                        worker.found[b.boundary.level] = b.index;
+                    }
                     let fps = segments.fps;
                     let ev = super::live::emit(entity, b.index, b.boundary, fps, Some(&mut segments));
                     writer.write(ev);

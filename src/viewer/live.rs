@@ -65,6 +65,8 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
         features: a.features,
         body: a.body,
         peaks: a.peaks,
+        // (provisional boundaries are not drawn yet)
+        provisional: false,
     };
     let stream = MotionStream { source: opts.source.clone(), source_fps: opts.source_fps };
     let avatar = app.world_mut().spawn((stream, segmenter, SolidSkeleton { radius: 0.03 })).id();
