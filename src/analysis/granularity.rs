@@ -160,18 +160,21 @@ pub fn analyze_auto(
         (whole, vec![whole], Some(note))
     } else {
         let levels = widths.iter().map(|&w| at(Width::Seconds(w))).collect::<Result<Vec<_>, _>>()?;
+        // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
+        let centre_params = at(Width::Seconds(centre.max(4.0 / fps)))?;
         let asked = CENTRE_SECONDS * factor;
+        // the widths as used (whole even frames), like the window the level reports
+        let secs = |p: &SegmentParams| p.n_nov as f64 / fps;
         let note = (centre < asked).then(|| {
             format!(
                 "the clip ({:.2} s) is shorter than twice the central window ({asked} s): window {:.2} s, widths {:.2} s to {:.2} s",
                 frames as f64 / fps,
-                centre,
-                widths[0],
-                widths[widths.len() - 1]
+                secs(&centre_params),
+                secs(&levels[0]),
+                secs(&levels[levels.len() - 1])
             )
         });
-        // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
-        (at(Width::Seconds(centre.max(4.0 / fps)))?, levels, note)
+        (centre_params, levels, note)
     };
     let results = segment::segment_levels(features, dim, &levels, mode, true)?;
     let (curve, candidates) = average_curves(&results, frames, fps);
