@@ -17,8 +17,8 @@
 //! `W` is at most half the clip ([`MAX_CLIP_FRACTION`]), so every width fits in it; the JSON's
 //! note says when the clip made it shorter than asked.
 
-use crate::segment::peaks::{PeakOptions, pick_peaks};
-use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::peaks::PeakOptions;
+use crate::segment::{self, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use serde::Serialize;
 
 /// The central window of the default granularity, seconds.
@@ -190,14 +190,10 @@ pub fn analyze_auto(
         }
     };
     let peaks = PeakOptions { warm: widest, ..peaks };
-    let picked: Vec<_> = pick_peaks(&curve, peaks).into_iter().filter(|p| p.index > 0 && p.index < frames).collect();
+    let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
     Ok(AutoLevel {
-        strengths: picked.iter().map(|p| p.strength).collect(),
-        result: LevelResult {
-            params: centre_params,
-            boundaries: picked.iter().map(|p| Boundary { frame: p.index, novelty: p.value }).collect(),
-            curve,
-        },
+        strengths,
+        result: LevelResult { params: centre_params, boundaries, curve },
         peaks,
         choice: WindowChoice {
             chosen: centre_params.n_nov as f64 / fps,

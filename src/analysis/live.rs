@@ -147,6 +147,17 @@ impl BoundaryState {
     }
 }
 
+/// The segment number live boundary `b` starts, counting the confirmed boundaries of each
+/// level in `found` (a provisional or withdrawn one gets one more than the confirmed ones so
+/// far, and is not counted).
+pub fn segment_number(found: &mut [usize], b: &LiveBoundary) -> usize {
+    let index = found[b.level] + 1;
+    if b.state == BoundaryState::Confirmed {
+        found[b.level] = index;
+    }
+    index
+}
+
 /// A boundary found live.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LiveBoundary {
@@ -265,8 +276,8 @@ impl LiveAnalyzer {
     /// Also reports each boundary as soon as the novelty has peaked (state
     /// [`Provisional`](BoundaryState::Provisional), its strength so far), then confirms or
     /// withdraws it when the peak rule decides, `max(gap + 1, horizon)` frames after the
-    /// peak. The confirmed boundaries are the same either way. Only with a peak rule (the
-    /// paper's rule decides at the peak already).
+    /// peak. The confirmed boundaries are the same either way. Without a peak rule it changes
+    /// nothing (the paper's rule decides at the peak already).
     pub fn set_provisional(&mut self, on: bool) {
         self.provisional = on;
     }

@@ -298,10 +298,9 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         match &opts.peaks {
             Some(rule) => {
                 let peaks = rule.resolve(r.params.n_nov, opts.fps)?;
-                let kept: Vec<_> =
-                    pick_peaks(&r.curve, peaks).into_iter().filter(|p| p.index > 0 && p.index < clip.frames).collect();
-                r.boundaries = kept.iter().map(|p| Boundary { frame: p.index, novelty: p.value }).collect();
-                picked.push((r, kept.iter().map(|p| p.strength).collect(), Some(peaks)));
+                let (boundaries, st) = pick_boundaries(&r.curve, peaks, clip.frames);
+                r.boundaries = boundaries;
+                picked.push((r, st, Some(peaks)));
             }
             None => {
                 // the paper's rule keeps every maximum; a strength is still reported
@@ -381,6 +380,16 @@ pub fn body_rig(clip: &Clip) -> BodyRig {
     } else {
         BodyRig::skeleton(&clip.parents, clip.frame(0))
     }
+}
+
+/// The boundaries `peaks` picks on a level's curve, inside a clip of `frames` frames, and
+/// their strengths.
+fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> (Vec<Boundary>, Vec<f64>) {
+    pick_peaks(curve, peaks)
+        .into_iter()
+        .filter(|p| p.index > 0 && p.index < frames)
+        .map(|p| (Boundary { frame: p.index, novelty: p.value }, p.strength))
+        .unzip()
 }
 
 /// Each boundary's strength where every maximum is kept (the paper's rule): its prominence

@@ -302,11 +302,7 @@ impl LiveStream {
     }
 
     fn record(&mut self, b: LiveBoundary, fed: u64) {
-        // confirmed boundaries are counted; a provisional one carries one more than those
-        let index = self.found[b.level] + 1;
-        if b.state == super::live::BoundaryState::Confirmed {
-            self.found[b.level] = index;
-        }
+        let index = super::live::segment_number(&mut self.found, &b);
         self.out.push(StreamBoundary {
             boundary: b,
             index,

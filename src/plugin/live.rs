@@ -12,7 +12,7 @@ use super::components::{
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
-use crate::analysis::live::{BoundaryState, LiveAnalyzer, LiveBoundary, Resampler};
+use crate::analysis::live::{BoundaryState, LiveAnalyzer, LiveBoundary, Resampler, segment_number};
 use crate::analysis::{boundary_info, segments_from};
 use crate::motion::select::select_indices;
 use crate::segment::{ParamError, SegmentParams};
@@ -72,7 +72,7 @@ impl LiveSegmentation {
     ) -> Result<Self, ParamError> {
         let dim = 3 * joints.len();
         let mut analyzer = LiveAnalyzer::new(&seg.analysis_options(), &params, joints.len(), Some(parents))?;
-        analyzer.set_provisional(seg.provisional && seg.peaks.is_some());
+        analyzer.set_provisional(seg.provisional);
         Ok(LiveSegmentation {
             seg: analyzer,
             cur: vec![0.0; dim],
@@ -337,23 +337,13 @@ pub fn sample_live_segmentation(
         }
         let live = &mut *live;
         for &b in &live.pending {
-            let index = next_index(&mut live.found, &b);
+            let index = segment_number(&mut live.found, &b);
             let ev = emit(entity, index, b, live.fps, segments.as_deref_mut());
             writer.write(ev);
             commands.trigger(ev);
         }
         live.pending.clear();
     }
-}
-
-/// The segment number a live boundary starts (counted on confirmed boundaries only: a
-/// provisional or withdrawn one gets one more than the confirmed ones so far).
-fn next_index(found: &mut [usize], b: &LiveBoundary) -> usize {
-    let index = found[b.level] + 1;
-    if b.state == BoundaryState::Confirmed {
-        found[b.level] = index;
-    }
-    index
 }
 
 /// Builds the event and, for live tracks, records the boundary (confirmed ones only).
@@ -422,7 +412,7 @@ pub fn on_finish_segmentation(
     let fps = live.fps;
     let mut found = live.found.clone();
     for b in live.finish() {
-        let index = next_index(&mut found, &b);
+        let index = segment_number(&mut found, &b);
         let e = emit(entity, index, b, fps, segments.as_deref_mut());
         writer.write(e);
         commands.trigger(e);

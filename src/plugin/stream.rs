@@ -142,7 +142,7 @@ pub fn start_motion_streams(
         let opts = seg.analysis_options();
         let live = match LiveStream::new(&opts, ms.source_fps) {
             Ok(mut l) => {
-                l.set_provisional(seg.provisional && opts.peaks.is_some());
+                l.set_provisional(seg.provisional);
                 l
             }
             Err(err) => {

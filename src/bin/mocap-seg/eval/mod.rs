@@ -209,9 +209,8 @@ fn leave_one_out(grid: &[Vec<(String, String)>], per_point: &[Vec<TakeScore>]) -
         }
         let (g, _) = best.expect("a grid point");
         let mine: Vec<&TakeScore> = per_point[g].iter().filter(|t| t.source == source).collect();
-        let n = mine.len() as f64;
-        let f1 = mine.iter().map(|t| t.scores.matches.last().map_or(0.0, |m| m.f1)).sum::<f64>() / n;
-        let covering = mine.iter().map(|t| t.scores.covering).sum::<f64>() / n;
+        let m = eval::mean(&mine.iter().map(|t| t.scores.clone()).collect::<Vec<_>>()).expect("a take has a score");
+        let (f1, covering) = (m.matches.last().map_or(0.0, |x| x.f1), m.covering);
         let crops = if mine.len() > 1 { format!(" ({} crops)", mine.len()) } else { String::new() };
         let _ =
             writeln!(text, "  {source:<10} with {:<28} F1 {f1:.3} covering {covering:.3}{crops}", describe(&grid[g]));
