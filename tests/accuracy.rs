@@ -120,10 +120,20 @@ fn recording_1_gets_the_authors_boundaries_at_their_granularity() {
 
 #[test]
 fn live_equals_the_whole_clip_in_online_mode() {
-    let clip = bundled();
+    let short = load(&common::asset("test_mocapbank.bvh"), &LoadOptions::default()).unwrap();
     let mut averaged = window(4.0);
     averaged.body.window = 0.5;
-    for opts in [window(4.0), averaged, AnalysisOptions { levels: window(4.0).levels, ..AnalysisOptions::paper() }] {
+    let paper = AnalysisOptions { levels: window(4.0).levels, ..AnalysisOptions::paper() };
+    // both bundled clips with the defaults (the automatic window's octave; the short clip's
+    // central window is cut to half of it, and the stream is given the file's)
+    let runs = [
+        (bundled(), window(4.0)),
+        (bundled(), averaged),
+        (bundled(), paper),
+        (bundled(), AnalysisOptions::default()),
+        (short, AnalysisOptions::default()),
+    ];
+    for (clip, opts) in runs {
         let online = AnalysisOptions { mode: Mode::Online, ..opts.clone() };
         let whole = analyze(&clip, &online).unwrap();
         let prep = prepare(&clip, None, opts.fps).unwrap();

@@ -180,31 +180,46 @@ fn synthetic_markers() -> String {
 }
 
 #[test]
-fn live_is_the_online_file_run_without_a_time_column_and_without_a_filter() {
+fn live_is_the_online_file_run_without_a_time_column_with_a_window_and_with_the_defaults() {
     let dir = std::env::temp_dir().join(format!("mocap-seg-live-{}-synthetic", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("markers.csv");
     let text = synthetic_markers();
     assert_eq!(text.lines().count(), 7402);
     std::fs::write(&csv, &text).unwrap();
-    let opts = ["--source-fps", "30", "--window", "4", "--filter", "1"];
-    let mut args = vec!["live"];
-    args.extend(opts);
-    let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
-    child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success());
-    let got = frames_of_lines(&String::from_utf8(out.stdout).unwrap());
-    let mut args = vec!["segment", csv.to_str().unwrap(), "--mode", "online"];
-    args.extend(opts);
-    let seg = common::run(&args);
-    assert!(seg.status.success(), "{}", String::from_utf8_lossy(&seg.stderr));
-    let v: Value = serde_json::from_slice(&seg.stdout).unwrap();
-    let want: Vec<u64> = v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+    // a 4 s window without a filter, and the defaults (the automatic window's octave of
+    // widths, averaged as the frames arrive)
+    for (opts, at_least) in
+        [(&["--source-fps", "30", "--window", "4", "--filter", "1"][..], 20), (&["--source-fps", "30"][..], 12)]
+    {
+        let mut args = vec!["live"];
+        args.extend(opts);
+        let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+        child.stdin.take().unwrap().write_all(text.as_bytes()).unwrap();
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success());
+        let lines: Vec<Value> =
+            String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        let mut args = vec!["segment", csv.to_str().unwrap(), "--mode", "online"];
+        args.extend(opts);
+        let seg = common::run(&args);
+        assert!(seg.status.success(), "{}", String::from_utf8_lossy(&seg.stderr));
+        let v: Value = serde_json::from_slice(&seg.stdout).unwrap();
+        let want = v["boundaries"].as_array().unwrap();
+        // one change of motion every 3 to 10 s: dozens of boundaries, every one at the same
+        // frame, with the same novelty and strength up to rounding (the file sums its
+        // distances in another order)
+        assert!(want.len() > at_least, "{opts:?}: {want:?}");
+        assert_eq!(lines.len(), want.len(), "{opts:?}");
+        let close = |a: &Value, b: &Value| {
+            (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= 1e-12 * b.as_f64().unwrap().abs().max(1.0)
+        };
+        for (l, w) in lines.iter().zip(want) {
+            assert_eq!(l["frame"], w["frame"], "{opts:?}");
+            assert!(close(&l["novelty"], &w["novelty"]) && close(&l["strength"], &w["strength"]), "{opts:?}: {l} {w}");
+        }
+    }
     std::fs::remove_dir_all(&dir).unwrap();
-    // one change of motion every 3 to 10 s: dozens of boundaries, every one the same
-    assert!(want.len() > 20, "{want:?}");
-    assert_eq!(got, want);
 }
 
 #[test]

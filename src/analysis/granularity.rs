@@ -6,9 +6,11 @@
 //! look was tried and did not hold on takes it was not tuned on (the README's accuracy
 //! section has the comparison). Instead the clip is segmented at the four widths of one
 //! octave around a central window `W` (`W * 2^(k/3)`, `k = -1.5, -0.5, 0.5, 1.5`: 6.4, 8,
-//! 10.1 and 12.7 s for the default `W` of 9 s), in one pass that shares the distances; each
-//! level's smoothed novelty is divided by its own mean (so every width counts alike, whatever
-//! the curve's units), and the four are averaged. A change that the narrow windows see and
+//! 10.1 and 12.7 s for the default `W` of 9 s), in one pass that shares the distances, and
+//! their smoothed novelty curves are averaged frame by frame ([`OctaveMix`]: every kernel has
+//! unit volume, ALGORITHM.md section 2, so every width's novelty is a mean distance, in the
+//! same units; and a plain average needs no future, so a live stream combines the widths
+//! exactly as a file does. Dividing each curve by its mean first scored no better). A change that the narrow windows see and
 //! the wide ones blur still stands out in the average, and so does a change that only the
 //! wide windows separate from the motion around it. Peaks are then picked once, on the
 //! average, at least [`MIN_SEGMENT_FRACTION`] of `W` apart (about half the narrowest
@@ -77,7 +79,7 @@ impl Granularity {
 pub struct Candidate {
     /// Window, seconds (after the kernel's parity rule).
     pub window: f64,
-    /// The mean of its smoothed novelty past its first window, which its curve is divided by.
+    /// The mean of its smoothed novelty over the clip.
     pub mean_novelty: f64,
 }
 
@@ -112,7 +114,12 @@ pub struct AutoLevel {
 pub fn octave(factor: f64, frames: usize, fps: f64) -> (f64, Vec<f64>) {
     let duration = frames as f64 / fps;
     let centre = (CENTRE_SECONDS * factor).min(MAX_CLIP_FRACTION * duration);
-    let widths = LADDER_THIRDS
+    (centre, widths_around(centre, frames, fps))
+}
+
+/// The octave's widths (seconds) around `centre` whose kernels fit `frames` frames at `fps`.
+fn widths_around(centre: f64, frames: usize, fps: f64) -> Vec<f64> {
+    LADDER_THIRDS
         .iter()
         .map(|k| centre * 2f64.powf(k / 3.0))
         .filter(|w| {
@@ -120,14 +127,47 @@ pub fn octave(factor: f64, frames: usize, fps: f64) -> (f64, Vec<f64>) {
             let n = (w * fps).round() as usize;
             (4..=frames).contains(&(n + n % 2))
         })
-        .collect();
-    (centre, widths)
+        .collect()
+}
+
+/// The kernels of the octave around `centre` (a resolved central window), with the other
+/// settings of `template`; a live stream has no end, so `frames` is `usize::MAX` there.
+pub fn octave_kernels(
+    centre: &SegmentParams,
+    template: &SegmentOptions,
+    frames: usize,
+    fps: f64,
+) -> Result<Vec<SegmentParams>, ParamError> {
+    widths_around(centre.n_nov as f64 / fps, frames, fps)
+        .into_iter()
+        .map(|w| SegmentOptions { window: Width::Seconds(w), ..template.clone() }.resolve(fps))
+        .collect()
+}
+
+/// The peak settings of an automatic level whose central kernel is `centre` and whose
+/// widest is `widest` frames: `rule` with its minimum segment, when unset,
+/// [`MIN_SEGMENT_FRACTION`] of the centre; without a rule every local maximum of the average
+/// (which has no units a theta could be given in). The running mean starts past the widest.
+pub fn auto_peaks(
+    rule: Option<&super::PeakRule>,
+    centre: &SegmentParams,
+    widest: usize,
+    fps: f64,
+) -> Result<PeakOptions, ParamError> {
+    let peaks = match rule {
+        Some(rule) => {
+            let min_length = rule.min_length.unwrap_or(MIN_SEGMENT_FRACTION * centre.n_nov as f64 / fps);
+            super::PeakRule { min_length: Some(min_length), ..*rule }.resolve(centre.n_nov, fps)?
+        }
+        None => PeakOptions { gap: 1, horizon: centre.n_nov / 2, min_prominence: 0.0, min_strength: 0.0, warm: 0 },
+    };
+    Ok(PeakOptions { warm: widest.max(centre.n_nov), ..peaks })
 }
 
 /// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
-/// `factor`: the octave's curves averaged, peaks picked with `rule` (whose `min_length`, when
-/// `None`, is [`MIN_SEGMENT_FRACTION`] of the central window), or every local maximum of the
-/// average without one. The other settings of each width come from `template`.
+/// `factor`: the octave's curves averaged ([`OctaveMix`]), peaks picked with `rule` or every
+/// local maximum of the average without one ([`auto_peaks`]). The other settings of each
+/// width come from `template`.
 pub fn analyze_auto(
     features: &[f64],
     dim: usize,
@@ -159,9 +199,10 @@ pub fn analyze_auto(
         );
         (whole, vec![whole], Some(note))
     } else {
-        let levels = widths.iter().map(|&w| at(Width::Seconds(w))).collect::<Result<Vec<_>, _>>()?;
         // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
         let centre_params = at(Width::Seconds(centre.max(4.0 / fps)))?;
+        let levels = octave_kernels(&centre_params, template, frames, fps)?;
+        let levels = if levels.is_empty() { vec![centre_params] } else { levels };
         let asked = CENTRE_SECONDS * factor;
         // the widths as used (whole even frames), like the window the level reports
         let secs = |p: &SegmentParams| p.n_nov as f64 / fps;
@@ -177,19 +218,17 @@ pub fn analyze_auto(
         (centre_params, levels, note)
     };
     let results = segment::segment_levels(features, dim, &levels, mode, true)?;
-    let (curve, candidates) = average_curves(&results, frames, fps);
+    let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
+    let mut mix = OctaveMix::new(levels.len());
+    let mut curve = vec![None; len];
+    for t in 0..len {
+        for (w, r) in results.iter().enumerate() {
+            let v = r.curve.get(t).copied().flatten().unwrap_or(f64::NAN);
+            mix.push(w, v, |i, a| curve[i] = a.is_finite().then_some(a));
+        }
+    }
     let widest = levels.iter().map(|p| p.n_nov).max().unwrap_or(centre_params.n_nov);
-    let peaks = match rule {
-        Some(rule) => {
-            let min_length = rule.min_length.unwrap_or(MIN_SEGMENT_FRACTION * centre_params.n_nov as f64 / fps);
-            super::PeakRule { min_length: Some(min_length), ..*rule }.resolve(centre_params.n_nov, fps)?
-        }
-        // every local maximum (the average has no units a theta could be given in)
-        None => {
-            PeakOptions { gap: 1, horizon: centre_params.n_nov / 2, min_prominence: 0.0, min_strength: 0.0, warm: 0 }
-        }
-    };
-    let peaks = PeakOptions { warm: widest, ..peaks };
+    let peaks = auto_peaks(rule, &centre_params, widest, fps)?;
     let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
     Ok(AutoLevel {
         strengths,
@@ -197,42 +236,78 @@ pub fn analyze_auto(
         peaks,
         choice: WindowChoice {
             chosen: centre_params.n_nov as f64 / fps,
-            candidates: candidates
-                .into_iter()
-                .map(|(window, mean_novelty)| Candidate { window, mean_novelty })
+            candidates: levels
+                .iter()
+                .zip(mix.means())
+                .map(|(p, mean_novelty)| Candidate { window: p.n_nov as f64 / fps, mean_novelty })
                 .collect(),
             note,
         },
     })
 }
 
-/// The levels' curves, each over its own mean past its first window, averaged frame by frame
-/// (over the levels that have a value there); with each level's width and mean.
-fn average_curves(results: &[LevelResult], frames: usize, fps: f64) -> (Vec<Option<f64>>, Vec<(f64, f64)>) {
-    let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
-    let mut sum = vec![0.0; len];
-    let mut count = vec![0usize; len];
-    let mut used = Vec::with_capacity(results.len());
-    for r in results {
-        let mean_from = |from: usize| {
-            let v: Vec<f64> = r.curve.iter().skip(from).flatten().copied().filter(|v| v.is_finite()).collect();
-            (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-        };
-        let mean = mean_from(r.params.n_nov).or_else(|| mean_from(0)).unwrap_or(0.0);
-        used.push((r.params.n_nov as f64 / fps, mean));
-        if mean <= 0.0 {
-            // a flat curve (no motion) adds nothing
-            continue;
-        }
-        for (i, v) in r.curve.iter().enumerate() {
-            if let Some(v) = v.filter(|v| v.is_finite()) {
-                sum[i] += v / mean;
-                count[i] += 1;
+/// The octave's curves combined as they arrive, the same for a whole clip and a live stream
+/// (whose widths deliver a frame's value at different delays): a frame's values averaged over
+/// the widths that have one there.
+#[derive(Clone, Debug)]
+pub struct OctaveMix {
+    /// Per width: values not yet combined, oldest first (frame `next` onwards).
+    waiting: Vec<std::collections::VecDeque<f64>>,
+    /// Per width: the sum and count of its finite values combined so far (for its mean).
+    sums: Vec<(f64, usize)>,
+    /// The next frame to combine.
+    next: usize,
+}
+
+impl OctaveMix {
+    /// A mix of `widths` curves.
+    pub fn new(widths: usize) -> Self {
+        OctaveMix { waiting: vec![std::collections::VecDeque::new(); widths], sums: vec![(0.0, 0); widths], next: 0 }
+    }
+
+    /// Room for `frames` values waiting per width (the widths' delay difference and a block),
+    /// so that pushing does not allocate.
+    pub fn reserve(&mut self, frames: usize) {
+        self.waiting.iter_mut().for_each(|q| q.reserve(frames));
+    }
+
+    /// Heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.waiting.iter().map(|q| 8 * q.capacity()).sum::<usize>() + 24 * self.waiting.capacity()
+    }
+
+    /// Forgets everything (a new stream).
+    pub fn reset(&mut self) {
+        self.waiting.iter_mut().for_each(std::collections::VecDeque::clear);
+        self.sums.iter_mut().for_each(|s| *s = (0.0, 0));
+        self.next = 0;
+    }
+
+    /// Each width's mean so far (0 before a finite value).
+    pub fn means(&self) -> Vec<f64> {
+        self.sums.iter().map(|&(s, n)| if n > 0 { s / n as f64 } else { 0.0 }).collect()
+    }
+
+    /// Takes width `w`'s value at its next frame (NaN where it has none) and hands `emit`
+    /// every frame that all widths have now given, with its average (NaN where no width has
+    /// a value).
+    pub fn push(&mut self, w: usize, value: f64, mut emit: impl FnMut(usize, f64)) {
+        self.waiting[w].push_back(value);
+        while self.waiting.iter().all(|q| !q.is_empty()) {
+            let (mut sum, mut count) = (0.0, 0usize);
+            for (q, s) in self.waiting.iter_mut().zip(&mut self.sums) {
+                let v = q.pop_front().unwrap_or(f64::NAN);
+                if !v.is_finite() {
+                    continue;
+                }
+                *s = (s.0 + v, s.1 + 1);
+                sum += v;
+                count += 1;
             }
+            emit(self.next, if count > 0 { sum / count as f64 } else { f64::NAN });
+            self.next += 1;
         }
     }
-    let curve = sum.iter().zip(&count).map(|(s, &c)| (c > 0).then(|| s / c as f64)).collect();
-    (curve, used)
 }
 
 #[cfg(test)]
@@ -265,26 +340,39 @@ mod tests {
     }
 
     #[test]
-    fn curves_are_averaged_over_their_own_means() {
-        let params = |n| SegmentOptions { window: Width::Frames(n), ..Default::default() }.resolve(30.0).unwrap();
-        // two levels of 4 frames, one undefined at frame 0
-        let a = LevelResult {
-            params: params(4),
-            boundaries: vec![],
-            curve: vec![None, Some(1.0), Some(2.0), Some(3.0), Some(2.0), Some(4.0)],
-        };
-        let b = LevelResult {
-            params: params(4),
-            boundaries: vec![],
-            curve: vec![Some(3.0), Some(2.0), Some(4.0), Some(6.0), Some(6.0), Some(6.0)],
-        };
-        let (curve, used) = average_curves(&[a, b], 6, 30.0);
-        // means past frame 4: 3 and 6; at frame 0 only b counts (3 / 6)
-        assert_eq!(used, vec![(4.0 / 30.0, 3.0), (4.0 / 30.0, 6.0)]);
-        let want = [0.5, 1.0 / 3.0, 2.0 / 3.0, 1.0, 5.0 / 6.0, 7.0 / 6.0];
-        for (g, w) in curve.iter().zip(want) {
-            assert!((g.unwrap() - w).abs() < 1e-12, "{g:?} {w}");
+    fn curves_are_averaged_frame_by_frame_whatever_the_arrival_order() {
+        // two widths; b has no value at frame 0, so frame 0 is a's alone
+        let a = [1.0, 2.0, 3.0, 2.0];
+        let b = [f64::NAN, 4.0, 2.0, 6.0];
+        let want = [1.0, 3.0, 2.5, 4.0];
+        // all of a first, then b; and interleaved: the same frames and values
+        for order in [[0, 0, 0, 0, 1, 1, 1, 1], [0, 1, 1, 0, 1, 0, 1, 0]] {
+            let mut mix = OctaveMix::new(2);
+            let (mut ia, mut ib) = (0, 0);
+            let mut got = Vec::new();
+            for w in order {
+                let v = if w == 0 {
+                    ia += 1;
+                    a[ia - 1]
+                } else {
+                    ib += 1;
+                    b[ib - 1]
+                };
+                mix.push(w, v, |i, x| got.push((i, x)));
+            }
+            assert_eq!(got.iter().map(|g| g.0).collect::<Vec<_>>(), [0, 1, 2, 3]);
+            for ((_, g), w) in got.iter().zip(want) {
+                assert!((g - w).abs() < 1e-12, "{got:?}");
+            }
+            assert_eq!(mix.means(), vec![2.0, 4.0]);
         }
+        // nothing is emitted before every width has a frame; none with a value: NaN
+        let mut mix = OctaveMix::new(2);
+        let mut got = Vec::new();
+        mix.push(0, f64::NAN, |i, x| got.push((i, x)));
+        assert!(got.is_empty());
+        mix.push(1, f64::NAN, |i, x| got.push((i, x)));
+        assert!(got.len() == 1 && got[0].0 == 0 && got[0].1.is_nan());
     }
 
     #[test]

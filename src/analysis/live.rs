@@ -1,19 +1,21 @@
 //! The whole pipeline as a stream: position frames at the analysis rate in, boundaries out
 //! as soon as they are confirmed. Feature frames (world differences or the body-centric
-//! groups), the online segmenter at every level, and the peak selection, each streaming,
-//! so a live stream gives what [`analyze`](super::analyze) gives for the same frames in
-//! online mode (the same boundaries on the interior, the flush included after `finish`).
+//! groups), the online segmenter at every level (an automatic level: the octave of widths and
+//! their running average, [`OctaveMix`]), and the peak selection, each streaming, so a live
+//! stream gives exactly what [`analyze`](super::analyze) gives for the same frames in online
+//! mode (the flush included after `finish`).
 
+use super::granularity::{OctaveMix, auto_peaks, octave_kernels};
 use super::{AnalysisOptions, PeakRule};
 use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
 use crate::segment::peaks::{PeakEvent, PeakPicker};
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
-/// Window used live for an automatic window: one kernel of the file's central window (a file
-/// averages the octave around it, see [`granularity`](super::granularity)).
+/// Central window used live for an automatic window, seconds: a file's, which is shorter only
+/// for a clip shorter than twice it (a stream's length is not known).
 pub const LIVE_AUTO_WINDOW_SECONDS: f64 = super::granularity::CENTRE_SECONDS;
 
-/// The levels of `opts` resolved for a live stream: an automatic window becomes
+/// The levels of `opts` resolved for a live stream: an automatic window's central window is
 /// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.
 pub fn live_params(opts: &AnalysisOptions) -> Result<Vec<SegmentParams>, ParamError> {
     if opts.levels.is_empty() {
@@ -189,10 +191,10 @@ pub struct LiveAnalyzer {
     points: usize,
     parents: Option<Vec<Option<usize>>>,
     stage: Stage,
+    /// The kernels every level runs on, in one window.
+    kernels: Vec<SegmentParams>,
     seg: MultiSegmenter,
-    pickers: Option<Vec<PeakPicker>>,
-    /// Whether boundaries are announced provisionally before the peak rule decides.
-    provisional: bool,
+    route: Router,
     out: Vec<LiveBoundary>,
     frames: usize,
     /// Values per feature frame.
@@ -217,8 +219,10 @@ fn fresh_stage(opts: &AnalysisOptions, points: usize) -> Result<Stage, ParamErro
 
 impl LiveAnalyzer {
     /// A stream of `points` points with the analysis settings `opts` (fps, features, body
-    /// weights, peak rule) at the already resolved `params`; `parents` gives a skeleton's
-    /// hierarchy (for the body frame), `None` a marker set.
+    /// weights, peak rule) at the already resolved `params` (one per level; where the level
+    /// of `opts` has an automatic window, its central window: the level runs the octave
+    /// around it); `parents` gives a skeleton's hierarchy (for the body frame), `None` a
+    /// marker set.
     pub fn new(
         opts: &AnalysisOptions,
         params: &[SegmentParams],
@@ -236,19 +240,16 @@ impl LiveAnalyzer {
                 BodyFeatures::dim_for(points)
             }
         };
-        let pickers = match &opts.peaks {
-            Some(rule) => Some(pickers_for(rule, params, opts.fps)?),
-            None => None,
-        };
+        let (kernels, route) = Router::new(opts, params)?;
         Ok(LiveAnalyzer {
             stage: fresh_stage(opts, points)?,
-            seg: MultiSegmenter::new(params, dim)?,
+            seg: MultiSegmenter::new(&kernels, dim)?,
+            kernels,
+            route,
             opts: opts.clone(),
             params: params.to_vec(),
             points,
             parents,
-            pickers,
-            provisional: false,
             out: Vec::with_capacity(4 * params.len().max(1)),
             frames: 0,
             dim,
@@ -271,6 +272,7 @@ impl LiveAnalyzer {
         self.phase = phase % self.block;
         self.pending = Vec::with_capacity(self.block * self.dim);
         self.seg.reserve_block(self.block);
+        self.route.reserve(&self.kernels, self.block);
     }
 
     /// Also reports each boundary as soon as the novelty has peaked (state
@@ -279,14 +281,14 @@ impl LiveAnalyzer {
     /// peak. The confirmed boundaries are the same either way. Without a peak rule it changes
     /// nothing (the paper's rule decides at the peak already).
     pub fn set_provisional(&mut self, on: bool) {
-        self.provisional = on;
+        self.route.provisional = on;
     }
 
     /// Keeps the window's feature frames in `store` (`Store::F32`: half a stream's memory;
     /// see the README for its effect on boundaries). Starts the window afresh: call it before
     /// the first frame.
     pub fn set_store(&mut self, store: Store) {
-        if let Ok(mut seg) = MultiSegmenter::with_store(&self.params, self.dim, store) {
+        if let Ok(mut seg) = MultiSegmenter::with_store(&self.kernels, self.dim, store) {
             seg.reserve_block(self.block);
             self.seg = seg;
         }
@@ -298,9 +300,8 @@ impl LiveAnalyzer {
             return;
         }
         let steps = self.seg.push_block(&self.pending);
-        let levels = self.params.len();
-        for row in steps.chunks_exact(levels) {
-            route(row.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut self.out);
+        for row in steps.chunks_exact(self.kernels.len()) {
+            self.route.steps(row.iter().copied().enumerate(), &mut self.out);
         }
         self.pending.clear();
         self.started_block = true;
@@ -324,37 +325,33 @@ impl LiveAnalyzer {
             Stage::World(d) => d.heap_bytes(),
             Stage::Body(b) => b.as_ref().map_or(0, BodyFeatures::heap_bytes),
         };
-        let pickers = self.pickers.as_ref().map_or(0, |p| {
-            p.iter().map(PeakPicker::heap_bytes).sum::<usize>() + p.capacity() * size_of::<PeakPicker>()
-        });
         stage
             + self.seg.heap_bytes()
-            + pickers
+            + self.route.heap_bytes()
             + self.out.capacity() * size_of::<LiveBoundary>()
-            + self.params.capacity() * size_of::<SegmentParams>()
+            + (self.params.capacity() + self.kernels.capacity()) * size_of::<SegmentParams>()
             + self.parents.as_ref().map_or(0, |p| p.capacity() * size_of::<Option<usize>>())
             + 8 * self.pending.capacity()
     }
 
     /// Frames between a frame going in and the earliest step that can confirm a boundary
-    /// at it, per level (the features' window, half the kernel and filter, the peak test).
+    /// at it, per level (the features' window, half the kernel and filter, of the widest
+    /// kernel of an octave, the peak test).
     pub fn latency(&self, level: usize) -> usize {
-        let p = &self.params[level];
         let features = match self.opts.features {
             FeatureKind::World => 0,
             FeatureKind::Body => (self.opts.body.window * self.opts.fps / 2.0).round() as usize,
         };
-        let picker = self.pickers.as_ref().map_or(1, |v| v[level].lag());
-        features + p.lag() + picker + self.block - 1
+        let kernel = self.route.kernels_of(level).map(|k| self.kernels[k].lag()).max().unwrap_or(0);
+        let picker = self.route.pickers[level].as_ref().map_or(1, PeakPicker::lag);
+        features + kernel + picker + self.block - 1
     }
 
     /// Starts a new stream.
     pub fn reset(&mut self) {
         self.seg.reset();
         self.stage = fresh_stage(&self.opts, self.points).expect("the same settings were accepted by new");
-        if let Some(p) = &mut self.pickers {
-            p.iter_mut().for_each(PeakPicker::reset);
-        }
+        self.route.reset();
         self.out.clear();
         self.frames = 0;
         self.pending.clear();
@@ -384,7 +381,7 @@ impl LiveAnalyzer {
         if let Some(f) = feature {
             if self.block == 1 {
                 let steps = self.seg.push(f);
-                route(steps.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut self.out);
+                self.route.steps(steps.iter().copied().enumerate(), &mut self.out);
             } else {
                 self.pending.extend_from_slice(f);
                 let want = if self.started_block { self.block } else { self.block - self.phase };
@@ -407,7 +404,7 @@ impl LiveAnalyzer {
             let rest = b.finish();
             for f in rest.chunks_exact(self.dim) {
                 let steps = self.seg.push(f);
-                route(steps.iter().copied().enumerate(), &mut self.pickers, self.provisional, &mut out);
+                self.route.steps(steps.iter().copied().enumerate(), &mut out);
             }
         }
         let frames = self.frames;
@@ -418,64 +415,145 @@ impl LiveAnalyzer {
                 flushed.push((i, s));
             }
         });
-        route(flushed.into_iter(), &mut self.pickers, self.provisional, &mut out);
-        if let Some(p) = &mut self.pickers {
-            for (level, picker) in p.iter_mut().enumerate() {
-                if self.provisional {
-                    picker.finish_events(|e| out.push(from_event(level, e)));
-                } else {
-                    out.extend(picker.finish().into_iter().map(|k| from_event(level, PeakEvent::Confirmed(k))));
-                }
-            }
-        }
+        self.route.steps(flushed.into_iter(), &mut out);
+        self.route.finish(&mut out);
         out.retain(|b| b.frame > 0 && b.frame < frames);
         self.reset();
         out
     }
 }
 
-fn pickers_for(rule: &PeakRule, params: &[SegmentParams], fps: f64) -> Result<Vec<PeakPicker>, ParamError> {
-    params.iter().map(|p| Ok(PeakPicker::new(rule.resolve(p.n_nov, fps)?))).collect()
+/// Where each kernel's steps go: to its level's peak picker, through the level's octave mix
+/// for an automatic level, or (the paper's rule) taken as the kernel's own boundaries.
+#[derive(Debug)]
+struct Router {
+    /// Per kernel: its level and its width in the level's mix.
+    slots: Vec<(usize, usize)>,
+    /// Per level: the mix of an automatic level.
+    mixes: Vec<Option<OctaveMix>>,
+    /// Per level: its peak picker (`None`: the paper's rule).
+    pickers: Vec<Option<PeakPicker>>,
+    /// Whether boundaries are announced provisionally before the peak rule decides.
+    provisional: bool,
 }
 
-/// Hands each level's step to its peak picker (or takes the paper's boundary as it is);
-/// with `provisional`, the picker's provisional and withdrawn peaks too.
-fn route(
-    steps: impl Iterator<Item = (usize, Step)>,
-    pickers: &mut Option<Vec<PeakPicker>>,
-    provisional: bool,
-    out: &mut Vec<LiveBoundary>,
-) {
-    for (level, s) in steps {
-        match pickers {
-            // values belong to frames from 0 on; earlier steps fill the window
-            Some(p) if s.frame >= 0 => {
-                if provisional {
-                    p[level].push_events(s.smoothed, |e| {
-                        let b = from_event(level, e);
-                        if b.frame > 0 {
-                            out.push(b);
-                        }
-                    });
-                } else if let Some(k) = p[level].push(s.smoothed)
-                    && k.index > 0
-                {
-                    out.push(from_event(level, PeakEvent::Confirmed(k)));
+impl Router {
+    /// The kernels of `params`' levels (an automatic level of `opts`: its octave) and their
+    /// routes.
+    fn new(opts: &AnalysisOptions, params: &[SegmentParams]) -> Result<(Vec<SegmentParams>, Router), ParamError> {
+        let mut kernels = Vec::new();
+        let mut r = Router { slots: Vec::new(), mixes: Vec::new(), pickers: Vec::new(), provisional: false };
+        for (level, p) in params.iter().enumerate() {
+            let auto = opts.levels.get(level).filter(|l| matches!(l.window, Width::Auto(_)));
+            let (own, picker) = match auto {
+                Some(template) => {
+                    let widths = octave_kernels(p, template, usize::MAX, opts.fps)?;
+                    let widths = if widths.is_empty() { vec![*p] } else { widths };
+                    let widest = widths.iter().map(|k| k.n_nov).max().unwrap_or(p.n_nov);
+                    r.mixes.push(Some(OctaveMix::new(widths.len())));
+                    (widths, Some(PeakPicker::new(auto_peaks(opts.peaks.as_ref(), p, widest, opts.fps)?)))
                 }
+                None => {
+                    r.mixes.push(None);
+                    (vec![*p], picker_for(opts.peaks.as_ref(), p, opts.fps)?)
+                }
+            };
+            r.slots.extend((0..own.len()).map(|w| (level, w)));
+            r.pickers.push(picker);
+            kernels.extend(own);
+        }
+        r.reserve(&kernels, 1);
+        Ok((kernels, r))
+    }
+
+    /// Room in the mixes for the delays between their widths and a block of `block` frames.
+    fn reserve(&mut self, kernels: &[SegmentParams], block: usize) {
+        for (level, mix) in self.mixes.iter_mut().enumerate() {
+            if let Some(mix) = mix {
+                let lags = || self.slots.iter().zip(kernels).filter(|(s, _)| s.0 == level).map(|(_, k)| k.lag());
+                let spread = lags().max().unwrap_or(0) - lags().min().unwrap_or(0);
+                mix.reserve(spread + block + 2);
             }
-            Some(_) => {}
-            None => {
-                if let Some(b) = s.boundary {
-                    out.push(LiveBoundary {
-                        level,
-                        frame: b.frame,
-                        novelty: b.novelty,
-                        strength: 0.0,
-                        state: BoundaryState::Confirmed,
-                    });
+        }
+    }
+
+    /// The kernels of `level`.
+    fn kernels_of(&self, level: usize) -> impl Iterator<Item = usize> + '_ {
+        self.slots.iter().enumerate().filter(move |(_, s)| s.0 == level).map(|(k, _)| k)
+    }
+
+    fn heap_bytes(&self) -> usize {
+        self.slots.capacity() * size_of::<(usize, usize)>()
+            + self.mixes.iter().flatten().map(OctaveMix::heap_bytes).sum::<usize>()
+            + self.mixes.capacity() * size_of::<Option<OctaveMix>>()
+            + self.pickers.iter().flatten().map(PeakPicker::heap_bytes).sum::<usize>()
+            + self.pickers.capacity() * size_of::<Option<PeakPicker>>()
+    }
+
+    fn reset(&mut self) {
+        self.mixes.iter_mut().flatten().for_each(OctaveMix::reset);
+        self.pickers.iter_mut().flatten().for_each(PeakPicker::reset);
+    }
+
+    /// Routes each kernel's step (values belong to frames from 0 on; earlier steps fill the
+    /// window).
+    fn steps(&mut self, steps: impl Iterator<Item = (usize, Step)>, out: &mut Vec<LiveBoundary>) {
+        let provisional = self.provisional;
+        for (k, s) in steps {
+            let (level, w) = self.slots[k];
+            match (&mut self.mixes[level], &mut self.pickers[level]) {
+                (Some(mix), Some(p)) if s.frame >= 0 => {
+                    mix.push(w, s.smoothed, |_, v| pick(p, level, v, provisional, out));
+                }
+                (None, Some(p)) if s.frame >= 0 => pick(p, level, s.smoothed, provisional, out),
+                (_, Some(_)) => {}
+                (_, None) => {
+                    if let Some(b) = s.boundary {
+                        out.push(LiveBoundary {
+                            level,
+                            frame: b.frame,
+                            novelty: b.novelty,
+                            strength: 0.0,
+                            state: BoundaryState::Confirmed,
+                        });
+                    }
                 }
             }
         }
+    }
+
+    /// The pickers' last decisions at the end of a stream.
+    fn finish(&mut self, out: &mut Vec<LiveBoundary>) {
+        for (level, picker) in self.pickers.iter_mut().enumerate() {
+            let Some(picker) = picker else { continue };
+            if self.provisional {
+                picker.finish_events(|e| out.push(from_event(level, e)));
+            } else {
+                out.extend(picker.finish().into_iter().map(|k| from_event(level, PeakEvent::Confirmed(k))));
+            }
+        }
+    }
+}
+
+/// The picker of a level of kernel `p` under `rule` (`None`: the paper's rule, no picker).
+fn picker_for(rule: Option<&PeakRule>, p: &SegmentParams, fps: f64) -> Result<Option<PeakPicker>, ParamError> {
+    rule.map(|r| Ok(PeakPicker::new(r.resolve(p.n_nov, fps)?))).transpose()
+}
+
+/// Hands one curve value to a level's picker; with `provisional`, its provisional and
+/// withdrawn peaks too.
+fn pick(p: &mut PeakPicker, level: usize, v: f64, provisional: bool, out: &mut Vec<LiveBoundary>) {
+    if provisional {
+        p.push_events(v, |e| {
+            let b = from_event(level, e);
+            if b.frame > 0 {
+                out.push(b);
+            }
+        });
+    } else if let Some(k) = p.push(v)
+        && k.index > 0
+    {
+        out.push(from_event(level, PeakEvent::Confirmed(k)));
     }
 }
 

@@ -80,7 +80,7 @@ pub struct LiveStream {
 pub struct StreamError(pub String);
 
 impl LiveStream {
-    /// A stream analysed with `opts` (an automatic window becomes
+    /// A stream analysed with `opts` (an automatic window: the octave around
     /// [`LIVE_AUTO_WINDOW_SECONDS`](super::live::LIVE_AUTO_WINDOW_SECONDS)); `source_fps` times
     /// CSV rows without a time column and overrides a BVH frame time.
     pub fn new(opts: &AnalysisOptions, source_fps: Option<f64>) -> Result<Self, ParamError> {

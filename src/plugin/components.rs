@@ -106,8 +106,9 @@ impl Segmenter {
         }
     }
 
-    /// The levels resolved to frames at the analysis rate; an automatic window becomes
-    /// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.
+    /// The levels resolved to frames at the analysis rate; an automatic window's central
+    /// window is [`LIVE_AUTO_WINDOW_SECONDS`] times its factor (the level runs the octave
+    /// around it).
     pub fn params(&self) -> Result<Vec<SegmentParams>, ParamError> {
         if self.levels.is_empty() {
             return Err(ParamError("a segmenter needs at least one level".into()));
