@@ -155,7 +155,8 @@ pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
             "root_weight": a.body.root, "window_seconds": a.body.window });
     }
     if let Some(c) = &a.window_choice {
-        v["window_auto"] = json!({ "chosen_seconds": c.chosen, "candidates": c.candidates, "note": c.note });
+        v["window_auto"] =
+            json!({ "chosen_seconds": c.chosen, "candidates": c.candidates, "scales": c.scales, "note": c.note });
     }
     v
 }
@@ -173,13 +174,18 @@ fn level_json(a: &Analysis, l: &LevelAnalysis) -> Vec<(String, Value)> {
     out
 }
 
-/// CSV with one row per boundary: `level,index,frame,time,source_frame,novelty,strength`
-/// (`level` counts from 0 in the order the levels were given).
+/// CSV with one row per boundary:
+/// `level,index,frame,time,source_frame,novelty,strength,scale,scale_strength` (`level` counts
+/// from 0 in the order the levels were given).
 pub fn to_csv(a: &Analysis) -> String {
-    let mut s = String::from("level,index,frame,time,source_frame,novelty,strength\n");
+    let mut s = String::from("level,index,frame,time,source_frame,novelty,strength,scale,scale_strength\n");
     for (li, l) in a.levels.iter().enumerate() {
         for (bi, b) in l.boundaries.iter().enumerate() {
-            let _ = writeln!(s, "{li},{bi},{},{},{},{},{}", b.frame, b.time, b.source_frame, b.novelty, b.strength);
+            let _ = writeln!(
+                s,
+                "{li},{bi},{},{},{},{},{},{},{}",
+                b.frame, b.time, b.source_frame, b.novelty, b.strength, b.scale, b.scale_strength
+            );
         }
     }
     s

@@ -223,6 +223,57 @@ fn a_short_clip_gets_a_window_that_fits() {
     assert!(e.0.contains("longer than the clip"), "{e}");
 }
 
+#[test]
+fn boundaries_carry_their_scale_and_the_granularities_nest() {
+    let mut clips = vec![("86_01 (bundled)".to_string(), bundled())];
+    if let Some(data) = common::shared_data("granularities_nest") {
+        let o = LoadOptions { skeleton: Some(data.join("cmu/86.asf")), ..Default::default() };
+        for take in ["cmu/86_09.amc", "cmu/mocap6/13_30.amc", "cmu/mocap6/14_14.amc", "mendoza/man_heaven_six.tsv"] {
+            clips.push((take.to_string(), load(&data.join(take), &o).unwrap()));
+        }
+    }
+    clips.push((
+        "test_mocapbank (short)".to_string(),
+        load(&common::asset("test_mocapbank.bvh"), &LoadOptions::default()).unwrap(),
+    ));
+    let at = |f: f64| AnalysisOptions {
+        levels: vec![SegmentOptions { window: bevy_mocap_seg::segment::Width::Auto(f), ..Default::default() }],
+        ..Default::default()
+    };
+    let frames_of = |b: &[bevy_mocap_seg::analysis::BoundaryInfo]| b.iter().map(|b| b.frame).collect::<Vec<_>>();
+    let mut coarse_total = 0;
+    for (name, clip) in &clips {
+        let a = analyze(clip, &AnalysisOptions::default()).unwrap();
+        let level = &a.levels[0];
+        let scales = a.window_choice.as_ref().unwrap().scales.clone();
+        assert!(scales.windows(2).all(|w| w[0] < w[1]), "{name}: {scales:?}");
+        let window = level.params.n_nov as f64 / a.fps;
+        // every boundary has a scale, one of the scales, at least the level's own
+        for b in &level.nested {
+            assert!(scales.iter().any(|s| (s - b.scale).abs() < 1e-9), "{name}: {b:?} {scales:?}");
+            assert!((0.0..=1.0).contains(&b.scale_strength), "{name}: {b:?}");
+        }
+        assert!(level.boundaries.iter().all(|b| b.scale >= window - 1e-9), "{name}");
+        assert_eq!(frames_of(&level.boundaries), frames_of(&level.at_scale(window)), "{name}");
+        // each coarser set is a subset of each finer one: the frames themselves, not only
+        // within a tolerance (a boundary is placed once, at every scale)
+        let sets: Vec<Vec<usize>> = scales.iter().map(|&s| frames_of(&level.at_scale(s))).collect();
+        for w in sets.windows(2) {
+            assert!(w[1].iter().all(|f| w[0].contains(f)), "{name}: {:?} not within {:?}", w[1], w[0]);
+        }
+        coarse_total += sets.last().unwrap().len();
+        // the presets give exactly the selection by scale: coarse and fine are the default
+        // analysis's boundaries at their scales, not another analysis
+        for (f, s) in [(0.5, scales[0]), (2.0, *scales.last().unwrap())] {
+            let other = analyze(clip, &at(f)).unwrap();
+            assert_eq!(frames_of(&other.levels[0].boundaries), frames_of(&level.at_scale(s)), "{name} at x{f}");
+            assert_eq!(frames_of(&other.levels[0].nested), frames_of(&level.nested), "{name} at x{f}");
+        }
+    }
+    // the coarse scale is not empty on the takes
+    assert!(coarse_total >= clips.len(), "{coarse_total} coarse boundaries");
+}
+
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mocap-seg-acc-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);

@@ -98,7 +98,7 @@ fn online_mode_curves_and_csv() {
     let out = run(&["segment", "assets/test_mocapbank.bvh", "--window", "2", "--mode", "online", "--format", "csv"]);
     let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<&str> = text.lines().collect();
-    assert_eq!(rows[0], "level,index,frame,time,source_frame,novelty,strength");
+    assert_eq!(rows[0], "level,index,frame,time,source_frame,novelty,strength,scale,scale_strength");
     assert_eq!(rows.len() - 1, v["boundaries"].as_array().unwrap().len());
 }
 

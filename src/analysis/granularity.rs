@@ -19,8 +19,9 @@
 //! `W` is at most half the clip ([`MAX_CLIP_FRACTION`]), so every width fits in it; the JSON's
 //! note says when the clip made it shorter than asked.
 
+use super::scales::{Nested, Pick, at_scale, nest};
 use crate::segment::peaks::PeakOptions;
-use crate::segment::{self, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use serde::Serialize;
 
 /// The central window of the default granularity, seconds.
@@ -90,6 +91,9 @@ pub struct WindowChoice {
     pub chosen: f64,
     /// The widths whose curves were averaged.
     pub candidates: Vec<Candidate>,
+    /// The central windows of the scales the boundaries were joined over, fine to coarse
+    /// (seconds): a boundary's `scale` is one of them.
+    pub scales: Vec<f64>,
     /// Why the octave is not the full one (a short clip), if it is not.
     pub note: Option<String>,
 }
@@ -105,6 +109,9 @@ pub struct AutoLevel {
     pub peaks: PeakOptions,
     /// The widths used.
     pub choice: WindowChoice,
+    /// Every boundary at every scale, fine to coarse joined, with the central window of its
+    /// scale (seconds).
+    pub nested: Vec<(Nested, f64)>,
 }
 
 /// The central window and the octave's widths (seconds) for a clip of `frames` analysis
@@ -164,26 +171,25 @@ pub fn auto_peaks(
     Ok(PeakOptions { warm: widest.max(centre.n_nov), ..peaks })
 }
 
-/// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
-/// `factor`: the octave's curves averaged ([`OctaveMix`]), peaks picked with `rule` or every
-/// local maximum of the average without one ([`auto_peaks`]). The other settings of each
-/// width come from `template`.
-pub fn analyze_auto(
-    features: &[f64],
-    dim: usize,
-    fps: f64,
-    factor: f64,
-    template: &SegmentOptions,
-    rule: Option<&super::PeakRule>,
-    mode: Mode,
-) -> Result<AutoLevel, ParamError> {
-    if !(factor.is_finite() && factor > 0.0 && factor <= 100.0) {
-        return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {factor}")));
-    }
-    let frames = features.len() / dim.max(1);
+/// The granularity factors of the scales every automatic level is analysed at (fine,
+/// medium, coarse: [`Granularity`]), so that its boundaries carry their scale
+/// ([`scales`](super::scales)) and the presets select from one analysis.
+pub const SCALE_FACTORS: [f64; 3] = [0.5, 1.0, 2.0];
+
+/// One scale's plan: its central kernel, its octave's kernels, the note on a short clip.
+struct Plan {
+    /// The granularity factors it stands for (several when a short clip makes them equal).
+    factors: Vec<f64>,
+    centre: SegmentParams,
+    kernels: Vec<SegmentParams>,
+    note: Option<String>,
+}
+
+/// The octave at granularity `factor` for a clip of `frames` frames.
+fn plan(factor: f64, frames: usize, fps: f64, template: &SegmentOptions) -> Result<Plan, ParamError> {
     let at = |w: Width| SegmentOptions { window: w, ..template.clone() }.resolve(fps);
     let (centre, widths) = octave(factor, frames, fps);
-    let (centre_params, levels, note): (SegmentParams, Vec<SegmentParams>, Option<String>) = if widths.is_empty() {
+    if widths.is_empty() {
         let even = frames - frames % 2;
         if even < 4 {
             return Err(ParamError(format!(
@@ -197,52 +203,136 @@ pub fn analyze_auto(
             centre * 2f64.powf(LADDER_THIRDS[0] / 3.0),
             even as f64 / fps
         );
-        (whole, vec![whole], Some(note))
-    } else {
-        // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
-        let centre_params = at(Width::Seconds(centre.max(4.0 / fps)))?;
-        let levels = octave_kernels(&centre_params, template, frames, fps)?;
-        let levels = if levels.is_empty() { vec![centre_params] } else { levels };
-        let asked = CENTRE_SECONDS * factor;
-        // the widths as used (whole even frames), like the window the level reports
-        let secs = |p: &SegmentParams| p.n_nov as f64 / fps;
-        let note = (centre < asked).then(|| {
-            format!(
-                "the clip ({:.2} s) is shorter than twice the central window ({asked} s): window {:.2} s, widths {:.2} s to {:.2} s",
-                frames as f64 / fps,
-                secs(&centre_params),
-                secs(&levels[0]),
-                secs(&levels[levels.len() - 1])
-            )
-        });
-        (centre_params, levels, note)
-    };
-    let results = segment::segment_levels(features, dim, &levels, mode, true)?;
-    let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
-    let mut mix = OctaveMix::new(levels.len());
-    let mut curve = vec![None; len];
-    for t in 0..len {
-        for (w, r) in results.iter().enumerate() {
-            let v = r.curve.get(t).copied().flatten().unwrap_or(f64::NAN);
-            mix.push(w, v, |i, a| curve[i] = a.is_finite().then_some(a));
+        return Ok(Plan { factors: vec![factor], centre: whole, kernels: vec![whole], note: Some(note) });
+    }
+    // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
+    let centre_params = at(Width::Seconds(centre.max(4.0 / fps)))?;
+    let kernels = octave_kernels(&centre_params, template, frames, fps)?;
+    let kernels = if kernels.is_empty() { vec![centre_params] } else { kernels };
+    let asked = CENTRE_SECONDS * factor;
+    // the widths as used (whole even frames), like the window the level reports
+    let secs = |p: &SegmentParams| p.n_nov as f64 / fps;
+    let note = (centre < asked).then(|| {
+        format!(
+            "the clip ({:.2} s) is shorter than twice the central window ({asked} s): window {:.2} s, widths {:.2} s to {:.2} s",
+            frames as f64 / fps,
+            secs(&centre_params),
+            secs(&kernels[0]),
+            secs(&kernels[kernels.len() - 1])
+        )
+    });
+    Ok(Plan { factors: vec![factor], centre: centre_params, kernels, note })
+}
+
+/// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
+/// `factor`. Every scale of [`SCALE_FACTORS`] (and `factor`, if it is not one) is analysed
+/// in one pass sharing the distances: each its octave's curves averaged ([`OctaveMix`]),
+/// peaks picked with `rule` or every local maximum of the average without one
+/// ([`auto_peaks`]); the scales' boundaries are joined ([`nest`](super::scales::nest)) and
+/// the level keeps those at `factor`'s scale or coarser. The other settings of each width
+/// come from `template`.
+pub fn analyze_auto(
+    features: &[f64],
+    dim: usize,
+    fps: f64,
+    factor: f64,
+    template: &SegmentOptions,
+    rule: Option<&super::PeakRule>,
+    mode: Mode,
+) -> Result<AutoLevel, ParamError> {
+    if !(factor.is_finite() && factor > 0.0 && factor <= 100.0) {
+        return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {factor}")));
+    }
+    let frames = features.len() / dim.max(1);
+    let mut factors: Vec<f64> = SCALE_FACTORS.to_vec();
+    if !factors.contains(&factor) {
+        factors.push(factor);
+        factors.sort_by(f64::total_cmp);
+    }
+    // scales that a short clip makes equal are one
+    let mut plans: Vec<Plan> = Vec::with_capacity(factors.len());
+    for f in factors {
+        let p = plan(f, frames, fps, template)?;
+        match plans.last_mut() {
+            Some(last) if last.centre.n_nov == p.centre.n_nov => {
+                last.factors.push(f);
+                if f == factor {
+                    last.note = p.note;
+                }
+            }
+            _ => plans.push(p),
         }
     }
-    let widest = levels.iter().map(|p| p.n_nov).max().unwrap_or(centre_params.n_nov);
-    let peaks = auto_peaks(rule, &centre_params, widest, fps)?;
-    let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
+    let mut kernels: Vec<SegmentParams> = Vec::new();
+    for k in plans.iter().flat_map(|p| &p.kernels) {
+        if !kernels.contains(k) {
+            kernels.push(*k);
+        }
+    }
+    let results = segment::segment_levels(features, dim, &kernels, mode, true)?;
+    let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
+    let mut scales = Vec::with_capacity(plans.len());
+    for p in &plans {
+        let mine: Vec<&LevelResult> = p
+            .kernels
+            .iter()
+            .map(|k| &results[kernels.iter().position(|x| x == k).expect("every kernel ran")])
+            .collect();
+        let mut mix = OctaveMix::new(mine.len());
+        let mut curve = vec![None; len];
+        for t in 0..len {
+            for (w, r) in mine.iter().enumerate() {
+                let v = r.curve.get(t).copied().flatten().unwrap_or(f64::NAN);
+                mix.push(w, v, |i, a| curve[i] = a.is_finite().then_some(a));
+            }
+        }
+        let widest = p.kernels.iter().map(|k| k.n_nov).max().unwrap_or(p.centre.n_nov);
+        let peaks = auto_peaks(rule, &p.centre, widest, fps)?;
+        let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
+        let picks: Vec<Pick> = boundaries
+            .iter()
+            .zip(&strengths)
+            .map(|(b, &strength)| Pick { frame: b.frame, novelty: b.novelty, strength })
+            .collect();
+        scales.push((curve, peaks, picks, mix.means()));
+    }
+    // a coarser scale's boundary looks for its match within half its minimum segment
+    let tolerance: Vec<usize> = scales.iter().skip(1).map(|s| s.1.gap / 2).collect();
+    let anchor = plans.iter().position(|p| p.factors.contains(&1.0)).unwrap_or(0);
+    let picks: Vec<Vec<Pick>> = scales.iter().map(|s| s.2.clone()).collect();
+    let nested = nest(&picks, &tolerance, anchor);
+    let own = plans.iter().position(|p| p.factors.contains(&factor)).unwrap_or(0);
+    let chosen = at_scale(&nested, own);
+    let centres: Vec<f64> = plans.iter().map(|p| p.centre.n_nov as f64 / fps).collect();
+    let plan = &plans[own];
+    let (curve, peaks, _, means) = scales.swap_remove(own);
     Ok(AutoLevel {
-        strengths,
-        result: LevelResult { params: centre_params, boundaries, curve },
+        strengths: chosen.iter().map(|n| n.at.strength).collect(),
+        result: LevelResult {
+            params: plan.centre,
+            // (a boundary placed by another scale: this scale's novelty there)
+            boundaries: chosen
+                .iter()
+                .map(|n| Boundary {
+                    frame: n.at.frame,
+                    novelty: curve.get(n.at.frame).copied().flatten().unwrap_or(n.at.novelty),
+                })
+                .collect(),
+            curve,
+        },
         peaks,
         choice: WindowChoice {
-            chosen: centre_params.n_nov as f64 / fps,
-            candidates: levels
+            chosen: plan.centre.n_nov as f64 / fps,
+            candidates: plan
+                .kernels
                 .iter()
-                .zip(mix.means())
+                .zip(means)
                 .map(|(p, mean_novelty)| Candidate { window: p.n_nov as f64 / fps, mean_novelty })
                 .collect(),
-            note,
+            scales: centres.clone(),
+            note: plan.note.clone(),
         },
+        nested: nested.into_iter().map(|n| (n, centres[n.scale])).collect(),
     })
 }
 

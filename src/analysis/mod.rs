@@ -3,6 +3,7 @@
 
 pub mod granularity;
 pub mod live;
+pub mod scales;
 pub mod stream;
 
 use crate::motion::{Clip, gaps};
@@ -164,6 +165,12 @@ pub struct BoundaryInfo {
     /// How much the peak stands out, 0..1: its prominence over its height (1 when the curve
     /// falls to zero on both sides within half a window).
     pub strength: f64,
+    /// The coarsest window (seconds) at which the boundary persists: for an automatic window
+    /// the central window of the coarsest scale it reaches ([`scales`]), for a fixed window
+    /// the window itself.
+    pub scale: f64,
+    /// Its strength at that scale.
+    pub scale_strength: f64,
 }
 
 /// A segment: from one boundary (or the start) to the next (or the end), end exclusive.
@@ -203,6 +210,19 @@ pub struct LevelAnalysis {
     pub described: Option<crate::kinds::Described>,
     /// The peak selection the boundaries were picked with (`None`: every local maximum).
     pub peaks: Option<PeakOptions>,
+    /// Every boundary of every scale, fine to coarse joined (an automatic window; a fixed
+    /// window: its boundaries), each with its scale: `boundaries` are those at this level's
+    /// scale or coarser, and [`LevelAnalysis::at_scale`] gives those of any other.
+    pub nested: Vec<BoundaryInfo>,
+}
+
+impl LevelAnalysis {
+    /// The boundaries that persist at a window of `seconds` or wider (of [`nested`](Self::nested);
+    /// the level's own are `at_scale` of its window): a coarser choice only removes boundaries.
+    pub fn at_scale(&self, seconds: f64) -> Vec<BoundaryInfo> {
+        // (scales are central windows in whole frames: a little slack for their rounding)
+        self.nested.iter().filter(|b| b.scale >= seconds - 1e-6).copied().collect()
+    }
 }
 
 /// Timing of the segmentation, in the paper's terms.
@@ -291,7 +311,9 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         if let Width::Auto(f) = l.window {
             let auto = analyze_auto(&features, dim, opts.fps, f, l, opts.peaks.as_ref(), opts.mode)?;
             window_choice.get_or_insert(auto.choice);
-            picked.push((auto.result, auto.strengths, opts.peaks.map(|_| auto.peaks)));
+            let scales: Vec<(f64, f64)> =
+                auto.result.boundaries.iter().map(|b| scale_of(&auto.nested, b.frame)).collect();
+            picked.push((auto.result, auto.strengths, opts.peaks.map(|_| auto.peaks), Some((scales, auto.nested))));
             continue;
         }
         let mut r = fixed.next().expect("one result per explicit level");
@@ -300,12 +322,12 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
                 let peaks = rule.resolve(r.params.n_nov, opts.fps)?;
                 let (boundaries, st) = pick_boundaries(&r.curve, peaks, clip.frames);
                 r.boundaries = boundaries;
-                picked.push((r, st, Some(peaks)));
+                picked.push((r, st, Some(peaks), None));
             }
             None => {
                 // the paper's rule keeps every maximum; a strength is still reported
                 let st = strengths(&r);
-                picked.push((r, st, None));
+                picked.push((r, st, None, None));
             }
         }
     }
@@ -325,13 +347,32 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         peaks: opts.peaks,
         levels: picked
             .into_iter()
-            .map(|(mut r, st, peaks)| {
+            .map(|(mut r, st, peaks, scales)| {
                 if !opts.curves {
                     r.curve = Vec::new();
                 }
+                let window = r.params.n_nov as f64 / opts.fps;
                 let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
                 l.peaks = peaks;
-                l.boundaries.iter_mut().zip(st).for_each(|(b, s)| b.strength = s);
+                l.boundaries.iter_mut().zip(st).for_each(|(b, s)| {
+                    b.strength = s;
+                    (b.scale, b.scale_strength) = (window, s);
+                });
+                match scales {
+                    Some((scales, nested)) => {
+                        l.boundaries.iter_mut().zip(scales).for_each(|(b, s)| (b.scale, b.scale_strength) = s);
+                        l.nested = nested
+                            .into_iter()
+                            .map(|(n, scale)| BoundaryInfo {
+                                strength: n.at.strength,
+                                scale,
+                                scale_strength: n.scale_strength,
+                                ..boundary_info(n.at.frame, n.at.novelty, opts.fps, p.source_fps, p.source_frames)
+                            })
+                            .collect();
+                    }
+                    None => l.nested = l.boundaries.clone(),
+                }
                 if opts.features == FeatureKind::Body {
                     // kinds compare body-centric descriptors; world features depend on
                     // where the body is, so they get none
@@ -392,6 +433,11 @@ fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> 
         .unzip()
 }
 
+/// The scale (seconds) and scale strength of the joined boundary at `frame`.
+fn scale_of(nested: &[(scales::Nested, f64)], frame: usize) -> (f64, f64) {
+    nested.iter().find(|(n, _)| n.at.frame == frame).map_or((0.0, 0.0), |(n, s)| (*s, n.scale_strength))
+}
+
 /// Each boundary's strength where every maximum is kept (the paper's rule): its prominence
 /// over its height on the level's curve, bases looked for within half a window on each side.
 fn strengths(r: &LevelResult) -> Vec<f64> {
@@ -420,6 +466,7 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
         curve: r.curve,
         described: None,
         peaks: None,
+        nested: Vec::new(),
     }
 }
 
@@ -428,7 +475,7 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
 pub fn boundary_info(frame: usize, novelty: f64, fps: f64, source_fps: f64, source_frames: usize) -> BoundaryInfo {
     let time = frame as f64 / fps;
     let source_frame = ((time * source_fps).round() as usize).min(source_frames.saturating_sub(1));
-    BoundaryInfo { frame, time, source_frame, novelty, strength: 0.0 }
+    BoundaryInfo { frame, time, source_frame, novelty, strength: 0.0, scale: 0.0, scale_strength: 0.0 }
 }
 
 /// Segments between ascending boundary frames over `frames` frames.
