@@ -1,5 +1,5 @@
 //! Novelty plots in the spirit of the paper's Figure 1: per level, the smoothed novelty over
-//! time, boundaries as vertical lines, the threshold when theta > 0, segments shaded in the
+//! time, boundaries as vertical lines (as tall as their scale), the threshold when theta > 0, segments shaded in the
 //! colours the plugin and viewer use. Written as PNG with plotters.
 
 use crate::analysis::{Analysis, LevelAnalysis};
@@ -123,7 +123,14 @@ fn draw_level<DB: DrawingBackend>(
         Some(r) => format!("{} features, prominent peaks (min strength {})", a.features.name(), r.min_strength),
         None => format!("{} features, theta {}", a.features.name(), l.params.theta),
     };
-    let auto = if a.window_choice.is_some() { " (auto)" } else { "" };
+    let auto = match &a.window_choice {
+        Some(c) if c.scales.len() > 1 => {
+            let s: Vec<String> = c.scales.iter().map(|s| format!("{s:.1}")).collect();
+            format!(" (auto; scales {} s)", s.join(" / "))
+        }
+        Some(_) => " (auto)".to_string(),
+        None => String::new(),
+    };
     let caption = format!(
         "window {:.2} s{auto} ({} frames), filter {:.2} s ({} frames), {rule}: {} boundaries",
         l.params.n_nov as f64 / fps,
@@ -162,10 +169,29 @@ fn draw_level<DB: DrawingBackend>(
             chart.draw_series(std::iter::once(label))?;
         }
     }
+    // a boundary's height shows its scale (full height at the coarsest), its width its
+    // strength (1 px for a ripple, 5 px when it stands alone); the finer scales' boundaries,
+    // not this level's, are the pale short lines
+    let scales = a.window_choice.as_ref().map_or_else(Vec::new, |c| c.scales.clone());
+    let height = |scale: f64| {
+        let rank = scales.iter().filter(|&&s| s <= scale + 1e-6).count().max(1);
+        lo + (hi - lo) * rank as f64 / scales.len().max(1) as f64
+    };
+    let own = l.params.n_nov as f64 / fps;
+    for b in l.nested.iter().filter(|b| b.scale < own - 1e-6) {
+        chart.draw_series(LineSeries::new(
+            [(b.time, lo), (b.time, height(b.scale))],
+            RGBColor(170, 170, 170).stroke_width(1),
+        ))?;
+    }
     for b in &l.boundaries {
-        // a boundary's width shows its strength: 1 px for a ripple, 5 px when it stands alone
         let width = 1 + (4.0 * b.strength.clamp(0.0, 1.0)).round() as u32;
-        chart.draw_series(LineSeries::new([(b.time, lo), (b.time, hi)], RGBColor(90, 90, 90).stroke_width(width)))?;
+        let top = if scales.is_empty() { hi } else { height(b.scale) };
+        chart.draw_series(LineSeries::new([(b.time, lo), (b.time, top)], RGBColor(90, 90, 90).stroke_width(width)))?;
+        if scales.len() > 1 {
+            let label = Text::new(format!("{:.1} s", b.scale), (b.time + 0.003 * duration, top), ("sans-serif", 12).into_font());
+            chart.draw_series(std::iter::once(label))?;
+        }
     }
     if l.params.theta > 0.0 {
         let t = l.params.theta;

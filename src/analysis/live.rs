@@ -174,6 +174,10 @@ pub struct LiveBoundary {
     pub strength: f64,
     /// Confirmed, or provisional / withdrawn when those are asked for.
     pub state: BoundaryState,
+    /// The level's window, seconds (an automatic level's central window): the scale it is
+    /// found at. A file's boundaries say how much coarser they persist; a stream runs its
+    /// levels' scales only.
+    pub scale: f64,
 }
 
 #[derive(Debug)]
@@ -433,6 +437,8 @@ struct Router {
     mixes: Vec<Option<OctaveMix>>,
     /// Per level: its peak picker (`None`: the paper's rule).
     pickers: Vec<Option<PeakPicker>>,
+    /// Per level: its window, seconds.
+    scales: Vec<f64>,
     /// Whether boundaries are announced provisionally before the peak rule decides.
     provisional: bool,
 }
@@ -442,7 +448,8 @@ impl Router {
     /// routes.
     fn new(opts: &AnalysisOptions, params: &[SegmentParams]) -> Result<(Vec<SegmentParams>, Router), ParamError> {
         let mut kernels = Vec::new();
-        let mut r = Router { slots: Vec::new(), mixes: Vec::new(), pickers: Vec::new(), provisional: false };
+        let scales = params.iter().map(|p| p.n_nov as f64 / opts.fps).collect();
+        let mut r = Router { slots: Vec::new(), mixes: Vec::new(), pickers: Vec::new(), scales, provisional: false };
         for (level, p) in params.iter().enumerate() {
             let auto = opts.levels.get(level).filter(|l| matches!(l.window, Width::Auto(_)));
             let (own, picker) = match auto {
@@ -501,11 +508,12 @@ impl Router {
         let provisional = self.provisional;
         for (k, s) in steps {
             let (level, w) = self.slots[k];
+            let scale = self.scales[level];
             match (&mut self.mixes[level], &mut self.pickers[level]) {
                 (Some(mix), Some(p)) if s.frame >= 0 => {
-                    mix.push(w, s.smoothed, |_, v| pick(p, level, v, provisional, out));
+                    mix.push(w, s.smoothed, |_, v| pick(p, (level, scale), v, provisional, out));
                 }
-                (None, Some(p)) if s.frame >= 0 => pick(p, level, s.smoothed, provisional, out),
+                (None, Some(p)) if s.frame >= 0 => pick(p, (level, scale), s.smoothed, provisional, out),
                 (_, Some(_)) => {}
                 (_, None) => {
                     if let Some(b) = s.boundary {
@@ -515,6 +523,7 @@ impl Router {
                             novelty: b.novelty,
                             strength: 0.0,
                             state: BoundaryState::Confirmed,
+                            scale,
                         });
                     }
                 }
@@ -526,10 +535,11 @@ impl Router {
     fn finish(&mut self, out: &mut Vec<LiveBoundary>) {
         for (level, picker) in self.pickers.iter_mut().enumerate() {
             let Some(picker) = picker else { continue };
+            let at = (level, self.scales[level]);
             if self.provisional {
-                picker.finish_events(|e| out.push(from_event(level, e)));
+                picker.finish_events(|e| out.push(from_event(at, e)));
             } else {
-                out.extend(picker.finish().into_iter().map(|k| from_event(level, PeakEvent::Confirmed(k))));
+                out.extend(picker.finish().into_iter().map(|k| from_event(at, PeakEvent::Confirmed(k))));
             }
         }
     }
@@ -540,12 +550,12 @@ fn picker_for(rule: Option<&PeakRule>, p: &SegmentParams, fps: f64) -> Result<Op
     rule.map(|r| Ok(PeakPicker::new(r.resolve(p.n_nov, fps)?))).transpose()
 }
 
-/// Hands one curve value to a level's picker; with `provisional`, its provisional and
-/// withdrawn peaks too.
-fn pick(p: &mut PeakPicker, level: usize, v: f64, provisional: bool, out: &mut Vec<LiveBoundary>) {
+/// Hands one curve value to the picker of level `at` (index, scale); with `provisional`, its
+/// provisional and withdrawn peaks too.
+fn pick(p: &mut PeakPicker, at: (usize, f64), v: f64, provisional: bool, out: &mut Vec<LiveBoundary>) {
     if provisional {
         p.push_events(v, |e| {
-            let b = from_event(level, e);
+            let b = from_event(at, e);
             if b.frame > 0 {
                 out.push(b);
             }
@@ -553,18 +563,18 @@ fn pick(p: &mut PeakPicker, level: usize, v: f64, provisional: bool, out: &mut V
     } else if let Some(k) = p.push(v)
         && k.index > 0
     {
-        out.push(from_event(level, PeakEvent::Confirmed(k)));
+        out.push(from_event(at, PeakEvent::Confirmed(k)));
     }
 }
 
-/// A picker's event as a live boundary of `level`.
-fn from_event(level: usize, e: PeakEvent) -> LiveBoundary {
+/// A picker's event as a live boundary of level `at` (index, scale).
+fn from_event((level, scale): (usize, f64), e: PeakEvent) -> LiveBoundary {
     let (k, state) = match e {
         PeakEvent::Provisional(k) => (k, BoundaryState::Provisional),
         PeakEvent::Confirmed(k) => (k, BoundaryState::Confirmed),
         PeakEvent::Withdrawn(k) => (k, BoundaryState::Withdrawn),
     };
-    LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength, state }
+    LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength, state, scale }
 }
 
 #[cfg(test)]

@@ -239,6 +239,10 @@ pub struct SegmentBoundary {
     /// peaked; `index` is one more than the confirmed boundaries so far) or withdrawn. Only
     /// confirmed boundaries count as segments.
     pub state: BoundaryState,
+    /// The scale it is found at: the level's window, seconds (an automatic level's central
+    /// window). A clip's analysis says how much coarser each boundary persists
+    /// ([`SegmentMarker::scale`]).
+    pub scale: f64,
 }
 
 /// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`
@@ -252,6 +256,9 @@ pub struct SegmentMarker {
     pub index: usize,
     /// Clip time in seconds.
     pub time: f32,
+    /// The coarsest window (seconds) at which the boundary persists
+    /// ([`BoundaryInfo::scale`](crate::analysis::BoundaryInfo::scale)).
+    pub scale: f32,
 }
 
 /// Ends a live segmentation: flushes the segmenter of `entity` (its last boundaries are

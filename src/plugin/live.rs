@@ -363,12 +363,13 @@ pub(super) fn emit(
         novelty: b.novelty,
         strength: b.strength,
         state: b.state,
+        scale: b.scale,
     };
     if let Some(s) = segments.filter(|s| !s.known_clip && b.state == BoundaryState::Confirmed)
         && let Some(track) = s.levels.get_mut(b.level)
     {
         let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
-        info.strength = b.strength;
+        (info.strength, info.scale, info.scale_strength) = (b.strength, b.scale, b.strength);
         track.boundaries.push(info);
         let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
         track.segments = segments_from(&frames, b.frame + 1, fps);

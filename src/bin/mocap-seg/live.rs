@@ -75,7 +75,7 @@ fn run_stream(live: &mut LiveStream, input: impl BufRead, source: &str) -> Resul
         let line = json!({
             "stream": b.stream, "level": b.boundary.level, "index": b.index,
             "frame": b.boundary.frame, "time": b.boundary.frame as f64 / fps, "novelty": b.boundary.novelty,
-            "strength": b.boundary.strength, "state": b.boundary.state.name(), "latency_frames": b.latency_frames,
+            "strength": b.boundary.strength, "scale": b.boundary.scale, "state": b.boundary.state.name(), "latency_frames": b.latency_frames,
             "latency_seconds": b.latency_frames as f64 / fps,
         });
         match writeln!(out, "{line}").and_then(|_| out.flush()) {
