@@ -22,6 +22,12 @@ pub fn segment_color(index: usize) -> [u8; 3] {
     PALETTE[index % PALETTE.len()]
 }
 
+/// A paler `rgb` (halfway to white): a segment that is not confirmed yet (a provisional live
+/// boundary).
+pub fn pale([r, g, b]: [u8; 3]) -> [u8; 3] {
+    [r, g, b].map(|c| c + (255 - c) / 2)
+}
+
 /// What segment colours follow: the segment's number (each segment its own colour), or its
 /// kind (every occurrence of an action the same colour; see [`crate::kinds`]).
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
@@ -47,6 +53,12 @@ impl ColorBy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pale_is_halfway_to_white() {
+        assert_eq!(pale([78, 121, 167]), [78 + 88, 121 + 67, 167 + 44]);
+        assert_eq!(pale([255, 0, 1]), [255, 127, 128]);
+    }
 
     #[test]
     fn neighbouring_segments_differ_and_colours_are_mid_lightness() {

@@ -189,7 +189,11 @@ fn draw_level<DB: DrawingBackend>(
         let top = if scales.is_empty() { hi } else { height(b.scale) };
         chart.draw_series(LineSeries::new([(b.time, lo), (b.time, top)], RGBColor(90, 90, 90).stroke_width(width)))?;
         if scales.len() > 1 {
-            let label = Text::new(format!("{:.1} s", b.scale), (b.time + 0.003 * duration, top), ("sans-serif", 12).into_font());
+            let label = Text::new(
+                format!("{:.1} s", b.scale),
+                (b.time + 0.003 * duration, top),
+                ("sans-serif", 12).into_font(),
+            );
             chart.draw_series(std::iter::once(label))?;
         }
     }

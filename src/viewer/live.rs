@@ -1,13 +1,14 @@
 //! The viewer on a live stream (`mocap-seg view --listen ADDR` or `--connect ADDR`): the
-//! plugin's [`MotionStream`] drives a solid skeleton in the colour of its current segment,
-//! with a status panel. With a screenshot request, the first stream is played to its end,
+//! plugin's [`MotionStream`] drives a solid skeleton in the colour of its current segment
+//! (paler from a provisional boundary until it is confirmed or withdrawn), with a status
+//! panel. With a screenshot request, the first stream is played to its end,
 //! its last frame rendered to a PNG and a JSON line printed.
 
 use super::scene::{self, OrbitCamera, SolidParts, SolidSkeleton};
 use crate::analysis::AnalysisOptions;
 use crate::plugin::{
-    CurrentSegment, MocapSegPlugin, Segmenter, Segments, SkeletonJoints, StreamSource, StreamStatus,
-    stream::MotionStream,
+    BoundaryState, CurrentSegment, MocapSegPlugin, SegmentBoundary, Segmenter, Segments, SkeletonJoints, StreamSource,
+    StreamStatus, stream::MotionStream,
 };
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
@@ -33,10 +34,44 @@ pub struct LiveViewOptions {
 // live streams have no kinds yet (they are grouped once a take is known): colours follow
 // the segment
 
+/// The segment a provisional boundary has started, until the peak rule decides on it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Provisional {
+    /// The provisional boundary's frame and the segment number it starts.
+    pub pending: Option<(usize, usize)>,
+}
+
+impl Provisional {
+    /// Follows a boundary of the stream: a provisional one starts a pale segment, its
+    /// confirmation or withdrawal (or any later confirmed boundary) ends it.
+    pub fn on_boundary(&mut self, level: usize, frame: usize, index: usize, state: BoundaryState) {
+        if level != 0 {
+            return;
+        }
+        match state {
+            BoundaryState::Provisional => self.pending = Some((frame, index)),
+            BoundaryState::Confirmed | BoundaryState::Withdrawn => {
+                if self.pending.is_some_and(|(f, _)| state == BoundaryState::Confirmed || f == frame) {
+                    self.pending = None;
+                }
+            }
+        }
+    }
+
+    /// The colour to draw: the provisional segment's, paler, or the current one's.
+    pub fn srgb(&self, current: &CurrentSegment) -> [u8; 3] {
+        match self.pending {
+            Some((_, index)) => crate::palette::pale(crate::palette::segment_color(index)),
+            None => current.srgb(),
+        }
+    }
+}
+
 /// The streamed avatar, and the screenshot's progress.
 #[derive(Resource)]
 struct LiveView {
     avatar: Entity,
+    provisional: Provisional,
     screenshot: Option<PathBuf>,
     settled: u32,
     capturing: Option<u32>,
@@ -65,13 +100,14 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
         features: a.features,
         body: a.body,
         peaks: a.peaks,
-        // (provisional boundaries are not drawn yet)
-        provisional: false,
+        // a paler colour from the novelty's peak on (the paper's rule decides at the peak)
+        provisional: a.peaks.is_some(),
     };
     let stream = MotionStream { source: opts.source.clone(), source_fps: opts.source_fps };
     let avatar = app.world_mut().spawn((stream, segmenter, SolidSkeleton { radius: 0.03 })).id();
     app.insert_resource(LiveView {
         avatar,
+        provisional: Provisional::default(),
         screenshot: opts.screenshot,
         settled: 0,
         capturing: None,
@@ -86,7 +122,7 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
     )
     .add_systems(
         PostUpdate,
-        (scene::update_solid_parts, scene::draw_ground, screenshot_driver)
+        (follow_provisional, scene::update_solid_parts, tint_provisional, scene::draw_ground, screenshot_driver)
             .chain()
             .after(crate::plugin::MocapSegSystems::Present),
     )
@@ -120,6 +156,32 @@ fn follow_joints(
     }
 }
 
+/// Follows the stream's provisional boundaries.
+fn follow_provisional(mut view: ResMut<LiveView>, mut boundaries: MessageReader<SegmentBoundary>) {
+    let avatar = view.avatar;
+    for b in boundaries.read().filter(|b| b.entity == avatar) {
+        view.provisional.on_boundary(b.level, b.frame, b.index, b.state);
+    }
+}
+
+/// Draws the avatar paler while a provisional boundary is pending (after the segment colour
+/// is applied, so it wins).
+fn tint_provisional(
+    view: Res<LiveView>,
+    q: Query<(&SolidParts, &CurrentSegment)>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    let Ok((parts, current)) = q.get(view.avatar) else { return };
+    let [r, g, b] = view.provisional.srgb(current);
+    let want = Color::srgb_u8(r, g, b);
+    // (only a real change touches the material, so its change detection stays quiet)
+    if materials.get(&parts.material).is_some_and(|m| m.base_color != want)
+        && let Some(mut m) = materials.get_mut(&parts.material)
+    {
+        m.base_color = want;
+    }
+}
+
 /// Where the stream comes from, how it is going, and the segment shown.
 fn panel(
     mut contexts: EguiContexts,
@@ -145,6 +207,13 @@ fn panel(
             ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
             ui.label(format!("segment {} ({found} boundaries in this stream)", index + 1));
         });
+        if let Some((_, next)) = view.provisional.pending {
+            let [r, g, b] = current.map_or([200; 3], |c| view.provisional.srgb(c));
+            ui.horizontal(|ui| {
+                ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
+                ui.label(format!("segment {} begins? (provisional: the novelty has peaked)", next + 1));
+            });
+        }
     });
     Ok(())
 }
@@ -201,5 +270,31 @@ fn screenshot_driver(
                 exit.write(AppExit::Success);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_provisional_segment_is_pale_until_confirmed_or_withdrawn() {
+        let current = CurrentSegment { index: 2, kind: None, color_index: 2 };
+        let mut p = Provisional::default();
+        assert_eq!(p.srgb(&current), crate::palette::segment_color(2));
+        // segment 3 provisionally begins at frame 100: its colour, paler
+        p.on_boundary(0, 100, 3, BoundaryState::Provisional);
+        assert_eq!(p.srgb(&current), crate::palette::pale(crate::palette::segment_color(3)));
+        // another level's events do not touch it; a withdrawal of another frame neither
+        p.on_boundary(1, 100, 3, BoundaryState::Confirmed);
+        p.on_boundary(0, 90, 3, BoundaryState::Withdrawn);
+        assert!(p.pending.is_some());
+        // withdrawn: back to the current segment
+        p.on_boundary(0, 100, 3, BoundaryState::Withdrawn);
+        assert_eq!(p.srgb(&current), crate::palette::segment_color(2));
+        // confirmed: the plugin's current segment takes over
+        p.on_boundary(0, 200, 3, BoundaryState::Provisional);
+        p.on_boundary(0, 200, 3, BoundaryState::Confirmed);
+        assert_eq!(p.pending, None);
     }
 }

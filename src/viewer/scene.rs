@@ -103,7 +103,7 @@ pub struct SolidSkeleton {
 pub struct SolidParts {
     joints: Vec<Entity>,
     bones: Vec<(Entity, usize, usize)>,
-    material: Handle<StandardMaterial>,
+    pub(super) material: Handle<StandardMaterial>,
 }
 
 impl SolidParts {

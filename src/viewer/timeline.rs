@@ -1,5 +1,6 @@
 //! The timeline panel: one lane per level (coarse above fine) with the smoothed novelty,
-//! the threshold, boundaries, segment bands in the avatar's colours and the playhead. A
+//! the threshold, boundaries (as tall as their scale, the finer scales' pale), segment bands
+//! in the avatar's colours and the playhead. A
 //! click or drag seeks; hovering names the segment. Plain egui: testable without a window.
 
 use crate::analysis::Analysis;
@@ -18,6 +19,10 @@ pub struct Lane {
     pub boundaries: Vec<f64>,
     /// Each boundary's strength in 0..1 (drawn as the line's width).
     pub strengths: Vec<f64>,
+    /// Each boundary's height, 0..1 of the lane: the rank of its scale among the scales.
+    pub heights: Vec<f64>,
+    /// The finer scales' boundaries that are not this level's: `(seconds, height)`.
+    pub finer: Vec<(f64, f64)>,
     /// Segments as `(index, start s, end s)`.
     pub segments: Vec<(usize, f64, f64)>,
     /// Each segment's palette index (its number, or its kind).
@@ -42,6 +47,12 @@ impl TimelineModel {
     /// coloured as `color_by` says.
     pub fn from_analysis(a: &Analysis, time: f64, color_by: ColorBy) -> Self {
         let fps = a.fps;
+        let scales = a.window_choice.as_ref().map_or_else(Vec::new, |c| c.scales.clone());
+        // the coarsest scale reaches the top of the lane
+        let height = |scale: f64| {
+            let rank = scales.iter().filter(|&&s| s <= scale + 1e-6).count().max(1);
+            if scales.len() > 1 { rank as f64 / scales.len() as f64 } else { 1.0 }
+        };
         let mut levels: Vec<_> = a.levels.iter().collect();
         levels.sort_by_key(|l| std::cmp::Reverse(l.params.n_nov));
         TimelineModel {
@@ -68,6 +79,13 @@ impl TimelineModel {
                     curve: l.curve.iter().enumerate().filter_map(|(c, v)| v.map(|v| [c as f64 / fps, v])).collect(),
                     boundaries: l.boundaries.iter().map(|b| b.time).collect(),
                     strengths: l.boundaries.iter().map(|b| b.strength).collect(),
+                    heights: l.boundaries.iter().map(|b| height(b.scale)).collect(),
+                    finer: l
+                        .nested
+                        .iter()
+                        .filter(|b| b.scale < l.params.n_nov as f64 / fps - 1e-6)
+                        .map(|b| (b.time, height(b.scale)))
+                        .collect(),
                     segments: l.segments.iter().map(|s| (s.index, s.start_time, s.end_time)).collect(),
                     colors: l.segments.iter().map(|s| color_by.index(s.index, s.kind)).collect(),
                     theta: l.params.theta,
@@ -136,13 +154,24 @@ pub fn timeline_ui(ui: &mut egui::Ui, model: &TimelineModel, lane_height: f32) -
                 if lane.theta > 0.0 {
                     p.add(HLine::new("theta", lane.theta).color(egui::Color32::from_rgb(220, 40, 40)).width(1.5));
                 }
+                let top = |h: f64| lo + (hi - lo) * h;
+                for &(b, h) in &lane.finer {
+                    let line = Line::new("a finer scale's boundary", PlotPoints::new(vec![[b, lo], [b, top(h)]]))
+                        .color(egui::Color32::from_gray(110))
+                        .width(1.0);
+                    p.line(line);
+                }
                 for (i, &b) in lane.boundaries.iter().enumerate() {
-                    // stronger boundaries are drawn wider and brighter
+                    // stronger boundaries are drawn wider and brighter, coarser ones taller
                     let s = lane.strengths.get(i).copied().unwrap_or(0.0).clamp(0.0, 1.0);
-                    let line = VLine::new(format!("boundary {} (strength {s:.2})", i + 1), b)
-                        .color(egui::Color32::from_gray(130 + (100.0 * s) as u8))
-                        .width(1.0 + 3.0 * s as f32);
-                    p.add(line);
+                    let h = lane.heights.get(i).copied().unwrap_or(1.0);
+                    let line = Line::new(
+                        format!("boundary {} (strength {s:.2})", i + 1),
+                        PlotPoints::new(vec![[b, lo], [b, top(h)]]),
+                    )
+                    .color(egui::Color32::from_gray(130 + (100.0 * s) as u8))
+                    .width(1.0 + 3.0 * s as f32);
+                    p.line(line);
                 }
                 p.line(
                     Line::new("novelty", PlotPoints::new(lane.curve.clone()))
@@ -188,6 +217,8 @@ mod tests {
                     curve: (0..=100).map(|i| [i as f64 * 0.1, (i as f64 * 0.2).sin().abs()]).collect(),
                     boundaries: vec![4.0],
                     strengths: vec![0.5],
+                    heights: vec![1.0],
+                    finer: vec![(7.0, 0.5)],
                     segments: vec![(0, 0.0, 4.0), (1, 4.0, 10.0)],
                     colors: vec![0, 1],
                     theta: 0.0,
@@ -197,6 +228,8 @@ mod tests {
                     curve: (0..=100).map(|i| [i as f64 * 0.1, 0.5]).collect(),
                     boundaries: vec![2.0, 4.0, 7.0],
                     strengths: vec![0.2, 0.9, 0.5],
+                    heights: vec![0.5, 1.0, 0.5],
+                    finer: vec![],
                     segments: vec![(0, 0.0, 2.0), (1, 2.0, 4.0), (2, 4.0, 7.0), (3, 7.0, 10.0)],
                     colors: vec![0, 1, 2, 3],
                     theta: 0.3,
