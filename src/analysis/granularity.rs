@@ -228,7 +228,7 @@ fn plan(factor: f64, frames: usize, fps: f64, template: &SegmentOptions) -> Resu
 /// `factor`. Every scale of [`SCALE_FACTORS`] (and `factor`, if it is not one) is analysed
 /// in one pass sharing the distances: each its octave's curves averaged ([`OctaveMix`]),
 /// peaks picked with `rule` or every local maximum of the average without one
-/// ([`auto_peaks`]); the scales' boundaries are joined ([`nest`](super::scales::nest)) and
+/// ([`auto_peaks`]); the scales' boundaries are joined ([`nest`]) and
 /// the level keeps those at `factor`'s scale or coarser. The other settings of each width
 /// come from `template`.
 pub fn analyze_auto(
