@@ -222,13 +222,13 @@ fn live_is_the_online_file_run_without_a_time_column_with_a_window_and_with_the_
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-#[test]
-fn provisional_boundaries_come_early_and_settle_to_the_same_confirmed_ones() {
-    let (csv, want) = positions_and_file_boundaries("4", "provisional");
+/// `mocap-seg live` on `csv` with `args` and with `args --provisional`: the lines of both.
+fn plain_and_provisional(csv: &str, args: &[&str]) -> (Vec<Value>, Vec<Value>) {
     let run_live = |extra: &[&str]| {
-        let mut args = vec!["live", "--window", "4"];
-        args.extend_from_slice(extra);
-        let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
+        let mut all = vec!["live"];
+        all.extend_from_slice(args);
+        all.extend_from_slice(extra);
+        let mut child = bin().args(&all).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
         child.stdin.take().unwrap().write_all(csv.as_bytes()).unwrap();
         let out = child.wait_with_output().unwrap();
         assert!(out.status.success());
@@ -238,17 +238,20 @@ fn provisional_boundaries_come_early_and_settle_to_the_same_confirmed_ones() {
             .map(|l| serde_json::from_str::<Value>(l).unwrap())
             .collect::<Vec<_>>()
     };
-    let plain = run_live(&[]);
-    let lines = run_live(&["--provisional"]);
+    (run_live(&[]), run_live(&["--provisional"]))
+}
+
+/// Checks the provisional run `lines` against the plain run: the confirmed lines are the
+/// plain ones, every withdrawn one was provisional before; returns how many confirmed ones
+/// were announced within `reach` frames before, each earlier and within `max_latency` s.
+fn check_provisional(plain: &[Value], lines: &[Value], reach: u64, max_latency: f64) -> usize {
     let of = |state: &str| -> Vec<&Value> { lines.iter().filter(|l| l["state"] == state).collect() };
-    // the confirmed lines are the plain run's, which are the file's
     let confirmed: Vec<&Value> = of("confirmed");
     assert_eq!(confirmed.len(), plain.len());
-    for (c, p) in confirmed.iter().zip(&plain) {
+    for (c, p) in confirmed.iter().zip(plain) {
         assert_eq!((&c["frame"], &c["novelty"], &c["index"]), (&p["frame"], &p["novelty"], &p["index"]));
         assert_eq!(p["state"], "confirmed");
     }
-    assert_eq!(confirmed.iter().map(|c| c["frame"].as_u64().unwrap()).collect::<Vec<_>>(), want);
     // every withdrawn boundary was provisional before, with the same frame and novelty
     let provisional = of("provisional");
     for w in of("withdrawn") {
@@ -259,17 +262,38 @@ fn provisional_boundaries_come_early_and_settle_to_the_same_confirmed_ones() {
                 .any(|l| l["state"] == "provisional" && l["frame"] == w["frame"] && l["novelty"] == w["novelty"])
         );
     }
-    // most confirmed ones were announced, each earlier than confirmed: the novelty's own
-    // delay (half the kernel and the filter, 2.5 s at 4 s) instead of that and the peak rule
+    let frame = |v: &Value| v["frame"].as_u64().unwrap();
     let mut early = 0;
     for c in &confirmed {
-        if let Some(p) = provisional.iter().find(|p| p["frame"] == c["frame"]) {
+        let at = lines.iter().position(|l| std::ptr::eq(l, *c)).unwrap();
+        if let Some(p) = provisional.iter().find(|p| frame(p).abs_diff(frame(c)) <= reach) {
+            assert!(lines[..at].iter().any(|l| std::ptr::eq(l, *p)), "announced before: {p} {c}");
             early += 1;
-            assert!(p["latency_frames"].as_u64() < c["latency_frames"].as_u64(), "{p} {c}");
-            assert!(p["latency_seconds"].as_f64().unwrap() <= 2.0 + 0.5 + 1e-9, "{p}");
+            assert!(p["latency_seconds"].as_f64() < c["latency_seconds"].as_f64(), "{p} {c}");
+            assert!(p["latency_seconds"].as_f64().unwrap() <= max_latency + 1e-9, "{p}");
         }
     }
-    assert!(early * 10 >= confirmed.len() * 8, "{early} of {} announced", confirmed.len());
+    early
+}
+
+#[test]
+fn provisional_boundaries_come_early_and_settle_to_the_same_confirmed_ones() {
+    let (csv, want) = positions_and_file_boundaries("4", "provisional");
+    let (plain, lines) = plain_and_provisional(&csv, &["--window", "4"]);
+    let frames = |v: &[Value]| v.iter().map(|c| c["frame"].as_u64().unwrap()).collect::<Vec<_>>();
+    assert_eq!(frames(&plain), want, "the plain run's are the file's");
+    // most confirmed ones were announced at their frame, each earlier than confirmed: the
+    // novelty's own delay (half the kernel and the filter, 2.5 s at 4 s) instead of that and
+    // the peak rule
+    let early = check_provisional(&plain, &lines, 0, 2.0 + 0.5);
+    assert!(early * 10 >= plain.len() * 8, "{early} of {} announced", plain.len());
+    // the defaults (the octave around 9 s): announced by its narrowest width (6.4 s: its half
+    // and its filter's, about 4 s), within half the 3 s minimum segment of the average's
+    // boundary, at most half the central window plus 0.5 s after the change
+    let (plain, lines) = plain_and_provisional(&csv, &[]);
+    assert!(plain.len() >= 4, "{plain:?}");
+    let early = check_provisional(&plain, &lines, 45, 4.5 + 0.5);
+    assert!(early * 10 >= plain.len() * 8, "{early} of {} announced", plain.len());
     // the paper's rule has no provisional state: a clear error
     let out = bin().args(["live", "--method", "paper", "--provisional"]).stdin(Stdio::null()).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

@@ -1,14 +1,14 @@
 //! The whole pipeline as a stream: position frames at the analysis rate in, boundaries out
 //! as soon as they are confirmed. Feature frames (world differences or the body-centric
 //! groups), the online segmenter at every level (an automatic level: the octave of widths and
-//! their running average, [`OctaveMix`]), and the peak selection, each streaming, so a live
+//! their running average, [`OctaveMix`](super::granularity::OctaveMix)), and the peak selection, each streaming, so a live
 //! stream gives exactly what [`analyze`](super::analyze) gives for the same frames in online
 //! mode (the flush included after `finish`).
 
-use super::granularity::{OctaveMix, auto_peaks, octave_kernels};
-use super::{AnalysisOptions, PeakRule};
+use super::AnalysisOptions;
+use super::route::Router;
 use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
-use crate::segment::peaks::{PeakEvent, PeakPicker};
+use crate::segment::peaks::PeakPicker;
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
 /// Central window used live for an automatic window, seconds: a file's, which is shorter only
@@ -282,8 +282,11 @@ impl LiveAnalyzer {
     /// Also reports each boundary as soon as the novelty has peaked (state
     /// [`Provisional`](BoundaryState::Provisional), its strength so far), then confirms or
     /// withdraws it when the peak rule decides, `max(gap + 1, horizon)` frames after the
-    /// peak. The confirmed boundaries are the same either way. Without a peak rule it changes
-    /// nothing (the paper's rule decides at the peak already).
+    /// peak. An automatic level announces from its narrowest width, which comes first, and
+    /// its average confirms the announcement nearest its own boundary (within half the
+    /// minimum segment; the confirmed line has the average's frame). The confirmed boundaries
+    /// are the same either way. Without a peak rule it changes nothing (the paper's rule
+    /// decides at the peak already).
     pub fn set_provisional(&mut self, on: bool) {
         self.route.provisional = on;
     }
@@ -425,156 +428,6 @@ impl LiveAnalyzer {
         self.reset();
         out
     }
-}
-
-/// Where each kernel's steps go: to its level's peak picker, through the level's octave mix
-/// for an automatic level, or (the paper's rule) taken as the kernel's own boundaries.
-#[derive(Debug)]
-struct Router {
-    /// Per kernel: its level and its width in the level's mix.
-    slots: Vec<(usize, usize)>,
-    /// Per level: the mix of an automatic level.
-    mixes: Vec<Option<OctaveMix>>,
-    /// Per level: its peak picker (`None`: the paper's rule).
-    pickers: Vec<Option<PeakPicker>>,
-    /// Per level: its window, seconds.
-    scales: Vec<f64>,
-    /// Whether boundaries are announced provisionally before the peak rule decides.
-    provisional: bool,
-}
-
-impl Router {
-    /// The kernels of `params`' levels (an automatic level of `opts`: its octave) and their
-    /// routes.
-    fn new(opts: &AnalysisOptions, params: &[SegmentParams]) -> Result<(Vec<SegmentParams>, Router), ParamError> {
-        let mut kernels = Vec::new();
-        let scales = params.iter().map(|p| p.n_nov as f64 / opts.fps).collect();
-        let mut r = Router { slots: Vec::new(), mixes: Vec::new(), pickers: Vec::new(), scales, provisional: false };
-        for (level, p) in params.iter().enumerate() {
-            let auto = opts.levels.get(level).filter(|l| matches!(l.window, Width::Auto(_)));
-            let (own, picker) = match auto {
-                Some(template) => {
-                    let widths = octave_kernels(p, template, usize::MAX, opts.fps)?;
-                    let widths = if widths.is_empty() { vec![*p] } else { widths };
-                    let widest = widths.iter().map(|k| k.n_nov).max().unwrap_or(p.n_nov);
-                    r.mixes.push(Some(OctaveMix::new(widths.len())));
-                    (widths, Some(PeakPicker::new(auto_peaks(opts.peaks.as_ref(), p, widest, opts.fps)?)))
-                }
-                None => {
-                    r.mixes.push(None);
-                    (vec![*p], picker_for(opts.peaks.as_ref(), p, opts.fps)?)
-                }
-            };
-            r.slots.extend((0..own.len()).map(|w| (level, w)));
-            r.pickers.push(picker);
-            kernels.extend(own);
-        }
-        r.reserve(&kernels, 1);
-        Ok((kernels, r))
-    }
-
-    /// Room in the mixes for the delays between their widths and a block of `block` frames.
-    fn reserve(&mut self, kernels: &[SegmentParams], block: usize) {
-        for (level, mix) in self.mixes.iter_mut().enumerate() {
-            if let Some(mix) = mix {
-                let lags = || self.slots.iter().zip(kernels).filter(|(s, _)| s.0 == level).map(|(_, k)| k.lag());
-                let spread = lags().max().unwrap_or(0) - lags().min().unwrap_or(0);
-                mix.reserve(spread + block + 2);
-            }
-        }
-    }
-
-    /// The kernels of `level`.
-    fn kernels_of(&self, level: usize) -> impl Iterator<Item = usize> + '_ {
-        self.slots.iter().enumerate().filter(move |(_, s)| s.0 == level).map(|(k, _)| k)
-    }
-
-    fn heap_bytes(&self) -> usize {
-        self.slots.capacity() * size_of::<(usize, usize)>()
-            + self.mixes.iter().flatten().map(OctaveMix::heap_bytes).sum::<usize>()
-            + self.mixes.capacity() * size_of::<Option<OctaveMix>>()
-            + self.pickers.iter().flatten().map(PeakPicker::heap_bytes).sum::<usize>()
-            + self.pickers.capacity() * size_of::<Option<PeakPicker>>()
-    }
-
-    fn reset(&mut self) {
-        self.mixes.iter_mut().flatten().for_each(OctaveMix::reset);
-        self.pickers.iter_mut().flatten().for_each(PeakPicker::reset);
-    }
-
-    /// Routes each kernel's step (values belong to frames from 0 on; earlier steps fill the
-    /// window).
-    fn steps(&mut self, steps: impl Iterator<Item = (usize, Step)>, out: &mut Vec<LiveBoundary>) {
-        let provisional = self.provisional;
-        for (k, s) in steps {
-            let (level, w) = self.slots[k];
-            let scale = self.scales[level];
-            match (&mut self.mixes[level], &mut self.pickers[level]) {
-                (Some(mix), Some(p)) if s.frame >= 0 => {
-                    mix.push(w, s.smoothed, |_, v| pick(p, (level, scale), v, provisional, out));
-                }
-                (None, Some(p)) if s.frame >= 0 => pick(p, (level, scale), s.smoothed, provisional, out),
-                (_, Some(_)) => {}
-                (_, None) => {
-                    if let Some(b) = s.boundary {
-                        out.push(LiveBoundary {
-                            level,
-                            frame: b.frame,
-                            novelty: b.novelty,
-                            strength: 0.0,
-                            state: BoundaryState::Confirmed,
-                            scale,
-                        });
-                    }
-                }
-            }
-        }
-    }
-
-    /// The pickers' last decisions at the end of a stream.
-    fn finish(&mut self, out: &mut Vec<LiveBoundary>) {
-        for (level, picker) in self.pickers.iter_mut().enumerate() {
-            let Some(picker) = picker else { continue };
-            let at = (level, self.scales[level]);
-            if self.provisional {
-                picker.finish_events(|e| out.push(from_event(at, e)));
-            } else {
-                out.extend(picker.finish().into_iter().map(|k| from_event(at, PeakEvent::Confirmed(k))));
-            }
-        }
-    }
-}
-
-/// The picker of a level of kernel `p` under `rule` (`None`: the paper's rule, no picker).
-fn picker_for(rule: Option<&PeakRule>, p: &SegmentParams, fps: f64) -> Result<Option<PeakPicker>, ParamError> {
-    rule.map(|r| Ok(PeakPicker::new(r.resolve(p.n_nov, fps)?))).transpose()
-}
-
-/// Hands one curve value to the picker of level `at` (index, scale); with `provisional`, its
-/// provisional and withdrawn peaks too.
-fn pick(p: &mut PeakPicker, at: (usize, f64), v: f64, provisional: bool, out: &mut Vec<LiveBoundary>) {
-    if provisional {
-        p.push_events(v, |e| {
-            let b = from_event(at, e);
-            if b.frame > 0 {
-                out.push(b);
-            }
-        });
-    } else if let Some(k) = p.push(v)
-        && k.index > 0
-    {
-        out.push(from_event(at, PeakEvent::Confirmed(k)));
-    }
-}
-
-/// A picker's event as a live boundary of level `at` (index, scale).
-fn from_event((level, scale): (usize, f64), e: PeakEvent) -> LiveBoundary {
-    let (k, state) = match e {
-        PeakEvent::Provisional(k) => (k, BoundaryState::Provisional),
-        PeakEvent::Confirmed(k) => (k, BoundaryState::Confirmed),
-        PeakEvent::Withdrawn(k) => (k, BoundaryState::Withdrawn),
-    };
-    LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength, state, scale }
 }
 
 #[cfg(test)]

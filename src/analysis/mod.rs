@@ -3,6 +3,7 @@
 
 pub mod granularity;
 pub mod live;
+mod route;
 pub mod scales;
 pub mod stream;
 

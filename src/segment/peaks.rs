@@ -102,6 +102,11 @@ impl PeakPicker {
         }
     }
 
+    /// Values taken since the start.
+    pub fn seen(&self) -> usize {
+        self.seen
+    }
+
     /// Values between a value going in and the decision on it (`max(gap + 1, horizon)`).
     pub fn lag(&self) -> usize {
         self.reach
