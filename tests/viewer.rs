@@ -288,3 +288,33 @@ fn colour_by_kind_gives_every_walk_the_same_colour() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `view --frame-stats`: the clip plays for the time asked, then the frame times are printed
+/// and the viewer exits by itself.
+#[test]
+fn frame_stats_play_the_clip_and_report_its_frame_times() {
+    if !xvfb_or_skip("frame stats") {
+        return;
+    }
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .arg(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--frame-stats", "2", "--size", "1280x720"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "viewer failed: {}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_str(String::from_utf8(out.stdout).unwrap().trim()).unwrap();
+    let ms = |k: &str| v["frame_ms"][k].as_f64().unwrap();
+    let frames = v["frames"].as_u64().unwrap();
+    // two seconds of frames, whatever their rate; the times add up to the seconds played
+    assert!(frames >= 4 && v["seconds"].as_f64().unwrap() >= 2.0, "{v}");
+    assert!((ms("mean") * frames as f64 / 1000.0 - v["seconds"].as_f64().unwrap()).abs() < 1e-6, "{v}");
+    assert!(0.0 < ms("median") && ms("median") <= ms("p95") && ms("p95") <= ms("p99") && ms("p99") <= ms("max"), "{v}");
+    // a screenshot and frame stats at once is a clear error
+    let out = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--frame-stats", "2", "--screenshot", "x.png"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+}

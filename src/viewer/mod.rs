@@ -15,6 +15,7 @@ mod controls;
 pub mod live;
 mod open;
 pub mod scene;
+mod stats;
 pub mod timeline;
 
 use crate::analysis::{self, Analysis, AnalysisOptions};
@@ -55,6 +56,8 @@ pub struct ViewerOptions {
     pub size: (u32, u32),
     /// What the colours follow at the start (the top bar switches it).
     pub color_by: crate::palette::ColorBy,
+    /// Play for this many seconds, then print the frame times as JSON and exit.
+    pub frame_stats: Option<f64>,
 }
 
 /// Runs the viewer until its window closes (or the screenshot is written).
@@ -62,27 +65,30 @@ pub fn run(opts: ViewerOptions) -> AppExit {
     let mut analysis = opts.analysis.clone();
     analysis.curves = true;
     let (w, h) = opts.size;
-    App::new()
-        .add_plugins(
-            DefaultPlugins
-                .set(WindowPlugin {
-                    primary_window: Some(Window {
-                        title: "bevy_mocap_seg".into(),
-                        resolution: WindowResolution::new(w, h),
-                        ..default()
-                    }),
-                    ..default()
-                })
-                .set(AssetPlugin {
-                    // files are opened from anywhere on disk, by argument or drag and drop
-                    unapproved_path_mode: UnapprovedPathMode::Allow,
+    let mut app = App::new();
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    title: "bevy_mocap_seg".into(),
+                    resolution: WindowResolution::new(w, h),
                     ..default()
                 }),
-        )
-        .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
-        .insert_resource(Viewer::new(opts.file, opts.load, analysis, opts.screenshot))
-        .insert_resource(crate::plugin::MocapSegSettings { color_by: opts.color_by, ..default() })
-        .run()
+                ..default()
+            })
+            .set(AssetPlugin {
+                // files are opened from anywhere on disk, by argument or drag and drop
+                unapproved_path_mode: UnapprovedPathMode::Allow,
+                ..default()
+            }),
+    )
+    .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
+    .insert_resource(Viewer::new(opts.file, opts.load, analysis, opts.screenshot))
+    .insert_resource(crate::plugin::MocapSegSettings { color_by: opts.color_by, ..default() });
+    if let Some(seconds) = opts.frame_stats {
+        app.insert_resource(stats::FrameStats::new(seconds)).add_systems(Update, stats::gather);
+    }
+    app.run()
 }
 
 /// The viewer's systems.

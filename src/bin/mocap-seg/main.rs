@@ -93,6 +93,10 @@ struct ViewCmd {
     /// Overwrite the screenshot file if it exists.
     #[arg(long)]
     force: bool,
+    /// Play the clip for this many seconds, then print its frame times (mean, median, p95,
+    /// p99, max in ms) as a JSON line and exit: how smooth the viewer is in this build.
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["screenshot", "listen", "connect"])]
+    frame_stats: Option<f64>,
     /// What the avatar's and the timeline's colours follow: each segment, or its kind (every
     /// occurrence of an action in one colour); the top bar switches it.
     #[arg(long, value_name = "segment|kind", default_value = "segment")]
@@ -116,6 +120,11 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         if !(cmd.at.is_finite() && cmd.at >= 0.0) {
             bail!("--at must be a time in seconds, got {}", cmd.at);
         }
+    }
+    if let Some(s) = cmd.frame_stats
+        && !(s.is_finite() && s > 0.0 && s <= 3600.0)
+    {
+        bail!("--frame-stats must be between 0 and 3600 seconds, got {s}");
     }
     // winit panics without a display: say so instead. Only where the check is exact (X11 and
     // Wayland desktops set one of these); macOS and Windows always have a window server.
@@ -154,6 +163,7 @@ fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         analysis,
         screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
         size: (w, h),
+        frame_stats: cmd.frame_stats,
     };
     Ok(exit_code(bevy_mocap_seg::viewer::run(opts)))
 }
