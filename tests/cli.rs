@@ -174,3 +174,32 @@ fn the_readme_plugin_example_is_the_quickstart_example() {
         "README's plugin example differs from examples/quickstart.rs"
     );
 }
+
+/// `cargo run` builds the crates `cargo test` built, so the README's two commands share one
+/// build: every dependency the two have in common is built with the same features (a
+/// dev-dependency that turns on a feature of a crate under Bevy would rebuild all of Bevy).
+#[test]
+fn cargo_run_and_cargo_test_build_the_same_dependencies() {
+    let tree = |edges: &str| -> Vec<String> {
+        let out = std::process::Command::new(env!("CARGO"))
+            .args(["tree", "--all-features", "--prefix", "none", "--format", "{p}|{f}", "-e", edges])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "cargo tree: {}", String::from_utf8_lossy(&out.stderr));
+        let mut v: Vec<String> =
+            String::from_utf8(out.stdout).unwrap().lines().map(|l| l.replace(" (*)", "")).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let run = tree("normal,build");
+    let test = tree("normal,build,dev");
+    assert!(run.len() > 100, "{} packages", run.len());
+    let package = |line: &str| line.split('|').next().unwrap().to_string();
+    let in_run: std::collections::HashSet<String> = run.iter().map(|l| package(l)).collect();
+    // a package of both builds appears in the test build only with feature sets it has in
+    // the run build (host and target builds may each have their own)
+    let differ: Vec<&String> = test.iter().filter(|l| in_run.contains(&package(l)) && !run.contains(l)).collect();
+    assert!(differ.is_empty(), "features only the tests turn on: {differ:?}");
+}
