@@ -4,6 +4,7 @@
 pub mod granularity;
 pub mod live;
 mod route;
+mod rule;
 pub mod scales;
 pub mod stream;
 
@@ -12,6 +13,7 @@ use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body
 use crate::segment::peaks::{PeakOptions, pick_peaks, prominence};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, analyze_auto};
+pub use rule::PeakRule;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -40,56 +42,6 @@ pub struct AnalysisOptions {
     pub body: BodyOptions,
     /// Peak selection by prominence; `None` keeps every local maximum above theta (the paper).
     pub peaks: Option<PeakRule>,
-}
-
-/// Peak selection in the terms users think in: seconds, and values relative to the curve.
-/// See [`crate::segment::peaks`].
-#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct PeakRule {
-    /// Minimum segment length (and distance between boundaries), seconds; `None` is a
-    /// quarter of the window (the filter's width), so it follows the granularity.
-    pub min_length: Option<f64>,
-    /// How far on each side a peak's prominence is measured, as a fraction of the window.
-    pub horizon: f64,
-    /// Minimum prominence as a multiple of the curve's running mean.
-    pub min_prominence: f64,
-    /// Minimum strength (prominence / height), 0..1.
-    pub min_strength: f64,
-}
-
-impl Default for PeakRule {
-    fn default() -> Self {
-        PeakRule { min_length: None, horizon: 0.5, min_prominence: 0.5, min_strength: 0.2 }
-    }
-}
-
-impl PeakRule {
-    /// The frame-based settings for a level of kernel width `n_nov` at `fps`.
-    pub fn resolve(&self, n_nov: usize, fps: f64) -> Result<PeakOptions, ParamError> {
-        let bad = |name: &str, v: f64| ParamError(format!("{name} must be a number >= 0, got {v}"));
-        let min_length = self.min_length.unwrap_or(n_nov as f64 / fps / 4.0);
-        for (name, v) in
-            [("min length", min_length), ("peak horizon", self.horizon), ("min prominence", self.min_prominence)]
-        {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(name, v));
-            }
-        }
-        if !(0.0..=1.0).contains(&self.min_strength) {
-            return Err(ParamError(format!("min strength must be between 0 and 1, got {}", self.min_strength)));
-        }
-        if min_length > 3600.0 || self.horizon > 10.0 {
-            return Err(ParamError("min length is at most 3600 s and the peak horizon at most 10 windows".into()));
-        }
-        Ok(PeakOptions {
-            gap: ((min_length * fps).round() as usize).max(1),
-            horizon: ((self.horizon * n_nov as f64).round() as usize).max(1),
-            min_prominence: self.min_prominence,
-            min_strength: self.min_strength,
-            warm: n_nov,
-        })
-    }
 }
 
 impl Default for AnalysisOptions {
