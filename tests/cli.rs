@@ -59,8 +59,8 @@ fn the_bundled_clip_segments_with_the_defaults() {
     }
     assert!(v["timing"]["realtime_factor"].as_f64().unwrap() > 1.0);
     assert!(v.get("curves").is_none());
-    // the automatic level: the octave around the central window, each width's curve over its
-    // own mean, and the central window as the level's window
+    // the automatic level: the octave around the central window, the widths' curves averaged,
+    // and the central window as the level's window
     let auto = &p["window_auto"];
     let chosen = auto["chosen_seconds"].as_f64().unwrap();
     assert_eq!(p["window_seconds"].as_f64(), Some(chosen));

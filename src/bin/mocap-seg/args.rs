@@ -82,12 +82,14 @@ pub struct SegArgs {
     /// Analysis frame rate.
     #[arg(long, default_value_t = DEFAULT_FPS)]
     pub fps: f64,
-    /// Novelty kernel width in seconds [default: automatic, the octave of widths around 9 s
-    /// (one 9 s kernel live); 8 with --method paper]. Odd frame counts round up to even.
+    /// Novelty kernel width in seconds [default: automatic, the octave of widths around 9 s,
+    /// live too; 8 with --method paper]. Odd frame counts round up to even.
     #[arg(long, value_name = "SECONDS", conflicts_with_all = ["n_nov", "levels", "granularity"], allow_negative_numbers = true)]
     pub window: Option<f64>,
-    /// Granularity of the automatic window: the octave around 18 s (coarse), 9 s (medium) or
-    /// 4.5 s (fine).
+    /// Granularity of the automatic window: the boundaries that persist to the scale of 18 s
+    /// (coarse) or 9 s (medium), or all of them (fine, 4.5 s); one analysis, so coarse
+    /// boundaries are medium ones and medium ones fine ones. Live: the octave around 18, 9
+    /// or 4.5 s alone.
     #[arg(long, value_enum, conflicts_with_all = ["n_nov", "levels"])]
     pub granularity: Option<GranularityArg>,
     /// Novelty kernel width in analysis frames (even).
