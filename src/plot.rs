@@ -2,6 +2,7 @@
 //! time, boundaries as vertical lines (as tall as their scale), the threshold when theta > 0, segments shaded in the
 //! colours the plugin and viewer use. Written as PNG with plotters.
 
+use crate::analysis::granularity::scale_height;
 use crate::analysis::{Analysis, LevelAnalysis};
 use crate::palette::{ColorBy, segment_color};
 use plotters::prelude::*;
@@ -172,11 +173,7 @@ fn draw_level<DB: DrawingBackend>(
     // a boundary's height shows its scale (full height at the coarsest), its width its
     // strength (1 px for a ripple, 5 px when it stands alone); the finer scales' boundaries,
     // not this level's, are the pale short lines
-    let scales = a.window_choice.as_ref().map_or_else(Vec::new, |c| c.scales.clone());
-    let height = |scale: f64| {
-        let rank = scales.iter().filter(|&&s| s <= scale + 1e-6).count().max(1);
-        lo + (hi - lo) * rank as f64 / scales.len().max(1) as f64
-    };
+    let height = |scale: f64| lo + (hi - lo) * scale_height(a.window_choice.as_ref(), scale);
     let own = l.params.n_nov as f64 / fps;
     for b in l.nested.iter().filter(|b| b.scale < own - 1e-6) {
         chart.draw_series(LineSeries::new(
@@ -186,9 +183,9 @@ fn draw_level<DB: DrawingBackend>(
     }
     for b in &l.boundaries {
         let width = 1 + (4.0 * b.strength.clamp(0.0, 1.0)).round() as u32;
-        let top = if scales.is_empty() { hi } else { height(b.scale) };
+        let top = height(b.scale);
         chart.draw_series(LineSeries::new([(b.time, lo), (b.time, top)], RGBColor(90, 90, 90).stroke_width(width)))?;
-        if scales.len() > 1 {
+        if a.window_choice.as_ref().is_some_and(|c| c.scales.len() > 1) {
             let label = Text::new(
                 format!("{:.1} s", b.scale),
                 (b.time + 0.003 * duration, top),

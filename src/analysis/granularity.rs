@@ -98,6 +98,20 @@ pub struct WindowChoice {
     pub note: Option<String>,
 }
 
+/// How high a boundary of scale `seconds` is drawn, 0..1 of the plot's height: the rank of
+/// its scale among the scales of `choice` (the coarsest at the top), or the full height when
+/// there is one scale (or none: a fixed window).
+pub fn scale_height(choice: Option<&WindowChoice>, seconds: f64) -> f64 {
+    match choice.map(|c| &c.scales) {
+        Some(scales) if scales.len() > 1 => {
+            // (scales are central windows in whole frames: a little slack for their rounding)
+            let rank = scales.iter().filter(|&&s| s <= seconds + 1e-6).count().max(1);
+            rank as f64 / scales.len() as f64
+        }
+        _ => 1.0,
+    }
+}
+
 /// An automatic level's result: the averaged curve's boundaries, the peak settings used and
 /// how the widths were chosen.
 pub struct AutoLevel {
@@ -105,6 +119,9 @@ pub struct AutoLevel {
     pub result: LevelResult,
     /// Each boundary's strength on the averaged curve.
     pub strengths: Vec<f64>,
+    /// Each boundary's scale (the central window of the coarsest scale it reaches, seconds)
+    /// and its strength there.
+    pub scales: Vec<(f64, f64)>,
     /// The peak settings the boundaries were picked with.
     pub peaks: PeakOptions,
     /// The widths used.
@@ -271,7 +288,9 @@ pub fn analyze_auto(
     }
     let results = segment::segment_levels(features, dim, &kernels, mode, true)?;
     let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
+    // per scale: its curve, peak settings and widths' means, and its boundaries
     let mut scales = Vec::with_capacity(plans.len());
+    let mut picks: Vec<Vec<Pick>> = Vec::with_capacity(plans.len());
     for p in &plans {
         let mine: Vec<&LevelResult> = p
             .kernels
@@ -289,25 +308,26 @@ pub fn analyze_auto(
         let widest = p.kernels.iter().map(|k| k.n_nov).max().unwrap_or(p.centre.n_nov);
         let peaks = auto_peaks(rule, &p.centre, widest, fps)?;
         let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
-        let picks: Vec<Pick> = boundaries
+        let mine_picks = boundaries
             .iter()
             .zip(&strengths)
             .map(|(b, &strength)| Pick { frame: b.frame, novelty: b.novelty, strength })
             .collect();
-        scales.push((curve, peaks, picks, mix.means()));
+        scales.push((curve, peaks, mix.means()));
+        picks.push(mine_picks);
     }
     // a coarser scale's boundary looks for its match within half its minimum segment
     let tolerance: Vec<usize> = scales.iter().skip(1).map(|s| s.1.gap / 2).collect();
     let anchor = plans.iter().position(|p| p.factors.contains(&1.0)).unwrap_or(0);
-    let picks: Vec<Vec<Pick>> = scales.iter().map(|s| s.2.clone()).collect();
     let nested = nest(&picks, &tolerance, anchor);
     let own = plans.iter().position(|p| p.factors.contains(&factor)).unwrap_or(0);
     let chosen = at_scale(&nested, own);
     let centres: Vec<f64> = plans.iter().map(|p| p.centre.n_nov as f64 / fps).collect();
     let plan = &plans[own];
-    let (curve, peaks, _, means) = scales.swap_remove(own);
+    let (curve, peaks, means) = scales.swap_remove(own);
     Ok(AutoLevel {
         strengths: chosen.iter().map(|n| n.at.strength).collect(),
+        scales: chosen.iter().map(|n| (centres[n.scale], n.scale_strength)).collect(),
         result: LevelResult {
             params: plan.centre,
             // (a boundary placed by another scale: this scale's novelty there)
@@ -463,6 +483,18 @@ mod tests {
         assert!(got.is_empty());
         mix.push(1, f64::NAN, |i, x| got.push((i, x)));
         assert!(got.len() == 1 && got[0].0 == 0 && got[0].1.is_nan());
+    }
+
+    #[test]
+    fn boundaries_are_drawn_as_high_as_their_scales_rank() {
+        let choice = |scales: Vec<f64>| WindowChoice { chosen: 9.0, candidates: vec![], scales, note: None };
+        let three = choice(vec![4.5, 9.0, 18.0]);
+        assert_eq!(scale_height(Some(&three), 4.5), 1.0 / 3.0);
+        assert_eq!(scale_height(Some(&three), 9.0 - 1e-9), 2.0 / 3.0);
+        assert_eq!(scale_height(Some(&three), 18.0), 1.0);
+        // one scale, or a fixed window: the full height
+        assert_eq!(scale_height(Some(&choice(vec![1.7])), 1.7), 1.0);
+        assert_eq!(scale_height(None, 8.0), 1.0);
     }
 
     #[test]

@@ -264,9 +264,9 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         if let Width::Auto(f) = l.window {
             let auto = analyze_auto(&features, dim, opts.fps, f, l, opts.peaks.as_ref(), opts.mode)?;
             window_choice.get_or_insert(auto.choice);
-            let scales: Vec<(f64, f64)> =
-                auto.result.boundaries.iter().map(|b| scale_of(&auto.nested, b.frame)).collect();
-            picked.push((auto.result, auto.strengths, opts.peaks.map(|_| auto.peaks), Some((scales, auto.nested))));
+            // each boundary's strength, scale and strength there
+            let marks = auto.strengths.iter().zip(&auto.scales).map(|(&s, &(scale, at))| (s, scale, at)).collect();
+            picked.push((auto.result, marks, opts.peaks.map(|_| auto.peaks), Some(auto.nested)));
             continue;
         }
         let mut r = fixed.next().expect("one result per explicit level");
@@ -275,12 +275,13 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
                 let peaks = rule.resolve(r.params.n_nov, opts.fps)?;
                 let (boundaries, st) = pick_boundaries(&r.curve, peaks, clip.frames);
                 r.boundaries = boundaries;
-                picked.push((r, st, Some(peaks), None));
+                let marks = own_scale(&st, &r.params, opts.fps);
+                picked.push((r, marks, Some(peaks), None));
             }
             None => {
                 // the paper's rule keeps every maximum; a strength is still reported
-                let st = strengths(&r);
-                picked.push((r, st, None, None));
+                let marks = own_scale(&strengths(&r), &r.params, opts.fps);
+                picked.push((r, marks, None, None));
             }
         }
     }
@@ -300,32 +301,27 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         peaks: opts.peaks,
         levels: picked
             .into_iter()
-            .map(|(mut r, st, peaks, scales)| {
+            .map(|(mut r, marks, peaks, nested)| {
                 if !opts.curves {
                     r.curve = Vec::new();
                 }
-                let window = r.params.n_nov as f64 / opts.fps;
                 let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
                 l.peaks = peaks;
-                l.boundaries.iter_mut().zip(st).for_each(|(b, s)| {
-                    b.strength = s;
-                    (b.scale, b.scale_strength) = (window, s);
-                });
-                match scales {
-                    Some((scales, nested)) => {
-                        l.boundaries.iter_mut().zip(scales).for_each(|(b, s)| (b.scale, b.scale_strength) = s);
-                        l.nested = nested
-                            .into_iter()
-                            .map(|(n, scale)| BoundaryInfo {
-                                strength: n.at.strength,
-                                scale,
-                                scale_strength: n.scale_strength,
-                                ..boundary_info(n.at.frame, n.at.novelty, opts.fps, p.source_fps, p.source_frames)
-                            })
-                            .collect();
-                    }
-                    None => l.nested = l.boundaries.clone(),
+                for (b, (strength, scale, scale_strength)) in l.boundaries.iter_mut().zip(marks) {
+                    (b.strength, b.scale, b.scale_strength) = (strength, scale, scale_strength);
                 }
+                l.nested = match nested {
+                    Some(nested) => nested
+                        .into_iter()
+                        .map(|(n, scale)| BoundaryInfo {
+                            strength: n.at.strength,
+                            scale,
+                            scale_strength: n.scale_strength,
+                            ..boundary_info(n.at.frame, n.at.novelty, opts.fps, p.source_fps, p.source_frames)
+                        })
+                        .collect(),
+                    None => l.boundaries.clone(),
+                };
                 if opts.features == FeatureKind::Body {
                     // kinds compare body-centric descriptors; world features depend on
                     // where the body is, so they get none
@@ -386,9 +382,10 @@ fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> 
         .unzip()
 }
 
-/// The scale (seconds) and scale strength of the joined boundary at `frame`.
-fn scale_of(nested: &[(scales::Nested, f64)], frame: usize) -> (f64, f64) {
-    nested.iter().find(|(n, _)| n.at.frame == frame).map_or((0.0, 0.0), |(n, s)| (*s, n.scale_strength))
+/// A fixed window's boundaries with their `strengths`: each persists at the window itself.
+fn own_scale(strengths: &[f64], params: &SegmentParams, fps: f64) -> Vec<(f64, f64, f64)> {
+    let window = params.n_nov as f64 / fps;
+    strengths.iter().map(|&s| (s, window, s)).collect()
 }
 
 /// Each boundary's strength where every maximum is kept (the paper's rule): its prominence

@@ -47,12 +47,8 @@ impl TimelineModel {
     /// coloured as `color_by` says.
     pub fn from_analysis(a: &Analysis, time: f64, color_by: ColorBy) -> Self {
         let fps = a.fps;
-        let scales = a.window_choice.as_ref().map_or_else(Vec::new, |c| c.scales.clone());
         // the coarsest scale reaches the top of the lane
-        let height = |scale: f64| {
-            let rank = scales.iter().filter(|&&s| s <= scale + 1e-6).count().max(1);
-            if scales.len() > 1 { rank as f64 / scales.len() as f64 } else { 1.0 }
-        };
+        let height = |scale: f64| crate::analysis::granularity::scale_height(a.window_choice.as_ref(), scale);
         let mut levels: Vec<_> = a.levels.iter().collect();
         levels.sort_by_key(|l| std::cmp::Reverse(l.params.n_nov));
         TimelineModel {
