@@ -103,7 +103,7 @@ pub struct BenchRow {
     /// Boundaries found online (a sanity figure: the work was done).
     pub boundaries: usize,
     /// Floating-point operations the online run spends
-    /// ([`online_flops`](segment::batch::online_flops)).
+    /// ([`online_flops`](segment::blocks::online_flops)).
     pub online_flops: f64,
 }
 
@@ -128,7 +128,7 @@ pub fn run_setting(s: &PaperSetting, seconds: f64) -> Result<BenchRow, segment::
         online_seconds,
         offline_seconds,
         boundaries: on[0].boundaries.len(),
-        online_flops: segment::batch::online_flops(frames, dim, &[p]),
+        online_flops: segment::blocks::online_flops(frames, dim, &[p]),
     })
 }
 

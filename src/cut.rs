@@ -5,7 +5,7 @@
 //! short segments into a neighbour.
 
 use crate::motion::bvh::Bvh;
-use crate::motion::{Format, ParseError, asf, bvh, c3d, gltf, text};
+use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
 use std::path::Path;
 
 /// One clip to write: source frames `start..end` (handles included), holding segment
@@ -119,63 +119,33 @@ pub enum Source {
 impl Source {
     /// Reads a source for cutting, with the options it was loaded with (AMC skeleton and
     /// rate, glTF animation and sampling rate).
-    pub fn read(
-        path: &Path,
-        format: Format,
-        opts: &crate::motion::LoadOptions,
-    ) -> Result<Source, crate::motion::LoadError> {
-        let asf_path = opts.skeleton.as_deref();
-        let amc_fps = opts.source_fps.unwrap_or(asf::CMU_FPS);
-        match format {
-            Format::Bvh => Ok(Source::Bvh(bvh::read(path)?)),
-            Format::Amc => {
-                let skel_path = match asf_path {
-                    Some(p) => p.to_path_buf(),
-                    None => asf::find_skeleton(path)?,
-                };
-                let skel = asf::read_asf(&skel_path)?;
-                let t = text::read_text(path)?;
-                let amc = skel.parse_amc(&t).map_err(|e| e.in_file(path))?;
-                Ok(Source::Bvh(Bvh::from_posed(&skel.posed(&amc, amc_fps))))
+    pub fn read(path: &Path, opts: &crate::motion::LoadOptions) -> Result<Source, crate::motion::LoadError> {
+        Source::of(&Motion::read(path, opts)?)
+    }
+
+    /// The source for cutting a file already read.
+    pub fn of(m: &Motion) -> Result<Source, crate::motion::LoadError> {
+        let path = m.path.as_path();
+        Ok(match (&m.document, m.format) {
+            (Document::Bvh(b), _) => Source::Bvh(b.clone()),
+            (Document::Amc { .. }, _) => Source::Bvh(m.to_bvh()?),
+            (Document::Markers(_), Format::Tsv | Format::Csv) => {
+                let t = text::text_from_bytes(&m.bytes).map_err(|e| e.in_file(path))?;
+                split_table(&t, m.format).map_err(|e| e.in_file(path))?
             }
-            Format::Tsv | Format::Csv => {
-                let t = text::read_text(path)?;
-                split_table(&t, format).map_err(|e| e.in_file(path))
+            (Document::Markers(clip), _) => Source::C3d { bytes: m.bytes.clone(), frames: clip.frames },
+            // no Rust FBX writer exists: an FBX take is cut into BVH pieces
+            (Document::Posed(posed), _) => {
+                Source::Skeleton { bvh: Bvh::from_posed(posed), glb: crate::motion::glb::from_posed(posed, "take") }
             }
-            #[cfg(feature = "fbx")]
-            Format::Fbx => {
-                // no Rust FBX writer exists: an FBX take is cut into BVH pieces
-                let posed = crate::motion::fbx::read(path)?
-                    .posed(opts.animation.as_ref(), opts.source_fps)
-                    .map_err(|m| crate::motion::LoadError::new(path, m))?;
-                Ok(Source::Skeleton {
-                    bvh: Bvh::from_posed(&posed),
-                    glb: crate::motion::glb::from_posed(&posed, "take"),
-                })
-            }
-            #[cfg(not(feature = "fbx"))]
-            Format::Fbx => {
-                Err(crate::motion::LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)"))
-            }
-            Format::C3d => {
-                let bytes = text::read_bytes(path)?;
-                let frames = c3d::C3d::parse(&bytes).map_err(|m| crate::motion::LoadError::new(path, m))?.frames;
-                Ok(Source::C3d { bytes, frames })
-            }
-            Format::Gltf => {
-                let rig = gltf::read(path)?;
-                let animation = rig.animation_index(opts.animation.as_ref()).map_err(|e| e.in_file(path))?;
-                let fps = opts.source_fps.unwrap_or(gltf::DEFAULT_SAMPLE_FPS);
-                let frames = gltf::frames_at(rig.animations[animation].duration, fps);
-                Ok(Source::Gltf {
-                    bytes: text::read_bytes(path)?,
-                    base: path.parent().map(Path::to_path_buf),
-                    animation,
-                    fps,
-                    frames,
-                })
-            }
-        }
+            (Document::Gltf { animation, posed, .. }, _) => Source::Gltf {
+                bytes: m.bytes.clone(),
+                base: path.parent().map(Path::to_path_buf),
+                animation: *animation,
+                fps: posed.fps,
+                frames: posed.frames,
+            },
+        })
     }
 
     /// Number of frames.

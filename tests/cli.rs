@@ -203,3 +203,45 @@ fn cargo_run_and_cargo_test_build_the_same_dependencies() {
     let differ: Vec<&String> = test.iter().filter(|l| in_run.contains(&package(l)) && !run.contains(l)).collect();
     assert!(differ.is_empty(), "features only the tests turn on: {differ:?}");
 }
+
+/// Every command that reads motion files names every format of the registry in its help,
+/// and so does every README list of formats (paragraphs marked `<!-- every format -->` and
+/// the Formats table): a format added to the registry and forgotten in a list fails here.
+#[test]
+fn help_and_readme_name_every_registered_format() {
+    use bevy_mocap_seg::motion::{FORMATS, format::extensions};
+    let top = String::from_utf8(run(&["--help"]).stdout).unwrap();
+    let mut commands = vec!["segment", "positions", "cut", "convert", "plot", "batch", "eval", "kinds", "find"];
+    if top.contains("\n  view ") {
+        commands.push("view");
+    }
+    for cmd in commands {
+        let help = String::from_utf8(run(&[cmd, "--help"]).stdout).unwrap();
+        for ext in extensions() {
+            assert!(help.contains(&format!(".{ext}")), "`mocap-seg {cmd} --help` does not name .{ext}:\n{help}");
+        }
+    }
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let marked: Vec<&str> = readme.split("<!-- every format -->").skip(1).collect();
+    assert!(marked.len() >= 3, "the README's format lists are marked");
+    for list in marked {
+        // the paragraph or list item the marker opens
+        let end = [list.find("\n\n"), list.find("\n- ")].into_iter().flatten().min().unwrap_or(list.len());
+        for spec in FORMATS {
+            assert!(list[..end].contains(spec.label), "a README list misses {}: {}", spec.label, &list[..end]);
+        }
+    }
+    let table = &readme[readme.find("## Formats").unwrap()..];
+    let rows: Vec<&str> =
+        table.lines().skip_while(|l| !l.starts_with("|---")).skip(1).take_while(|l| l.starts_with('|')).collect();
+    assert_eq!(rows.len(), FORMATS.len(), "one row per format in the README's Formats table");
+    for spec in FORMATS {
+        let row = rows
+            .iter()
+            .find(|r| r.starts_with(&format!("| {} (", spec.label)))
+            .unwrap_or_else(|| panic!("no row for {}", spec.label));
+        for ext in spec.extensions {
+            assert!(row.contains(&format!("`.{ext}`")), "the {} row does not name .{ext}", spec.label);
+        }
+    }
+}

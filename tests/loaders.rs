@@ -265,3 +265,60 @@ fn local_transforms_compose_back_to_the_world_positions() {
         }
     }
 }
+
+/// The registry's two roads into a file give the same motion: from a path, and from bytes
+/// already in memory (as the Bevy asset loader has them, with the AMC's skeleton beside).
+/// A file whose extension names no format is read by its signature, and one whose content
+/// is another format's is refused with both names.
+#[test]
+fn the_registry_reads_bytes_as_it_reads_files_and_knows_files_by_their_signature() {
+    use bevy_mocap_seg::motion::{Companion, Format, Motion};
+    let Some(data) = common::shared_data("registry_bytes") else { return };
+    let files = [
+        "bvh/test_mocapbank.bvh",
+        "cmu/86_09.amc",
+        "gltf/CesiumMan.glb",
+        "mendoza/man_heaven_six.tsv",
+        "c3d/gait-pig.c3d",
+        "fbx/samba_dancing.fbx",
+    ];
+    // equal to the bit: marker gaps are NaN, which `==` would call unequal
+    let bits = |c: &bevy_mocap_seg::motion::Clip| {
+        (c.names.clone(), c.fps, c.frames, c.positions.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+    };
+    let opts = LoadOptions::default();
+    let dir = std::env::temp_dir().join(format!("mocap-seg-registry-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for file in files {
+        let path = data.join(file);
+        let read = Motion::read(&path, &opts).unwrap();
+        assert_eq!(read.format, Format::from_path(&path).unwrap());
+        let companion = (read.format == Format::Amc).then(|| {
+            let asf = asf::find_skeleton(&path).unwrap();
+            Companion { bytes: std::fs::read(&asf).unwrap(), path: asf }
+        });
+        let bytes = Motion::from_bytes(&path, std::fs::read(&path).unwrap(), companion, &opts).unwrap();
+        let clip = read.clip();
+        assert!(clip.frames > 0, "{file}");
+        assert!(bits(&bytes.clip()) == bits(&clip), "{file}: bytes and path give one clip");
+        assert!(bytes.posed() == read.posed(), "{file}: bytes and path give one skeleton");
+        assert!(bits(&load(&path, &opts).unwrap()) == bits(&clip), "{file}: `load` is the same road");
+        // a skeleton's posed points are the clip the segmenter reads
+        if !read.format.is_markers() {
+            assert!(read.posed().to_clip() == clip, "{file}: the posed skeleton's points are the clip");
+        }
+        // renamed to an extension no format has: found by its signature, where it has one
+        if read.format.spec().magic.is_some() {
+            let renamed = dir.join("take.dat");
+            std::fs::copy(&path, &renamed).unwrap();
+            let m = Motion::read(&renamed, &opts).unwrap_or_else(|e| panic!("{file} as .dat: {e}"));
+            assert!(m.format == read.format && bits(&m.clip()) == bits(&clip), "{file} as .dat");
+        }
+    }
+    // a GLB named .bvh is refused with both formats named
+    let wrong = dir.join("fox.bvh");
+    std::fs::copy(data.join("gltf/Fox.glb"), &wrong).unwrap();
+    let e = Motion::read(&wrong, &opts).unwrap_err().to_string();
+    assert!(e.contains("fox.bvh") && e.contains("glTF/GLB") && e.contains("BVH"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -562,25 +562,29 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
 /// markers (parentless joints), both Mixamo FBX takes as their skeletons, all spawned and
 /// segmented live; the FBX's hips follow the file.
 #[test]
-fn fbx_and_c3d_files_load_spawn_and_segment() {
-    let Some(data) = common::shared_data("plugin_fbx_c3d") else { return };
+fn every_format_loads_as_an_asset_spawns_and_segments() {
+    let Some(data) = common::shared_data("plugin_formats") else { return };
     let mut files: Vec<String> = std::fs::read_dir(data.join("c3d"))
         .unwrap()
         .map(|e| format!("c3d/{}", e.unwrap().file_name().to_string_lossy()))
         .collect();
+    files.extend(["mendoza/man_heaven_six.tsv", "cmu/86_09.amc", "bvh/test_mocapbank.bvh"].map(String::from));
     if cfg!(feature = "fbx") {
         files.extend(["fbx/samba_dancing.fbx".to_string(), "fbx/breakdance_1990.fbx".to_string()]);
     }
     files.sort();
-    assert!(files.len() >= 9, "{files:?}");
+    assert!(files.len() >= 12, "{files:?}");
     for file in &files {
         let file = file.as_str();
-        let points = load(&data.join(file), &LoadOptions::default()).unwrap().points();
+        // the asset loader and the CLI read through one reader: the same skeleton
+        let read = bevy_mocap_seg::motion::Motion::read(&data.join(file), &LoadOptions::default()).unwrap();
+        let points = read.clip().points();
         let mut app = headless_app_at(&data);
         let (e, handle) = spawn(&mut app, file, Segmenter::window_seconds(1.0), true);
         wait_spawned(&mut app, e);
         let asset = app.world().resource::<Assets<MotionAsset>>().get(&handle).unwrap();
         assert_eq!(asset.skeleton.points(), points, "{file}");
+        assert_eq!(asset.skeleton, read.posed(), "{file}: the asset's skeleton is the reader's");
         let skeleton = asset.skeleton.clone();
         for _ in 0..40 {
             app.update();

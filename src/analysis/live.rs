@@ -1,7 +1,7 @@
 //! The whole pipeline as a stream: position frames at the analysis rate in, boundaries out
 //! as soon as they are confirmed. Feature frames (world differences or the body-centric
 //! groups), the online segmenter at every level (an automatic level: the octave of widths and
-//! their running average, [`OctaveMix`](super::granularity::OctaveMix)), and the peak selection, each streaming, so a live
+//! their running average, [`OctaveMix`](super::mix::OctaveMix)), and the peak selection, each streaming, so a live
 //! stream gives exactly what [`analyze`](super::analyze) gives for the same frames in online
 //! mode (the flush included after `finish`).
 

@@ -3,6 +3,7 @@
 
 pub mod granularity;
 pub mod live;
+pub mod mix;
 mod route;
 mod rule;
 pub mod scales;
@@ -239,7 +240,7 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
     }
     let start = Instant::now();
     // the novelty's threads wake while the features are computed
-    segment::batch::wake();
+    segment::wake();
     let (features, dim) = feature_frames(clip, opts)?;
     // the explicit levels in one pass (they share the distances), each automatic one as its
     // octave of widths (granularity.rs)

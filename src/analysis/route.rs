@@ -10,8 +10,9 @@
 
 use super::AnalysisOptions;
 use super::PeakRule;
-use super::granularity::{OctaveMix, auto_peaks, octave_kernels};
+use super::granularity::{auto_peaks, octave_kernels};
 use super::live::{BoundaryState, LiveBoundary};
+use super::mix::OctaveMix;
 use crate::segment::peaks::{Peak, PeakEvent, PeakPicker};
 use crate::segment::{ParamError, SegmentParams, Step, Width};
 

@@ -12,7 +12,7 @@
 
 use super::skeleton::PosedSkeleton;
 use super::text::read_bytes;
-use super::{AnimationChoice, Clip, Format, LoadError, check_size, snap_fps};
+use super::{AnimationChoice, Format, LoadError, check_size, snap_fps};
 use glam::{DMat4, DQuat, DVec3, DVec4};
 use std::path::Path;
 
@@ -178,10 +178,4 @@ impl FbxScene {
 pub fn read(path: &Path) -> Result<FbxScene, LoadError> {
     let bytes = read_bytes(path)?;
     FbxScene::parse(&bytes).map_err(|m| LoadError::new(path, m))
-}
-
-/// Loads an FBX take's joint positions.
-pub fn load(path: &Path, animation: Option<&AnimationChoice>, fps: Option<f64>) -> Result<Clip, LoadError> {
-    let scene = read(path)?;
-    Ok(scene.posed(animation, fps).map_err(|m| LoadError::new(path, m))?.to_clip())
 }

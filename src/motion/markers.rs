@@ -3,19 +3,12 @@
 //! Missing samples (an empty cell, `NaN`, or an exact 0, as Qualisys writes them) are kept
 //! as NaN/0 here and filled by [`gaps::fill_gaps`](super::gaps::fill_gaps) in the pipeline.
 
-use super::text::{finite, read_text, shorten};
-use super::{Clip, Format, LoadError, ParseError, snap_fps};
-use std::path::Path;
+use super::text::{finite, shorten};
+use super::{Clip, Format, ParseError, snap_fps};
 
-/// Loads a Qualisys TSV export (header lines `KEY<TAB>value`, `MARKER_NAMES`, then one
+/// Parses a Qualisys TSV export (header lines `KEY<TAB>value`, `MARKER_NAMES`, then one
 /// row of `x y z` per marker per frame, optionally preceded by `Frame` and `Time` columns).
 /// `source_fps` overrides the header's `FREQUENCY`.
-pub fn load_tsv(path: &Path, source_fps: Option<f64>) -> Result<Clip, LoadError> {
-    let text = read_text(path)?;
-    parse_tsv(&text, source_fps).map_err(|e| e.in_file(path))
-}
-
-/// Parses the text of a Qualisys TSV export.
 pub fn parse_tsv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError> {
     let mut declared_frames = None;
     let mut declared_markers = None;
@@ -140,16 +133,10 @@ fn check_unique(names: &[String]) -> Result<(), ParseError> {
     Ok(())
 }
 
-/// Loads a CSV table of coordinates: a header row of column names `Name.x,Name.y,Name.z`
+/// Parses a CSV table of coordinates: a header row of column names `Name.x,Name.y,Name.z`
 /// (also `Name_X`, `Name:x`, `Name x`, any case), optionally a `time` (seconds) or
 /// `frame` column; one row per frame. Without `source_fps`, the rate comes from a uniform
 /// `time` column, else it is an error. Commas, semicolons or tabs separate cells.
-pub fn load_csv(path: &Path, source_fps: Option<f64>) -> Result<Clip, LoadError> {
-    let text = read_text(path)?;
-    parse_csv(&text, source_fps).map_err(|e| e.in_file(path))
-}
-
-/// Parses the text of a CSV coordinate table.
 pub fn parse_csv(text: &str, source_fps: Option<f64>) -> Result<Clip, ParseError> {
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
     let (hln, header) = lines.next().ok_or_else(|| ParseError::whole("file has no header row"))?;

@@ -11,80 +11,23 @@ pub mod bvh;
 pub mod c3d;
 #[cfg(feature = "fbx")]
 pub mod fbx;
+pub mod format;
 pub mod gaps;
 pub mod glb;
 pub mod gltf;
 pub mod markers;
+pub mod read;
 pub mod resample;
 pub mod select;
 pub mod skeleton;
 pub mod stream;
 pub(crate) mod text;
 
-use serde::{Deserialize, Serialize};
+pub use format::{FORMATS, Format, FormatSpec};
+pub use read::{Companion, Document, Motion, load};
+
 use std::fmt;
 use std::path::{Path, PathBuf};
-
-/// A file format the loaders read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Format {
-    /// Biovision hierarchy (skeleton and channels).
-    Bvh,
-    /// Acclaim motion (`.amc`) with its skeleton (`.asf`).
-    Amc,
-    /// glTF 2.0 (`.gltf` or binary `.glb`) with a skin and an animation.
-    Gltf,
-    /// Qualisys Track Manager TSV export of 3-D marker trajectories.
-    Tsv,
-    /// A CSV table of marker (or joint) coordinates.
-    Csv,
-    /// A C3D marker capture (Vicon, Qualisys, OptiTrack, Codamotion).
-    C3d,
-    /// An FBX take (skeleton and animation stacks), binary or ASCII.
-    Fbx,
-}
-
-impl Format {
-    /// The format a file name's extension implies.
-    pub fn from_path(path: &Path) -> Option<Format> {
-        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-        Some(match ext.as_str() {
-            "bvh" => Format::Bvh,
-            "amc" => Format::Amc,
-            "gltf" | "glb" => Format::Gltf,
-            "tsv" => Format::Tsv,
-            "csv" => Format::Csv,
-            "c3d" => Format::C3d,
-            "fbx" => Format::Fbx,
-            _ => return None,
-        })
-    }
-
-    /// Lower-case name, as in the JSON output.
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Bvh => "bvh",
-            Format::Amc => "amc",
-            Format::Gltf => "gltf",
-            Format::Tsv => "tsv",
-            Format::Csv => "csv",
-            Format::C3d => "c3d",
-            Format::Fbx => "fbx",
-        }
-    }
-
-    /// Whether points are optical markers (whose gaps are filled) rather than joints.
-    pub fn is_markers(self) -> bool {
-        matches!(self, Format::Tsv | Format::Csv | Format::C3d)
-    }
-}
-
-impl fmt::Display for Format {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
 
 /// Frame rates this close (relative) to a whole number are taken as that number: files
 /// print frame times with few digits (BVH `0.033333` is 30 fps, not 30.0003).
@@ -136,9 +79,6 @@ pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {
     }
     Ok(())
 }
-
-/// File extensions the loaders accept, lower case.
-pub const EXTENSIONS: &[&str] = &["bvh", "amc", "gltf", "glb", "tsv", "csv", "c3d", "fbx"];
 
 /// A motion clip: `frames` frames of `names.len()` points in 3-D at `fps`.
 #[derive(Clone, Debug, PartialEq)]
@@ -297,40 +237,4 @@ pub struct LoadOptions {
     pub source_fps: Option<f64>,
     /// Include BVH End Sites as extra points.
     pub end_sites: bool,
-}
-
-/// Loads a motion file, choosing the loader by extension.
-pub fn load(path: &Path, opts: &LoadOptions) -> Result<Clip, LoadError> {
-    if let Some(fps) = opts.source_fps
-        && !(fps.is_finite() && fps > 0.0)
-    {
-        return Err(LoadError::new(path, format!("source frame rate must be positive, got {fps}")));
-    }
-    let format = Format::from_path(path).ok_or_else(|| {
-        LoadError::new(
-            path,
-            format!(
-                "unsupported file type (expected one of: {})",
-                EXTENSIONS.iter().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ")
-            ),
-        )
-    })?;
-    match format {
-        Format::Bvh => bvh::load(path, opts.end_sites),
-        Format::Amc => {
-            let asf = match &opts.skeleton {
-                Some(p) => p.clone(),
-                None => asf::find_skeleton(path)?,
-            };
-            asf::load(&asf, path, opts.source_fps.unwrap_or(asf::CMU_FPS))
-        }
-        Format::Gltf => gltf::load(path, opts.animation.as_ref(), opts.source_fps.unwrap_or(gltf::DEFAULT_SAMPLE_FPS)),
-        Format::Tsv => markers::load_tsv(path, opts.source_fps),
-        Format::Csv => markers::load_csv(path, opts.source_fps),
-        Format::C3d => c3d::load(path, opts.source_fps),
-        #[cfg(feature = "fbx")]
-        Format::Fbx => fbx::load(path, opts.animation.as_ref(), opts.source_fps),
-        #[cfg(not(feature = "fbx"))]
-        Format::Fbx => Err(LoadError::new(path, "this build reads no FBX (built without the `fbx` feature)")),
-    }
 }

@@ -1,16 +1,18 @@
-//! BVH, AMC, FBX and C3D files as Bevy assets (C3D markers become parentless joints that
-//! only move): a [`MotionAsset`] holds the posed skeleton (for
+//! Motion files as Bevy assets, every format of the registry but glTF (marker captures
+//! become parentless joints that only move): a [`MotionAsset`] holds the posed skeleton (for
 //! spawning and for offline segmentation) and, as the labeled sub-asset `"clip"`, an
 //! [`AnimationClip`] with a rotation and a translation curve per joint, so the motion plays
 //! with Bevy's own `AnimationPlayer`.
 
+use crate::motion::read::{self, Companion, Motion};
 use crate::motion::skeleton::PosedSkeleton;
-use crate::motion::{ParseError, asf, bvh, c3d, text};
+use crate::motion::{FORMATS, Format, LoadError, LoadOptions};
 use bevy::animation::{AnimationTargetId, animated_field, prelude::AnimatableCurve};
 use bevy::asset::{AssetLoader, LoadContext, io::Reader};
 use bevy::math::curve::{Interval, SampleAutoCurve};
 use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 
 /// A motion file loaded as an asset.
 #[derive(Asset, TypePath, Debug)]
@@ -39,26 +41,27 @@ pub struct MotionLoaderSettings {
     pub animation: Option<String>,
 }
 
-/// Loads `.bvh`, `.amc` (with its `.asf`), `.fbx` and `.c3d`.
+/// Loads every motion format of the registry but glTF (which Bevy's own loader reads):
+/// through [`Motion::from_bytes`], the one reader the CLI and the viewer use too.
 #[derive(Default, TypePath)]
 pub struct MotionAssetLoader;
 
-/// Why a motion asset failed to load; the message names the file and line.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct MotionLoadError(pub String);
-
-fn fail(path: &str, e: ParseError) -> MotionLoadError {
-    MotionLoadError(match e.line {
-        Some(l) => format!("{path}:{l}: {}", e.message),
-        None => format!("{path}: {}", e.message),
+/// The extensions the loader registers: the registry's, but glTF's, in this build.
+fn loader_extensions() -> &'static [&'static str] {
+    static EXTENSIONS: std::sync::OnceLock<Vec<&'static str>> = std::sync::OnceLock::new();
+    EXTENSIONS.get_or_init(|| {
+        FORMATS
+            .iter()
+            .filter(|s| s.format != Format::Gltf && s.format.available())
+            .flat_map(|s| s.extensions.iter().copied())
+            .collect()
     })
 }
 
 impl AssetLoader for MotionAssetLoader {
     type Asset = MotionAsset;
     type Settings = MotionLoaderSettings;
-    type Error = MotionLoadError;
+    type Error = LoadError;
 
     async fn load(
         &self,
@@ -67,50 +70,43 @@ impl AssetLoader for MotionAssetLoader {
         ctx: &mut LoadContext<'_>,
     ) -> Result<Self::Asset, Self::Error> {
         let path = ctx.path().clone();
-        let name = path.to_string();
+        let file = PathBuf::from(path.to_string());
         let mut bytes = Vec::new();
-        reader.read_to_end(&mut bytes).await.map_err(|e| MotionLoadError(format!("{name}: cannot read: {e}")))?;
-        let ext = path.path().extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-        let whole = |m: String| MotionLoadError(format!("{name}: {m}"));
-        let text = || text::text_from_bytes(&bytes).map_err(|e| fail(&name, e));
-        let skeleton = match ext.as_str() {
-            "bvh" => bvh::parse(&text()?).map_err(|e| fail(&name, e))?.posed(settings.end_sites),
-            "c3d" => PosedSkeleton::from_markers(&c3d::parse(&bytes, settings.fps).map_err(whole)?),
-            #[cfg(feature = "fbx")]
-            "fbx" => {
-                let choice = settings.animation.as_deref().map(|a| a.parse().expect("infallible"));
-                crate::motion::fbx::FbxScene::parse(&bytes)
-                    .and_then(|s| s.posed(choice.as_ref(), settings.fps))
-                    .map_err(whole)?
-            }
-            "amc" => {
-                let asf_path = match &settings.skeleton {
-                    Some(s) => path.resolve_embed_str(s).map_err(|e| MotionLoadError(format!("{name}: {e}")))?,
-                    None => {
-                        let stem = path.path().file_stem().and_then(|s| s.to_str()).unwrap_or("");
-                        let subject = stem.split_once('_').map_or(stem, |(s, _)| s);
-                        path.resolve_embed_str(&format!("{subject}.asf"))
-                            .map_err(|e| MotionLoadError(format!("{name}: {e}")))?
-                    }
-                };
-                let asf_bytes = ctx
-                    .read_asset_bytes(asf_path.clone())
-                    .await
-                    .map_err(|e| MotionLoadError(format!("{name}: cannot read its skeleton {asf_path}: {e}")))?;
-                let asf_text = text::text_from_bytes(&asf_bytes).map_err(|e| fail(&asf_path.to_string(), e))?;
-                let skel = asf::parse_asf(&asf_text).map_err(|e| fail(&asf_path.to_string(), e))?;
-                let amc = skel.parse_amc(&text()?).map_err(|e| fail(&name, e))?;
-                skel.posed(&amc, settings.fps.unwrap_or(asf::CMU_FPS))
-            }
-            other => return Err(MotionLoadError(format!("{name}: not a motion file (.{other})"))),
+        reader.read_to_end(&mut bytes).await.map_err(|e| LoadError::new(&file, format!("cannot read: {e}")))?;
+        let opts = LoadOptions {
+            skeleton: None,
+            animation: settings.animation.as_deref().map(|a| a.parse().expect("infallible")),
+            source_fps: settings.fps,
+            end_sites: settings.end_sites,
         };
+        // the second file a format needs (AMC's skeleton): the one the settings name, else
+        // the first of the names the CLI looks for beside it
+        let mut companion = None;
+        if let Some(format) = Format::from_path(path.path()) {
+            let names = match &settings.skeleton {
+                Some(s) if format.spec().companion.is_some() => vec![s.clone()],
+                _ => read::companion_names(format, path.path()),
+            };
+            for name in &names {
+                let other = path.resolve_embed_str(name).map_err(|e| LoadError::new(&file, e.to_string()))?;
+                if let Ok(b) = ctx.read_asset_bytes(other.clone()).await {
+                    companion = Some(Companion { path: PathBuf::from(other.to_string()), bytes: b });
+                    break;
+                }
+            }
+            if companion.is_none() && !names.is_empty() {
+                let looked = names.join(", ");
+                return Err(LoadError::new(&file, format!("cannot read its skeleton (looked for {looked})")));
+            }
+        }
+        let skeleton = Motion::from_bytes(&file, bytes, companion, &opts)?.posed();
         let (clip, targets, duration) = build_clip(&skeleton);
         let clip = ctx.add_labeled_asset("clip", clip);
         Ok(MotionAsset { skeleton, clip, targets, duration })
     }
 
     fn extensions(&self) -> &[&str] {
-        if cfg!(feature = "fbx") { &["bvh", "amc", "c3d", "fbx"] } else { &["bvh", "amc", "c3d"] }
+        loader_extensions()
     }
 }
 

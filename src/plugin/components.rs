@@ -2,7 +2,8 @@
 //! maintains ([`Segments`], [`CurrentSegment`], [`SkeletonJoints`]) and what it emits
 //! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
 
-use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment};
+use crate::analysis::live::LiveBoundary;
+use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment, boundary_info, segments_from};
 pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
 use crate::segment::body::{BodyOptions, FeatureKind};
@@ -243,6 +244,39 @@ pub struct SegmentBoundary {
     /// window). A clip's analysis says how much coarser each boundary persists
     /// ([`SegmentMarker::scale`]).
     pub scale: f64,
+}
+
+impl SegmentBoundary {
+    /// Builds the event and, for live tracks, records the boundary (confirmed ones only).
+    pub(super) fn emit(
+        entity: Entity,
+        index: usize,
+        b: LiveBoundary,
+        fps: f64,
+        segments: Option<&mut Segments>,
+    ) -> SegmentBoundary {
+        let ev = SegmentBoundary {
+            entity,
+            level: b.level,
+            index,
+            frame: b.frame,
+            time: b.frame as f64 / fps,
+            novelty: b.novelty,
+            strength: b.strength,
+            state: b.state,
+            scale: b.scale,
+        };
+        if let Some(s) = segments.filter(|s| !s.known_clip && b.state == BoundaryState::Confirmed)
+            && let Some(track) = s.levels.get_mut(b.level)
+        {
+            let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
+            (info.strength, info.scale, info.scale_strength) = (b.strength, b.scale, b.strength);
+            track.boundaries.push(info);
+            let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
+            track.segments = segments_from(&frames, b.frame + 1, fps);
+        }
+        ev
+    }
 }
 
 /// Animation event added to a known clip at each boundary; fires on the `AnimationPlayer`

@@ -12,8 +12,7 @@ use super::components::{
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
-use crate::analysis::live::{BoundaryState, LiveAnalyzer, LiveBoundary, Resampler, segment_number};
-use crate::analysis::{boundary_info, segments_from};
+use crate::analysis::live::{LiveAnalyzer, LiveBoundary, Resampler, segment_number};
 use crate::motion::select::select_indices;
 use crate::segment::{ParamError, SegmentParams};
 use bevy::mesh::skinning::SkinnedMesh;
@@ -338,43 +337,12 @@ pub fn sample_live_segmentation(
         let live = &mut *live;
         for &b in &live.pending {
             let index = segment_number(&mut live.found, &b);
-            let ev = emit(entity, index, b, live.fps, segments.as_deref_mut());
+            let ev = SegmentBoundary::emit(entity, index, b, live.fps, segments.as_deref_mut());
             writer.write(ev);
             commands.trigger(ev);
         }
         live.pending.clear();
     }
-}
-
-/// Builds the event and, for live tracks, records the boundary (confirmed ones only).
-pub(super) fn emit(
-    entity: Entity,
-    index: usize,
-    b: LiveBoundary,
-    fps: f64,
-    segments: Option<&mut Segments>,
-) -> SegmentBoundary {
-    let ev = SegmentBoundary {
-        entity,
-        level: b.level,
-        index,
-        frame: b.frame,
-        time: b.frame as f64 / fps,
-        novelty: b.novelty,
-        strength: b.strength,
-        state: b.state,
-        scale: b.scale,
-    };
-    if let Some(s) = segments.filter(|s| !s.known_clip && b.state == BoundaryState::Confirmed)
-        && let Some(track) = s.levels.get_mut(b.level)
-    {
-        let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
-        (info.strength, info.scale, info.scale_strength) = (b.strength, b.scale, b.strength);
-        track.boundaries.push(info);
-        let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
-        track.segments = segments_from(&frames, b.frame + 1, fps);
-    }
-    ev
 }
 
 /// Applies a changed [`Segmenter`]: a motion clip is spawned again with the new settings
@@ -414,7 +382,7 @@ pub fn on_finish_segmentation(
     let mut found = live.found.clone();
     for b in live.finish() {
         let index = segment_number(&mut found, &b);
-        let e = emit(entity, index, b, fps, segments.as_deref_mut());
+        let e = SegmentBoundary::emit(entity, index, b, fps, segments.as_deref_mut());
         writer.write(e);
         commands.trigger(e);
     }

@@ -239,7 +239,7 @@ pub fn drive_motion_streams(
                         worker.found[b.boundary.level] = b.index;
                     }
                     let fps = segments.fps;
-                    let ev = super::live::emit(entity, b.index, b.boundary, fps, Some(&mut segments));
+                    let ev = SegmentBoundary::emit(entity, b.index, b.boundary, fps, Some(&mut segments));
                     writer.write(ev);
                     commands.trigger(ev);
                 }

@@ -33,7 +33,7 @@
 //! different summation order: the running sums add distances with positive weights, and the
 //! signs enter only in the last few differences.
 //!
-//! Files use it ([`super::batch`]); live streams keep the matrix form, whose state is `n`
+//! Files use it ([`super::blocks`]); live streams keep the matrix form, whose state is `n`
 //! partial sums a level against the `3 n` here (a thousand skeletons' memory is a target of
 //! their own), and whose cost is a vector pass over a `W` they all share.
 

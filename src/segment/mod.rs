@@ -7,10 +7,11 @@
 //! - [`multi`]: several granularities sharing one window (section 7);
 //! - [`params`]: parameters in seconds or frames (sections 2 and 6).
 
-pub mod batch;
+pub mod blocks;
 pub mod body;
 mod diagonal;
 pub mod features;
+pub mod gemm;
 pub mod kernel;
 pub mod lanes;
 pub mod multi;
@@ -18,6 +19,7 @@ pub mod offline;
 pub mod online;
 pub mod params;
 pub mod peaks;
+mod pool;
 mod tiles;
 mod window;
 
@@ -26,6 +28,16 @@ pub use multi::{MultiSegmenter, segment_online_multi};
 pub use offline::{DistanceBand, segment_offline, segment_offline_band};
 pub use online::{Boundary, LevelResult, OnlineSegmenter, Step, segment_online};
 pub use params::{Distance, ParamError, SegmentOptions, SegmentParams, Store, Width};
+pub use pool::{AWAKE, threads, wake};
+
+/// Lets the whole-clip novelty of one call use up to `n` threads (at least 1), made now and
+/// kept. The library starts at 1: the plugin and `batch` already spread their work over
+/// the cores; the `segment`, `cut` and `bench` commands set the number of cores. The result
+/// does not depend on it (blocks of steps are summed in the same order whoever computes
+/// them). If the threads cannot be made, the novelty runs on the calling thread.
+pub fn set_threads(n: usize) {
+    pool::start(n, blocks::warm);
+}
 
 use serde::{Deserialize, Serialize};
 

@@ -3,7 +3,7 @@
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
 use super::online::{Boundary, Level, LevelResult, Step, Window, with_flush_buffers, with_rows_buffer};
-use super::params::{ParamError, SegmentParams, Store};
+use super::params::{ParamError, SegmentParams, Store, check_levels};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
 /// Each level gives exactly what an [`OnlineSegmenter`](super::OnlineSegmenter) with the
@@ -155,22 +155,6 @@ impl MultiSegmenter {
         self.levels.iter_mut().for_each(Level::reset);
         self.data_frames = 0;
     }
-}
-
-/// Checks levels that are to share one window: at least one, each valid, one distance, and
-/// frames of at least one value. Returns the first level.
-pub(crate) fn check_levels(levels: &[SegmentParams], dim: usize) -> Result<&SegmentParams, ParamError> {
-    let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
-    for p in levels {
-        p.validate()?;
-    }
-    if levels.iter().any(|p| p.distance != first.distance) {
-        return Err(ParamError("all levels must use the same distance".into()));
-    }
-    if dim == 0 {
-        return Err(ParamError("feature frames must have at least one value".into()));
-    }
-    Ok(first)
 }
 
 /// Runs several levels online over a finite clip in one pass.

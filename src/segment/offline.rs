@@ -2,14 +2,14 @@
 //! corners filled by averages instead of zeros, so the clip's edges make no false peaks.
 //!
 //! Only the band `|i - j| < n_nov` of the distance matrix is ever touched by the kernel. The
-//! sums over the pairs inside the clip take the diagonal form ([`super::batch`]: `O(n_nov)`
+//! sums over the pairs inside the clip take the diagonal form ([`super::blocks`]: `O(n_nov)`
 //! work per window and no band kept), and the pairs with a padded frame come in closed form
 //! from the corner blocks' means. [`DistanceBand`] and [`segment_offline_band`] keep the band
 //! form (the band times the kernel as a matrix product, memory `O(m * n_nov)`): the same
 //! result up to rounding, for callers that have a band, and a second implementation for the
 //! tests.
 
-use super::batch::{View, gemm};
+use super::gemm::{View, gemm};
 use super::kernel::{Checkerboard, filter_kernel, novelty_kernel};
 use super::lanes::{distances_to, squared_norm};
 use super::online::{Boundary, LevelResult, clip_too_short};
@@ -86,7 +86,7 @@ pub fn segment_offline(
 
 /// Offline segmentation of a clip at several levels sharing one distance (each level's clip
 /// at least `n_nov` frames long, checked by the caller). The sums over the pairs inside the
-/// clip take the diagonal form ([`super::batch`]), `O(n_nov)` per window and no band kept;
+/// clip take the diagonal form ([`super::blocks`]), `O(n_nov)` per window and no band kept;
 /// the padded corners come in closed form. The same result as [`segment_offline_band`] up to
 /// rounding.
 pub(crate) fn segment_offline_levels(
@@ -96,7 +96,7 @@ pub(crate) fn segment_offline_levels(
     want_curve: bool,
 ) -> Vec<LevelResult> {
     let m = features.len() / dim.max(1);
-    let inner = super::batch::clip_pairs_novelty(features, dim, levels);
+    let inner = super::blocks::clip_pairs_novelty(features, dim, levels);
     // the corner blocks of every level lie in the widest level's: their sums, once
     let widest = levels.iter().map(|p| p.n_nov / 2).max().unwrap_or(0);
     let kind = levels.first().map_or(Distance::Euclidean, |p| p.distance);

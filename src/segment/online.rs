@@ -10,7 +10,7 @@
 
 use super::kernel::{LIVE_ROWS, ScatterKernel, filter_kernel};
 use super::lanes::MAX_MANY;
-use super::params::{ParamError, SegmentParams, Store};
+use super::params::{ParamError, SegmentParams, Store, check_levels};
 use super::tiles::scatter_frames;
 pub(crate) use super::window::{Window, with_flush_buffers, with_rows_buffer};
 use serde::{Deserialize, Serialize};
@@ -182,7 +182,7 @@ pub struct OnlineSegmenter {
 impl OnlineSegmenter {
     /// A segmenter for feature frames of `dim` values. All memory is allocated here.
     pub fn new(params: SegmentParams, dim: usize) -> Result<Self, ParamError> {
-        super::multi::check_levels(std::slice::from_ref(&params), dim)?;
+        check_levels(std::slice::from_ref(&params), dim)?;
         Ok(OnlineSegmenter {
             window: Window::new(params.n_nov, dim, params.distance, Store::F64),
             level: Level::streaming(params),
@@ -289,7 +289,7 @@ pub fn segment_online(
 }
 
 /// The online run over a finite clip at several levels, its novelty computed in blocks of
-/// steps as matrix products ([`super::batch`]); the filter and the peak test then run step
+/// steps as matrix products ([`super::blocks`]); the filter and the peak test then run step
 /// by step exactly as in the streaming segmenter (flush boundaries at or past the end cut).
 pub(crate) fn segment_online_batched(
     features: &[f64],
@@ -302,8 +302,8 @@ pub(crate) fn segment_online_batched(
     if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
         return Err(clip_too_short(p, m));
     }
-    super::multi::check_levels(levels, dim)?;
-    let novelty = super::batch::online_novelty(features, dim, levels);
+    check_levels(levels, dim)?;
+    let novelty = super::blocks::online_novelty(features, dim, levels);
     Ok(levels
         .iter()
         .zip(novelty)

@@ -342,6 +342,22 @@ impl SegmentParams {
     }
 }
 
+/// Checks levels that are to share one window: at least one, each valid, one distance, and
+/// frames of at least one value. Returns the first level.
+pub(crate) fn check_levels(levels: &[SegmentParams], dim: usize) -> Result<&SegmentParams, ParamError> {
+    let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
+    for p in levels {
+        p.validate()?;
+    }
+    if levels.iter().any(|p| p.distance != first.distance) {
+        return Err(ParamError("all levels must use the same distance".into()));
+    }
+    if dim == 0 {
+        return Err(ParamError("feature frames must have at least one value".into()));
+    }
+    Ok(first)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -43,7 +43,7 @@ fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
 fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
     let l = viewer.loaded.as_ref().ok_or("nothing is open")?;
     let format = l.clip.format;
-    let source = Source::read(&l.path, format, &viewer.load).map_err(|e| e.to_string())?;
+    let source = Source::read(&l.path, &viewer.load).map_err(|e| e.to_string())?;
     let level = l.analysis.levels.first().ok_or("no segmentation")?;
     let bounds: Vec<usize> = level.boundaries.iter().map(|b| b.source_frame).collect();
     let plan = cut::make_plan(

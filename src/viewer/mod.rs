@@ -130,6 +130,8 @@ struct Loaded {
     analysis: Analysis,
     avatar: Entity,
     duration: f64,
+    /// The glTF animation playing (glTF avatars).
+    gltf_animation: Option<usize>,
 }
 
 /// Screenshot progress.

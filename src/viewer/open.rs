@@ -4,8 +4,7 @@
 use super::scene::{SolidParts, SolidSkeleton};
 use super::{Loaded, Viewer};
 use crate::analysis;
-use crate::motion::skeleton::PosedSkeleton;
-use crate::motion::{self, Clip, Format, LoadOptions, asf, bvh, gltf as core_gltf};
+use crate::motion::{Clip, Motion};
 use crate::plugin::asset::build_clip;
 use crate::plugin::{ClipClock, CurrentSegment, MotionAsset, MotionClipRoot, Segments};
 use bevy::gltf::{Gltf, GltfAssetLabel};
@@ -63,29 +62,6 @@ fn framing(clip: &Clip) -> Transform {
     Transform { translation: Vec3::new(-centre.x, -lowest, -centre.z), rotation, scale: Vec3::splat(scale) }
 }
 
-/// A posed skeleton for any skeleton-less or Bevy-unknown source: joints from BVH, AMC and
-/// FBX; markers (gaps filled) as unconnected points.
-fn posed_for(path: &Path, format: Format, clip: &Clip, load: &LoadOptions) -> Result<PosedSkeleton, String> {
-    match format {
-        Format::Bvh => Ok(bvh::read(path).map_err(|e| e.to_string())?.posed(load.end_sites)),
-        Format::Amc => {
-            let skel_path = match &load.skeleton {
-                Some(p) => p.clone(),
-                None => asf::find_skeleton(path).map_err(|e| e.to_string())?,
-            };
-            let skel = asf::read_asf(&skel_path).map_err(|e| e.to_string())?;
-            let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let amc = skel.parse_amc(&text).map_err(|e| e.in_file(path).to_string())?;
-            Ok(skel.posed(&amc, clip.fps))
-        }
-        Format::Fbx => motion::fbx::read(path)
-            .map_err(|e| e.to_string())?
-            .posed(load.animation.as_ref(), load.source_fps)
-            .map_err(|m| format!("{}: {m}", path.display())),
-        _ => Ok(PosedSkeleton::from_markers(clip)),
-    }
-}
-
 /// A glTF avatar waiting for its scene: the animation to play once its player exists.
 #[derive(Component, Clone, Debug)]
 pub(super) struct PendingGltf {
@@ -137,17 +113,15 @@ fn open(
     motions: &mut Assets<MotionAsset>,
     clips: &mut Assets<AnimationClip>,
 ) -> Result<Loaded, String> {
-    let format = Format::from_path(path)
-        .ok_or_else(|| format!("{}: not a motion file (.bvh, .amc, .gltf/.glb, .tsv, .csv)", path.display()))?;
-    let clip = motion::load(path, &viewer.load).map_err(|e| e.to_string())?;
+    // one read of the file gives both the points to segment and the skeleton to play
+    let motion = Motion::read(path, &viewer.load).map_err(|e| e.to_string())?;
+    let clip = motion.clip();
     let analysis = analysis::analyze(&clip, &viewer.opts).map_err(|e| format!("{}: {e}", path.display()))?;
     let frame = framing(&clip);
     let segments = Segments::from_analysis(&analysis);
     let duration = clip.duration();
     let abs = path.canonicalize().map_err(|e| format!("{}: {e}", path.display()))?;
-    let avatar = if format == Format::Gltf {
-        let rig = core_gltf::read(path).map_err(|e| e.to_string())?;
-        let animation = rig.animation_index(viewer.load.animation.as_ref()).map_err(|e| e.in_file(path).to_string())?;
+    let avatar = if let Some(animation) = motion.gltf_animation() {
         let asset_path = abs.to_string_lossy().to_string();
         let scene = assets.load(GltfAssetLabel::Scene(0).from_asset(asset_path.clone()));
         commands
@@ -160,7 +134,7 @@ fn open(
             ))
             .id()
     } else {
-        let posed = posed_for(path, format, &clip, &viewer.load)?;
+        let posed = motion.posed();
         let (anim, targets, dur) = build_clip(&posed);
         let motion = MotionAsset { skeleton: posed, clip: clips.add(anim), targets, duration: dur };
         commands
@@ -174,7 +148,7 @@ fn open(
             ))
             .id()
     };
-    Ok(Loaded { path: path.to_path_buf(), clip, analysis, avatar, duration })
+    Ok(Loaded { path: path.to_path_buf(), clip, analysis, avatar, duration, gltf_animation: motion.gltf_animation() })
 }
 
 /// Plays the chosen animation of a glTF avatar once its scene is in, and follows its clock.
@@ -194,10 +168,7 @@ pub(super) fn finish_gltf_avatar(
         if players.get(clock.player).is_err()
             && let Some(l) = viewer.loaded.as_ref().filter(|l| l.avatar == e)
         {
-            let animation = core_gltf::read(&l.path)
-                .ok()
-                .and_then(|r| r.animation_index(viewer.load.animation.as_ref()).ok())
-                .unwrap_or(0);
+            let animation = l.gltf_animation.unwrap_or(0);
             let gltf =
                 assets.load(l.path.canonicalize().unwrap_or_else(|_| l.path.clone()).to_string_lossy().to_string());
             commands.entity(e).remove::<ClipClock>().insert(PendingGltf { gltf, animation });

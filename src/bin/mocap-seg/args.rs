@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::granularity::Granularity;
 use bevy_mocap_seg::analysis::{AnalysisOptions, DEFAULT_FPS, PeakRule};
-use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions};
+use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions, Motion};
 use bevy_mocap_seg::segment::body::{BodyOptions, FeatureKind};
 use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
 use clap::{Args, ValueEnum};
@@ -45,15 +45,22 @@ impl ReadArgs {
 /// The input file and how to read it.
 #[derive(Args, Debug, Clone)]
 pub struct InputArgs {
-    /// Motion file: .bvh, .amc (with its .asf), .gltf/.glb, .tsv (Qualisys) or .csv.
+    /// Motion file (the formats of the registry, listed by `motion::format::extension_list`).
+    #[arg(help = format!("Motion file: {}", motion::format::extension_list()))]
     pub file: PathBuf,
     #[command(flatten)]
     pub read: ReadArgs,
 }
 
 impl InputArgs {
+    /// The file as a point clip.
     pub fn load(&self) -> Result<Clip> {
         Ok(motion::load(&self.file, &self.read.load_options())?)
+    }
+
+    /// The file read once, for commands that need more than its points.
+    pub fn read(&self) -> Result<Motion> {
+        Ok(Motion::read(&self.file, &self.read.load_options())?)
     }
 }
 

@@ -22,7 +22,8 @@ use std::time::{Instant, SystemTime};
 /// `mocap-seg batch`.
 #[derive(Args, Debug)]
 pub struct BatchCmd {
-    /// Folder to search (recursively) for .bvh, .amc, .gltf/.glb, .tsv and .csv files.
+    /// Folder to search (recursively) for motion files.
+    #[arg(help = format!("Folder to search (recursively) for motion files: {}", motion::format::extension_list()))]
     pub dir: PathBuf,
     /// Folder for the per-file results (`<file>.json`) and `summary.csv` / `summary.json`.
     #[arg(long, value_name = "RESULTS")]
@@ -72,7 +73,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
         l.resolve(opts.fps)?;
     }
     std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;
-    let files = super::walk::walk_files(&cmd.dir, Some(&cmd.out), &|p| Format::from_path(p).is_some());
+    let files = super::walk::walk_files(&cmd.dir, Some(&cmd.out), &motion::format::is_motion_file);
     if files.is_empty() {
         bail!("{}: no motion files found", cmd.dir.display());
     }

@@ -4,8 +4,6 @@ use super::{InputArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, Analysis};
 use bevy_mocap_seg::cut::{self, Source};
-use bevy_mocap_seg::motion::bvh::Bvh;
-use bevy_mocap_seg::motion::{self, Format};
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
 use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
@@ -91,8 +89,9 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
         bail!("cut works on one level: give --window (or --n-nov), not --levels");
     }
     let file = &cmd.input.file;
-    let clip = cmd.input.load()?;
-    let source = Source::read(file, clip.format, &cmd.input.read.load_options())?;
+    let motion = cmd.input.read()?;
+    let clip = motion.clip();
+    let source = Source::of(&motion)?;
     if source.frames() != clip.frames {
         bail!("{}: {} frames to cut but {} analysed", file.display(), source.frames(), clip.frames);
     }
@@ -143,30 +142,12 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     write_output(None, false, &text)
 }
 
-/// Converts an AMC (with its ASF), an FBX take, a glTF animation or a BVH to BVH.
+/// Converts a skeleton take (every format but the marker captures) to BVH.
 pub fn convert(cmd: &ConvertCmd) -> Result<()> {
-    let file = &cmd.input.file;
     if cmd.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() != Some("bvh") {
         bail!("{}: the output must be a .bvh file", cmd.output.display());
     }
-    let format = Format::from_path(file).with_context(|| format!("{}: unsupported file type", file.display()))?;
-    let bvh = match format {
-        Format::Bvh => motion::bvh::read(file)?,
-        Format::Amc | Format::Fbx => match Source::read(file, format, &cmd.input.read.load_options())? {
-            Source::Bvh(b) | Source::Skeleton { bvh: b, .. } => b,
-            _ => unreachable!("an AMC or FBX reads as a skeleton"),
-        },
-        Format::Gltf => {
-            let rig = motion::gltf::read(file)?;
-            let choice = cmd.input.read.animation.as_deref().map(|a| a.parse().expect("infallible"));
-            let fps = cmd.input.read.source_fps.unwrap_or(motion::gltf::DEFAULT_SAMPLE_FPS);
-            let posed = rig.posed(choice.as_ref(), fps).map_err(|e| e.in_file(file))?;
-            Bvh::from_posed(&posed)
-        }
-        Format::Tsv | Format::Csv | Format::C3d => {
-            bail!("{}: marker captures have no skeleton to write as BVH", file.display())
-        }
-    };
+    let bvh = cmd.input.read()?.to_bvh()?;
     write_output(Some(&cmd.output), cmd.force, &bvh.write(0..bvh.frames))?;
     eprintln!("wrote {} ({} joints, {} frames)", cmd.output.display(), bvh.joints.len(), bvh.frames);
     Ok(())

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, prepare};
 use bevy_mocap_seg::kinds::{KindOptions, descriptor};
 use bevy_mocap_seg::library::{self, Library, Take};
-use bevy_mocap_seg::motion::{self, Format};
+use bevy_mocap_seg::motion;
 use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
 use serde_json::json;
@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 pub struct KindsCmd {
     /// Motion files, folders (every motion file below, recursively) or library folders
     /// written by `batch` (their segments are read, not recomputed).
-    #[arg(required = true)]
+    #[arg(required = true, help = format!("Motion files ({}), folders (every motion file below, recursively) or library folders written by `batch` (their segments are read, not recomputed)", motion::format::extension_list()))]
     pub paths: Vec<PathBuf>,
     /// Print JSON instead of the table.
     #[arg(long)]
@@ -96,7 +96,7 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
                 t
             }));
         } else if p.is_dir() {
-            files.extend(super::walk::walk_files(p, None, &|f| Format::from_path(f).is_some()));
+            files.extend(super::walk::walk_files(p, None, &motion::format::is_motion_file));
         } else {
             files.push(p.clone());
         }
@@ -113,6 +113,7 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
 #[derive(Args, Debug)]
 pub struct FindCmd {
     /// The motion file holding the query.
+    #[arg(help = format!("The motion file holding the query: {}", motion::format::extension_list()))]
     pub file: PathBuf,
     /// The query: the segment of FILE that contains this time (seconds).
     #[arg(long, value_name = "SECONDS", conflicts_with_all = ["segment", "from"])]

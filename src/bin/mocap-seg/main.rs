@@ -9,6 +9,8 @@ mod clips;
 mod eval;
 mod kinds;
 mod live;
+#[cfg(feature = "viewer")]
+mod view;
 mod walk;
 
 use anyhow::{Context, Result, bail};
@@ -39,9 +41,9 @@ enum Command {
     Segment(SegmentCmd),
     /// Write the world positions of a motion file as CSV (time,POINT.x,POINT.y,POINT.z,...).
     Positions(PositionsCmd),
-    /// Cut a take into one clip per segment (BVH for BVH and AMC, rows for TSV/CSV) plus segments.json.
+    /// Cut a take into one clip per segment, in its own format where it can be written (else BVH), plus segments.json.
     Cut(clips::CutCmd),
-    /// Convert an AMC (with its ASF) or a glTF animation to BVH.
+    /// Convert a skeleton take (any format but the marker captures) to BVH.
     Convert(clips::ConvertCmd),
     /// Plot the smoothed novelty, boundaries and segments of each level to a PNG.
     Plot(clips::PlotCmd),
@@ -59,121 +61,7 @@ enum Command {
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
     #[cfg(feature = "viewer")]
-    View(ViewCmd),
-}
-
-/// `mocap-seg view`.
-#[cfg(feature = "viewer")]
-#[derive(Args, Debug)]
-struct ViewCmd {
-    /// Motion file [default: the bundled CMU clip].
-    #[arg(conflicts_with_all = ["listen", "connect"])]
-    file: Option<PathBuf>,
-    /// A live avatar instead of a file: take streams (CSV rows or a BVH stream, as for
-    /// `mocap-seg live`) from connections to this address (port 0 picks one, printed).
-    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "connect")]
-    listen: Option<String>,
-    /// A live avatar from a server sending frames at this address (reconnects when it closes).
-    #[arg(long, value_name = "ADDR:PORT")]
-    connect: Option<String>,
-    #[command(flatten)]
-    seg: SegArgs,
-    #[command(flatten)]
-    read: ReadArgs,
-    /// Render one frame to this PNG and exit (prints a JSON line with the segment shown); live,
-    /// the last frame of the first stream.
-    #[arg(long, value_name = "PNG")]
-    screenshot: Option<PathBuf>,
-    /// Clip time of the screenshot, in seconds.
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.0)]
-    at: f64,
-    /// Window size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720")]
-    size: String,
-    /// Overwrite the screenshot file if it exists.
-    #[arg(long)]
-    force: bool,
-    /// Play the clip for this many seconds, then print its frame times (mean, median, p95,
-    /// p99, max in ms) as a JSON line and exit: how smooth the viewer is in this build.
-    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["screenshot", "listen", "connect"])]
-    frame_stats: Option<f64>,
-    /// What the avatar's and the timeline's colours follow: each segment, or its kind (every
-    /// occurrence of an action in one colour); the top bar switches it.
-    #[arg(long, value_name = "segment|kind", default_value = "segment")]
-    color_by: String,
-}
-
-#[cfg(feature = "viewer")]
-fn view(cmd: &ViewCmd) -> Result<ExitCode> {
-    use bevy_mocap_seg::viewer::{ScreenshotRequest, ViewerOptions};
-    let color_by = args::color_by(&cmd.color_by)?;
-    let (w, h) = cmd
-        .size
-        .split_once('x')
-        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
-        .filter(|&(w, h)| (200..=8192).contains(&w) && (200..=8192).contains(&h))
-        .with_context(|| format!("--size must be WIDTHxHEIGHT between 200 and 8192, got '{}'", cmd.size))?;
-    if let Some(p) = &cmd.screenshot {
-        if p.exists() && !cmd.force {
-            bail!("{} already exists (use --force to overwrite)", p.display());
-        }
-        if !(cmd.at.is_finite() && cmd.at >= 0.0) {
-            bail!("--at must be a time in seconds, got {}", cmd.at);
-        }
-    }
-    if let Some(s) = cmd.frame_stats
-        && !(s.is_finite() && s > 0.0 && s <= 3600.0)
-    {
-        bail!("--frame-stats must be between 0 and 3600 seconds, got {s}");
-    }
-    // winit panics without a display: say so instead. Only where the check is exact (X11 and
-    // Wayland desktops set one of these); macOS and Windows always have a window server.
-    let unix_desktop = cfg!(all(unix, not(target_os = "macos"), not(target_os = "ios"), not(target_os = "android")));
-    if unix_desktop && std::env::var_os("DISPLAY").is_none() && std::env::var_os("WAYLAND_DISPLAY").is_none() {
-        bail!(
-            "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset); run it in a desktop \
-             session or under xvfb-run, or use `mocap-seg segment FILE` for the results as JSON"
-        );
-    }
-    let analysis = cmd.seg.options(cmd.read.points.clone(), true)?;
-    // fixed windows are checked now; an automatic one is chosen per clip
-    for l in analysis.levels.iter().filter(|l| !matches!(l.window, bevy_mocap_seg::segment::Width::Auto(_))) {
-        l.resolve(analysis.fps)?;
-    }
-    if let Some(source) = match (&cmd.listen, &cmd.connect) {
-        (Some(a), _) => Some(bevy_mocap_seg::plugin::StreamSource::Listen(a.clone())),
-        (_, Some(a)) => Some(bevy_mocap_seg::plugin::StreamSource::Connect(a.clone())),
-        _ => None,
-    } {
-        // the settings are checked before the window opens
-        bevy_mocap_seg::analysis::stream::LiveStream::new(&analysis, cmd.read.source_fps)?;
-        let opts = bevy_mocap_seg::viewer::live::LiveViewOptions {
-            source,
-            source_fps: cmd.read.source_fps,
-            analysis,
-            screenshot: cmd.screenshot.clone(),
-            size: (w, h),
-        };
-        return Ok(exit_code(bevy_mocap_seg::viewer::live::run_live(opts)));
-    }
-    let opts = ViewerOptions {
-        color_by,
-        file: Some(cmd.file.clone().unwrap_or_else(bundled_clip)),
-        load: cmd.read.load_options(),
-        analysis,
-        screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
-        size: (w, h),
-        frame_stats: cmd.frame_stats,
-    };
-    Ok(exit_code(bevy_mocap_seg::viewer::run(opts)))
-}
-
-#[cfg(feature = "viewer")]
-fn exit_code(exit: bevy::app::AppExit) -> ExitCode {
-    match exit {
-        bevy::app::AppExit::Success => ExitCode::SUCCESS,
-        bevy::app::AppExit::Error(code) => ExitCode::from(code.get()),
-    }
+    View(view::ViewCmd),
 }
 
 #[derive(Args, Debug)]
@@ -238,7 +126,7 @@ fn bundled_clip() -> PathBuf {
 /// Lets one clip's novelty use every core of the machine.
 fn all_cores() {
     let n = std::thread::available_parallelism().map_or(1, |n| n.get());
-    bevy_mocap_seg::segment::batch::set_threads(n);
+    bevy_mocap_seg::segment::set_threads(n);
 }
 
 fn main() -> ExitCode {
@@ -264,9 +152,9 @@ fn main() -> ExitCode {
         Some(Command::Find(cmd)) => ok(kinds::find(&cmd)),
         Some(Command::Bench(cmd)) => ok(bench(&cmd)),
         #[cfg(feature = "viewer")]
-        Some(Command::View(cmd)) => view(&cmd),
+        Some(Command::View(cmd)) => view::view(&cmd),
         #[cfg(feature = "viewer")]
-        None => view(&ViewCmd::parse_defaults()),
+        None => view::view(&view::ViewCmd::parse_defaults()),
         #[cfg(not(feature = "viewer"))]
         None => {
             let cmd = SegmentCmd::parse_defaults(bundled_clip());
@@ -279,17 +167,6 @@ fn main() -> ExitCode {
             let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
             eprintln!("error: {}", chain.join(": "));
             ExitCode::from(2)
-        }
-    }
-}
-
-#[cfg(feature = "viewer")]
-impl ViewCmd {
-    /// `mocap-seg view` with every default.
-    fn parse_defaults() -> ViewCmd {
-        match Cli::parse_from(["mocap-seg", "view"]).command {
-            Some(Command::View(cmd)) => cmd,
-            _ => unreachable!("parsed a view command"),
         }
     }
 }
@@ -430,7 +307,7 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     }
     // the rate the arithmetic is compared with, measured now, on this core, by the same
     // matrix-multiply library the segmenter uses
-    let matmul = bevy_mocap_seg::segment::batch::matmul_gflops(512, 5);
+    let matmul = bevy_mocap_seg::segment::gemm::matmul_gflops(512, 5);
     println!(
         "Table 1 settings, {:.0} s of synthetic motion each at 30 fps (velocity, euclidean), one thread",
         cmd.seconds
@@ -473,10 +350,10 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     if cores > 1 {
         // the heaviest setting again, its novelty spread over every core
-        bevy_mocap_seg::segment::batch::set_threads(cores);
+        bevy_mocap_seg::segment::set_threads(cores);
         let s = &PAPER_TABLE_1[6];
         let r = run_setting(s, cmd.seconds)?;
-        bevy_mocap_seg::segment::batch::set_threads(1);
+        bevy_mocap_seg::segment::set_threads(1);
         println!(
             "{} on {cores} threads: online T/T {:.0}, offline T/T {:.0}",
             s.label,

@@ -9,7 +9,7 @@
 //! in CMU files: inches times 0.45). AMC files carry no frame rate; CMU captured at 120 fps.
 
 use super::text::{finite, read_text, shorten};
-use super::{Clip, LoadError, ParseError};
+use super::{LoadError, ParseError};
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
@@ -387,15 +387,13 @@ impl Asf {
     }
 }
 
-/// The skeleton beside an AMC file: CMU names motions `<subject>_<trial>.amc` and the
-/// skeleton `<subject>.asf`; a `.asf` with the AMC's own stem is tried first.
+/// The skeleton beside an AMC file: the first of
+/// [`companion_names`](crate::motion::read::companion_names) that exists (`<stem>.asf`,
+/// then CMU's `<subject>.asf`).
 pub fn find_skeleton(amc: &Path) -> Result<PathBuf, LoadError> {
     let dir = amc.parent().unwrap_or(Path::new("."));
-    let stem = amc.file_stem().and_then(|s| s.to_str()).unwrap_or("");
-    let mut candidates = vec![dir.join(format!("{stem}.asf"))];
-    if let Some((subject, _)) = stem.split_once('_') {
-        candidates.push(dir.join(format!("{subject}.asf")));
-    }
+    let candidates: Vec<PathBuf> =
+        crate::motion::read::companion_names(crate::motion::Format::Amc, amc).iter().map(|n| dir.join(n)).collect();
     candidates.iter().find(|p| p.is_file()).cloned().ok_or_else(|| {
         LoadError::new(
             amc,
@@ -411,12 +409,4 @@ pub fn find_skeleton(amc: &Path) -> Result<PathBuf, LoadError> {
 pub fn read_asf(path: &Path) -> Result<Asf, LoadError> {
     let text = read_text(path)?;
     parse_asf(&text).map_err(|e| e.in_file(path))
-}
-
-/// Loads an AMC motion with its ASF skeleton as world positions in metres.
-pub fn load(asf_path: &Path, amc_path: &Path, fps: f64) -> Result<Clip, LoadError> {
-    let asf = read_asf(asf_path)?;
-    let text = read_text(amc_path)?;
-    let amc = asf.parse_amc(&text).map_err(|e| e.in_file(amc_path))?;
-    Ok(asf.to_clip(&amc, fps))
 }

@@ -15,10 +15,8 @@
 pub mod events;
 pub mod params;
 
-use super::text::read_bytes;
-use super::{Clip, Format, LoadError, check_size, snap_fps};
+use super::{Clip, Format, check_size, snap_fps};
 use params::{Params, Processor};
-use std::path::Path;
 
 /// The header and parameters of a C3D file, and where its point data is.
 #[derive(Clone, Debug, PartialEq)]
@@ -130,12 +128,6 @@ impl C3d {
             _ => 0.001, // "mm", and the spec's default when the parameter is absent
         }
     }
-}
-
-/// Loads a C3D file's 3-D points; `source_fps` overrides its rate.
-pub fn load(path: &Path, source_fps: Option<f64>) -> Result<Clip, LoadError> {
-    let bytes = read_bytes(path)?;
-    parse(&bytes, source_fps).map_err(|m| LoadError::new(path, m))
 }
 
 /// Parses a whole C3D file's bytes into a clip.

@@ -11,13 +11,14 @@
 //! A block counts only the pairs whose newer frame is in it, and runs their sums on for
 //! `n_nov / 2` steps past its end with no new pairs (the anti-diagonals they lie on have left
 //! every window by then), so blocks need nothing from each other: one clip's blocks may run
-//! on several threads ([`set_threads`]), their parts added in block order, so the result does
+//! on several threads ([`set_threads`](super::set_threads)), their parts added in block order, so the result does
 //! not depend on the threads. Several levels share the distances: a narrower level reads the
 //! first lags.
 
 use super::diagonal::{DiagonalKernel, Diagonals, PANEL_STEPS};
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
+use super::pool;
 use super::tiles::band_distances;
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -37,83 +38,6 @@ fn chunk(kmax: usize) -> usize {
 
 /// Steps per panel of a block: distances computed and summed while in cache.
 const PANEL: usize = PANEL_STEPS;
-
-/// Threads one clip's novelty may use (1 unless [`set_threads`] says otherwise).
-static THREADS: AtomicUsize = AtomicUsize::new(1);
-/// The pool those threads live in: made by [`set_threads`], so they are running on their
-/// cores by the time a clip arrives (a thread made for one short clip often starts only
-/// after the clip is done, on the core of the thread that made it).
-static POOL: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
-
-/// Lets the whole-clip novelty of one call use up to `n` threads (at least 1), made now and
-/// kept. The library starts at 1: the plugin and `batch` already spread their work over
-/// the cores; the `segment`, `cut` and `bench` commands set the number of cores. The result
-/// does not depend on it (blocks of steps are summed in the same order whoever computes
-/// them). If the threads cannot be made, the novelty runs on the calling thread.
-pub fn set_threads(n: usize) {
-    let n = n.max(1);
-    let mut pool = POOL.lock().unwrap_or_else(|e| e.into_inner());
-    // the calling thread is one of the n: the pool holds the others
-    if pool.as_ref().map(|p| p.current_num_threads() + 1) != Some(n) {
-        *pool = if n > 1 {
-            rayon::ThreadPoolBuilder::new().num_threads(n - 1).thread_name(|i| format!("novelty-{i}")).build().ok().map(
-                |pool| {
-                    // the threads make their buffers now, while the caller goes on (loading
-                    // a file, most often), then stay awake for the clip
-                    let since = STARTS.load(Ordering::Relaxed);
-                    pool.spawn_broadcast(move |_| {
-                        Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back();
-                        stay_awake(since);
-                    });
-                    Arc::new(pool)
-                },
-            )
-        } else {
-            None
-        };
-    }
-    THREADS.store(if pool.is_some() { n } else { 1 }, Ordering::Relaxed);
-}
-
-/// Tells the pool's threads (if any) that a clip's novelty is coming soon: they stay awake
-/// for it, spinning for at most [`AWAKE`], rather than sleep. On a virtual machine a
-/// sleeping thread's core is woken in 0.1 to 1 ms and starts cold, a sizeable share of a
-/// minute-long clip's 2 ms of work; `analyze` calls this before it computes the features,
-/// and [`set_threads`] before the caller loads its file. Work queued in the pool meanwhile
-/// (another caller's clip) is run by the waiting threads.
-pub fn wake() {
-    if threads() <= 1 {
-        return;
-    }
-    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    if let Some(pool) = pool {
-        let since = STARTS.load(Ordering::Relaxed);
-        pool.spawn_broadcast(move |_| stay_awake(since));
-    }
-}
-
-/// The longest the pool's threads wait awake for a clip after [`wake`].
-pub const AWAKE: std::time::Duration = std::time::Duration::from_millis(30);
-
-/// How many clips' novelties have started: the threads kept awake for the next one go to
-/// work when it moves.
-static STARTS: AtomicUsize = AtomicUsize::new(0);
-
-/// Spins until a clip's novelty starts after the `since`-th or [`AWAKE`] has passed, running
-/// whatever work the pool is given meanwhile.
-fn stay_awake(since: usize) {
-    let start = std::time::Instant::now();
-    while STARTS.load(Ordering::Relaxed) == since && start.elapsed() < AWAKE {
-        if rayon::yield_now() != Some(rayon::Yield::Executed) {
-            std::hint::spin_loop();
-        }
-    }
-}
-
-/// The number of threads set by [`set_threads`].
-pub fn threads() -> usize {
-    THREADS.load(Ordering::Relaxed)
-}
 
 /// What every block of steps reads: the clip, its padding and the levels.
 struct Clip<'a> {
@@ -192,6 +116,12 @@ impl Scratch {
     }
 }
 
+/// Makes this thread's buffers at the size [`WARM_DIM`] and [`WARM_WIDTH`] give (the pool's
+/// threads run it when they start).
+pub(crate) fn warm() {
+    Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back();
+}
+
 /// The raw novelty of every step of an online run over `features` (`frames * dim` values,
 /// at least `n_nov` frames) for each level: `frames + flush_len` values for each, equal to
 /// what [`OnlineSegmenter`](super::OnlineSegmenter) computes up to rounding.
@@ -241,9 +171,8 @@ fn novelty_steps(
     let total = clip.rows;
     let chunks = total.div_ceil(chunk(clip.kmax));
     // the threads kept awake for this clip take its blocks
-    STARTS.fetch_add(1, Ordering::Relaxed);
-    let workers = threads().min(chunks).max(1);
-    let pool = POOL.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    let pool = pool::begin_clip();
+    let workers = pool::threads().min(chunks).max(1);
     let mut done: Vec<(usize, BlockOut)> = match pool.filter(|_| workers > 1) {
         None => {
             let mut scratch = Scratch::take(dim, clip.kmax);
@@ -367,91 +296,6 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     BlockOut { parts }
 }
 
-/// A strided matrix inside a slice: element `(i, j)` at `offset + i * rs + j * cs`.
-pub(crate) struct View<T> {
-    data: T,
-    offset: usize,
-    rs: isize,
-    cs: isize,
-}
-
-impl<'a> View<&'a [f64]> {
-    pub(crate) fn new(data: &'a [f64], offset: usize, rs: isize, cs: isize) -> Self {
-        View { data, offset, rs, cs }
-    }
-}
-
-impl<'a> View<&'a mut [f64]> {
-    pub(crate) fn new_mut(data: &'a mut [f64], offset: usize, rs: isize, cs: isize) -> Self {
-        View { data, offset, rs, cs }
-    }
-}
-
-/// Panics unless every element of a `rows x cols` view lies in a slice of `len` values.
-fn check_view(len: usize, offset: usize, rs: isize, cs: isize, rows: usize, cols: usize) {
-    let corners =
-        [0, (rows as isize - 1) * rs, (cols as isize - 1) * cs, (rows as isize - 1) * rs + (cols as isize - 1) * cs];
-    let (lo, hi) = (corners.iter().min().copied().unwrap_or(0), corners.iter().max().copied().unwrap_or(0));
-    assert!(offset as isize + lo >= 0 && ((offset as isize + hi) as usize) < len, "matrix view out of its slice");
-}
-
-/// `C = A B` (`[m, k, n]`: A is `m x k`, B `k x n`), through the `gemm` crate's kernels
-/// (chosen at run time for the CPU: AVX2 with FMA, AVX-512 with the `x86-v4` feature of
-/// `gemm`, NEON; one thread). The views are checked
-/// to lie in their slices; C's strides must not make two elements share a place.
-pub(crate) fn gemm([m, k, n]: [usize; 3], a: View<&[f64]>, b: View<&[f64]>, c: View<&mut [f64]>) {
-    if m == 0 || n == 0 {
-        return;
-    }
-    assert!(k > 0, "empty inner dimension");
-    check_view(a.data.len(), a.offset, a.rs, a.cs, m, k);
-    check_view(b.data.len(), b.offset, b.rs, b.cs, k, n);
-    check_view(c.data.len(), c.offset, c.rs, c.cs, m, n);
-    assert!(c.rs != 0 && c.cs != 0 && (c.rs.unsigned_abs() >= n || c.cs.unsigned_abs() >= m), "C's elements overlap");
-    // SAFETY: every element each view addresses lies in its slice (checked above); C is a
-    // unique borrow whose elements are distinct places (its strides separate them).
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            c.data.as_mut_ptr().add(c.offset),
-            c.cs,
-            c.rs,
-            false,
-            a.data.as_ptr().add(a.offset),
-            a.cs,
-            a.rs,
-            b.data.as_ptr().add(b.offset),
-            b.cs,
-            b.rs,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        );
-    }
-}
-
-/// The single-thread `f64` matrix-multiply rate of this machine through the same library,
-/// in GFLOP/s (`2 n^3` flops per product of two `n x n` matrices, best of `reps`).
-pub fn matmul_gflops(n: usize, reps: usize) -> f64 {
-    let a: Vec<f64> = (0..n * n).map(|i| ((i * 7919) % 1000) as f64 * 1e-3).collect();
-    let b: Vec<f64> = (0..n * n).map(|i| ((i * 104_729) % 1000) as f64 * 1e-3).collect();
-    let mut c = vec![0.0; n * n];
-    let mut best = f64::INFINITY;
-    for _ in 0..reps.max(1) {
-        let t = std::time::Instant::now();
-        let ni = n as isize;
-        gemm([n, n, n], View::new(&a, 0, ni, 1), View::new(&b, 0, ni, 1), View::new_mut(&mut c, 0, ni, 1));
-        best = best.min(t.elapsed().as_secs_f64());
-        std::hint::black_box(&c);
-    }
-    2.0 * (n as f64).powi(3) / best / 1e9
-}
-
 /// Floating-point operations an online run of `frames` frames of `dim` values at these
 /// levels spends here: per step, `3 dim` per distance to each of the `n_nov - 1` frames
 /// before it (difference, square, sum), and for each level the diagonal form's `8` per lag
@@ -542,9 +386,9 @@ mod tests {
         let f: Vec<f64> = (0..2000 * dim).map(|i| (i as f64 * 0.37).sin() * 3.0 + (i / 600) as f64).collect();
         let levels = [SegmentParams::new(40, 9, 0.0).unwrap(), SegmentParams::new(16, 5, 0.0).unwrap()];
         let one = online_novelty(&f, dim, &levels);
-        set_threads(3);
+        crate::segment::set_threads(3);
         let three = online_novelty(&f, dim, &levels);
-        set_threads(1);
+        crate::segment::set_threads(1);
         assert_eq!(one, three);
     }
 
