@@ -180,18 +180,23 @@ fn synthetic_markers() -> String {
 }
 
 #[test]
-fn live_is_the_online_file_run_without_a_time_column_with_a_window_and_with_the_defaults() {
+fn live_is_the_online_file_run_without_a_time_column_under_each_rule() {
     let dir = std::env::temp_dir().join(format!("mocap-seg-live-{}-synthetic", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("markers.csv");
     let text = synthetic_markers();
     assert_eq!(text.lines().count(), 7402);
     std::fs::write(&csv, &text).unwrap();
-    // a 4 s window without a filter, and the defaults (the automatic window's octave of
-    // widths, averaged as the frames arrive)
-    for (opts, at_least) in
-        [(&["--source-fps", "30", "--window", "4", "--filter", "1"][..], 20), (&["--source-fps", "30"][..], 12)]
-    {
+    // a 4 s window without a filter, the defaults (the automatic window's octave of widths,
+    // averaged as the frames arrive), the paper's method (whose strength is measured as its
+    // rule decides) and a peak horizon of its own
+    let cases: [(&[&str], usize); 4] = [
+        (&["--source-fps", "30", "--window", "4", "--filter", "1"], 20),
+        (&["--source-fps", "30"], 12),
+        (&["--source-fps", "30", "--method", "paper"], 20),
+        (&["--source-fps", "30", "--window", "4", "--peak-horizon", "2"], 20),
+    ];
+    for (opts, at_least) in cases {
         let mut args = vec!["live"];
         args.extend(opts);
         let mut child = bin().args(&args).stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().unwrap();
@@ -214,6 +219,7 @@ fn live_is_the_online_file_run_without_a_time_column_with_a_window_and_with_the_
         let close = |a: &Value, b: &Value| {
             (a.as_f64().unwrap() - b.as_f64().unwrap()).abs() <= 1e-12 * b.as_f64().unwrap().abs().max(1.0)
         };
+        assert!(want.iter().any(|w| w["strength"].as_f64().unwrap() > 0.1), "{opts:?}: strengths are measured");
         for (l, w) in lines.iter().zip(want) {
             assert_eq!(l["frame"], w["frame"], "{opts:?}");
             assert!(close(&l["novelty"], &w["novelty"]) && close(&l["strength"], &w["strength"]), "{opts:?}: {l} {w}");

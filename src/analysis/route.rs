@@ -15,6 +15,7 @@ use super::live::{BoundaryState, LiveBoundary};
 use super::mix::OctaveMix;
 use crate::segment::peaks::{Peak, PeakEvent, PeakPicker};
 use crate::segment::{ParamError, SegmentParams, Step, Width};
+use std::collections::VecDeque;
 
 /// The early announcer of an automatic level.
 #[derive(Clone, Debug)]
@@ -27,6 +28,38 @@ struct Early {
     announced: Vec<Peak>,
     /// How far (frames) a confirmed boundary looks for its announcement.
     reach: usize,
+}
+
+/// The last smoothed values of a level of the paper's rule: the boundary's frame, half a
+/// window before it and the step after it, so its strength is measured as the rule decides.
+#[derive(Clone, Debug)]
+struct Recent {
+    n_nov: usize,
+    values: VecDeque<f64>,
+}
+
+impl Recent {
+    fn new(n_nov: usize) -> Self {
+        Recent { n_nov, values: VecDeque::with_capacity(Self::len(n_nov)) }
+    }
+
+    fn len(n_nov: usize) -> usize {
+        super::paper_horizon(n_nov) + 2
+    }
+
+    fn push(&mut self, v: f64) {
+        if self.values.len() == Self::len(self.n_nov) {
+            self.values.pop_front();
+        }
+        self.values.push_back(v);
+    }
+
+    /// The strength of a boundary at `frame`, the newest value being frame `newest`'s.
+    fn strength(&self, frame: usize, novelty: f64, newest: usize) -> f64 {
+        let first = newest + 1 - self.values.len();
+        let value_at = |i: usize| i.checked_sub(first).and_then(|j| self.values.get(j).copied());
+        super::paper_strength(novelty, frame, self.n_nov, value_at)
+    }
 }
 
 /// The routes of every kernel's steps (see the module's doc).
@@ -42,6 +75,9 @@ pub(super) struct Router {
     early: Vec<Option<Early>>,
     /// Per level: its window, seconds.
     scales: Vec<f64>,
+    /// Per level of the paper's rule: its last smoothed values (up to the newest step's
+    /// frame), enough to measure a boundary's strength when the rule decides.
+    recent: Vec<Option<Recent>>,
     /// Whether boundaries are announced provisionally before the peak rule decides.
     pub(super) provisional: bool,
 }
@@ -61,6 +97,7 @@ impl Router {
             pickers: Vec::new(),
             early: Vec::new(),
             scales,
+            recent: Vec::new(),
             provisional: false,
         };
         for (level, p) in params.iter().enumerate() {
@@ -98,6 +135,8 @@ impl Router {
                 }
             };
             r.slots.extend((0..own.len()).map(|w| (level, w)));
+            // the boundary's frame, half a window before it, and the step after it
+            r.recent.push(picker.is_none().then(|| Recent::new(p.n_nov)));
             r.pickers.push(picker);
             kernels.extend(own);
         }
@@ -139,11 +178,14 @@ impl Router {
                 .map(|e| e.picker.heap_bytes() + e.announced.capacity() * size_of::<Peak>())
                 .sum::<usize>()
             + self.early.capacity() * size_of::<Option<Early>>()
+            + self.recent.iter().flatten().map(|r| 8 * r.values.capacity()).sum::<usize>()
+            + self.recent.capacity() * size_of::<Option<Recent>>()
     }
 
     pub(super) fn reset(&mut self) {
         self.mixes.iter_mut().flatten().for_each(OctaveMix::reset);
         self.pickers.iter_mut().flatten().for_each(PeakPicker::reset);
+        self.recent.iter_mut().flatten().for_each(|r| r.values.clear());
         for e in self.early.iter_mut().flatten() {
             e.picker.reset();
             e.announced.clear();
@@ -173,12 +215,14 @@ impl Router {
                 (None, Some(p)) if s.frame >= 0 => pick(p, at, s.smoothed, provisional, out),
                 (_, Some(_)) => {}
                 (_, None) => {
+                    let Some(recent) = self.recent[level].as_mut().filter(|_| s.frame >= 0) else { continue };
+                    recent.push(s.smoothed);
                     if let Some(b) = s.boundary {
                         out.push(LiveBoundary {
                             level,
                             frame: b.frame,
                             novelty: b.novelty,
-                            strength: 0.0,
+                            strength: recent.strength(b.frame, b.novelty, s.frame as usize),
                             state: BoundaryState::Confirmed,
                             scale: at.1,
                         });

@@ -289,28 +289,38 @@ impl PeakPicker {
 /// counts. `value_at(i)` is the curve at `i`, `None` where it is not known (the search on that
 /// side stops there); NaN values are passed over.
 pub fn prominence(v: f64, c: usize, horizon: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
-    let base = |left: bool| {
-        let mut lo = v;
-        for d in 1..=horizon.max(1) {
-            let i = if left {
-                match c.checked_sub(d) {
-                    Some(i) => i,
-                    None => break,
-                }
-            } else {
-                c + d
-            };
-            let Some(x) = value_at(i) else { break };
-            if x > v {
-                break;
+    (v - base(v, c, horizon, &value_at, true).max(base(v, c, horizon, &value_at, false))).max(0.0)
+}
+
+/// How far the curve rose to the value `v` at index `c`: `v` less the lowest value within
+/// `horizon` indices before it (the search stops where the curve is above `v` or unknown).
+/// What a rule that decides at the peak can know of it, as [`prominence`] is for one that
+/// waits for both sides.
+pub fn rise(v: f64, c: usize, horizon: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
+    (v - base(v, c, horizon, &value_at, true)).max(0.0)
+}
+
+/// The lowest value on one side of index `c` before the curve rises above `v`.
+fn base(v: f64, c: usize, horizon: usize, value_at: &impl Fn(usize) -> Option<f64>, left: bool) -> f64 {
+    let mut lo = v;
+    for d in 1..=horizon.max(1) {
+        let i = if left {
+            match c.checked_sub(d) {
+                Some(i) => i,
+                None => break,
             }
-            if x.is_finite() {
-                lo = lo.min(x);
-            }
+        } else {
+            c + d
+        };
+        let Some(x) = value_at(i) else { break };
+        if x > v {
+            break;
         }
-        lo
-    };
-    (v - base(true).max(base(false))).max(0.0)
+        if x.is_finite() {
+            lo = lo.min(x);
+        }
+    }
+    lo
 }
 
 /// The kept peaks of a whole curve (`None` entries have no value).
