@@ -305,6 +305,6 @@ fn a_take_past_65535_frames_is_read_whole() {
     assert_eq!(clip.frames, frames as usize);
     assert_eq!(clip.point(69_999, 0), [69.999, 0.001, 0.002]);
     // and one frame short of that is a truncated file, not a shorter take
-    let e = c3d::parse(&bytes[..bytes.len() - 16], None).unwrap_err();
+    let e = c3d::parse(&bytes[..bytes.len() - 16], None).unwrap_err().to_string();
     assert!(e.contains("declares 70000 frames") && e.contains("data for 69999"), "{e}");
 }

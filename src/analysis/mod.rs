@@ -351,7 +351,7 @@ pub fn feature_frames(clip: &Clip, opts: &AnalysisOptions) -> Result<(Vec<f64>, 
         FeatureKind::World => clip.dim(),
         FeatureKind::Body => BodyFeatures::dim_for(clip.points()),
     };
-    crate::motion::check_size(clip.frames as f64, dim, "the feature frames").map_err(ParamError)?;
+    crate::motion::check_size(clip.frames as f64, dim, "the feature frames").map_err(|e| ParamError(e.to_string()))?;
     match opts.features {
         FeatureKind::World => Ok((segment::features(&clip.positions, clip.dim(), opts.derivative)?, clip.dim())),
         FeatureKind::Body => {

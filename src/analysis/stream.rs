@@ -173,8 +173,8 @@ impl LiveStream {
                 }
                 return Ok(LineOutcome::Header);
             }
-            Err(e) if self.decoder.names().is_empty() => return Err(StreamError(e)),
-            Err(e) => return Ok(self.fault(e)),
+            Err(e) if self.decoder.names().is_empty() => return Err(StreamError(e.to_string())),
+            Err(e) => return Ok(self.fault(e.to_string())),
         };
         if self.selected.is_none() {
             self.select()?;

@@ -12,7 +12,7 @@
 
 use super::skeleton::PosedSkeleton;
 use super::text::read_bytes;
-use super::{AnimationChoice, Format, LoadError, check_size, snap_fps};
+use super::{AnimationChoice, Format, LoadError, ParseError, check_size, snap_fps};
 use glam::{DMat4, DQuat, DVec3, DVec4};
 use std::path::Path;
 
@@ -47,7 +47,7 @@ pub struct Stack {
 
 impl FbxScene {
     /// Parses an FBX file's bytes (binary or ASCII).
-    pub fn parse(bytes: &[u8]) -> Result<FbxScene, String> {
+    pub fn parse(bytes: &[u8]) -> Result<FbxScene, ParseError> {
         let opts = ufbx::LoadOpts {
             target_axes: ufbx::CoordinateAxes::right_handed_y_up(),
             target_unit_meters: 1.0,
@@ -104,7 +104,7 @@ impl FbxScene {
     }
 
     /// The stack `choice` names (by default the first that animates anything, else the first).
-    pub fn stack_index(&self, choice: Option<&AnimationChoice>) -> Result<usize, String> {
+    pub fn stack_index(&self, choice: Option<&AnimationChoice>) -> Result<usize, ParseError> {
         let stacks = self.stacks();
         let names = || stacks.iter().map(|s| format!("'{}'", s.name)).collect::<Vec<_>>().join(", ");
         if stacks.is_empty() {
@@ -114,17 +114,17 @@ impl FbxScene {
             None => Ok(stacks.iter().position(|s| s.curves > 0).unwrap_or(0)),
             Some(AnimationChoice::Index(i)) if *i < stacks.len() => Ok(*i),
             Some(AnimationChoice::Index(i)) => {
-                Err(format!("no animation {i}: the file has {} ({})", stacks.len(), names()))
+                Err(ParseError::whole(format!("no animation {i}: the file has {} ({})", stacks.len(), names())))
             }
             Some(AnimationChoice::Name(n)) => stacks
                 .iter()
                 .position(|s| s.name == *n)
-                .ok_or_else(|| format!("no animation named '{n}' (the file has {})", names())),
+                .ok_or_else(|| ParseError::whole(format!("no animation named '{n}' (the file has {})", names()))),
         }
     }
 
     /// The skeleton posed at every frame of a stack, sampled at `fps` (default: the file's).
-    pub fn posed(&self, choice: Option<&AnimationChoice>, fps: Option<f64>) -> Result<PosedSkeleton, String> {
+    pub fn posed(&self, choice: Option<&AnimationChoice>, fps: Option<f64>) -> Result<PosedSkeleton, ParseError> {
         let k = self.stack_index(choice)?;
         let stack = &self.scene.anim_stacks[k];
         let fps = match fps.or(Some(self.fps).filter(|f| *f > 0.0)) {
@@ -133,10 +133,10 @@ impl FbxScene {
         };
         let span = stack.time_end - stack.time_begin;
         if !(span.is_finite() && span >= 0.0) {
-            return Err(format!(
+            return Err(ParseError::whole(format!(
                 "animation '{}' runs from {} to {} s",
                 stack.element.name, stack.time_begin, stack.time_end
-            ));
+            )));
         }
         let frames = (span * fps).round() + 1.0;
         check_size(frames, 3 * self.joints.len(), "the animation").map_err(|e| e.to_string())?;
@@ -177,5 +177,5 @@ impl FbxScene {
 /// Reads and parses an FBX file.
 pub fn read(path: &Path) -> Result<FbxScene, LoadError> {
     let bytes = read_bytes(path)?;
-    FbxScene::parse(&bytes).map_err(|m| LoadError::new(path, m))
+    FbxScene::parse(&bytes).map_err(|e| e.in_file(path))
 }

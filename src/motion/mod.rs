@@ -66,18 +66,45 @@ pub const MAX_FRAMES: usize = 5_000_000;
 /// so that no single allocation passes 1 GiB).
 pub const MAX_VALUES: usize = 100_000_000;
 
+/// A clip larger than [`MAX_FRAMES`] or [`MAX_VALUES`] allow, refused before anything is
+/// allocated.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LimitError {
+    /// More frames than [`MAX_FRAMES`].
+    #[error("{what} would have {frames:.0} frames, more than the limit of {MAX_FRAMES}")]
+    Frames {
+        /// What would be that long.
+        what: String,
+        /// Its frames.
+        frames: f64,
+    },
+    /// More values than [`MAX_VALUES`].
+    #[error("{what} would hold {:.0} values ({frames:.0} frames x {dim}), more than the limit of {MAX_VALUES}", frames * *dim as f64)]
+    Values {
+        /// What would be that large.
+        what: String,
+        /// Its frames.
+        frames: f64,
+        /// Values per frame.
+        dim: usize,
+    },
+}
+
 /// Checks that `frames` frames of `dim` values fit the limits; the error names the limit.
-pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), String> {
+pub fn check_size(frames: f64, dim: usize, what: &str) -> Result<(), LimitError> {
     if !(frames.is_finite() && frames <= MAX_FRAMES as f64) {
-        return Err(format!("{what} would have {frames:.0} frames, more than the limit of {MAX_FRAMES}"));
+        return Err(LimitError::Frames { what: what.to_string(), frames });
     }
     if frames * dim as f64 > MAX_VALUES as f64 {
-        return Err(format!(
-            "{what} would hold {:.0} values ({frames:.0} frames x {dim}), more than the limit of {MAX_VALUES}",
-            frames * dim as f64
-        ));
+        return Err(LimitError::Values { what: what.to_string(), frames, dim });
     }
     Ok(())
+}
+
+impl From<LimitError> for ParseError {
+    fn from(e: LimitError) -> Self {
+        ParseError::whole(e.to_string())
+    }
 }
 
 /// A motion clip: `frames` frames of `names.len()` points in 3-D at `fps`.
@@ -178,13 +205,49 @@ impl LoadError {
     }
 }
 
-/// A parse failure before the path is known: a 1-based line (if any) and a message.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// A parse failure before the path is known: a 1-based line (if any) and a message. Every
+/// reader of file content reports it ([`ParseError::in_file`] adds the path).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub struct ParseError {
     /// 1-based line, if the problem has one.
     pub line: Option<usize>,
     /// What is wrong.
     pub message: String,
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "line {l}: {}", self.message),
+            None => f.write_str(&self.message),
+        }
+    }
+}
+
+/// A message about the content as a whole (the readers' inner steps build them as text).
+impl From<String> for ParseError {
+    fn from(message: String) -> Self {
+        ParseError::whole(message)
+    }
+}
+
+/// The message, where a caller keeps text (`ParseError`'s own `Display` adds the line).
+impl From<ParseError> for String {
+    fn from(e: ParseError) -> Self {
+        e.to_string()
+    }
+}
+
+impl From<LimitError> for String {
+    fn from(e: LimitError) -> Self {
+        e.to_string()
+    }
+}
+
+impl From<&str> for ParseError {
+    fn from(message: &str) -> Self {
+        ParseError::whole(message)
+    }
 }
 
 impl ParseError {

@@ -170,13 +170,11 @@ impl Motion {
             Format::Csv => {
                 Document::Markers(markers::parse_csv(&text()?, opts.source_fps).map_err(|e| e.in_file(path))?)
             }
-            Format::C3d => Document::Markers(c3d::parse(&bytes, opts.source_fps).map_err(|m| LoadError::new(path, m))?),
+            Format::C3d => Document::Markers(c3d::parse(&bytes, opts.source_fps).map_err(|e| e.in_file(path))?),
             #[cfg(feature = "fbx")]
             Format::Fbx => {
-                let scene = super::fbx::FbxScene::parse(&bytes).map_err(|m| LoadError::new(path, m))?;
-                Document::Posed(
-                    scene.posed(opts.animation.as_ref(), opts.source_fps).map_err(|m| LoadError::new(path, m))?,
-                )
+                let scene = super::fbx::FbxScene::parse(&bytes).map_err(|e| e.in_file(path))?;
+                Document::Posed(scene.posed(opts.animation.as_ref(), opts.source_fps).map_err(|e| e.in_file(path))?)
             }
             #[cfg(not(feature = "fbx"))]
             Format::Fbx => {

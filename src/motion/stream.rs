@@ -3,6 +3,7 @@
 //! (the HIERARCHY, then MOTION lines, as streaming mocap servers send them). The same parsers
 //! as for files do the work, one row at a time.
 
+use super::ParseError;
 use super::bvh::{self, Bvh};
 use super::markers::parse_csv;
 
@@ -49,7 +50,7 @@ impl StreamDecoder {
 
     /// Takes one line. `Ok(Some(frame))` for a frame, `Ok(None)` for a header line, `Err`
     /// for a line that cannot be used (the stream goes on; the caller reports it).
-    pub fn line(&mut self, line: &str) -> Result<Option<StreamFrame>, String> {
+    pub fn line(&mut self, line: &str) -> Result<Option<StreamFrame>, ParseError> {
         let l = line.trim_end_matches(['\r', '\n']);
         if l.trim().is_empty() {
             return Ok(None);
@@ -125,7 +126,7 @@ impl StreamDecoder {
                 if let Some(v) = t.strip_prefix("Frame Time:") {
                     let ft: f64 = v.trim().parse().map_err(|_| format!("Frame Time '{}' is not a number", v.trim()))?;
                     if !(ft.is_finite() && ft > 0.0) {
-                        return Err(format!("Frame Time must be positive, got {}", v.trim()));
+                        return Err(ParseError::whole(format!("Frame Time must be positive, got {}", v.trim())));
                     }
                     if dt.is_none() {
                         *dt = Some(ft);
@@ -138,7 +139,11 @@ impl StreamDecoder {
                     .map(|x| x.parse::<f64>().map_err(|_| format!("'{x}' is not a number")))
                     .collect::<Result<_, _>>()?;
                 if values.len() != bvh.channels() {
-                    return Err(format!("{} values, the hierarchy has {} channels", values.len(), bvh.channels()));
+                    return Err(ParseError::whole(format!(
+                        "{} values, the hierarchy has {} channels",
+                        values.len(),
+                        bvh.channels()
+                    )));
                 }
                 bvh.motion.clear();
                 bvh.motion.extend_from_slice(&values);

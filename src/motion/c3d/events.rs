@@ -7,6 +7,7 @@
 
 use super::C3d;
 use super::params::{Entry, Params};
+use crate::motion::ParseError;
 
 /// An event to add.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,7 +32,7 @@ pub fn event_time(c: &C3d, frame: usize) -> f64 {
 }
 
 /// A copy of the C3D file `bytes` with `events` added.
-pub fn with_events(bytes: &[u8], events: &[Event]) -> Result<Vec<u8>, String> {
+pub fn with_events(bytes: &[u8], events: &[Event]) -> Result<Vec<u8>, ParseError> {
     let c = C3d::parse(bytes)?;
     let p = c.params.processor;
     let mut params = c.params.clone();
@@ -59,7 +60,7 @@ pub fn with_events(bytes: &[u8], events: &[Event]) -> Result<Vec<u8>, String> {
     let used = params.unsigned("EVENT", "USED").unwrap_or(old).max(old);
     let total = used + events.len();
     if total > i16::MAX as usize {
-        return Err(format!("{total} events: more than a C3D file can hold"));
+        return Err(ParseError::whole(format!("{total} events: more than a C3D file can hold")));
     }
     let strings = |params: &Params, name: &str, new: &dyn Fn(&Event) -> String| -> Vec<String> {
         let mut v = params.strings("EVENT", name).unwrap_or_default();
@@ -95,7 +96,7 @@ pub fn with_events(bytes: &[u8], events: &[Event]) -> Result<Vec<u8>, String> {
         let b: Vec<u8> = v.iter().flat_map(|&x| p.i16_bytes(x as i16)).collect();
         set(&mut params, group, name, 2, vec![total], &b);
     }
-    relayout(bytes, &c, params, events)
+    Ok(relayout(bytes, &c, params, events)?)
 }
 
 /// Writes the new parameter section in place of the old one, moving what follows by whole

@@ -15,7 +15,7 @@
 pub mod events;
 pub mod params;
 
-use super::{Clip, Format, check_size, snap_fps};
+use super::{Clip, Format, ParseError, check_size, snap_fps};
 use params::{Params, Processor};
 
 /// The header and parameters of a C3D file, and where its point data is.
@@ -43,12 +43,18 @@ pub struct C3d {
 
 impl C3d {
     /// Parses the header and parameter section of a whole file's bytes.
-    pub fn parse(bytes: &[u8]) -> Result<C3d, String> {
+    pub fn parse(bytes: &[u8]) -> Result<C3d, ParseError> {
         if bytes.len() < 512 {
-            return Err(format!("not a C3D file: {} bytes, shorter than its 512-byte header", bytes.len()));
+            return Err(ParseError::whole(format!(
+                "not a C3D file: {} bytes, shorter than its 512-byte header",
+                bytes.len()
+            )));
         }
         if bytes[1] != 0x50 {
-            return Err(format!("not a C3D file: byte 2 is {:#04x}, not the C3D key 0x50", bytes[1]));
+            return Err(ParseError::whole(format!(
+                "not a C3D file: byte 2 is {:#04x}, not the C3D key 0x50",
+                bytes[1]
+            )));
         }
         let param_block = bytes[0] as usize;
         if param_block == 0 {
@@ -131,7 +137,7 @@ impl C3d {
 }
 
 /// Parses a whole C3D file's bytes into a clip.
-pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, String> {
+pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, ParseError> {
     let c = C3d::parse(bytes)?;
     if c.points == 0 {
         return Err("the file has no 3-D points".into());
@@ -141,14 +147,14 @@ pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, String> {
     }
     let fps = source_fps.unwrap_or(snap_fps(c.rate));
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(format!("the point rate is {} (use --source-fps)", c.rate));
+        return Err(ParseError::whole(format!("the point rate is {} (use --source-fps)", c.rate)));
     }
     let avail = bytes.len().saturating_sub(c.data_offset()) / c.frame_bytes().max(1);
     if c.frames > avail {
-        return Err(format!(
+        return Err(ParseError::whole(format!(
             "truncated: it declares {} frames of {} points but holds data for {avail}",
             c.frames, c.points
-        ));
+        )));
     }
     if c.frames == 0 {
         return Err("the file has no frames".into());
@@ -186,10 +192,10 @@ pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, String> {
 /// A copy of a C3D file holding only its frames `start..end` (0-based, of the stored ones):
 /// the header's first and last frame and the frame-count parameters updated, everything
 /// else (parameters, events, analog data of those frames) as it was.
-pub fn piece(bytes: &[u8], start: usize, end: usize) -> Result<Vec<u8>, String> {
+pub fn piece(bytes: &[u8], start: usize, end: usize) -> Result<Vec<u8>, ParseError> {
     let c = C3d::parse(bytes)?;
     if !(start < end && end <= c.frames) {
-        return Err(format!("frames {start}..{end} are not within the file's {} frames", c.frames));
+        return Err(ParseError::whole(format!("frames {start}..{end} are not within the file's {} frames", c.frames)));
     }
     let fb = c.frame_bytes();
     let data = c.data_offset() + start * fb..c.data_offset() + end * fb;

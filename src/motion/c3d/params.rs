@@ -6,6 +6,8 @@
 //! 1 byte, 2 int16, 4 float), dimensions and data. Entries are kept as their raw bytes so
 //! that a copy written back keeps every one that was not changed, byte for byte.
 
+use crate::motion::ParseError;
+
 /// How numbers are stored: the processor the file was written for (parameter section byte 3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Processor {
@@ -121,7 +123,7 @@ pub struct Params {
 impl Params {
     /// Parses the parameter section starting at `bytes[0]` (bounded by the slice: nothing is
     /// read or allocated past the file).
-    pub fn parse(bytes: &[u8]) -> Result<Params, String> {
+    pub fn parse(bytes: &[u8]) -> Result<Params, ParseError> {
         if bytes.len() < 4 {
             return Err("the parameter section is past the end of the file".into());
         }
@@ -167,7 +169,7 @@ impl Params {
             if id >= 0 {
                 e.kind = take(&mut q, 1)?[0] as i8;
                 if ![-1, 1, 2, 4].contains(&e.kind) {
-                    return Err(format!("parameter {name} has an unknown type {}", e.kind));
+                    return Err(ParseError::whole(format!("parameter {name} has an unknown type {}", e.kind)));
                 }
                 let nd = take(&mut q, 1)?[0] as usize;
                 e.dims = take(&mut q, nd)?.iter().map(|&d| d as usize).collect();
