@@ -6,7 +6,44 @@
 
 use crate::motion::bvh::Bvh;
 use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Why the pieces of a take could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum CutError {
+    /// Files to write exist and overwriting was not asked for (nothing is written then).
+    #[error(
+        "{} of the files to write already exist{} (use --force to overwrite): {}",
+        existing.len(),
+        if *all { "" } else { ", nothing was written" },
+        existing.iter().take(3).map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+    )]
+    Exists {
+        /// The files that exist.
+        existing: Vec<PathBuf>,
+        /// Whether every file to write exists.
+        all: bool,
+    },
+    /// The output folder cannot be made.
+    #[error("cannot create {}: {error}", path.display())]
+    Create {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// A file cannot be written.
+    #[error("cannot write {}: {error}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        error: std::io::Error,
+    },
+    /// A piece cannot be made from the source.
+    #[error(transparent)]
+    Piece(#[from] ParseError),
+}
 
 /// One clip to write: source frames `start..end` (handles included), holding segment
 /// `index`, whose own frames are `seg_start..seg_end`.
@@ -169,7 +206,7 @@ impl Source {
     }
 
     /// The bytes of a piece (a glTF source is written whole by [`write_plan`]).
-    pub fn write(&self, piece: &Piece) -> Result<Vec<u8>, String> {
+    pub fn write(&self, piece: &Piece) -> Result<Vec<u8>, ParseError> {
         Ok(match self {
             Source::Gltf { .. } => Vec::new(),
             Source::C3d { bytes, .. } => c3d::piece(bytes, piece.start, piece.end)?,
@@ -299,10 +336,10 @@ pub fn companion_glb(source: &Source, file: &Path) -> Option<String> {
 /// Writes the pieces and `segments.json` into `out` (created if missing), and the GLB the
 /// index names as `glb` (one animation per piece). Existing files are an error unless
 /// `force`, checked before anything is written.
-pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<std::path::PathBuf>, String> {
+pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<PathBuf>, CutError> {
     let index_file = out.join("segments.json");
     let companion = plan.index["glb"].as_str().map(|n| out.join(n));
-    let targets: Vec<std::path::PathBuf> = plan
+    let targets: Vec<PathBuf> = plan
         .names
         .iter()
         .map(|n| out.join(n))
@@ -310,17 +347,12 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
         .chain(std::iter::once(index_file.clone()))
         .collect();
     if !force {
-        let existing: Vec<String> = targets.iter().filter(|p| p.exists()).map(|p| p.display().to_string()).collect();
+        let existing: Vec<PathBuf> = targets.iter().filter(|p| p.exists()).cloned().collect();
         if !existing.is_empty() {
-            return Err(format!(
-                "{} of the files to write already exist{} (use --force to overwrite): {}",
-                existing.len(),
-                if existing.len() == targets.len() { "" } else { ", nothing was written" },
-                existing.iter().take(3).cloned().collect::<Vec<_>>().join(", ")
-            ));
+            return Err(CutError::Exists { all: existing.len() == targets.len(), existing });
         }
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| CutError::Create { path: out.to_path_buf(), error: e })?;
     if let Source::Gltf { bytes, base, animation, fps, .. } = source {
         let pieces: Vec<gltf::CutAnimation> = plan
             .pieces
@@ -332,13 +364,13 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
                 name: j["animation"].as_str().unwrap_or("segment").to_string(),
             })
             .collect();
-        let glb = gltf::cut_glb(bytes, base.as_deref(), *animation, *fps, &pieces).map_err(|e| e.message)?;
+        let glb = gltf::cut_glb(bytes, base.as_deref(), *animation, *fps, &pieces)?;
         crate::export::write_file(&targets[0], &glb, force)
-            .map_err(|e| format!("cannot write {}: {e}", targets[0].display()))?;
+            .map_err(|e| CutError::Write { path: targets[0].clone(), error: e })?;
     } else {
         for (p, path) in plan.pieces.iter().zip(&targets) {
             crate::export::write_file(path, &source.write(p)?, force)
-                .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+                .map_err(|e| CutError::Write { path: path.clone(), error: e })?;
         }
     }
     if let (Source::Skeleton { glb, bvh }, Some(path)) = (source, &companion) {
@@ -353,13 +385,13 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
                 name: n.trim_end_matches(".bvh").to_string(),
             })
             .collect();
-        let bytes = gltf::cut_glb(glb, None, 0, fps, &pieces).map_err(|e| e.message)?;
-        crate::export::write_file(path, &bytes, force).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+        let bytes = gltf::cut_glb(glb, None, 0, fps, &pieces)?;
+        crate::export::write_file(path, &bytes, force).map_err(|e| CutError::Write { path: path.clone(), error: e })?;
     }
     let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
     text.push('\n');
     crate::export::write_file(&index_file, text.as_bytes(), force)
-        .map_err(|e| format!("cannot write {}: {e}", index_file.display()))?;
+        .map_err(|e| CutError::Write { path: index_file.clone(), error: e })?;
     Ok(targets)
 }
 
@@ -383,7 +415,7 @@ pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadE
         let v: serde_json::Value =
             serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
         if v.is_object() {
-            crate::export::check_document(&v).map_err(|m| err(None, m))?;
+            crate::export::check_document(&v).map_err(|m| err(None, m.to_string()))?;
         }
         let list = if v.is_array() {
             v.as_array().cloned().unwrap_or_default()

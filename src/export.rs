@@ -32,21 +32,33 @@ pub fn conventions() -> Value {
     })
 }
 
+/// Why a JSON document is not a segments document this build reads.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DocumentError {
+    /// Its `format` is another one.
+    #[error("not a mocap-seg segments document (its format is {0})")]
+    Format(Value),
+    /// Its version is newer than [`DOCUMENT_VERSION`].
+    #[error("segments document version {0} is newer than this build reads ({DOCUMENT_VERSION})")]
+    Newer(Value),
+    /// Its version is not a whole number.
+    #[error("the document's version {0} is not a whole number >= 1")]
+    Version(Value),
+}
+
 /// Checks the header of a segments document another tool (or an older or newer build) wrote:
 /// documents without a `format` (written before it existed) are taken as version 1.
-pub fn check_document(v: &Value) -> Result<(), String> {
+pub fn check_document(v: &Value) -> Result<(), DocumentError> {
     match v.get("format") {
         None => {}
         Some(f) if f.as_str() == Some(DOCUMENT_FORMAT) => {}
-        Some(f) => return Err(format!("not a mocap-seg segments document (its format is {f})")),
+        Some(f) => return Err(DocumentError::Format(f.clone())),
     }
     match v.get("version") {
         None => Ok(()),
         Some(n) if n.as_u64().is_some_and(|n| (1..=DOCUMENT_VERSION).contains(&n)) => Ok(()),
-        Some(n) if n.as_u64().is_some() => {
-            Err(format!("segments document version {n} is newer than this build reads ({DOCUMENT_VERSION})"))
-        }
-        Some(n) => Err(format!("the document's version {n} is not a whole number >= 1")),
+        Some(n) if n.as_u64().is_some() => Err(DocumentError::Newer(n.clone())),
+        Some(n) => Err(DocumentError::Version(n.clone())),
     }
 }
 

@@ -37,13 +37,29 @@ impl Default for PlotSize {
     }
 }
 
+/// Why a plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// The analysis was made without its curves.
+    #[error("the analysis has no novelty curves (analyse with curves)")]
+    NoCurves,
+    /// Drawing or writing the image failed.
+    #[error("cannot draw {}: {message}", path.display())]
+    Draw {
+        /// The image file.
+        path: std::path::PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+}
+
 /// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file, the
 /// segment bands coloured as `color_by` says (by kind, each band is labelled with its kind
 /// and a legend under the title gives each kind's colour, segments and duration).
-pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by: ColorBy) -> Result<(), String> {
+pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by: ColorBy) -> Result<(), PlotError> {
     register_font();
     if a.levels.iter().any(|l| l.curve.is_empty()) {
-        return Err("the analysis has no novelty curves (analyse with curves)".into());
+        return Err(PlotError::NoCurves);
     }
     let legend = match color_by {
         ColorBy::Kind => kind_legend(&a.levels[0]),
@@ -53,7 +69,7 @@ pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by
     let top_height = 60 + LEGEND_ROW * legend.len().div_ceil(per_row) as u32;
     let height = top_height + size.panel_height * a.levels.len() as u32;
     let root = BitMapBackend::new(path, (size.width, height)).into_drawing_area();
-    let e = |e: DrawingAreaErrorKind<_>| format!("cannot draw {}: {e}", path.display());
+    let e = |e: DrawingAreaErrorKind<_>| PlotError::Draw { path: path.to_path_buf(), message: e.to_string() };
     root.fill(&WHITE).map_err(e)?;
     let (top, body) = root.split_vertically(top_height);
     top.draw(&Text::new(title.to_string(), (16, 18), ("sans-serif", 22).into_font().color(&BLACK))).map_err(e)?;

@@ -96,11 +96,13 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
         return Err(ParamError("the clip has no frames or no points".into()));
     }
     let mut selected = match points {
-        Some(list) => clip.with_points(&crate::motion::select::select_indices(&clip.names, list).map_err(ParamError)?),
+        Some(list) => clip.with_points(
+            &crate::motion::select::select_indices(&clip.names, list).map_err(|e| ParamError(e.to_string()))?,
+        ),
         None => clip.clone(),
     };
     let gaps_filled = gaps::fill_clip_gaps(&mut selected);
-    let clip_at_fps = selected.try_resampled(fps).map_err(ParamError)?;
+    let clip_at_fps = selected.try_resampled(fps).map_err(|e| ParamError(e.to_string()))?;
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 

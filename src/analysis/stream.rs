@@ -244,7 +244,7 @@ impl LiveStream {
     fn select(&mut self) -> Result<(), StreamError> {
         let names = self.decoder.names();
         let idx = match &self.opts.points {
-            Some(list) => select_indices(names, list).map_err(StreamError)?,
+            Some(list) => select_indices(names, list).map_err(|e| StreamError(e.to_string()))?,
             None => (0..names.len()).collect(),
         };
         self.selected = Some(idx);

@@ -26,18 +26,35 @@ pub struct CropSpec {
     pub step: f64,
 }
 
+/// Why crops cannot be made: a spec that is not `MIN:MAX:STEP`, or too many crops.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CropError {
+    /// A part of the spec is not a number.
+    #[error("'{0}' is not a number")]
+    NotANumber(String),
+    /// The spec has not three parts.
+    #[error("expected MIN:MAX:STEP in seconds, got '{0}'")]
+    Shape(String),
+    /// The lengths or the step are out of range.
+    #[error("expected 0 < MIN <= MAX and STEP >= 0.1 s, got '{0}'")]
+    Range(String),
+    /// More crops than [`MAX_CROPS`].
+    #[error("more than {MAX_CROPS} crops of a {0:.1} s take: use a larger step")]
+    TooMany(f64),
+}
+
 impl std::str::FromStr for CropSpec {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = CropError;
+    fn from_str(s: &str) -> Result<Self, CropError> {
         let n: Vec<f64> = s
             .split(':')
-            .map(|p| p.trim().parse::<f64>().map_err(|_| format!("'{p}' is not a number")))
+            .map(|p| p.trim().parse::<f64>().map_err(|_| CropError::NotANumber(p.to_string())))
             .collect::<Result<_, _>>()?;
         let [min, max, step] = n[..] else {
-            return Err(format!("expected MIN:MAX:STEP in seconds, got '{s}'"));
+            return Err(CropError::Shape(s.to_string()));
         };
         if !(min.is_finite() && max.is_finite() && step.is_finite() && min > 0.0 && max >= min && step >= 0.1) {
-            return Err(format!("expected 0 < MIN <= MAX and STEP >= 0.1 s, got '{s}'"));
+            return Err(CropError::Range(s.to_string()));
         }
         Ok(CropSpec { min, max, step })
     }
@@ -45,7 +62,7 @@ impl std::str::FromStr for CropSpec {
 
 /// The crops `(start, end)` of a take of `duration` seconds, shortest first, then by start;
 /// an error past [`MAX_CROPS`].
-pub fn crop_spans(duration: f64, spec: CropSpec) -> Result<Vec<(f64, f64)>, String> {
+pub fn crop_spans(duration: f64, spec: CropSpec) -> Result<Vec<(f64, f64)>, CropError> {
     let mut out = Vec::new();
     // counted in whole steps so that rounding never adds or loses a crop
     let lengths = ((spec.max - spec.min) / spec.step + 1e-9).floor() as usize;
@@ -56,7 +73,7 @@ pub fn crop_spans(duration: f64, spec: CropSpec) -> Result<Vec<(f64, f64)>, Stri
         }
         let starts = ((duration - len) / spec.step + 1e-9).floor() as usize;
         if out.len() + starts + 1 > MAX_CROPS {
-            return Err(format!("more than {MAX_CROPS} crops of a {duration:.1} s take: use a larger step"));
+            return Err(CropError::TooMany(duration));
         }
         out.extend((0..=starts).map(|k| (k as f64 * spec.step, k as f64 * spec.step + len)));
     }
@@ -125,7 +142,7 @@ mod tests {
             assert!(bad.parse::<CropSpec>().is_err(), "{bad}");
         }
         let e = crop_spans(1e6, spec("1:100:0.1")).unwrap_err();
-        assert!(e.contains("more than"), "{e}");
+        assert!(e.to_string().contains("more than"), "{e}");
     }
 
     #[test]

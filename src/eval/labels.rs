@@ -165,7 +165,7 @@ pub fn parse_times(text: &str, take: &str) -> Result<Truth, ParseError> {
 pub fn parse_segments_json(text: &str, take: &str) -> Result<Truth, ParseError> {
     let v: serde_json::Value =
         serde_json::from_str(text).map_err(|e| ParseError::at(e.line(), format!("not valid JSON: {e}")))?;
-    crate::export::check_document(&v).map_err(ParseError::whole)?;
+    crate::export::check_document(&v).map_err(|e| ParseError::whole(e.to_string()))?;
     let level = v.get("levels").and_then(|l| l.get(0)).unwrap_or(&v);
     let list = level.get("boundaries").and_then(|b| b.as_array()).ok_or_else(|| {
         ParseError::whole("no 'boundaries' array (expected the JSON of `mocap-seg segment` or `cut`)")

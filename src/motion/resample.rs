@@ -50,12 +50,23 @@ pub fn resample(data: &[f64], dim: usize, src_fps: f64, fps: f64) -> Vec<f64> {
     out
 }
 
+/// Why a clip cannot be resampled.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ResampleError {
+    /// The rate is not a positive number.
+    #[error("the resampling rate must be positive, got {0}")]
+    Rate(f64),
+    /// The result would be larger than the limits.
+    #[error(transparent)]
+    Limit(#[from] super::LimitError),
+}
+
 impl Clip {
     /// This clip resampled to `fps`, or why it cannot be: a rate so low or a clip so long
     /// that the result would pass [`MAX_FRAMES`](super::MAX_FRAMES) (checked before allocating).
-    pub fn try_resampled(&self, fps: f64) -> Result<Clip, String> {
+    pub fn try_resampled(&self, fps: f64) -> Result<Clip, ResampleError> {
         if !(fps.is_finite() && fps > 0.0) {
-            return Err(format!("the resampling rate must be positive, got {fps}"));
+            return Err(ResampleError::Rate(fps));
         }
         if self.frames > 0 && self.fps != fps {
             let last = (self.frames - 1) as f64 * fps / self.fps;

@@ -3,31 +3,53 @@
 use super::Clip;
 use globset::{Glob, GlobMatcher};
 
+/// Why a list of points selects nothing usable.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SelectError {
+    /// The list names no point.
+    #[error("the point list is empty")]
+    Empty,
+    /// A pattern is not a glob.
+    #[error("bad point pattern '{pattern}': {reason}")]
+    Pattern {
+        /// The pattern.
+        pattern: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// A name or pattern matches no point.
+    #[error("no point matches '{pattern}' (points are: {points})")]
+    NoMatch {
+        /// The name or pattern.
+        pattern: String,
+        /// The clip's first point names.
+        points: String,
+    },
+}
+
 /// Indices of the points matched by a comma-separated list of names or glob patterns
 /// (`*`, `?`, `[...]`), in the clip's order. Every pattern must match at least one point.
-pub fn select_indices(names: &[String], list: &str) -> Result<Vec<usize>, String> {
+pub fn select_indices(names: &[String], list: &str) -> Result<Vec<usize>, SelectError> {
     let patterns: Vec<&str> = list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
     if patterns.is_empty() {
-        return Err("the point list is empty".into());
+        return Err(SelectError::Empty);
     }
     let mut keep = vec![false; names.len()];
     for p in patterns {
         // an exact name wins, so names holding glob characters need no escaping
         let exact: Vec<usize> = (0..names.len()).filter(|&i| names[i] == p).collect();
         let hits: Vec<usize> = if exact.is_empty() {
-            let matcher: GlobMatcher =
-                Glob::new(p).map_err(|e| format!("bad point pattern '{p}': {e}"))?.compile_matcher();
+            let matcher: GlobMatcher = Glob::new(p)
+                .map_err(|e| SelectError::Pattern { pattern: p.to_string(), reason: e.to_string() })?
+                .compile_matcher();
             (0..names.len()).filter(|&i| matcher.is_match(&names[i])).collect()
         } else {
             exact
         };
         if hits.is_empty() {
             let shown: Vec<&str> = names.iter().take(12).map(String::as_str).collect();
-            return Err(format!(
-                "no point matches '{p}' (points are: {}{})",
-                shown.join(", "),
-                if names.len() > 12 { ", ..." } else { "" }
-            ));
+            let points = format!("{}{}", shown.join(", "), if names.len() > 12 { ", ..." } else { "" });
+            return Err(SelectError::NoMatch { pattern: p.to_string(), points });
         }
         hits.into_iter().for_each(|i| keep[i] = true);
     }
@@ -95,7 +117,9 @@ mod tests {
         assert_eq!(select_indices(&n, "mixamorig:Head").unwrap(), vec![4]);
         assert_eq!(select_indices(&n, "*Arm").unwrap(), vec![1, 3]);
         let e = select_indices(&n, "Foot").unwrap_err();
-        assert!(e.contains("'Foot'") && e.contains("Hips"));
+        assert!(matches!(&e, SelectError::NoMatch { pattern, .. } if pattern == "Foot"));
+        assert!(e.to_string().contains("'Foot'") && e.to_string().contains("Hips"), "{e}");
+        assert_eq!(select_indices(&n, " , "), Err(SelectError::Empty));
     }
 
     #[test]

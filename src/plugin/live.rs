@@ -211,7 +211,7 @@ pub fn start_live_segmentation(
 ) {
     for (entity, seg, sk, segments) in &q {
         let indices: Result<Vec<usize>, String> = match &seg.points {
-            Some(list) => select_indices(&sk.names, list),
+            Some(list) => select_indices(&sk.names, list).map_err(|e| e.to_string()),
             None => Ok((0..sk.joints.len()).collect()),
         };
         // a known clip's analysis chose the windows: live uses the same

@@ -58,7 +58,7 @@ fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
         export::params_json(&l.analysis, level),
     );
     let out = fresh_path(&l.path, "_clips", "");
-    cut::write_plan(&plan, &source, &out, false)?;
+    cut::write_plan(&plan, &source, &out, false).map_err(|e| e.to_string())?;
     Ok(out)
 }
 

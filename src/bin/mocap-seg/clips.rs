@@ -130,7 +130,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     let mut text = serde_json::to_string_pretty(&plan.index)?;
     text.push('\n');
     if !cmd.dry_run {
-        cut::write_plan(&plan, &source, &cmd.out, cmd.force).map_err(anyhow::Error::msg)?;
+        cut::write_plan(&plan, &source, &cmd.out, cmd.force)?;
         if let Some(name) = companion {
             eprintln!(
                 "{} is {}: no FBX writer exists, so the pieces are BVH, and {name} holds one animation per piece",
@@ -176,7 +176,7 @@ pub fn plot(cmd: &PlotCmd) -> Result<()> {
         a.levels[0].params.distance
     );
     let size = PlotSize { width: cmd.width.clamp(300, 10_000), panel_height: cmd.panel_height.clamp(100, 4000) };
-    plot_png(&a, &title, Path::new(&cmd.output), size, color_by).map_err(anyhow::Error::msg)?;
+    plot_png(&a, &title, Path::new(&cmd.output), size, color_by)?;
     eprintln!("wrote {}", cmd.output.display());
     Ok(())
 }
