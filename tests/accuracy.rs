@@ -220,7 +220,7 @@ fn a_short_clip_gets_a_window_that_fits() {
     assert!(a.levels[0].params.n_nov <= a.frames);
     // the paper's fixed 8 s window refuses it, with the reason
     let e = analyze(&short, &AnalysisOptions::paper()).unwrap_err();
-    assert!(e.0.contains("longer than the clip"), "{e}");
+    assert!(e.to_string().contains("longer than the clip"), "{e}");
 }
 
 #[test]

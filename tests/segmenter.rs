@@ -235,5 +235,5 @@ fn analysis_rejects_a_window_longer_than_the_clip() {
     let clip = load(&data.join("bvh/test_mocapbank.bvh"), &LoadOptions::default()).unwrap();
     let opts = AnalysisOptions { levels: vec![segment::SegmentOptions::window_seconds(60.0)], ..Default::default() };
     let e = bevy_mocap_seg::analysis::analyze(&clip, &opts).unwrap_err();
-    assert!(e.0.contains("longer than the clip"), "{e}");
+    assert!(e.to_string().contains("longer than the clip"), "{e}");
 }

@@ -210,7 +210,7 @@ fn plan(factor: f64, frames: usize, fps: f64, template: &SegmentOptions) -> Resu
     if widths.is_empty() {
         let even = frames - frames % 2;
         if even < 4 {
-            return Err(ParamError(format!(
+            return Err(ParamError::unusable(format!(
                 "the clip has {frames} analysis frames at {fps} fps: at least 4 are needed to segment it"
             )));
         }
@@ -259,7 +259,7 @@ pub fn analyze_auto(
     mode: Mode,
 ) -> Result<AutoLevel, ParamError> {
     if !(factor.is_finite() && factor > 0.0 && factor <= 100.0) {
-        return Err(ParamError(format!("the granularity factor must be between 0 and 100, got {factor}")));
+        return Err(ParamError::range("the granularity factor", "between 0 and 100", factor));
     }
     let frames = features.len() / dim.max(1);
     let mut factors: Vec<f64> = SCALE_FACTORS.to_vec();
@@ -455,6 +455,6 @@ mod tests {
             assert_eq!(a.strengths.len(), a.result.boundaries.len());
         }
         let e = analyze_auto(&[0.0; 6], 2, 30.0, 1.0, &SegmentOptions::default(), None, Mode::Offline).err().unwrap();
-        assert!(e.0.contains("at least 4"), "{e}");
+        assert!(matches!(&e, ParamError::Unusable(m) if m.contains("at least 4")), "{e}");
     }
 }

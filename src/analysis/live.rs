@@ -19,7 +19,7 @@ pub const LIVE_AUTO_WINDOW_SECONDS: f64 = super::granularity::CENTRE_SECONDS;
 /// [`LIVE_AUTO_WINDOW_SECONDS`] times its factor.
 pub fn live_params(opts: &AnalysisOptions) -> Result<Vec<SegmentParams>, ParamError> {
     if opts.levels.is_empty() {
-        return Err(ParamError("at least one level is needed".into()));
+        return Err(ParamError::unusable("at least one level is needed"));
     }
     opts.levels
         .iter()
@@ -234,7 +234,7 @@ impl LiveAnalyzer {
         parents: Option<Vec<Option<usize>>>,
     ) -> Result<Self, ParamError> {
         if points == 0 {
-            return Err(ParamError("no points selected: feature frames would be empty".into()));
+            return Err(ParamError::unusable("no points selected: feature frames would be empty"));
         }
         let dim = match opts.features {
             FeatureKind::World => 3 * points,

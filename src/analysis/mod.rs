@@ -90,19 +90,20 @@ pub struct Prepared {
 /// Selects points, fills marker gaps and resamples to `fps`.
 pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, ParamError> {
     if !(fps.is_finite() && fps > 0.0) {
-        return Err(ParamError(format!("analysis rate must be positive, got {fps}")));
+        return Err(ParamError::range("analysis rate", "positive", fps));
     }
     if clip.frames == 0 || clip.points() == 0 {
-        return Err(ParamError("the clip has no frames or no points".into()));
+        return Err(ParamError::unusable("the clip has no frames or no points"));
     }
     let mut selected = match points {
         Some(list) => clip.with_points(
-            &crate::motion::select::select_indices(&clip.names, list).map_err(|e| ParamError(e.to_string()))?,
+            &crate::motion::select::select_indices(&clip.names, list)
+                .map_err(|e| ParamError::unusable(e.to_string()))?,
         ),
         None => clip.clone(),
     };
     let gaps_filled = gaps::fill_clip_gaps(&mut selected);
-    let clip_at_fps = selected.try_resampled(fps).map_err(|e| ParamError(e.to_string()))?;
+    let clip_at_fps = selected.try_resampled(fps).map_err(|e| ParamError::unusable(e.to_string()))?;
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 
@@ -238,7 +239,7 @@ pub fn analyze(clip: &Clip, opts: &AnalysisOptions) -> Result<Analysis, ParamErr
 pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis, ParamError> {
     let clip = &p.clip;
     if opts.levels.is_empty() {
-        return Err(ParamError("at least one level is needed".into()));
+        return Err(ParamError::unusable("at least one level is needed"));
     }
     let start = Instant::now();
     // the novelty's threads wake while the features are computed
@@ -353,7 +354,8 @@ pub fn feature_frames(clip: &Clip, opts: &AnalysisOptions) -> Result<(Vec<f64>, 
         FeatureKind::World => clip.dim(),
         FeatureKind::Body => BodyFeatures::dim_for(clip.points()),
     };
-    crate::motion::check_size(clip.frames as f64, dim, "the feature frames").map_err(|e| ParamError(e.to_string()))?;
+    crate::motion::check_size(clip.frames as f64, dim, "the feature frames")
+        .map_err(|e| ParamError::unusable(e.to_string()))?;
     match opts.features {
         FeatureKind::World => Ok((segment::features(&clip.positions, clip.dim(), opts.derivative)?, clip.dim())),
         FeatureKind::Body => {

@@ -28,7 +28,7 @@ impl Default for PeakRule {
 impl PeakRule {
     /// The frame-based settings for a level of kernel width `n_nov` at `fps`.
     pub fn resolve(&self, n_nov: usize, fps: f64) -> Result<PeakOptions, ParamError> {
-        let bad = |name: &str, v: f64| ParamError(format!("{name} must be a number >= 0, got {v}"));
+        let bad = |name: &str, v: f64| ParamError::range(name, "a number >= 0", v);
         let min_length = self.min_length.unwrap_or(n_nov as f64 / fps / 4.0);
         for (name, v) in
             [("min length", min_length), ("peak horizon", self.horizon), ("min prominence", self.min_prominence)]
@@ -38,10 +38,10 @@ impl PeakRule {
             }
         }
         if !(0.0..=1.0).contains(&self.min_strength) {
-            return Err(ParamError(format!("min strength must be between 0 and 1, got {}", self.min_strength)));
+            return Err(ParamError::range("min strength", "between 0 and 1", self.min_strength));
         }
         if min_length > 3600.0 || self.horizon > 10.0 {
-            return Err(ParamError("min length is at most 3600 s and the peak horizon at most 10 windows".into()));
+            return Err(ParamError::unusable("min length is at most 3600 s and the peak horizon at most 10 windows"));
         }
         Ok(PeakOptions {
             gap: ((min_length * fps).round() as usize).max(1),

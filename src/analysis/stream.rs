@@ -87,7 +87,7 @@ impl LiveStream {
         if let Some(f) = source_fps
             && !(f.is_finite() && f > 0.0 && f <= 1e6)
         {
-            return Err(ParamError(format!("the source rate must be between 0 and 1e6 fps, got {f}")));
+            return Err(ParamError::range("the source rate", "between 0 and 1e6 fps", f));
         }
         let params = live_params(opts)?;
         // the settings are checked now, not at the first frame (a one-point probe)

@@ -112,7 +112,7 @@ impl Segmenter {
     /// around it).
     pub fn params(&self) -> Result<Vec<SegmentParams>, ParamError> {
         if self.levels.is_empty() {
-            return Err(ParamError("a segmenter needs at least one level".into()));
+            return Err(ParamError::unusable("a segmenter needs at least one level"));
         }
         crate::analysis::live::live_params(&self.analysis_options())
     }

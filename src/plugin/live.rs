@@ -219,7 +219,7 @@ pub fn start_live_segmentation(
             Some(s) => Ok(s.levels.iter().map(|l| l.params).collect()),
             None => seg.params(),
         };
-        let state = indices.map_err(ParamError).and_then(|idx| {
+        let state = indices.map_err(ParamError::Unusable).and_then(|idx| {
             let joints = idx.iter().map(|&i| sk.joints[i]).collect();
             let parents = idx
                 .iter()

@@ -188,15 +188,15 @@ impl BodyFeatures {
     /// Features for frames of `rig.points` points at `fps` frames per second.
     pub fn new(rig: BodyRig, opts: BodyOptions, fps: f64) -> Result<Self, ParamError> {
         if rig.points == 0 {
-            return Err(ParamError("no points selected: feature frames would be empty".into()));
+            return Err(ParamError::unusable("no points selected: feature frames would be empty"));
         }
         for (name, w) in [("pose", opts.pose), ("energy", opts.energy), ("root", opts.root)] {
             if !(w.is_finite() && w >= 0.0) {
-                return Err(ParamError(format!("the {name} weight must be zero or positive, got {w}")));
+                return Err(ParamError::range(format!("the {name} weight"), "zero or positive", w));
             }
         }
         if !(opts.window.is_finite() && opts.window >= 0.0 && opts.window <= 60.0) {
-            return Err(ParamError(format!("the feature window must be 0 to 60 seconds, got {}", opts.window)));
+            return Err(ParamError::range("the feature window", "0 to 60 seconds", opts.window));
         }
         let half = (opts.window * fps / 2.0).round() as usize;
         let n3 = 3 * rig.points;

@@ -32,12 +32,10 @@ impl Derivative {
     /// A differentiator for frames of `dim` values.
     pub fn new(order: u8, dim: usize) -> Result<Self, ParamError> {
         if order > 2 {
-            return Err(ParamError(format!(
-                "derivative order must be 0 (position), 1 (velocity) or 2 (acceleration), got {order}"
-            )));
+            return Err(ParamError::range("derivative order", "0 (position), 1 (velocity) or 2 (acceleration)", order));
         }
         if dim == 0 {
-            return Err(ParamError("no points selected: feature frames would be empty".into()));
+            return Err(ParamError::unusable("no points selected: feature frames would be empty"));
         }
         // only what the order reads is kept (a live crowd holds one per skeleton)
         let held = |from: u8| vec![0.0; if order >= from { dim } else { 0 }];

@@ -76,7 +76,7 @@ pub fn segment_levels(
     want_curve: bool,
 ) -> Result<Vec<LevelResult>, ParamError> {
     if levels.is_empty() {
-        return Err(ParamError("at least one level is needed".into()));
+        return Err(ParamError::unusable("at least one level is needed"));
     }
     for p in levels {
         p.validate()?;

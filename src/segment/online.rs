@@ -324,7 +324,7 @@ pub(crate) fn segment_online_batched(
 }
 
 pub(crate) fn clip_too_short(params: &SegmentParams, m: usize) -> ParamError {
-    ParamError(format!(
+    ParamError::unusable(format!(
         "the window ({} frames) is longer than the clip ({m} analysis frames); choose a shorter window",
         params.n_nov
     ))

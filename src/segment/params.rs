@@ -43,7 +43,7 @@ impl std::str::FromStr for Distance {
             "euclidean" => Ok(Distance::Euclidean),
             "cityblock" | "manhattan" => Ok(Distance::Cityblock),
             "cosine" => Ok(Distance::Cosine),
-            _ => Err(ParamError(format!("unknown distance '{s}' (expected euclidean, cityblock or cosine)"))),
+            _ => Err(ParamError::unusable(format!("unknown distance '{s}' (expected euclidean, cityblock or cosine)"))),
         }
     }
 }
@@ -77,13 +77,43 @@ pub enum Width {
     Auto(f64),
 }
 
-/// An invalid parameter, with a message meant for the user.
+/// Settings that cannot be used, with a message meant for the user.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("{0}")]
-pub struct ParamError(pub String);
+pub enum ParamError {
+    /// A setting outside what it may be: which setting, the limit, and the value given.
+    #[error("{field} must be {limit}, got {value}")]
+    Range {
+        /// The setting, as users know it (`window`, `the novelty kernel width`, `theta`).
+        field: String,
+        /// What it must be (`at least 4 frames`, `even`, `between 0 and 1`).
+        limit: String,
+        /// What was given (with a hint where one helps).
+        value: String,
+    },
+    /// Settings that cannot work together or on this input (no levels, no points, a window
+    /// longer than the clip).
+    #[error("{0}")]
+    Unusable(String),
+}
+
+impl ParamError {
+    /// A setting outside its limit.
+    pub fn range(field: impl Into<String>, limit: impl Into<String>, value: impl std::fmt::Display) -> Self {
+        ParamError::Range { field: field.into(), limit: limit.into(), value: value.to_string() }
+    }
+
+    /// Settings that cannot be used as they are.
+    pub fn unusable(message: impl Into<String>) -> Self {
+        ParamError::Unusable(message.into())
+    }
+}
+
+fn range<T>(field: &str, limit: impl Into<String>, value: impl std::fmt::Display) -> Result<T, ParamError> {
+    Err(ParamError::range(field, limit, value))
+}
 
 fn err<T>(msg: impl Into<String>) -> Result<T, ParamError> {
-    Err(ParamError(msg.into()))
+    Err(ParamError::Unusable(msg.into()))
 }
 
 /// Segmentation settings as users think of them: widths in seconds (or frames), the
@@ -137,29 +167,33 @@ impl SegmentOptions {
     /// Frame widths for the analysis rate `fps`, with every value checked.
     pub fn resolve(&self, fps: f64) -> Result<SegmentParams, ParamError> {
         if !(fps.is_finite() && fps > 0.0) {
-            return err(format!("analysis rate must be a positive number of frames per second, got {fps}"));
+            return range("analysis rate", "a positive number of frames per second", fps);
         }
         let n_nov = match self.window {
             Width::Seconds(s) => {
                 if !(s.is_finite() && s > 0.0) {
-                    return err(format!("window must be a positive number of seconds, got {s}"));
+                    return range("window", "a positive number of seconds", s);
                 }
                 if s * fps > MAX_WIDTH_FRAMES as f64 {
-                    return err(format!("window must be at most {MAX_WIDTH_FRAMES} frames, got {s} s at {fps} fps"));
+                    return range(
+                        "window",
+                        format!("at most {MAX_WIDTH_FRAMES} frames"),
+                        format!("{s} s at {fps} fps"),
+                    );
                 }
                 let n = (s * fps).round() as usize;
                 if n % 2 == 1 { n + 1 } else { n }
             }
             Width::Frames(n) => {
                 if n > MAX_WIDTH_FRAMES {
-                    return err(format!("the novelty kernel width must be at most {MAX_WIDTH_FRAMES} frames, got {n}"));
+                    return range("the novelty kernel width", format!("at most {MAX_WIDTH_FRAMES} frames"), n);
                 }
                 if n % 2 == 1 {
-                    return err(format!(
-                        "the novelty kernel width must be even, got {n} frames (use {} or {})",
-                        n - 1,
-                        n + 1
-                    ));
+                    return range(
+                        "the novelty kernel width",
+                        "even",
+                        format!("{n} frames (use {} or {})", n - 1, n + 1),
+                    );
                 }
                 n
             }
@@ -170,24 +204,25 @@ impl SegmentOptions {
         let n_filt = match self.filter {
             Some(Width::Seconds(s)) => {
                 if !(s.is_finite() && s >= 0.0) {
-                    return err(format!("filter must be zero or a positive number of seconds, got {s}"));
+                    return range("filter", "zero or a positive number of seconds", s);
                 }
                 if s * fps > MAX_WIDTH_FRAMES as f64 {
-                    return err(format!("filter must be at most {MAX_WIDTH_FRAMES} frames, got {s} s at {fps} fps"));
+                    return range(
+                        "filter",
+                        format!("at most {MAX_WIDTH_FRAMES} frames"),
+                        format!("{s} s at {fps} fps"),
+                    );
                 }
                 filter_frames_from_seconds(s, fps)
             }
             Some(Width::Auto(_)) => return err("the filter width cannot be automatic"),
             Some(Width::Frames(n)) => {
                 if n > MAX_WIDTH_FRAMES {
-                    return err(format!("the filter width must be at most {MAX_WIDTH_FRAMES} frames, got {n}"));
+                    return range("the filter width", format!("at most {MAX_WIDTH_FRAMES} frames"), n);
                 }
                 if n > 1 && n % 2 == 0 {
-                    return err(format!(
-                        "the filter width must be odd, got {n} frames (use {} or {}, or 0 for no filter)",
-                        n - 1,
-                        n + 1
-                    ));
+                    let value = format!("{n} frames (use {} or {}, or 0 for no filter)", n - 1, n + 1);
+                    return range("the filter width", "odd", value);
                 }
                 if n <= 1 { 0 } else { n }
             }
@@ -269,17 +304,17 @@ impl SegmentParams {
     /// `n_filt` of 0 or 1 means no filter.
     pub fn new(n_nov: usize, n_filt: usize, theta: f64) -> Result<Self, ParamError> {
         if n_nov < 4 {
-            return err(format!("the novelty kernel width must be at least 4 frames, got {n_nov}"));
+            return range("the novelty kernel width", "at least 4 frames", n_nov);
         }
         if n_nov % 2 == 1 {
-            return err(format!("the novelty kernel width must be even, got {n_nov} frames"));
+            return range("the novelty kernel width", "even", format!("{n_nov} frames"));
         }
         let n_filt = if n_filt <= 1 { 0 } else { n_filt };
         if n_filt != 0 && n_filt % 2 == 0 {
-            return err(format!("the filter width must be odd, got {n_filt} frames"));
+            return range("the filter width", "odd", format!("{n_filt} frames"));
         }
         if !theta.is_finite() {
-            return err(format!("theta must be a finite number, got {theta}"));
+            return range("theta", "a finite number", theta);
         }
         Ok(SegmentParams {
             n_nov,
@@ -295,7 +330,7 @@ impl SegmentParams {
     pub fn with_alphas(mut self, alpha_nov: f64, alpha_filt: f64) -> Result<Self, ParamError> {
         for (name, a) in [("alpha_nov", alpha_nov), ("alpha_filt", alpha_filt)] {
             if !(a.is_finite() && a > 0.0) {
-                return err(format!("{name} must be a positive number, got {a}"));
+                return range(name, "a positive number", a);
             }
         }
         self.alpha_nov = alpha_nov;
@@ -345,15 +380,15 @@ impl SegmentParams {
 /// Checks levels that are to share one window: at least one, each valid, one distance, and
 /// frames of at least one value. Returns the first level.
 pub(crate) fn check_levels(levels: &[SegmentParams], dim: usize) -> Result<&SegmentParams, ParamError> {
-    let first = levels.first().ok_or_else(|| ParamError("at least one level is needed".into()))?;
+    let first = levels.first().ok_or_else(|| ParamError::unusable("at least one level is needed"))?;
     for p in levels {
         p.validate()?;
     }
     if levels.iter().any(|p| p.distance != first.distance) {
-        return Err(ParamError("all levels must use the same distance".into()));
+        return err("all levels must use the same distance");
     }
     if dim == 0 {
-        return Err(ParamError("feature frames must have at least one value".into()));
+        return err("feature frames must have at least one value");
     }
     Ok(first)
 }
@@ -436,7 +471,8 @@ mod tests {
         assert!(secs(1.0, None).resolve(0.0).is_err());
         assert!(SegmentParams::new(16, 3, 0.0).unwrap().with_alphas(0.0, 2.5).is_err());
         let e = SegmentOptions { window: Width::Frames(75), ..Default::default() }.resolve(30.0).unwrap_err();
-        assert!(e.0.contains("even") && e.0.contains("74"), "{e}");
+        assert!(matches!(&e, ParamError::Range { limit, .. } if limit == "even"), "{e}");
+        assert_eq!(e.to_string(), "the novelty kernel width must be even, got 75 frames (use 74 or 76)");
         let p = SegmentParams::new(240, 59, 0.0).unwrap();
         assert!(p.check_clip_len(239, 30.0).is_err());
         assert!(p.check_clip_len(240, 30.0).is_ok());
