@@ -40,6 +40,7 @@ pub const MAX_CLIP_FRACTION: f64 = 0.5;
 pub const MIN_SEGMENT_FRACTION: f64 = 1.0 / 3.0;
 
 /// Granularity presets relative to the central window.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Granularity {

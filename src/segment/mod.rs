@@ -42,6 +42,7 @@ pub fn set_threads(n: usize) {
 use serde::{Deserialize, Serialize};
 
 /// Whole-clip processing: the online algorithm with its final flush, or the offline variant.
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

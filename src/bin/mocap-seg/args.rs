@@ -70,19 +70,6 @@ pub enum OutFormat {
     Csv,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ModeArg {
-    Offline,
-    Online,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum DistanceArg {
-    Euclidean,
-    Cityblock,
-    Cosine,
-}
-
 /// Segmentation settings, shared by the commands that segment.
 #[derive(Args, Debug, Clone)]
 pub struct SegArgs {
@@ -98,7 +85,7 @@ pub struct SegArgs {
     /// boundaries are medium ones and medium ones fine ones. Live: the octave around 18, 9
     /// or 4.5 s alone.
     #[arg(long, value_enum, conflicts_with_all = ["n_nov", "levels"])]
-    pub granularity: Option<GranularityArg>,
+    pub granularity: Option<Granularity>,
     /// Novelty kernel width in analysis frames (even).
     #[arg(long, value_name = "FRAMES", conflicts_with = "levels")]
     pub n_nov: Option<usize>,
@@ -113,13 +100,13 @@ pub struct SegArgs {
     pub theta: f64,
     /// Offline (whole clip, no edge artefacts) or online (frame by frame, then flushed).
     #[arg(long, value_enum, default_value = "offline")]
-    pub mode: ModeArg,
+    pub mode: Mode,
     /// Feature derivative order: 0 position, 1 velocity, 2 acceleration.
     #[arg(long, default_value_t = 1)]
     pub derivative: u8,
     /// Distance between feature frames.
     #[arg(long, value_enum, default_value = "euclidean")]
-    pub distance: DistanceArg,
+    pub distance: Distance,
     /// Gaussian taper of the novelty kernel.
     #[arg(long, default_value_t = 2.5)]
     pub alpha_nov: f64,
@@ -137,7 +124,7 @@ pub struct SegArgs {
     /// Feature frames: `body` (pose, energy and root groups in the body's frame) or `world`
     /// (plain differences of world positions, at --derivative).
     #[arg(long, value_enum)]
-    pub features: Option<FeaturesArg>,
+    pub features: Option<FeatureKind>,
     /// Weight of the body pose group.
     #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub pose_weight: Option<f64>,
@@ -169,22 +156,9 @@ pub struct SegArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum GranularityArg {
-    Coarse,
-    Medium,
-    Fine,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
     Default,
     Paper,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum FeaturesArg {
-    Body,
-    World,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -200,11 +174,7 @@ impl SegArgs {
             (None, Some(n)) => Some(Width::Frames(n)),
             (None, None) => None,
         };
-        let distance = match self.distance {
-            DistanceArg::Euclidean => Distance::Euclidean,
-            DistanceArg::Cityblock => Distance::Cityblock,
-            DistanceArg::Cosine => Distance::Cosine,
-        };
+        let distance = self.distance;
         let level = |window: Width| SegmentOptions {
             window,
             filter,
@@ -228,29 +198,17 @@ impl SegArgs {
             }
             (None, Some(s), _) => vec![level(Width::Seconds(s))],
             (None, None, Some(n)) => vec![level(Width::Frames(n))],
-            (None, None, None) => {
-                let g = match self.granularity {
-                    Some(GranularityArg::Coarse) => Some(Granularity::Coarse),
-                    Some(GranularityArg::Fine) => Some(Granularity::Fine),
-                    Some(GranularityArg::Medium) => Some(Granularity::Medium),
-                    None => None,
-                };
-                match (g, self.method) {
-                    (Some(g), _) => vec![level(g.width())],
-                    (None, MethodArg::Default) => vec![level(Width::Auto(1.0))],
-                    (None, MethodArg::Paper) => vec![level(SegmentOptions::default().window)],
-                }
-            }
+            (None, None, None) => match (self.granularity, self.method) {
+                (Some(g), _) => vec![level(g.width())],
+                (None, MethodArg::Default) => vec![level(Width::Auto(1.0))],
+                (None, MethodArg::Paper) => vec![level(SegmentOptions::default().window)],
+            },
         };
         let base = match self.method {
             MethodArg::Default => AnalysisOptions::default(),
             MethodArg::Paper => AnalysisOptions::paper(),
         };
-        let features = match self.features {
-            Some(FeaturesArg::Body) => FeatureKind::Body,
-            Some(FeaturesArg::World) => FeatureKind::World,
-            None => base.features,
-        };
+        let features = self.features.unwrap_or(base.features);
         let b = base.body;
         let body = BodyOptions {
             pose: self.pose_weight.unwrap_or(b.pose),
@@ -283,10 +241,7 @@ impl SegArgs {
             peaks,
             fps: self.fps,
             derivative: self.derivative,
-            mode: match self.mode {
-                ModeArg::Offline => Mode::Offline,
-                ModeArg::Online => Mode::Online,
-            },
+            mode: self.mode,
             levels,
             points,
             curves,
