@@ -102,7 +102,7 @@ impl DiagonalKernel {
         out: &mut [f64],
     ) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
+        if super::cpu::avx() {
             // SAFETY: the CPU has AVX (checked just above).
             return unsafe {
                 match dist {

@@ -51,7 +51,7 @@ pub fn distances_to<R: Lane>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx") {
+        if super::cpu::avx() {
             // SAFETY: the CPU has AVX (checked just above).
             return unsafe { distances_avx(kind, a, norm_a, rows, stride, norms, out) };
         }
@@ -126,7 +126,7 @@ pub fn distances_many<R: Lane>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx") {
+        if super::cpu::avx() {
             // SAFETY: the CPU has AVX (checked just above).
             return unsafe { many_avx(kind, a, dim, norms_a, rows, stride, norms, count, out) };
         }

@@ -9,6 +9,7 @@
 
 pub mod blocks;
 pub mod body;
+mod cpu;
 mod diagonal;
 pub mod features;
 pub mod gemm;

@@ -29,16 +29,9 @@ const LAGS: usize = 12;
 /// Frames per live scatter tile (8 accumulators, two vectors of `W`).
 const LIVE_COLS: usize = 4;
 
-/// Whether the AVX2 + FMA kernels can run here (checked once per call, cheaply).
+/// Whether the AVX2 + FMA kernels can run here (see [`cpu`](super::cpu) for the rule on FMA).
 fn fast() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
+    super::cpu::avx2_fma()
 }
 
 /// The distance band of a block: `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in
