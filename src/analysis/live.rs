@@ -264,15 +264,14 @@ impl LiveAnalyzer {
         })
     }
 
-    /// Segments feature frames in blocks of `block` (at most
-    /// [`MAX_MANY`](crate::segment::lanes::MAX_MANY)): the window of stored frames is read
+    /// Segments feature frames in blocks of `block` (at most 16): the window of stored frames is read
     /// once per block instead of once per frame, so a crowd of streams moves a fraction of
     /// the memory, at the price of boundaries reported up to `block - 1` frames later (the
     /// same boundaries). The first block of each stream is `phase % block` frames short, so
     /// streams given different phases do their work on different frames. Allocates the
     /// buffers now.
     pub fn set_block(&mut self, block: usize, phase: usize) {
-        self.block = block.clamp(1, crate::segment::lanes::MAX_MANY);
+        self.block = block.clamp(1, crate::segment::MAX_MANY);
         self.phase = phase % self.block;
         self.pending = Vec::with_capacity(self.block * self.dim);
         self.seg.reserve_block(self.block);

@@ -111,10 +111,11 @@ impl<T> Recent<T> {
 /// Streams with the same width and alpha share one copy ([`ScatterKernel::shared`]), so a
 /// thousand live skeletons do not stream a thousand kernels through the cache every frame.
 #[derive(Debug)]
-pub struct ScatterKernel {
+pub(crate) struct ScatterKernel {
     m: usize,
     alpha: f64,
-    /// `W` dense (the plain layout, for checks and callers); built on first use.
+    /// `W` dense (the plain layout the tests check the bands against); built on first use.
+    #[cfg(test)]
     data: OnceLock<Vec<f64>>,
     /// The bands of `W` for live streams (frame by frame or in blocks), built on first use.
     live: OnceLock<PackedScatter>,
@@ -175,10 +176,17 @@ impl ScatterKernel {
     /// The scatter matrix of the width-`m` kernel (its layouts are built when first
     /// asked for).
     pub fn new(m: usize, alpha: f64) -> Self {
-        ScatterKernel { m, alpha, data: OnceLock::new(), live: OnceLock::new() }
+        ScatterKernel {
+            m,
+            alpha,
+            #[cfg(test)]
+            data: OnceLock::new(),
+            live: OnceLock::new(),
+        }
     }
 
     /// `W` dense, column-major.
+    #[cfg(test)]
     fn build_dense(m: usize, alpha: f64) -> Vec<f64> {
         let full = Checkerboard::new(m, alpha);
         let mut data = vec![0.0; m * (m - 1)];
@@ -205,13 +213,14 @@ impl ScatterKernel {
     }
 
     /// `W[u, k]` for `u` in `0..m - k` (`k` in `1..m`): the non-zero part of column `k`.
-    #[inline]
+    #[cfg(test)]
     pub fn column(&self, k: usize) -> &[f64] {
         let start = (k - 1) * self.m;
         &self.dense()[start..start + self.m - k]
     }
 
     /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
+    #[cfg(test)]
     pub fn dense(&self) -> &[f64] {
         self.data.get_or_init(|| Self::build_dense(self.m, self.alpha))
     }

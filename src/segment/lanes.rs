@@ -106,7 +106,8 @@ fn distances_body<R: Lane>(
     }
 }
 
-/// Most frames [`distances_many`] takes at once.
+/// Most frames one block of the vector distance kernels takes at once (and so most frames a
+/// live block of [`MultiSegmenter::push_block`](super::MultiSegmenter::push_block) holds).
 pub const MAX_MANY: usize = 16;
 
 /// [`distances_to`] for several frames at once, reading `rows` once: frame `b` is

@@ -14,7 +14,7 @@ mod diagonal;
 pub mod features;
 pub mod gemm;
 pub mod kernel;
-pub mod lanes;
+pub(crate) mod lanes;
 pub mod multi;
 pub mod offline;
 pub mod online;
@@ -25,6 +25,7 @@ mod tiles;
 mod window;
 
 pub use features::{Derivative, distance, features};
+pub use lanes::MAX_MANY;
 pub use multi::{MultiSegmenter, segment_online_multi};
 pub use offline::{DistanceBand, segment_offline, segment_offline_band};
 pub use online::{Boundary, LevelResult, OnlineSegmenter, Step, segment_online};

@@ -67,7 +67,7 @@ impl MultiSegmenter {
     }
 
     /// Feeds several frames (`b * dim` values, `b` at most
-    /// [`MAX_MANY`](super::lanes::MAX_MANY)); returns `b` rows of one [`Step`] per level, what
+    /// [`MAX_MANY`](super::MAX_MANY)); returns `b` rows of one [`Step`] per level, what
     /// `b` calls of [`push`](Self::push) would have returned one after the other. The stored
     /// frames are read once for the whole block: a live crowd fed in blocks moves a fraction
     /// of the memory.
