@@ -162,7 +162,7 @@ pub fn params_json(a: &Analysis, l: &LevelAnalysis) -> Value {
                     "horizon_windows": r.horizon,
                 }), None => json!({ "rule": "all" }) },
     });
-    if a.features == crate::segment::body::FeatureKind::Body {
+    if a.features == crate::method::body::FeatureKind::Body {
         v["body"] = json!({ "pose_weight": a.body.pose, "energy_weight": a.body.energy,
             "root_weight": a.body.root, "window_seconds": a.body.window });
     }

@@ -5,6 +5,7 @@
 //! Computed with an Online Algorithm".
 //!
 //! - [`segment`]: the algorithm (kernels, online, offline, several levels), Bevy-free;
+//! - [`method`]: the default method's body-centric features and prominent-peak rule;
 //! - [`motion`]: clips of 3-D points, loaders (BVH, ASF/AMC, glTF, TSV/CSV), forward
 //!   kinematics, gap filling and resampling;
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
@@ -46,6 +47,7 @@ pub mod eval;
 pub mod export;
 pub mod kinds;
 pub mod library;
+pub mod method;
 pub mod motion;
 pub mod palette;
 #[cfg(feature = "cli")]

@@ -21,7 +21,7 @@
 
 use super::mix::OctaveMix;
 use super::scales::{Nested, Pick, at_scale, nest};
-use crate::segment::peaks::PeakOptions;
+use crate::method::peaks::PeakOptions;
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use serde::Serialize;
 

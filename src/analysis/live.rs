@@ -7,8 +7,8 @@
 
 use super::AnalysisOptions;
 use super::route::Router;
-use crate::segment::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
-use crate::segment::peaks::PeakPicker;
+use crate::method::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
+use crate::method::peaks::PeakPicker;
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
 
 /// Central window used live for an automatic window, seconds: a file's, which is shorter only

@@ -9,9 +9,9 @@ mod rule;
 pub mod scales;
 pub mod stream;
 
+use crate::method::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
+use crate::method::peaks::{PeakOptions, pick_peaks};
 use crate::motion::{Clip, gaps};
-use crate::segment::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
-use crate::segment::peaks::{PeakOptions, pick_peaks};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, analyze_auto};
 pub use rule::PeakRule;
@@ -403,13 +403,13 @@ fn strengths(r: &LevelResult) -> Vec<f64> {
 }
 
 /// The strength of a boundary of the paper's rule at frame `c` with smoothed novelty `v`, for
-/// a window of `n_nov` frames: its [`rise`](crate::segment::peaks::rise) within `n_nov / 2`
+/// a window of `n_nov` frames: its [`rise`](crate::method::peaks::rise) within `n_nov / 2`
 /// frames over `v`, in 0..1. Files and live streams both take it from here.
 pub(crate) fn paper_strength(v: f64, c: usize, n_nov: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
     if !(v > 0.0) {
         return 0.0;
     }
-    (crate::segment::peaks::rise(v, c, paper_horizon(n_nov), value_at) / v).clamp(0.0, 1.0)
+    (crate::method::peaks::rise(v, c, paper_horizon(n_nov), value_at) / v).clamp(0.0, 1.0)
 }
 
 /// How far back (frames) the paper's rule measures a boundary's strength: half a window.

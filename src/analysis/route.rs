@@ -13,7 +13,7 @@ use super::PeakRule;
 use super::granularity::{auto_peaks, octave_kernels};
 use super::live::{BoundaryState, LiveBoundary};
 use super::mix::OctaveMix;
-use crate::segment::peaks::{Peak, PeakEvent, PeakPicker};
+use crate::method::peaks::{Peak, PeakEvent, PeakPicker};
 use crate::segment::{ParamError, SegmentParams, Step, Width};
 use std::collections::VecDeque;
 

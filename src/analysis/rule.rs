@@ -1,10 +1,10 @@
 //! The peak rule in the terms users think in ([`PeakRule`]), resolved to the picker's frames.
 
+use crate::method::peaks::PeakOptions;
 use crate::segment::ParamError;
-use crate::segment::peaks::PeakOptions;
 
 /// Peak selection in the terms users think in: seconds, and values relative to the curve.
-/// See [`crate::segment::peaks`].
+/// See [`crate::method::peaks`].
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeakRule {

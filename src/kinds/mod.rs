@@ -4,7 +4,7 @@
 //! - A **descriptor** per segment that ignores where the segment sits and how long it is:
 //!   the mean and the spread (standard deviation) of each body-centric feature over the
 //!   segment's frames (pose relative to the root, per-coordinate speed, root motion; see
-//!   [`crate::segment::body`]), the first and last `trim` of the segment left out (the
+//!   [`crate::method::body`]), the first and last `trim` of the segment left out (the
 //!   transitions belong to neither action).
 //! - A **distance** between descriptors: root mean square difference.
 //! - **How different is "different"** comes from the take itself: each segment's first and

@@ -4,9 +4,9 @@
 
 use crate::analysis::live::LiveBoundary;
 use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment, boundary_info, segments_from};
+use crate::method::body::{BodyOptions, FeatureKind};
 pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
-use crate::segment::body::{BodyOptions, FeatureKind};
 use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams, Store};
 use bevy::prelude::*;
 

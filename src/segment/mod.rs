@@ -8,7 +8,6 @@
 //! - [`params`]: parameters in seconds or frames (sections 2 and 6).
 
 pub mod blocks;
-pub mod body;
 mod cpu;
 mod diagonal;
 pub mod features;
@@ -19,7 +18,6 @@ pub mod multi;
 pub mod offline;
 pub mod online;
 pub mod params;
-pub mod peaks;
 mod pool;
 mod tiles;
 mod window;

@@ -3,8 +3,8 @@
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::granularity::Granularity;
 use bevy_mocap_seg::analysis::{AnalysisOptions, DEFAULT_FPS, PeakRule};
+use bevy_mocap_seg::method::body::{BodyOptions, FeatureKind};
 use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions, Motion};
-use bevy_mocap_seg::segment::body::{BodyOptions, FeatureKind};
 use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;

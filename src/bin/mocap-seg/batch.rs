@@ -206,7 +206,7 @@ fn process(
     // up to date needs the stored descriptors too, else the file is segmented again
     let stored = old.and_then(|l| l.take(rel));
     if !cmd.force
-        && (stored.is_some() || opts.features != bevy_mocap_seg::segment::body::FeatureKind::Body)
+        && (stored.is_some() || opts.features != bevy_mocap_seg::method::body::FeatureKind::Body)
         && let Some(mut o) = up_to_date(file, rel, result_path, settings_key)
     {
         o.take = stored.cloned();

@@ -8,8 +8,8 @@ use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, prepare};
 use bevy_mocap_seg::kinds::{KindOptions, descriptor};
 use bevy_mocap_seg::library::{self, Library, Take};
+use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::motion;
-use bevy_mocap_seg::segment::body::FeatureKind;
 use clap::Args;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -237,7 +237,7 @@ pub fn bench_library(n: usize) -> Result<()> {
     if !(100..=1_000_000).contains(&n) {
         bail!("--library takes 100 to 1000000 segments, got {n}");
     }
-    let width = 2 * bevy_mocap_seg::segment::body::BodyFeatures::dim_for(31);
+    let width = 2 * bevy_mocap_seg::method::body::BodyFeatures::dim_for(31);
     let (mut lib, truth) = bevy_mocap_seg::bench::synthetic_library(n, 300, width, 1);
     let t = Instant::now();
     lib.group(KindOptions::default().factor);

@@ -21,7 +21,7 @@
 //! position frame in, the feature frame of `lag()` frames earlier out (the window is
 //! centred), so live and whole-clip results agree.
 
-use super::params::ParamError;
+use crate::segment::ParamError;
 use serde::{Deserialize, Serialize};
 
 /// Which feature frames the segmenter compares.
