@@ -35,7 +35,8 @@ pub mod prelude {
     #[cfg(feature = "bevy")]
     pub use crate::plugin::{
         ColorBy, CurrentSegment, FinishSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset,
-        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments, StreamStatus,
+        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentMarker, SegmentationPlugin, Segmenter,
+        Segments, StreamInputPlugin, StreamStatus,
     };
     pub use crate::segment::Store;
 }

@@ -169,8 +169,9 @@ pub struct LiveBoundary {
     pub frame: usize,
     /// Smoothed novelty at the peak.
     pub novelty: f64,
-    /// Prominence over height, 0..1 (0 with the paper's rule, which decides before the
-    /// curve's fall after the peak is known; from the left side only while provisional).
+    /// Prominence over height, 0..1 (with the paper's rule, which decides at the peak, how far
+    /// the curve rose to it within half a window, over its height; from the left side only
+    /// while provisional).
     pub strength: f64,
     /// Confirmed, or provisional / withdrawn when those are asked for.
     pub state: BoundaryState,

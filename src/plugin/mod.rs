@@ -14,7 +14,10 @@
 //!     .run();
 //! ```
 //!
-//! - [`asset`]: `.bvh` / `.amc` loader producing a [`MotionAsset`] and its `AnimationClip`;
+//! - [`MocapSegPlugin`]: the group of [`SegmentationPlugin`], [`StreamInputPlugin`] and
+//!   (feature `render`) `DrawPlugin`;
+//! - [`asset`]: the loader of every motion format but glTF, producing a [`MotionAsset`] and
+//!   its `AnimationClip`;
 //! - [`spawn`]: [`MotionClipRoot`] spawns the skeleton and plays it;
 //! - [`live`]: the live segmenter system;
 //! - [`stream`]: [`MotionStream`] drives and segments a skeleton from a socket;
@@ -36,6 +39,8 @@ pub mod live;
 pub mod markers;
 pub mod spawn;
 pub mod stream;
+#[cfg(test)]
+mod tests;
 
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
@@ -61,12 +66,28 @@ pub enum MocapSegSystems {
     Present,
 }
 
-/// Adds the motion asset loader and the live segmentation systems (and, with the `render`
-/// feature, skeleton drawing and avatar tinting when the app renders).
+/// Everything: [`SegmentationPlugin`] (motion assets, playback, live segmentation, current
+/// segments), [`StreamInputPlugin`] ([`MotionStream`] skeletons) and, with the `render`
+/// feature, [`DrawPlugin`] (skeleton gizmos and avatar tints). An app that needs less adds
+/// the parts it wants, or disables one: `MocapSegPlugin.build().disable::<StreamInputPlugin>()`.
 #[derive(Default)]
 pub struct MocapSegPlugin;
 
-impl Plugin for MocapSegPlugin {
+impl PluginGroup for MocapSegPlugin {
+    fn build(self) -> bevy::app::PluginGroupBuilder {
+        let group = bevy::app::PluginGroupBuilder::start::<Self>().add(SegmentationPlugin).add(StreamInputPlugin);
+        #[cfg(feature = "render")]
+        let group = group.add(DrawPlugin);
+        group
+    }
+}
+
+/// The core: the motion asset loader, the types (reflected for inspectors), the system sets,
+/// clip spawning and playback, live segmentation and the current segment of each entity.
+#[derive(Default)]
+pub struct SegmentationPlugin;
+
+impl Plugin for SegmentationPlugin {
     fn build(&self, app: &mut App) {
         app.init_asset::<MotionAsset>()
             .register_asset_loader(MotionAssetLoader)
@@ -90,9 +111,6 @@ impl Plugin for MocapSegPlugin {
             .register_type::<spawn::ClipClock>()
             .register_type::<LiveSegmentation>()
             .register_type::<SegmenterError>()
-            .register_type::<MotionStream>()
-            .register_type::<StreamStatus>()
-            .register_type::<stream::StreamWorker>()
             .configure_sets(
                 PostUpdate,
                 (MocapSegSystems::Segment, MocapSegSystems::Present).chain().after(TransformSystems::Propagate),
@@ -100,15 +118,10 @@ impl Plugin for MocapSegPlugin {
             .add_systems(
                 Update,
                 (
-                    spawn::forget_changed_clips,
-                    live::apply_changed_segmenters,
-                    ApplyDeferred,
-                    stream::start_motion_streams,
-                    ApplyDeferred,
-                    stream::drive_motion_streams,
-                    spawn::start_motion_playback,
-                    spawn::spawn_motion_clips,
-                    live::find_skinned_joints,
+                    (spawn::forget_changed_clips, live::apply_changed_segmenters).chain(),
+                    (spawn::start_motion_playback, spawn::spawn_motion_clips, live::find_skinned_joints)
+                        .chain()
+                        .in_set(SetupAfterStreams),
                 )
                     .chain()
                     .in_set(MocapSegSystems::Setup),
@@ -122,23 +135,57 @@ impl Plugin for MocapSegPlugin {
             .add_systems(PostUpdate, live::update_current_segment.in_set(MocapSegSystems::Present))
             .add_observer(live::on_finish_segmentation);
     }
+}
+
+/// The part of [`MocapSegSystems::Setup`] that runs after the streams have moved their
+/// skeletons (so a streamed skeleton's joints are found the frame it appears).
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct SetupAfterStreams;
+
+/// [`MotionStream`]: skeletons driven and segmented from a socket, in
+/// [`MocapSegSystems::Setup`] after changed segmenters apply and before playback starts.
+#[derive(Default)]
+pub struct StreamInputPlugin;
+
+impl Plugin for StreamInputPlugin {
+    fn build(&self, app: &mut App) {
+        app.register_type::<MotionStream>()
+            .register_type::<StreamStatus>()
+            .register_type::<stream::StreamWorker>()
+            .add_systems(
+                Update,
+                (stream::start_motion_streams, ApplyDeferred, stream::drive_motion_streams)
+                    .chain()
+                    .after(live::apply_changed_segmenters)
+                    .before(SetupAfterStreams)
+                    .in_set(MocapSegSystems::Setup),
+            );
+    }
+}
+
+/// Skeleton gizmos (when the app has gizmos) and avatar tints by current segment, in
+/// [`MocapSegSystems::Present`].
+#[cfg(feature = "render")]
+#[derive(Default)]
+pub struct DrawPlugin;
+
+#[cfg(feature = "render")]
+impl Plugin for DrawPlugin {
+    fn build(&self, app: &mut App) {
+        app.register_type::<draw::TintedMaterial>();
+    }
 
     fn finish(&self, app: &mut App) {
-        #[cfg(feature = "render")]
-        {
-            use bevy::gizmos::{AppGizmoBuilder, GizmoPlugin};
-            app.register_type::<draw::TintedMaterial>();
-            if app.is_plugin_added::<GizmoPlugin>() {
-                app.init_gizmo_group::<draw::SkeletonGizmos>().add_systems(
-                    PostUpdate,
-                    draw::draw_skeletons.after(live::update_current_segment).in_set(MocapSegSystems::Present),
-                );
-            }
-            app.add_systems(
+        use bevy::gizmos::{AppGizmoBuilder, GizmoPlugin};
+        if app.is_plugin_added::<GizmoPlugin>() {
+            app.init_gizmo_group::<draw::SkeletonGizmos>().add_systems(
                 PostUpdate,
-                draw::tint_avatars.after(live::update_current_segment).in_set(MocapSegSystems::Present),
+                draw::draw_skeletons.after(live::update_current_segment).in_set(MocapSegSystems::Present),
             );
         }
-        let _ = app;
+        app.add_systems(
+            PostUpdate,
+            draw::tint_avatars.after(live::update_current_segment).in_set(MocapSegSystems::Present),
+        );
     }
 }
