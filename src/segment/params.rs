@@ -113,6 +113,18 @@ fn range<T>(field: &str, limit: impl Into<String>, value: impl std::fmt::Display
     Err(ParamError::range(field, limit, value))
 }
 
+/// A width in seconds that is finite and `allowed` (its lower limit, as `expected` says) and
+/// fits [`MAX_WIDTH_FRAMES`] at `fps`.
+fn seconds_in_range(field: &str, expected: &str, s: f64, allowed: bool, fps: f64) -> Result<(), ParamError> {
+    if !(s.is_finite() && allowed) {
+        return range(field, expected, s);
+    }
+    if s * fps > MAX_WIDTH_FRAMES as f64 {
+        return range(field, format!("at most {MAX_WIDTH_FRAMES} frames"), format!("{s} s at {fps} fps"));
+    }
+    Ok(())
+}
+
 fn err<T>(msg: impl Into<String>) -> Result<T, ParamError> {
     Err(ParamError::Unusable(msg.into()))
 }
@@ -172,16 +184,7 @@ impl SegmentOptions {
         }
         let n_nov = match self.window {
             Width::Seconds(s) => {
-                if !(s.is_finite() && s > 0.0) {
-                    return range("window", "a positive number of seconds", s);
-                }
-                if s * fps > MAX_WIDTH_FRAMES as f64 {
-                    return range(
-                        "window",
-                        format!("at most {MAX_WIDTH_FRAMES} frames"),
-                        format!("{s} s at {fps} fps"),
-                    );
-                }
+                seconds_in_range("window", "a positive number of seconds", s, s > 0.0, fps)?;
                 let n = (s * fps).round() as usize;
                 if n % 2 == 1 { n + 1 } else { n }
             }
@@ -204,16 +207,7 @@ impl SegmentOptions {
         };
         let n_filt = match self.filter {
             Some(Width::Seconds(s)) => {
-                if !(s.is_finite() && s >= 0.0) {
-                    return range("filter", "zero or a positive number of seconds", s);
-                }
-                if s * fps > MAX_WIDTH_FRAMES as f64 {
-                    return range(
-                        "filter",
-                        format!("at most {MAX_WIDTH_FRAMES} frames"),
-                        format!("{s} s at {fps} fps"),
-                    );
-                }
+                seconds_in_range("filter", "zero or a positive number of seconds", s, s >= 0.0, fps)?;
                 filter_frames_from_seconds(s, fps)
             }
             Some(Width::Auto(_)) => return err("the filter width cannot be automatic"),
