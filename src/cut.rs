@@ -4,6 +4,9 @@
 //! FBX writer exists). Pieces are planned in source frames; handles add overlap, a minimum length merges
 //! short segments into a neighbour.
 
+use crate::document::{
+    Conventions, CutIndex, CutParams, CutPoint, DOCUMENT_FORMAT, DOCUMENT_VERSION, Document, PieceEntry, SourceInfo,
+};
 use crate::motion::bvh::Bvh;
 use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
 use std::path::{Path, PathBuf};
@@ -269,7 +272,7 @@ pub struct CutPlan {
     /// File name of each piece.
     pub names: Vec<String>,
     /// The index written as `segments.json` (source, parameters, boundaries, pieces).
-    pub index: serde_json::Value,
+    pub index: CutIndex,
 }
 
 /// Plans the cut of a take of `frames` source frames at `fps` at the given source-frame
@@ -285,7 +288,7 @@ pub fn make_plan(
     min_len: usize,
     handles: usize,
     ext: &str,
-    params: serde_json::Value,
+    params: CutParams,
 ) -> CutPlan {
     let mut b: Vec<usize> = bounds.iter().copied().filter(|&f| f > 0 && f < frames).collect();
     b.sort_unstable();
@@ -297,32 +300,32 @@ pub fn make_plan(
     let clip_names: Vec<String> = pieces.iter().map(|p| piece_name(stem, p, pieces.len(), ext)).collect();
     let names: Vec<String> =
         if ext == "glb" { vec![format!("{stem}_segments.glb"); pieces.len()] } else { clip_names.clone() };
-    let index = serde_json::json!({
-        "format": crate::export::DOCUMENT_FORMAT,
-        "version": crate::export::DOCUMENT_VERSION,
-        "conventions": crate::export::conventions(),
-        "source": {
-            "path": file.display().to_string(),
-            "format": format.name(),
-            "sha256": crate::export::file_sha256(file),
-            "frames": frames,
-            "fps": fps,
-        },
-        "params": params,
-        "output_format": ext,
-        "boundaries": b.iter().map(|&f| serde_json::json!({ "source_frame": f, "time": f as f64 / fps })).collect::<Vec<_>>(),
-        "pieces": pieces.iter().zip(&names).zip(&clip_names).map(|((p, name), clip)| serde_json::json!({
-            "index": p.index,
-            "file": name,
-            "animation": if ext == "glb" { serde_json::json!(clip.trim_end_matches(".glb")) } else { serde_json::Value::Null },
-            "start_frame": p.start,
-            "end_frame": p.end,
-            "segment_start_frame": p.seg_start,
-            "segment_end_frame": p.seg_end,
-            "start_time": p.start as f64 / fps,
-            "end_time": p.end as f64 / fps,
-        })).collect::<Vec<_>>(),
-    });
+    let index = CutIndex {
+        format: DOCUMENT_FORMAT.into(),
+        version: DOCUMENT_VERSION,
+        conventions: Conventions::default(),
+        source: SourceInfo::of_file(file, format, frames, fps),
+        params,
+        output_format: ext.into(),
+        boundaries: b.iter().map(|&f| CutPoint { source_frame: f, time: f as f64 / fps }).collect(),
+        pieces: pieces
+            .iter()
+            .zip(&names)
+            .zip(&clip_names)
+            .map(|((p, name), clip)| PieceEntry {
+                index: p.index,
+                file: name.clone(),
+                animation: (ext == "glb").then(|| clip.trim_end_matches(".glb").to_string()),
+                start_frame: p.start,
+                end_frame: p.end,
+                segment_start_frame: p.seg_start,
+                segment_end_frame: p.seg_end,
+                start_time: p.start as f64 / fps,
+                end_time: p.end as f64 / fps,
+            })
+            .collect(),
+        glb: None,
+    };
     CutPlan { pieces, names, index }
 }
 
@@ -338,7 +341,7 @@ pub fn companion_glb(source: &Source, file: &Path) -> Option<String> {
 /// `force`, checked before anything is written.
 pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> Result<Vec<PathBuf>, CutError> {
     let index_file = out.join("segments.json");
-    let companion = plan.index["glb"].as_str().map(|n| out.join(n));
+    let companion = plan.index.glb.as_ref().map(|n| out.join(n));
     let targets: Vec<PathBuf> = plan
         .names
         .iter()
@@ -357,11 +360,11 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
         let pieces: Vec<gltf::CutAnimation> = plan
             .pieces
             .iter()
-            .zip(plan.index["pieces"].as_array().into_iter().flatten())
+            .zip(&plan.index.pieces)
             .map(|(p, j)| gltf::CutAnimation {
                 start: p.start,
                 end: p.end,
-                name: j["animation"].as_str().unwrap_or("segment").to_string(),
+                name: j.animation.clone().unwrap_or_else(|| "segment".into()),
             })
             .collect();
         let glb = gltf::cut_glb(bytes, base.as_deref(), *animation, *fps, &pieces)?;
@@ -388,8 +391,7 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
         let bytes = gltf::cut_glb(glb, None, 0, fps, &pieces)?;
         crate::export::write_file(path, &bytes, force).map_err(|e| CutError::Write { path: path.clone(), error: e })?;
     }
-    let mut text = serde_json::to_string_pretty(&plan.index).unwrap_or_default();
-    text.push('\n');
+    let text = plan.index.to_json_text();
     crate::export::write_file(&index_file, text.as_bytes(), force)
         .map_err(|e| CutError::Write { path: index_file.clone(), error: e })?;
     Ok(targets)
@@ -414,24 +416,13 @@ pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadE
     if trimmed.starts_with('{') || trimmed.starts_with('[') {
         let v: serde_json::Value =
             serde_json::from_str(&t).map_err(|e| err(Some(e.line()), format!("not valid JSON: {e}")))?;
-        if v.is_object() {
-            crate::export::check_document(&v).map_err(|m| err(None, m.to_string()))?;
-        }
-        let list = if v.is_array() {
-            v.as_array().cloned().unwrap_or_default()
-        } else if let Some(b) = v.get("boundaries").and_then(|b| b.as_array()) {
-            b.clone()
-        } else if let Some(b) =
-            v.get("levels").and_then(|l| l.get(0)).and_then(|l| l.get("boundaries")).and_then(|b| b.as_array())
-        {
-            b.clone()
-        } else {
-            return Err(err(None, "JSON has no 'boundaries' list".into()));
+        times = match v {
+            serde_json::Value::Array(list) => list
+                .iter()
+                .map(|x| x.as_f64().ok_or_else(|| err(None, format!("{x} is not a time in seconds"))))
+                .collect::<Result<_, _>>()?,
+            v => Document::from_value(v).map_err(|e| err(None, e.to_string()))?.boundary_times(),
         };
-        for item in list {
-            let time = item.as_f64().or_else(|| item.get("time").and_then(|x| x.as_f64()));
-            times.push(time.ok_or_else(|| err(None, format!("boundary {item} has no time in seconds")))?);
-        }
     } else {
         let mut time_col = 0;
         for (i, line) in t.lines().enumerate() {

@@ -44,6 +44,7 @@ pub mod prelude {
 pub mod analysis;
 pub mod bench;
 pub mod cut;
+pub mod document;
 pub mod eval;
 pub mod export;
 pub mod kinds;

@@ -78,7 +78,7 @@ impl Granularity {
 }
 
 /// One width of the octave, as used.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Candidate {
     /// Window, seconds (after the kernel's parity rule).
     pub window: f64,

@@ -15,7 +15,7 @@ use crate::motion::{Clip, gaps};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, analyze_auto};
 pub use rule::PeakRule;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Default analysis rate (frames per second), as in the paper.
@@ -107,32 +107,39 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 
-/// A boundary with its times.
+/// A boundary with its times. (Read from a document, every field but `time` may be left
+/// out: it then reads as 0; see [`crate::document`].)
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoundaryInfo {
     /// Analysis frame of the first frame of the new segment.
+    #[serde(default)]
     pub frame: usize,
     /// Seconds (`frame / fps`).
     pub time: f64,
     /// Source frame, `round(time * source_fps)`.
+    #[serde(default)]
     pub source_frame: usize,
     /// Smoothed novelty at the peak.
+    #[serde(default)]
     pub novelty: f64,
     /// How much the peak stands out, 0..1: its prominence over its height (1 when the curve
     /// falls to zero on both sides within half a window).
+    #[serde(default)]
     pub strength: f64,
     /// The coarsest window (seconds) at which the boundary persists: for an automatic window
     /// the central window of the coarsest scale it reaches ([`scales`]), for a fixed window
     /// the window itself.
+    #[serde(default)]
     pub scale: f64,
     /// Its strength at that scale.
+    #[serde(default)]
     pub scale_strength: f64,
 }
 
 /// A segment: from one boundary (or the start) to the next (or the end), end exclusive.
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Segment {
     /// 0-based segment number.
     pub index: usize,
@@ -147,7 +154,7 @@ pub struct Segment {
     /// Kind of motion: segments of the same kind have the same number (0.., in order of
     /// first occurrence; see [`crate::kinds`]). `None` where kinds are not computed (live
     /// tracks, the paper's world features).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<usize>,
 }
 
@@ -183,14 +190,19 @@ impl LevelAnalysis {
 }
 
 /// Timing of the segmentation, in the paper's terms.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
     /// Duration of the source data, `frames / fps` (T_data).
     pub data_seconds: f64,
     /// Wall time of feature extraction and segmentation (T_comp).
     pub compute_seconds: f64,
-    /// `data_seconds / compute_seconds`.
+    /// `data_seconds / compute_seconds` (written as `null` when not finite, read back as NaN).
+    #[serde(deserialize_with = "null_as_nan")]
     pub realtime_factor: f64,
+}
+
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The result of [`analyze`].

@@ -163,26 +163,17 @@ pub fn parse_times(text: &str, take: &str) -> Result<Truth, ParseError> {
 /// Boundaries of a `segment` or `cut` JSON document: `boundaries[].time` (of the first level
 /// when there are several), with the analysed duration (`analysis.frames / analysis.fps`).
 pub fn parse_segments_json(text: &str, take: &str) -> Result<Truth, ParseError> {
-    let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| ParseError::at(e.line(), format!("not valid JSON: {e}")))?;
-    crate::export::check_document(&v).map_err(|e| ParseError::whole(e.to_string()))?;
-    let level = v.get("levels").and_then(|l| l.get(0)).unwrap_or(&v);
-    let list = level.get("boundaries").and_then(|b| b.as_array()).ok_or_else(|| {
-        ParseError::whole("no 'boundaries' array (expected the JSON of `mocap-seg segment` or `cut`)")
+    use crate::document::{Document, DocumentError};
+    let doc = Document::from_json(text).map_err(|e| match e {
+        DocumentError::Json { line, .. } => ParseError::at(line, e.to_string()),
+        e => ParseError::whole(e.to_string()),
     })?;
-    let mut boundaries = Vec::with_capacity(list.len());
-    for (i, b) in list.iter().enumerate() {
-        let t = b.get("time").and_then(|t| t.as_f64()).or_else(|| b.as_f64());
-        match t {
-            Some(t) if t.is_finite() => boundaries.push(t),
-            _ => return Err(ParseError::whole(format!("boundary {i} has no 'time' in seconds"))),
-        }
-    }
-    let a = v.get("analysis");
-    let duration = match (a.and_then(|a| a.get("frames")?.as_f64()), a.and_then(|a| a.get("fps")?.as_f64())) {
-        (Some(f), Some(fps)) if fps > 0.0 => Some(f / fps),
-        _ => None,
+    let duration = match &doc {
+        Document::Segments(d) => d.duration(),
+        Document::Cut(_) => None,
     };
+    // (JSON numbers are finite: serde_json refuses those out of range)
+    let mut boundaries = doc.boundary_times();
     boundaries.sort_by(f64::total_cmp);
     Ok(Truth { take: take.to_string(), boundaries, duration, actions: Vec::new() })
 }

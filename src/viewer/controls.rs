@@ -5,7 +5,8 @@ use super::scene::OrbitCamera;
 use super::timeline::{TimelineModel, timeline_ui};
 use super::{Granularity, Viewer};
 use crate::cut::{self, Source};
-use crate::export::{self, SourceInfo};
+use crate::document::{CutParams, LevelParams, SegmentsDocument};
+use crate::export;
 use crate::palette::ColorBy;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, egui};
@@ -31,10 +32,10 @@ fn export(viewer: &Viewer, csv: bool) -> Result<PathBuf, String> {
     let (text, out) = if csv {
         (export::to_csv(&l.analysis), fresh_path(&l.path, ".segments", ".csv"))
     } else {
-        let src = SourceInfo::of_file(&l.path, l.clip.format);
-        let mut s = serde_json::to_string_pretty(&export::to_json(&src, &l.analysis)).map_err(|e| e.to_string())?;
-        s.push('\n');
-        (s, fresh_path(&l.path, ".segments", ".json"))
+        (
+            SegmentsDocument::of(&l.path, l.clip.format, &l.analysis).to_json_text(),
+            fresh_path(&l.path, ".segments", ".json"),
+        )
     };
     export::write_file(&out, text.as_bytes(), false).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
     Ok(out)
@@ -55,7 +56,7 @@ fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
         0,
         0,
         source.extension(),
-        export::params_json(&l.analysis, level),
+        CutParams::Segmented(LevelParams::of(&l.analysis, level)),
     );
     let out = fresh_path(&l.path, "_clips", "");
     cut::write_plan(&plan, &source, &out, false).map_err(|e| e.to_string())?;

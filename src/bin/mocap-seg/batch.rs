@@ -6,7 +6,7 @@
 use super::SegArgs;
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis;
-use bevy_mocap_seg::export::{self, SourceInfo};
+use bevy_mocap_seg::document::{Document, SegmentsDocument};
 use bevy_mocap_seg::kinds::KindOptions;
 use bevy_mocap_seg::library::{self, Library, Take};
 use bevy_mocap_seg::motion::{self, Format, LoadOptions};
@@ -221,8 +221,10 @@ fn process(
         Ok(a) => a,
         Err(e) => return failed(rel, format!("{}: {e}", file.display())),
     };
-    let mut doc = export::to_json(&SourceInfo::of_file(file, clip.format), &a);
-    doc["batch_settings"] = json!(settings_key);
+    let doc = SegmentsDocument {
+        batch_settings: Some(settings_key.to_string()),
+        ..SegmentsDocument::of(file, clip.format, &a)
+    };
     let write = result_path
         .parent()
         .map_or(Ok(()), std::fs::create_dir_all)
@@ -254,18 +256,20 @@ fn up_to_date(file: &Path, rel: &str, result_path: &Path, settings_key: &str) ->
     if inputs.iter().any(|t| *t > result_time) {
         return None;
     }
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(result_path).ok()?).ok()?;
-    if doc["batch_settings"].as_str() != Some(settings_key) {
+    let Document::Segments(doc) = Document::from_json(&std::fs::read_to_string(result_path).ok()?).ok()? else {
+        return None;
+    };
+    if doc.batch_settings.as_deref() != Some(settings_key) {
         return None;
     }
     Some(Outcome {
         rel: rel.to_string(),
         status: "up to date",
-        duration: doc["timing"]["data_seconds"].as_f64(),
-        source_frames: doc["source"]["frames"].as_u64().map(|v| v as usize),
-        analysis_frames: doc["analysis"]["frames"].as_u64().map(|v| v as usize),
-        segments: doc["segments"].as_array().or(doc["levels"][0]["segments"].as_array()).map(Vec::len),
-        realtime_factor: doc["timing"]["realtime_factor"].as_f64(),
+        duration: doc.timing.map(|t| t.data_seconds),
+        source_frames: doc.source.as_ref().map(|s| s.frames),
+        analysis_frames: doc.analysis.map(|a| a.frames),
+        segments: Some(doc.levels[0].segments.len()),
+        realtime_factor: doc.timing.map(|t| t.realtime_factor).filter(|r| r.is_finite()),
         error: None,
         take: None,
     })

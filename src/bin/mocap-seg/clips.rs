@@ -4,10 +4,10 @@ use super::{InputArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, Analysis};
 use bevy_mocap_seg::cut::{self, Source};
+use bevy_mocap_seg::document::{CutParams, LevelParams};
 use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::plot::{PlotSize, plot_png};
 use clap::Args;
-use serde_json::json;
 use std::path::{Path, PathBuf};
 
 /// `mocap-seg cut`.
@@ -102,14 +102,14 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             let times = cut::read_boundary_times(path)?;
             let frames: Vec<usize> =
                 times.iter().map(|t| (t * fps).round() as usize).filter(|&f| f > 0 && f < n).collect();
-            (frames, json!({ "boundaries_file": path.display().to_string() }))
+            (frames, CutParams::File { boundaries_file: path.display().to_string() })
         }
         None => {
             let opts = cmd.seg.options(cmd.input.read.points.clone(), false)?;
             let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
             let level = &a.levels[0];
             let frames = level.boundaries.iter().map(|b| b.source_frame).filter(|&f| f > 0 && f < n).collect();
-            (frames, super::params_json(&a, 0))
+            (frames, CutParams::Segmented(LevelParams::of(&a, level)))
         }
     };
     let mut plan = cut::make_plan(
@@ -125,10 +125,9 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
     );
     let companion = cut::companion_glb(&source, file);
     if let Some(name) = &companion {
-        plan.index["glb"] = json!(name);
+        plan.index.glb = Some(name.clone());
     }
-    let mut text = serde_json::to_string_pretty(&plan.index)?;
-    text.push('\n');
+    let text = plan.index.to_json_text();
     if !cmd.dry_run {
         cut::write_plan(&plan, &source, &cmd.out, cmd.force)?;
         if let Some(name) = companion {

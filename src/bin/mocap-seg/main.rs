@@ -17,7 +17,8 @@ use anyhow::{Context, Result, bail};
 pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};
 use bevy_mocap_seg::analysis;
 use bevy_mocap_seg::bench::{PAPER_TABLE_1, run_setting};
-use bevy_mocap_seg::export::{self, SourceInfo};
+use bevy_mocap_seg::document::SegmentsDocument;
+use bevy_mocap_seg::export;
 use bevy_mocap_seg::motion::{self, Clip, Format};
 use clap::{Args, Parser, Subcommand};
 use std::io::Write;
@@ -187,17 +188,13 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
     let opts = cmd.seg.options(cmd.input.read.points.clone(), cmd.curves)?;
     let clip = cmd.input.load()?;
     let a = analysis::analyze(&clip, &opts).with_context(|| cmd.input.file.display().to_string())?;
-    let source = SourceInfo::of_file(&cmd.input.file, clip.format);
+    let doc = SegmentsDocument::of(&cmd.input.file, clip.format, &a);
     let text = match cmd.format {
-        OutFormat::Json => {
-            let mut s = serde_json::to_string_pretty(&export::to_json(&source, &a))?;
-            s.push('\n');
-            s
-        }
+        OutFormat::Json => doc.to_json_text(),
         OutFormat::Csv => export::to_csv(&a),
     };
     if let Some(out) = &cmd.write_events {
-        write_events(cmd, &a, out, &export::to_json(&source, &a))?;
+        write_events(cmd, &a, out, &doc)?;
     }
     write_output(cmd.output.as_deref(), cmd.force, &text)
 }
@@ -208,7 +205,7 @@ fn write_events(
     cmd: &SegmentCmd,
     a: &bevy_mocap_seg::analysis::Analysis,
     out: &Path,
-    doc: &serde_json::Value,
+    doc: &SegmentsDocument,
 ) -> Result<()> {
     use bevy_mocap_seg::motion::c3d::{C3d, events};
     let file = &cmd.input.file;
@@ -239,9 +236,7 @@ fn write_events(
         }
     }
     export::write_file(out, &copy, true).with_context(|| format!("cannot write {}", out.display()))?;
-    let mut text = serde_json::to_string_pretty(doc)?;
-    text.push('\n');
-    export::write_file(&json_path, text.as_bytes(), true)
+    export::write_file(&json_path, doc.to_json_text().as_bytes(), true)
         .with_context(|| format!("cannot write {}", json_path.display()))?;
     eprintln!("wrote {} ({} events added) and {}", out.display(), list.len(), json_path.display());
     Ok(())
@@ -369,11 +364,6 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
         "running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above."
     );
     Ok(())
-}
-
-/// The `params` object of level `l` of an analysis.
-fn params_json(a: &bevy_mocap_seg::analysis::Analysis, l: usize) -> serde_json::Value {
-    export::params_json(a, &a.levels[l])
 }
 
 /// Writes `text` to `path` (refusing to replace an existing file unless `force`), or to

@@ -1,0 +1,607 @@
+//! The segments document as types: what `mocap-seg segment` prints, the viewer exports and
+//! `batch` stores ([`SegmentsDocument`]), and the index `cut` writes beside its pieces
+//! ([`CutIndex`]); both are described by `docs/segments.schema.json`. The same types write
+//! the documents and read them back, so `cut --boundaries`, `eval` and `batch` read exactly
+//! what is written.
+//!
+//! Reading is as lenient as the schema: a document of another tool (or of a build before
+//! the `format` field) may give a boundary's `time` alone; the fields it leaves out read as
+//! their defaults and no reader here uses them.
+
+use crate::analysis::granularity::Candidate;
+use crate::analysis::{Analysis, BoundaryInfo, LevelAnalysis, Segment, Timing};
+use crate::method::body::FeatureKind;
+use crate::motion::Format;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// What the segments documents are, for tools that read them (`docs/segments.schema.json`).
+pub const DOCUMENT_FORMAT: &str = "mocap-seg segments";
+/// The version of that format this build writes and reads.
+pub const DOCUMENT_VERSION: u64 = 1;
+
+/// Why a JSON text is not a segments document this build reads.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum DocumentError {
+    /// Not JSON at all.
+    #[error("not valid JSON: {message}")]
+    Json {
+        /// Line of the fault (1-based).
+        line: usize,
+        /// serde_json's description.
+        message: String,
+    },
+    /// Its `format` is another one.
+    #[error("not a mocap-seg segments document (its format is {0})")]
+    Format(Value),
+    /// Its version is newer than [`DOCUMENT_VERSION`].
+    #[error("segments document version {0} is newer than this build reads ({DOCUMENT_VERSION})")]
+    Newer(Value),
+    /// Its version is not a whole number.
+    #[error("the document's version {0} is not a whole number >= 1")]
+    Version(Value),
+    /// The header is right but a field is not what the schema says.
+    #[error("{0}")]
+    Shape(String),
+}
+
+/// The conventions every document states, so that a reader need not guess them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Conventions {
+    /// `"0-based"`.
+    pub frames: String,
+    /// `"exclusive"`: a segment's end frame is the next one's start.
+    pub segment_end: String,
+    /// How times relate to frames.
+    pub time: String,
+    /// Which frame a boundary names.
+    pub boundary: String,
+}
+
+impl Default for Conventions {
+    fn default() -> Self {
+        Conventions {
+            frames: "0-based".into(),
+            segment_end: "exclusive".into(),
+            time: "seconds from the first frame: analysis frame / analysis fps, source frame / source fps".into(),
+            boundary: "the first frame of the new segment".into(),
+        }
+    }
+}
+
+/// Where the motion came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SourceInfo {
+    /// Path as given.
+    pub path: String,
+    /// Format name ([`Format::name`]).
+    pub format: String,
+    /// SHA-256 of the file's bytes (hex), so a tool can tell the file changed.
+    pub sha256: Option<String>,
+    /// Source frames.
+    pub frames: usize,
+    /// Source frame rate.
+    pub fps: f64,
+    /// Points analysed (segments documents; a cut's index leaves it out).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<usize>,
+}
+
+impl SourceInfo {
+    /// The source of a file of `frames` at `fps`, its hash computed from its bytes (`None`
+    /// if unreadable).
+    pub fn of_file(path: &std::path::Path, format: Format, frames: usize, fps: f64) -> Self {
+        SourceInfo {
+            path: path.display().to_string(),
+            format: format.name().to_string(),
+            sha256: crate::export::file_sha256(path),
+            frames,
+            fps,
+            points: None,
+        }
+    }
+}
+
+/// The analysis rate and length: the frames of boundaries and segments are at it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AnalysisInfo {
+    /// Analysis frame rate.
+    pub fps: f64,
+    /// Analysis frames.
+    pub frames: usize,
+}
+
+/// The settings a level was segmented with (its `params` object).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LevelParams {
+    /// `offline` or `online`.
+    pub mode: String,
+    /// Novelty window, analysis frames.
+    pub n_nov: usize,
+    /// Smoothing filter, analysis frames.
+    pub n_filt: usize,
+    /// Novelty window, seconds.
+    pub window_seconds: f64,
+    /// Smoothing filter, seconds.
+    pub filter_seconds: f64,
+    /// Threshold on the smoothed novelty.
+    pub theta: f64,
+    /// Derivative order of the features.
+    pub derivative: u8,
+    /// Frame distance.
+    pub distance: String,
+    /// Gaussian width of the novelty kernel.
+    pub alpha_nov: f64,
+    /// Gaussian width of the smoothing filter.
+    pub alpha_filt: f64,
+    /// Feature frames (`body` or `world`).
+    pub features: String,
+    /// The boundary rule.
+    pub peaks: PeaksParams,
+    /// Weights and window of the body-centric features (when used).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<BodyParams>,
+    /// How an automatic window was chosen (when asked for).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_auto: Option<WindowAuto>,
+}
+
+/// The boundary rule of a level.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "rule", rename_all = "lowercase")]
+pub enum PeaksParams {
+    /// Prominent peaks (the default).
+    Prominent {
+        /// Shortest segment, seconds.
+        min_segment_seconds: f64,
+        /// Minimum prominence, as a multiple of the curve's running mean.
+        min_prominence: f64,
+        /// Minimum strength, 0..1.
+        min_strength: f64,
+        /// How far prominence looks on each side, windows.
+        horizon_windows: f64,
+    },
+    /// Every local maximum at or above theta (the paper).
+    All,
+}
+
+/// The body-centric features' weights and window.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyParams {
+    /// Weight of the pose.
+    pub pose_weight: f64,
+    /// Weight of the motion energy.
+    pub energy_weight: f64,
+    /// Weight of the root's motion.
+    pub root_weight: f64,
+    /// Window, seconds.
+    pub window_seconds: f64,
+}
+
+/// How an automatic window was analysed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WindowAuto {
+    /// The central window, seconds.
+    pub chosen_seconds: f64,
+    /// The widths whose curves were averaged.
+    pub candidates: Vec<Candidate>,
+    /// The central windows of the scales, fine to coarse.
+    pub scales: Vec<f64>,
+    /// Why the octave is not the full one, if it is not.
+    pub note: Option<String>,
+}
+
+impl LevelParams {
+    /// The settings of level `l` of analysis `a`.
+    pub fn of(a: &Analysis, l: &LevelAnalysis) -> Self {
+        let p = &l.params;
+        let peaks = match &a.peaks {
+            Some(r) => PeaksParams::Prominent {
+                min_segment_seconds: l
+                    .peaks
+                    .map_or(r.min_length.unwrap_or(p.n_nov as f64 / a.fps / 4.0), |k| k.gap as f64 / a.fps),
+                min_prominence: r.min_prominence,
+                min_strength: r.min_strength,
+                horizon_windows: r.horizon,
+            },
+            None => PeaksParams::All,
+        };
+        LevelParams {
+            mode: a.mode.name().into(),
+            n_nov: p.n_nov,
+            n_filt: p.n_filt,
+            window_seconds: p.n_nov as f64 / a.fps,
+            filter_seconds: p.n_filt as f64 / a.fps,
+            theta: p.theta,
+            derivative: a.derivative,
+            distance: p.distance.name().into(),
+            alpha_nov: p.alpha_nov,
+            alpha_filt: p.alpha_filt,
+            features: a.features.name().into(),
+            peaks,
+            body: (a.features == FeatureKind::Body).then_some(BodyParams {
+                pose_weight: a.body.pose,
+                energy_weight: a.body.energy,
+                root_weight: a.body.root,
+                window_seconds: a.body.window,
+            }),
+            window_auto: a.window_choice.as_ref().map(|c| WindowAuto {
+                chosen_seconds: c.chosen,
+                candidates: c.candidates.clone(),
+                scales: c.scales.clone(),
+                note: c.note.clone(),
+            }),
+        }
+    }
+}
+
+/// The curves kept with a level (`segment --curves`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Curves {
+    /// The smoothed novelty aligned to boundary frames (`null` where it is not defined).
+    pub novelty_filtered: Vec<Option<f64>>,
+}
+
+/// One level of a segments document.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Level {
+    /// Its settings (absent in documents of other tools).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<LevelParams>,
+    /// Boundaries in ascending order.
+    pub boundaries: Vec<BoundaryInfo>,
+    /// Segments covering the take.
+    #[serde(default)]
+    pub segments: Vec<Segment>,
+    /// Curves, when asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub curves: Option<Curves>,
+}
+
+impl Level {
+    /// Level `l` of analysis `a`.
+    pub fn of(a: &Analysis, l: &LevelAnalysis) -> Self {
+        Level {
+            params: Some(LevelParams::of(a, l)),
+            boundaries: l.boundaries.clone(),
+            segments: l.segments.clone(),
+            curves: (!l.curve.is_empty())
+                .then(|| Curves { novelty_filtered: l.curve.iter().map(|v| v.filter(|v| v.is_finite())).collect() }),
+        }
+    }
+}
+
+/// The segments of a take: one level, or several (`segment --levels`), with where they came
+/// from and how they were found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "Wire", into = "Wire")]
+pub struct SegmentsDocument {
+    /// [`DOCUMENT_FORMAT`].
+    pub format: String,
+    /// [`DOCUMENT_VERSION`] (documents without one are version 1).
+    pub version: u64,
+    /// The conventions of frames and times.
+    pub conventions: Conventions,
+    /// The take (absent in documents of other tools).
+    pub source: Option<SourceInfo>,
+    /// The analysis rate and length.
+    pub analysis: Option<AnalysisInfo>,
+    /// The levels, in the order asked for (at least one).
+    pub levels: Vec<Level>,
+    /// How long the analysis took.
+    pub timing: Option<Timing>,
+    /// The settings `batch` made it with (its cache key).
+    pub batch_settings: Option<String>,
+}
+
+impl SegmentsDocument {
+    /// The document of analysis `a` of the file at `path`.
+    pub fn of(path: &std::path::Path, format: Format, a: &Analysis) -> Self {
+        SegmentsDocument {
+            format: DOCUMENT_FORMAT.into(),
+            version: DOCUMENT_VERSION,
+            conventions: Conventions::default(),
+            source: Some(SourceInfo {
+                points: Some(a.points),
+                ..SourceInfo::of_file(path, format, a.source_frames, a.source_fps)
+            }),
+            analysis: Some(AnalysisInfo { fps: a.fps, frames: a.frames }),
+            levels: a.levels.iter().map(|l| Level::of(a, l)).collect(),
+            timing: Some(a.timing),
+            batch_settings: None,
+        }
+    }
+
+    /// Pretty JSON with a final newline, as the CLI writes it.
+    pub fn to_json_text(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+
+    /// The analysed duration, seconds (`analysis.frames / analysis.fps`).
+    pub fn duration(&self) -> Option<f64> {
+        self.analysis.filter(|a| a.fps > 0.0).map(|a| a.frames as f64 / a.fps)
+    }
+}
+
+/// How a document is laid out in JSON: one level's fields at the top, or a `levels` array
+/// (the field order is the order written).
+#[derive(Clone, Serialize, Deserialize)]
+struct Wire {
+    #[serde(default = "format_name")]
+    format: String,
+    #[serde(default = "first_version")]
+    version: u64,
+    #[serde(default)]
+    conventions: Conventions,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source: Option<SourceInfo>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    analysis: Option<AnalysisInfo>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    params: Option<LevelParams>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    boundaries: Option<Vec<BoundaryInfo>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    segments: Option<Vec<Segment>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    curves: Option<Curves>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    levels: Option<Vec<Level>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    timing: Option<Timing>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    batch_settings: Option<String>,
+}
+
+fn format_name() -> String {
+    DOCUMENT_FORMAT.into()
+}
+
+fn first_version() -> u64 {
+    1
+}
+
+impl TryFrom<Wire> for SegmentsDocument {
+    type Error = String;
+    fn try_from(w: Wire) -> Result<Self, String> {
+        let levels = match (w.boundaries, w.levels) {
+            (Some(boundaries), None) => {
+                vec![Level { params: w.params, boundaries, segments: w.segments.unwrap_or_default(), curves: w.curves }]
+            }
+            (None, Some(levels)) if !levels.is_empty() => levels,
+            (None, Some(_)) => return Err("its 'levels' list is empty".into()),
+            (Some(_), Some(_)) => return Err("it has both 'boundaries' and 'levels'".into()),
+            (None, None) => {
+                return Err("no 'boundaries' list (expected the JSON of `mocap-seg segment` or `cut`)".into());
+            }
+        };
+        Ok(SegmentsDocument {
+            format: w.format,
+            version: w.version,
+            conventions: w.conventions,
+            source: w.source,
+            analysis: w.analysis,
+            levels,
+            timing: w.timing,
+            batch_settings: w.batch_settings,
+        })
+    }
+}
+
+impl From<SegmentsDocument> for Wire {
+    fn from(d: SegmentsDocument) -> Wire {
+        let mut w = Wire {
+            format: d.format,
+            version: d.version,
+            conventions: d.conventions,
+            source: d.source,
+            analysis: d.analysis,
+            params: None,
+            boundaries: None,
+            segments: None,
+            curves: None,
+            levels: None,
+            timing: d.timing,
+            batch_settings: d.batch_settings,
+        };
+        if d.levels.len() == 1 {
+            let l = d.levels.into_iter().next().expect("one level");
+            (w.params, w.boundaries, w.segments, w.curves) = (l.params, Some(l.boundaries), Some(l.segments), l.curves);
+        } else {
+            w.levels = Some(d.levels);
+        }
+        w
+    }
+}
+
+/// Where a cut's boundaries came from: a segmentation (its level's settings) or a file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum CutParams {
+    /// Segmented with these settings.
+    Segmented(LevelParams),
+    /// Read from a boundaries file (`cut --boundaries`).
+    File {
+        /// The file as given.
+        boundaries_file: String,
+    },
+}
+
+/// A place a take was cut, in source frames: a boundary after short segments were merged,
+/// or one read from a file.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CutPoint {
+    /// The source frame the next piece's segment starts at.
+    pub source_frame: usize,
+    /// Seconds, `source_frame / source fps`.
+    pub time: f64,
+}
+
+/// One piece of a cut.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PieceEntry {
+    /// Segment number.
+    pub index: usize,
+    /// The file written (for glTF sources, the GLB holding every piece).
+    pub file: String,
+    /// For glTF sources, the piece's animation in that GLB.
+    pub animation: Option<String>,
+    /// First source frame, handles included.
+    pub start_frame: usize,
+    /// One past the last source frame, handles included.
+    pub end_frame: usize,
+    /// First source frame of the segment itself.
+    pub segment_start_frame: usize,
+    /// One past its last source frame.
+    pub segment_end_frame: usize,
+    /// `start_frame / fps`.
+    pub start_time: f64,
+    /// `end_frame / fps`.
+    pub end_time: f64,
+}
+
+/// The index `cut` writes as `segments.json` beside its pieces.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CutIndex {
+    /// [`DOCUMENT_FORMAT`].
+    pub format: String,
+    /// [`DOCUMENT_VERSION`].
+    pub version: u64,
+    /// The conventions of frames and times.
+    pub conventions: Conventions,
+    /// The take that was cut.
+    pub source: SourceInfo,
+    /// Where the boundaries came from.
+    pub params: CutParams,
+    /// The pieces' format (their extension).
+    pub output_format: String,
+    /// Where the take was cut.
+    pub boundaries: Vec<CutPoint>,
+    /// The pieces, in order.
+    pub pieces: Vec<PieceEntry>,
+    /// Of an FBX take: the GLB beside the BVH pieces, one animation per piece.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub glb: Option<String>,
+}
+
+impl CutIndex {
+    /// Pretty JSON with a final newline, as `cut` writes it.
+    pub fn to_json_text(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
+        s.push('\n');
+        s
+    }
+}
+
+/// A document read back: segments, or a cut's index.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Document {
+    /// What `segment`, the viewer and `batch` write.
+    Segments(SegmentsDocument),
+    /// What `cut` writes.
+    Cut(CutIndex),
+}
+
+impl Document {
+    /// Reads a document from JSON text: its header is checked first (an older build's
+    /// documents without `format` are version 1), then its fields.
+    pub fn from_json(text: &str) -> Result<Document, DocumentError> {
+        let v: Value =
+            serde_json::from_str(text).map_err(|e| DocumentError::Json { line: e.line(), message: e.to_string() })?;
+        Self::from_value(v)
+    }
+
+    /// Reads a document from parsed JSON.
+    pub fn from_value(v: Value) -> Result<Document, DocumentError> {
+        check_header(&v)?;
+        let shape = |e: serde_json::Error| DocumentError::Shape(e.to_string());
+        if v.get("pieces").is_some() {
+            serde_json::from_value(v).map(Document::Cut).map_err(shape)
+        } else {
+            serde_json::from_value(v).map(Document::Segments).map_err(shape)
+        }
+    }
+
+    /// Boundary times (seconds) of the first level, as written.
+    pub fn boundary_times(&self) -> Vec<f64> {
+        match self {
+            Document::Segments(d) => d.levels[0].boundaries.iter().map(|b| b.time).collect(),
+            Document::Cut(c) => c.boundaries.iter().map(|b| b.time).collect(),
+        }
+    }
+}
+
+/// Checks the header of a document another tool (or an older or newer build) wrote.
+fn check_header(v: &Value) -> Result<(), DocumentError> {
+    if !v.is_object() {
+        return Err(DocumentError::Shape("a segments document is a JSON object".into()));
+    }
+    match v.get("format") {
+        None => {}
+        Some(f) if f.as_str() == Some(DOCUMENT_FORMAT) => {}
+        Some(f) => return Err(DocumentError::Format(f.clone())),
+    }
+    match v.get("version") {
+        None => Ok(()),
+        Some(n) if n.as_u64().is_some_and(|n| (1..=DOCUMENT_VERSION).contains(&n)) => Ok(()),
+        Some(n) if n.as_u64().is_some() => Err(DocumentError::Newer(n.clone())),
+        Some(n) => Err(DocumentError::Version(n.clone())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_document_reads_back_as_it_was_written_under_one_and_several_levels() {
+        let b = |frame: usize| BoundaryInfo {
+            frame,
+            time: frame as f64 / 30.0,
+            source_frame: frame * 4,
+            novelty: 0.5,
+            strength: 0.25,
+            scale: 8.0,
+            scale_strength: 0.125,
+        };
+        let seg = Segment { index: 0, start_frame: 0, end_frame: 90, start_time: 0.0, end_time: 3.0, kind: Some(1) };
+        let level = Level { params: None, boundaries: vec![b(30), b(60)], segments: vec![seg], curves: None };
+        let mut doc = SegmentsDocument {
+            format: DOCUMENT_FORMAT.into(),
+            version: 1,
+            conventions: Conventions::default(),
+            source: None,
+            analysis: Some(AnalysisInfo { fps: 30.0, frames: 90 }),
+            levels: vec![level.clone()],
+            timing: None,
+            batch_settings: Some("key".into()),
+        };
+        let one = serde_json::to_value(&doc).unwrap();
+        // one level: its fields at the top, in the order the schema shows
+        assert!(one.get("levels").is_none() && one["boundaries"][1]["source_frame"] == 240);
+        assert_eq!(Document::from_value(one).unwrap(), Document::Segments(doc.clone()));
+        doc.levels.push(Level { boundaries: vec![b(60)], ..level });
+        let two = serde_json::to_value(&doc).unwrap();
+        assert!(two.get("boundaries").is_none() && two["levels"].as_array().unwrap().len() == 2);
+        assert_eq!(Document::from_value(two).unwrap(), Document::Segments(doc));
+    }
+
+    #[test]
+    fn the_header_and_shape_are_checked_before_any_field_is_used() {
+        let read = |s: &str| Document::from_json(s).map(|d| d.boundary_times());
+        assert_eq!(read(r#"{"boundaries": [{"time": 5.1}]}"#).unwrap(), vec![5.1]);
+        assert_eq!(read(r#"{"levels": [{"boundaries": [{"time": 1.0}]}, {"boundaries": []}]}"#).unwrap(), vec![1.0]);
+        assert!(matches!(read(r#"{"version": 2, "boundaries": []}"#), Err(DocumentError::Newer(_))));
+        assert!(matches!(read(r#"{"version": 1.5, "boundaries": []}"#), Err(DocumentError::Version(_))));
+        assert!(matches!(read(r#"{"format": "x", "boundaries": []}"#), Err(DocumentError::Format(_))));
+        assert!(matches!(read("{\n\"boundaries\": [}"), Err(DocumentError::Json { line: 2, .. })));
+        let e = read("{}").unwrap_err().to_string();
+        assert!(e.contains("no 'boundaries' list"), "{e}");
+        let e = read(r#"{"boundaries": [{"frame": 3}]}"#).unwrap_err().to_string();
+        assert!(e.contains("missing field `time`"), "{e}");
+        assert!(read(r#"{"boundaries": [], "levels": [{"boundaries": []}]}"#).is_err());
+        assert!(read("[1, 2]").is_err());
+    }
+}
