@@ -5,7 +5,7 @@
 //! short segments into a neighbour.
 
 use crate::document::{
-    Conventions, CutIndex, CutParams, CutPoint, DOCUMENT_FORMAT, DOCUMENT_VERSION, Document, PieceEntry, SourceInfo,
+    AnyDocument, Conventions, CutIndex, CutParams, CutPoint, DOCUMENT_FORMAT, DOCUMENT_VERSION, PieceEntry, SourceInfo,
 };
 use crate::motion::bvh::Bvh;
 use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
@@ -421,7 +421,7 @@ pub fn read_boundary_times(path: &Path) -> Result<Vec<f64>, crate::motion::LoadE
                 .iter()
                 .map(|x| x.as_f64().ok_or_else(|| err(None, format!("{x} is not a time in seconds"))))
                 .collect::<Result<_, _>>()?,
-            v => Document::from_value(v).map_err(|e| err(None, e.to_string()))?.boundary_times(),
+            v => AnyDocument::from_value(v).map_err(|e| err(None, e.to_string()))?.boundary_times(),
         };
     } else {
         let mut time_col = 0;

@@ -497,38 +497,38 @@ impl CutIndex {
 
 /// A document read back: segments, or a cut's index.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Document {
+pub enum AnyDocument {
     /// What `segment`, the viewer and `batch` write.
     Segments(SegmentsDocument),
     /// What `cut` writes.
     Cut(CutIndex),
 }
 
-impl Document {
+impl AnyDocument {
     /// Reads a document from JSON text: its header is checked first (an older build's
     /// documents without `format` are version 1), then its fields.
-    pub fn from_json(text: &str) -> Result<Document, DocumentError> {
+    pub fn from_json(text: &str) -> Result<AnyDocument, DocumentError> {
         let v: Value =
             serde_json::from_str(text).map_err(|e| DocumentError::Json { line: e.line(), message: e.to_string() })?;
         Self::from_value(v)
     }
 
     /// Reads a document from parsed JSON.
-    pub fn from_value(v: Value) -> Result<Document, DocumentError> {
+    pub fn from_value(v: Value) -> Result<AnyDocument, DocumentError> {
         check_header(&v)?;
         let shape = |e: serde_json::Error| DocumentError::Shape(e.to_string());
         if v.get("pieces").is_some() {
-            serde_json::from_value(v).map(Document::Cut).map_err(shape)
+            serde_json::from_value(v).map(AnyDocument::Cut).map_err(shape)
         } else {
-            serde_json::from_value(v).map(Document::Segments).map_err(shape)
+            serde_json::from_value(v).map(AnyDocument::Segments).map_err(shape)
         }
     }
 
     /// Boundary times (seconds) of the first level, as written.
     pub fn boundary_times(&self) -> Vec<f64> {
         match self {
-            Document::Segments(d) => d.levels[0].boundaries.iter().map(|b| b.time).collect(),
-            Document::Cut(c) => c.boundaries.iter().map(|b| b.time).collect(),
+            AnyDocument::Segments(d) => d.levels[0].boundaries.iter().map(|b| b.time).collect(),
+            AnyDocument::Cut(c) => c.boundaries.iter().map(|b| b.time).collect(),
         }
     }
 }
@@ -581,16 +581,16 @@ mod tests {
         let one = serde_json::to_value(&doc).unwrap();
         // one level: its fields at the top, in the order the schema shows
         assert!(one.get("levels").is_none() && one["boundaries"][1]["source_frame"] == 240);
-        assert_eq!(Document::from_value(one).unwrap(), Document::Segments(doc.clone()));
+        assert_eq!(AnyDocument::from_value(one).unwrap(), AnyDocument::Segments(doc.clone()));
         doc.levels.push(Level { boundaries: vec![b(60)], ..level });
         let two = serde_json::to_value(&doc).unwrap();
         assert!(two.get("boundaries").is_none() && two["levels"].as_array().unwrap().len() == 2);
-        assert_eq!(Document::from_value(two).unwrap(), Document::Segments(doc));
+        assert_eq!(AnyDocument::from_value(two).unwrap(), AnyDocument::Segments(doc));
     }
 
     #[test]
     fn the_header_and_shape_are_checked_before_any_field_is_used() {
-        let read = |s: &str| Document::from_json(s).map(|d| d.boundary_times());
+        let read = |s: &str| AnyDocument::from_json(s).map(|d| d.boundary_times());
         assert_eq!(read(r#"{"boundaries": [{"time": 5.1}]}"#).unwrap(), vec![5.1]);
         assert_eq!(read(r#"{"levels": [{"boundaries": [{"time": 1.0}]}, {"boundaries": []}]}"#).unwrap(), vec![1.0]);
         assert!(matches!(read(r#"{"version": 2, "boundaries": []}"#), Err(DocumentError::Newer(_))));

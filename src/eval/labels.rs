@@ -163,14 +163,14 @@ pub fn parse_times(text: &str, take: &str) -> Result<Truth, ParseError> {
 /// Boundaries of a `segment` or `cut` JSON document: `boundaries[].time` (of the first level
 /// when there are several), with the analysed duration (`analysis.frames / analysis.fps`).
 pub fn parse_segments_json(text: &str, take: &str) -> Result<Truth, ParseError> {
-    use crate::document::{Document, DocumentError};
-    let doc = Document::from_json(text).map_err(|e| match e {
+    use crate::document::{AnyDocument, DocumentError};
+    let doc = AnyDocument::from_json(text).map_err(|e| match e {
         DocumentError::Json { line, .. } => ParseError::at(line, e.to_string()),
         e => ParseError::whole(e.to_string()),
     })?;
     let duration = match &doc {
-        Document::Segments(d) => d.duration(),
-        Document::Cut(_) => None,
+        AnyDocument::Segments(d) => d.duration(),
+        AnyDocument::Cut(_) => None,
     };
     // (JSON numbers are finite: serde_json refuses those out of range)
     let mut boundaries = doc.boundary_times();

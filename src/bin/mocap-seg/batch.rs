@@ -6,7 +6,7 @@
 use super::SegArgs;
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis;
-use bevy_mocap_seg::document::{Document, SegmentsDocument};
+use bevy_mocap_seg::document::{AnyDocument, SegmentsDocument};
 use bevy_mocap_seg::kinds::KindOptions;
 use bevy_mocap_seg::library::{self, Library, Take};
 use bevy_mocap_seg::motion::{self, Format, LoadOptions};
@@ -256,7 +256,7 @@ fn up_to_date(file: &Path, rel: &str, result_path: &Path, settings_key: &str) ->
     if inputs.iter().any(|t| *t > result_time) {
         return None;
     }
-    let Document::Segments(doc) = Document::from_json(&std::fs::read_to_string(result_path).ok()?).ok()? else {
+    let AnyDocument::Segments(doc) = AnyDocument::from_json(&std::fs::read_to_string(result_path).ok()?).ok()? else {
         return None;
     };
     if doc.batch_settings.as_deref() != Some(settings_key) {
