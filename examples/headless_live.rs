@@ -15,7 +15,7 @@ use bevy_mocap_seg::analysis::DEFAULT_FPS;
 use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::plugin::{
     FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset, MotionClipRoot, PlayOnce, SegmentBoundary,
-    Segmenter,
+    SegmentLive, Segmenter,
 };
 use bevy_mocap_seg::segment::{SegmentOptions, Width};
 use std::path::PathBuf;
@@ -56,7 +56,7 @@ fn run() -> Result<(), String> {
     let file = file.canonicalize().map_err(|e| format!("{}: {e}", file.display()))?;
     let dir = file.parent().ok_or("no folder")?.to_path_buf();
     let name = file.file_name().ok_or("no file name")?.to_string_lossy().to_string();
-    let segmenter = Segmenter { levels: vec![level], ..Default::default() };
+    let segmenter = Segmenter::levels([level]);
     segmenter.params().map_err(|e| e.to_string())?;
 
     let mut app = App::new();
@@ -77,7 +77,7 @@ fn run() -> Result<(), String> {
         );
     });
     let handle: Handle<MotionAsset> = app.world().resource::<AssetServer>().load(name.clone());
-    let entity = app.world_mut().spawn((MotionClipRoot(handle.clone()), segmenter, PlayOnce)).id();
+    let entity = app.world_mut().spawn((MotionClipRoot(handle.clone()), segmenter, SegmentLive, PlayOnce)).id();
 
     let mut expected = None;
     for _ in 0..10_000_000 {

@@ -29,7 +29,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_mocap_seg::plugin::live::{sample_live_segmentation, start_live_segmentation};
 use bevy_mocap_seg::plugin::{
     LiveSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset, MotionClipRoot, MotionPlayback,
-    Segmenter,
+    SegmentLive, Segmenter,
 };
 use bevy_mocap_seg::segment::Store;
 use std::time::{Duration, Instant};
@@ -142,6 +142,8 @@ fn run(n: usize, frames: usize, paper: bool, store: Store, block: usize) {
     for i in 0..n {
         app.world_mut().spawn((
             MotionClipRoot(handle.clone()),
+            // segmented live as it plays, not from the clip's analysis: what is measured
+            SegmentLive,
             Transform::from_xyz(i as f32, 0.0, 0.0),
             if paper { Segmenter::paper() } else { Segmenter::default() },
         ));

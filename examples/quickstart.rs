@@ -16,10 +16,10 @@ fn main() {
             // glTF: skeleton entities + an AnimationClip; `assets/` holds the bundled take
             commands.spawn((MotionClipRoot(assets.load("86_01.amc")), Segmenter::default()));
         })
-        // found live, as the motion plays: confirmed half a window plus half a filter late,
-        // and the peak decision waits up to half a window more (`LiveSegmentation::latency`)
+        // the clip's boundaries, sent as playback crosses each, on every loop (with
+        // `SegmentLive` on the entity they are found live instead, half a window late)
         .add_observer(|b: On<SegmentBoundary>| info!("segment {} starts at {:.2} s", b.index, b.time))
-        // markers on the clip's timeline, fired by the AnimationPlayer on every loop
+        // the same boundaries as markers on the clip's timeline, fired by the AnimationPlayer
         .add_observer(|m: On<SegmentMarker>| info!("playback crossed boundary {}", m.index))
         .run();
 }

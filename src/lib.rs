@@ -9,7 +9,8 @@
 //! - [`motion`]: clips of 3-D points, loaders (BVH, ASF/AMC, glTF, TSV/CSV), forward
 //!   kinematics, gap filling and resampling;
 //! - [`analysis`]: the pipeline from a clip to boundaries and segments;
-//! - [`export`]: JSON and CSV results;
+//! - [`document`]: the segments document (the JSON every command writes and reads), typed;
+//! - [`export`]: writing results: files, hashes, CSV;
 //! - [`cut`]: cutting takes into one clip per segment;
 //! - [`kinds`]: segments of the same action grouped into kinds;
 //! - [`library`]: a library index of many takes' segments, kinds and descriptors, searched
@@ -19,6 +20,17 @@
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
 //! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons;
 //! - `viewer` (feature `viewer`): the egui timeline viewer.
+//!
+//! Words used with one meaning throughout:
+//! - **marker**: an optical marker of a marker take (C3D, TSV, CSV: [`motion::markers`]); the
+//!   plugin's [`SegmentMarker`](plugin::SegmentMarker) is the animation event a clip carries at
+//!   a boundary, named for the timeline's markers;
+//! - **live**: segmented as frames arrive, online, at the analysis rate
+//!   ([`analysis::live`], the plugin's live segmentation, `mocap-seg live`, the live viewer);
+//! - **stream**: frames arriving as lines of text, CSV rows or BVH frames, from a file, a
+//!   pipe or a socket ([`motion::stream`] decodes them, [`analysis::stream`] segments them,
+//!   the plugin's `MotionStream` reads them);
+//! - **kind**: a group of segments of the same motion ([`kinds`]; a segment's `kind`).
 #![warn(missing_docs)]
 // docs.rs builds with every feature and marks what each item needs
 #![cfg_attr(docsrs, feature(doc_cfg))]
@@ -35,8 +47,8 @@ pub mod prelude {
     #[cfg(feature = "bevy")]
     pub use crate::plugin::{
         ColorBy, CurrentSegment, FinishSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset,
-        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentMarker, SegmentationPlugin, Segmenter,
-        Segments, StreamInputPlugin, StreamStatus,
+        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, SegmentationPlugin,
+        Segmenter, Segments, StreamInputPlugin, StreamStatus,
     };
     pub use crate::segment::Store;
 }

@@ -12,7 +12,8 @@ use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
     BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset,
-    MotionClipRoot, PlayOnce, SegmentBoundary, SegmentMarker, Segmenter, Segments,
+    MotionClipRoot, MotionPlayback, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, Segmenter, SegmenterError,
+    Segments,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
 use std::collections::HashMap;
@@ -56,7 +57,16 @@ fn headless_app_at(root: &std::path::Path) -> App {
     app
 }
 
+/// Plays a clip segmented live ([`SegmentLive`]): its boundaries as the online segmenter
+/// confirms them.
 fn spawn(app: &mut App, file: &str, seg: Segmenter, once: bool) -> (Entity, Handle<MotionAsset>) {
+    let (e, handle) = spawn_known(app, file, seg, once);
+    app.world_mut().entity_mut(e).insert(SegmentLive);
+    (e, handle)
+}
+
+/// Plays a clip known in advance: its boundaries are its analysis's, sent at its markers.
+fn spawn_known(app: &mut App, file: &str, seg: Segmenter, once: bool) -> (Entity, Handle<MotionAsset>) {
     let handle: Handle<MotionAsset> = app.world().resource::<AssetServer>().load(file.to_string());
     let mut e = app.world_mut().spawn((MotionClipRoot(handle.clone()), seg));
     if once {
@@ -65,13 +75,18 @@ fn spawn(app: &mut App, file: &str, seg: Segmenter, once: bool) -> (Entity, Hand
     (e.id(), handle)
 }
 
-/// Updates until the asset is loaded and spawned (at most a minute of wall time: the
-/// loader parses and poses the whole file on a background thread).
+/// Updates until the asset is loaded and spawned, and a live clip's segmentation started (at
+/// most a minute of wall time: the loader parses and poses the whole file on a background
+/// thread).
 fn wait_spawned(app: &mut App, entity: Entity) {
     let start = std::time::Instant::now();
     while start.elapsed().as_secs() < 60 {
         app.update();
-        if app.world().get::<LiveSegmentation>(entity).is_some() {
+        let w = app.world();
+        let live = w.get::<SegmentLive>(entity).is_some();
+        if w.get::<MotionPlayback>(entity).is_some()
+            && (!live || w.get::<LiveSegmentation>(entity).is_some() || w.get::<SegmenterError>(entity).is_some())
+        {
             return;
         }
         let root = app.world().get::<MotionClipRoot>(entity).unwrap().0.clone();
@@ -202,7 +217,7 @@ fn two_skeletons_segment_independently() {
 #[test]
 fn markers_fire_once_per_boundary_per_loop_and_colours_change_at_boundaries() {
     let mut app = headless_app();
-    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+    let (e, _) = spawn_known(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
     wait_spawned(&mut app, e);
     let segments = app.world().get::<Segments>(e).unwrap().clone();
     assert!(segments.known_clip);
@@ -394,11 +409,11 @@ fn seeks_either_way_and_finishing_start_new_streams() {
 #[test]
 fn a_changed_segmenter_applies_and_a_bad_one_is_kept_with_its_error() {
     let mut app = headless_app();
-    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+    let (e, _) = spawn_known(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
     wait_spawned(&mut app, e);
     run_frames(&mut app, e, 30);
     let old_joint = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints[0];
-    // a new window: the clip is spawned again, segmented offline and live with it
+    // a new window: the clip is spawned again, segmented with it
     app.world_mut().entity_mut(e).insert(Segmenter::window_seconds(1.0));
     wait_spawned(&mut app, e);
     let segs = app.world().get::<Segments>(e).unwrap();
@@ -416,30 +431,76 @@ fn a_changed_segmenter_applies_and_a_bad_one_is_kept_with_its_error() {
     assert!(app.world().get::<Segmenter>(e).is_some());
     let err = app.world().get::<bevy_mocap_seg::plugin::SegmenterError>(e).expect("an error recorded");
     assert!(err.0.contains("window must be a positive number"), "{}", err.0);
-    assert!(app.world().get::<LiveSegmentation>(e).is_none());
+    assert!(app.world().get::<Segments>(e).is_none() && app.world().get::<LiveSegmentation>(e).is_none());
     // fixed again: segmentation resumes
     app.world_mut().entity_mut(e).insert(Segmenter::window_seconds(2.0));
     wait_spawned(&mut app, e);
     assert!(app.world().get::<bevy_mocap_seg::plugin::SegmenterError>(e).is_none());
+    assert!(app.world().get::<Segments>(e).is_some_and(|s| s.known_clip));
 }
 
 #[test]
 fn a_despawned_joint_of_a_motion_clip_is_spawned_again() {
-    let mut app = headless_app();
-    let (e, _) = spawn(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
-    wait_spawned(&mut app, e);
-    run_frames(&mut app, e, 10);
-    let joints = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
-    app.world_mut().entity_mut(*joints.last().unwrap()).despawn();
-    app.update();
-    wait_spawned(&mut app, e);
-    let now = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
-    assert_eq!(now.len(), joints.len());
-    assert!(now.iter().all(|j| !joints.contains(j)), "a new skeleton");
-    assert!(now.iter().all(|&j| app.world().get_entity(j).is_ok()));
-    let fed = run_frames(&mut app, e, 90);
-    let _ = fed;
-    assert!(app.world().get::<LiveSegmentation>(e).unwrap().frames() >= 85);
+    // a clip known in advance and one segmented live: each notices on its own road
+    for live in [false, true] {
+        let mut app = headless_app();
+        let spawner = if live { spawn } else { spawn_known };
+        let (e, _) = spawner(&mut app, "test_mocapbank.bvh", Segmenter::window_seconds(2.0), false);
+        wait_spawned(&mut app, e);
+        run_frames(&mut app, e, 10);
+        let joints = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
+        app.world_mut().entity_mut(*joints.last().unwrap()).despawn();
+        app.update();
+        wait_spawned(&mut app, e);
+        let now = app.world().get::<bevy_mocap_seg::plugin::SkeletonJoints>(e).unwrap().joints.clone();
+        assert_eq!(now.len(), joints.len());
+        assert!(now.iter().all(|j| !joints.contains(j)), "live {live}: a new skeleton");
+        assert!(now.iter().all(|&j| app.world().get_entity(j).is_ok()));
+        run_frames(&mut app, e, 90);
+        if live {
+            assert!(app.world().get::<LiveSegmentation>(e).unwrap().frames() >= 85);
+        } else {
+            let clock = *app.world().get::<ClipClock>(e).unwrap();
+            let t = clock.clip_time(app.world().get::<AnimationPlayer>(e).unwrap()).unwrap();
+            assert!(t > 2.5, "playing again from the start: {t}");
+        }
+    }
+}
+
+/// For three clips known in advance, played through once: the boundary events are the
+/// markers, one for one, and both are the clip's analysis (the offline run of the core), with
+/// no event of a second, live run.
+#[test]
+fn a_known_clips_markers_and_boundary_events_are_one_list() {
+    let Some(data) = common::shared_data("plugin_markers_events") else { return };
+    for file in ["bvh/test_mocapbank.bvh", "cmu/86_01.amc", "mendoza/man_heaven_six.tsv"] {
+        let mut app = headless_app_at(&data);
+        let (e, handle) = spawn_known(&mut app, file, Segmenter::window_seconds(2.0), true);
+        wait_spawned(&mut app, e);
+        let duration = app.world().resource::<Assets<MotionAsset>>().get(&handle).unwrap().duration as f64;
+        for _ in 0..(duration * FPS) as usize + 10 {
+            app.update();
+        }
+        let track = app.world().get::<Segments>(e).unwrap().levels[0].clone();
+        let clip = load(&data.join(file), &LoadOptions::default()).unwrap();
+        let opts = AnalysisOptions { levels: vec![SegmentOptions::window_seconds(2.0)], ..Default::default() };
+        let core: Vec<usize> = analyze(&clip, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
+        assert_eq!(track.boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), core, "{file}");
+        let seen = app.world().resource::<Seen>();
+        let markers = seen.markers.get(&e).cloned().unwrap_or_default();
+        let events = seen.boundaries.get(&e).cloned().unwrap_or_default();
+        // every boundary inside the clip fires once (one on the very last frame may not)
+        let inside = track.boundaries.iter().filter(|b| b.time < duration - 1e-3).count();
+        assert!(inside >= 2 && markers.len() >= inside, "{file}: {} markers of {inside}", markers.len());
+        assert_eq!(markers.len(), events.len(), "{file}");
+        for (k, (m, b)) in markers.iter().zip(&events).enumerate() {
+            let want = &track.boundaries[k];
+            assert_eq!((m.level, m.index, b.level, b.index), (0, k + 1, 0, k + 1), "{file}");
+            assert_eq!((m.time, m.scale), (want.time as f32, want.scale as f32), "{file}");
+            assert_eq!((b.frame, b.time, b.novelty, b.strength), (want.frame, want.time, want.novelty, want.strength));
+            assert_eq!((b.state, b.entity), (BoundaryState::Confirmed, e), "{file}");
+        }
+    }
 }
 
 /// The bundled take at 30 fps as CSV rows (times and positions at full precision, so the
@@ -645,8 +706,10 @@ fn the_plugin_types_are_reflected_for_inspectors() {
     {
         let mut entity = app.world_mut().entity_mut(e);
         let mut r = reflect_segmenter.reflect_mut(&mut entity).unwrap();
-        assert_eq!(*r.path::<f64>("fps").unwrap(), 30.0);
-        *r.path_mut::<f64>("fps").unwrap() = 60.0;
+        assert_eq!(*r.path::<f64>("options.fps").unwrap(), 30.0);
+        *r.path_mut::<f64>("options.fps").unwrap() = 60.0;
+        *r.path_mut::<f64>("options.kinds.factor").unwrap() = 2.0;
     }
-    assert_eq!(app.world().get::<Segmenter>(e).unwrap().fps, 60.0);
+    let seg = app.world().get::<Segmenter>(e).unwrap();
+    assert_eq!((seg.options.fps, seg.options.kinds.factor), (60.0, 2.0));
 }

@@ -9,6 +9,7 @@ mod rule;
 pub mod scales;
 pub mod stream;
 
+use crate::kinds::KindOptions;
 use crate::method::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
 use crate::method::peaks::{PeakOptions, pick_peaks};
 use crate::motion::{Clip, gaps};
@@ -22,6 +23,7 @@ use std::time::Instant;
 pub const DEFAULT_FPS: f64 = 30.0;
 
 /// Everything that decides a segmentation, apart from the motion itself.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Debug, PartialEq)]
 pub struct AnalysisOptions {
     /// Analysis frame rate (default 30).
@@ -43,6 +45,8 @@ pub struct AnalysisOptions {
     pub body: BodyOptions,
     /// Peak selection by prominence; `None` keeps every local maximum above theta (the paper).
     pub peaks: Option<PeakRule>,
+    /// How segments are grouped into kinds (body-centric features only).
+    pub kinds: KindOptions,
 }
 
 impl Default for AnalysisOptions {
@@ -57,6 +61,7 @@ impl Default for AnalysisOptions {
             features: FeatureKind::Body,
             body: BodyOptions::default(),
             peaks: Some(PeakRule::default()),
+            kinds: KindOptions::default(),
         }
     }
 }
@@ -342,7 +347,7 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
                     // kinds compare body-centric descriptors; world features depend on
                     // where the body is, so they get none
                     let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
-                    let o = crate::kinds::KindOptions::default();
+                    let o = opts.kinds;
                     let described = crate::kinds::Described::new(&features, dim, &spans, o.trim);
                     if let Some(k) = described.group(o.factor) {
                         l.segments.iter_mut().zip(k.kind).for_each(|(s, k)| s.kind = Some(k));

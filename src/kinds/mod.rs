@@ -19,6 +19,7 @@
 pub type Span = (usize, usize);
 
 /// Settings of the grouping.
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KindOptions {
     /// Fraction of each segment left out at each end (default 0.15).

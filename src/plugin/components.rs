@@ -3,11 +3,10 @@
 //! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
 
 use crate::analysis::live::LiveBoundary;
-use crate::analysis::{AnalysisOptions, BoundaryInfo, PeakRule, Segment, boundary_info, segments_from};
-use crate::method::body::{BodyOptions, FeatureKind};
+use crate::analysis::{AnalysisOptions, BoundaryInfo, Segment, boundary_info, segments_from};
 pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
-use crate::segment::{Mode, ParamError, SegmentOptions, SegmentParams, Store};
+use crate::segment::{ParamError, SegmentOptions, SegmentParams, Store};
 use bevy::prelude::*;
 
 pub use crate::analysis::granularity::Granularity;
@@ -20,103 +19,78 @@ pub use crate::analysis::live::{BoundaryState, LIVE_AUTO_WINDOW_SECONDS};
 /// and how it is scaled do not change the result. The default is the CLI's default method
 /// (body-centric features, prominent peaks, automatic window); [`Segmenter::paper`] is the
 /// paper's.
-#[derive(Component, Reflect, Clone, Debug, PartialEq)]
+#[derive(Component, Reflect, Clone, Debug, Default, PartialEq)]
 #[reflect(Component, Default, Debug)]
 pub struct Segmenter {
-    /// One entry per level; the first level colours the avatar.
-    pub levels: Vec<SegmentOptions>,
-    /// Analysis frame rate (default 30).
-    pub fps: f64,
-    /// Derivative order of world features (default 1, velocity).
-    pub derivative: u8,
-    /// Joint names or glob patterns, comma-separated (default: every joint).
-    pub points: Option<String>,
-    /// Feature frames (default body-centric).
-    pub features: FeatureKind,
-    /// Weights and window of the body-centric features.
-    pub body: BodyOptions,
-    /// Peak selection (default by prominence; `None` is the paper's rule).
-    pub peaks: Option<PeakRule>,
+    /// What decides the segmentation: the options of `mocap-seg segment`, the same type. A
+    /// clip known in advance is analysed with them (its `mode` included); live input is
+    /// segmented online at its levels, the first of which colours the avatar.
+    pub options: AnalysisOptions,
     /// Also send each live boundary as soon as the novelty peaks, then again confirmed or
     /// withdrawn ([`SegmentBoundary::state`]; prominent peaks only, default off).
     pub provisional: bool,
 }
 
-impl Default for Segmenter {
-    fn default() -> Self {
-        let a = AnalysisOptions::default();
-        Segmenter {
-            levels: a.levels,
-            fps: a.fps,
-            derivative: a.derivative,
-            points: None,
-            features: a.features,
-            body: a.body,
-            peaks: a.peaks,
-            provisional: false,
-        }
-    }
-}
-
 impl Segmenter {
     /// One level with the given window in seconds (filter = window / 4).
     pub fn window_seconds(seconds: f64) -> Self {
-        Segmenter { levels: vec![SegmentOptions::window_seconds(seconds)], ..Default::default() }
+        Self::levels([SegmentOptions::window_seconds(seconds)])
     }
 
     /// One level at a granularity relative to the automatic window.
     pub fn granularity(g: Granularity) -> Self {
-        Segmenter { levels: vec![SegmentOptions { window: g.width(), ..Default::default() }], ..Default::default() }
+        Self::levels([SegmentOptions { window: g.width(), ..Default::default() }])
     }
 
     /// The paper's method exactly: world velocities, every peak above theta, an 8 s window.
     pub fn paper() -> Self {
-        let a = AnalysisOptions::paper();
-        Segmenter { levels: a.levels, features: a.features, peaks: a.peaks, ..Default::default() }
+        Segmenter { options: AnalysisOptions::paper(), provisional: false }
     }
 
     /// Several levels at once, sharing one window (coarse first colours the avatar).
     pub fn levels(levels: impl IntoIterator<Item = SegmentOptions>) -> Self {
-        Segmenter { levels: levels.into_iter().collect(), ..Default::default() }
+        let options = AnalysisOptions { levels: levels.into_iter().collect(), ..Default::default() };
+        Segmenter { options, provisional: false }
     }
 
     /// The same settings with a joint selection (names or glob patterns).
     pub fn with_points(mut self, points: impl Into<String>) -> Self {
-        self.points = Some(points.into());
+        self.options.points = Some(points.into());
         self
     }
 
     /// The same settings with another analysis rate.
     pub fn with_fps(mut self, fps: f64) -> Self {
-        self.fps = fps;
+        self.options.fps = fps;
         self
     }
 
-    /// The analysis options these settings stand for (as `mocap-seg segment` would use).
+    /// The options a known clip is analysed with: the segmenter's, with the novelty curves
+    /// kept (the timeline draws them).
     pub fn analysis_options(&self) -> AnalysisOptions {
-        AnalysisOptions {
-            fps: self.fps,
-            derivative: self.derivative,
-            mode: Mode::Offline,
-            levels: self.levels.clone(),
-            points: self.points.clone(),
-            curves: true,
-            features: self.features,
-            body: self.body,
-            peaks: self.peaks,
-        }
+        AnalysisOptions { curves: true, ..self.options.clone() }
     }
 
     /// The levels resolved to frames at the analysis rate; an automatic window's central
     /// window is [`LIVE_AUTO_WINDOW_SECONDS`] times its factor (the level runs the octave
     /// around it).
     pub fn params(&self) -> Result<Vec<SegmentParams>, ParamError> {
-        if self.levels.is_empty() {
+        if self.options.levels.is_empty() {
             return Err(ParamError::unusable("a segmenter needs at least one level"));
         }
-        crate::analysis::live::live_params(&self.analysis_options())
+        crate::analysis::live::live_params(&self.options)
     }
 }
+
+/// Segment a [`MotionClipRoot`](super::MotionClipRoot)'s clip live, as it plays, as if its
+/// motion were not known in advance: no analysis of the clip and no markers; the online
+/// segmenter confirms each [`SegmentBoundary`] half a window and a filter after it, as it
+/// would for a stream or a skinned avatar. Without it, a clip's boundaries come from its
+/// analysis, on its markers. (What a benchmark of live crowds, or a demonstration of the
+/// live latency, wants.)
+#[derive(Component, Reflect, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[reflect(Component, Default, Debug)]
+pub struct SegmentLive;
 
 /// The joints a segmenter samples, in sampling order, with the nearest joint ancestor of
 /// each (for drawing bones).
@@ -217,7 +191,10 @@ impl CurrentSegment {
     }
 }
 
-/// A boundary confirmed live: sent as a message and triggered on the segmenter entity.
+/// A boundary, sent as a message and triggered on the segmenter entity: for a clip known in
+/// advance, as playback crosses it (with its [`SegmentMarker`], from the same analysis); for
+/// live input ([`SegmentLive`] clips, skinned avatars, streams), when the online segmenter
+/// confirms it.
 #[derive(Message, EntityEvent, Reflect, Clone, Copy, Debug, PartialEq)]
 #[reflect(Debug)]
 pub struct SegmentBoundary {

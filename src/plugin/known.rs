@@ -1,7 +1,8 @@
-//! Clips known in advance: segmented offline with the entity's [`Segmenter`] settings,
-//! their boundaries added to the `AnimationClip` as [`SegmentMarker`] events.
+//! Clips known in advance: segmented once with the entity's [`Segmenter`] settings, their
+//! boundaries added to the `AnimationClip` as [`SegmentMarker`] events, and each sent as a
+//! [`SegmentBoundary`] as playback crosses its marker: one analysis, one list of boundaries.
 
-use super::components::{SegmentMarker, Segmenter, Segments};
+use super::components::{BoundaryState, SegmentBoundary, SegmentMarker, Segmenter, Segments};
 use crate::analysis::analyze;
 use crate::motion::skeleton::PosedSkeleton;
 use crate::segment::ParamError;
@@ -20,4 +21,33 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
             clip.add_event(time, SegmentMarker { level, index: i + 1, time, scale: b.scale as f32 });
         }
     }
+}
+
+/// Sends a known clip's [`SegmentBoundary`] as playback crosses one of its [`SegmentMarker`]s:
+/// the boundary of the clip's analysis the marker stands for (on every loop, as the marker).
+pub fn boundary_at_marker(
+    m: On<SegmentMarker>,
+    q: Query<&Segments>,
+    mut writer: MessageWriter<SegmentBoundary>,
+    mut commands: Commands,
+) {
+    let entity = m.trigger().target;
+    let marker = *m.event();
+    let Ok(segments) = q.get(entity) else { return };
+    let Some(b) = segments.levels.get(marker.level).and_then(|l| l.boundaries.get(marker.index.wrapping_sub(1))) else {
+        return;
+    };
+    let ev = SegmentBoundary {
+        entity,
+        level: marker.level,
+        index: marker.index,
+        frame: b.frame,
+        time: b.time,
+        novelty: b.novelty,
+        strength: b.strength,
+        state: BoundaryState::Confirmed,
+        scale: b.scale,
+    };
+    writer.write(ev);
+    commands.trigger(ev);
 }

@@ -75,13 +75,13 @@ impl LiveSegmentation {
         Ok(LiveSegmentation {
             seg: analyzer,
             cur: vec![0.0; dim],
-            resampler: Resampler::new(seg.fps, dim),
+            resampler: Resampler::new(seg.options.fps, dim),
             elapsed: 0.0,
             found: vec![0; params.len()],
             pending: Vec::with_capacity(4 * params.len()),
             lost: false,
             restarted: false,
-            fps: seg.fps,
+            fps: seg.options.fps,
             params,
             joints,
         })
@@ -210,15 +210,14 @@ pub fn start_live_segmentation(
     >,
 ) {
     for (entity, seg, sk, segments) in &q {
-        let indices: Result<Vec<usize>, String> = match &seg.points {
+        if segments.is_some_and(|s| s.known_clip) {
+            continue; // its boundaries are its analysis's, sent at its markers
+        }
+        let indices: Result<Vec<usize>, String> = match &seg.options.points {
             Some(list) => select_indices(&sk.names, list).map_err(|e| e.to_string()),
             None => Ok((0..sk.joints.len()).collect()),
         };
-        // a known clip's analysis chose the windows: live uses the same
-        let params = match segments.filter(|s| s.known_clip) {
-            Some(s) => Ok(s.levels.iter().map(|l| l.params).collect()),
-            None => seg.params(),
-        };
+        let params = seg.params();
         let state = indices.map_err(ParamError::Unusable).and_then(|idx| {
             let joints = idx.iter().map(|&i| sk.joints[i]).collect();
             let parents = idx
@@ -243,24 +242,19 @@ pub fn start_live_segmentation(
         });
         match state {
             Ok(state) => {
-                let mut e = commands.entity(entity);
-                if segments.is_none_or(|s| !s.known_clip) {
-                    e.insert(Segments {
-                        known_clip: false,
-                        fps: seg.fps,
-                        levels: state
-                            .params
-                            .iter()
-                            .map(|&params| SegmentTrack {
-                                params,
-                                boundaries: Vec::new(),
-                                segments: Vec::new(),
-                                curve: Vec::new(),
-                            })
-                            .collect(),
-                    });
-                }
-                e.insert((state, CurrentSegment::default()));
+                // live tracks: they fill as boundaries are confirmed
+                let levels = state
+                    .params
+                    .iter()
+                    .map(|&params| SegmentTrack {
+                        params,
+                        boundaries: Vec::new(),
+                        segments: Vec::new(),
+                        curve: Vec::new(),
+                    })
+                    .collect();
+                let segments = Segments { known_clip: false, fps: seg.options.fps, levels };
+                commands.entity(entity).insert((segments, state, CurrentSegment::default()));
             }
             Err(e) => {
                 warn!("cannot segment {entity}: {e}");

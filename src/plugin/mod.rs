@@ -21,7 +21,8 @@
 //! - [`spawn`]: [`MotionClipRoot`] spawns the skeleton and plays it;
 //! - [`live`]: the live segmenter system;
 //! - [`stream`]: [`MotionStream`] drives and segments a skeleton from a socket;
-//! - [`markers`]: offline segments and [`SegmentMarker`] events of clips known in advance;
+//! - [`known`]: the segments of clips known in advance, their [`SegmentMarker`] events and
+//!   the [`SegmentBoundary`] sent at each;
 //! - [`components`]: the plain data types;
 //! - `draw` (feature `render`): skeleton gizmos and avatar tinting.
 //!
@@ -35,8 +36,8 @@ pub mod asset;
 pub mod components;
 #[cfg(feature = "render")]
 pub mod draw;
+pub mod known;
 pub mod live;
-pub mod markers;
 pub mod spawn;
 pub mod stream;
 #[cfg(test)]
@@ -45,7 +46,7 @@ mod tests;
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
     BoundaryState, ColorBy, CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary,
-    SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
+    SegmentLive, SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
@@ -107,6 +108,7 @@ impl Plugin for SegmentationPlugin {
             .register_type::<MocapSegSettings>()
             .register_type::<MotionClipRoot>()
             .register_type::<PlayOnce>()
+            .register_type::<SegmentLive>()
             .register_type::<spawn::MotionPlayback>()
             .register_type::<spawn::ClipClock>()
             .register_type::<LiveSegmentation>()
@@ -119,7 +121,12 @@ impl Plugin for SegmentationPlugin {
                 Update,
                 (
                     (spawn::forget_changed_clips, live::apply_changed_segmenters).chain(),
-                    (spawn::start_motion_playback, spawn::spawn_motion_clips, live::find_skinned_joints)
+                    (
+                        spawn::respawn_broken_clips,
+                        spawn::start_motion_playback,
+                        spawn::spawn_motion_clips,
+                        live::find_skinned_joints,
+                    )
                         .chain()
                         .in_set(SetupAfterStreams),
                 )
@@ -133,7 +140,8 @@ impl Plugin for SegmentationPlugin {
                     .in_set(MocapSegSystems::Segment),
             )
             .add_systems(PostUpdate, live::update_current_segment.in_set(MocapSegSystems::Present))
-            .add_observer(live::on_finish_segmentation);
+            .add_observer(live::on_finish_segmentation)
+            .add_observer(known::boundary_at_marker);
     }
 }
 

@@ -4,8 +4,9 @@
 
 use super::asset::MotionAsset;
 use super::components::Segments;
-use super::components::{Segmenter, SkeletonJoints};
-use super::markers::{add_markers, segment_known_clip};
+use super::components::{SegmentLive, Segmenter, SkeletonJoints};
+use super::known::{add_markers, segment_known_clip};
+use super::live::SegmenterError;
 use bevy::animation::{AnimatedBy, RepeatAnimation};
 use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
@@ -71,6 +72,8 @@ impl ClipClock {
 /// copy of its curves).
 struct KnownClip {
     segments: Option<Segments>,
+    /// Why the clip could not be segmented with the settings.
+    error: Option<String>,
     graph: Handle<AnimationGraph>,
     node: AnimationNodeIndex,
     clip: Handle<AnimationClip>,
@@ -117,7 +120,7 @@ fn known_clip(
         return Arc::clone(k);
     }
     let mut clip = motion.clip.clone();
-    let mut segments = None;
+    let (mut segments, mut error) = (None, None);
     if let Some(seg) = segmenter {
         match segment_known_clip(&motion.skeleton, seg) {
             Ok(s) => {
@@ -127,11 +130,14 @@ fn known_clip(
                 }
                 segments = Some(s);
             }
-            Err(e) => warn!("segmenting the clip of {id}: {e}"),
+            Err(e) => {
+                warn!("segmenting the clip of {id}: {e}");
+                error = Some(e.to_string());
+            }
         }
     }
     let (graph, node) = AnimationGraph::from_clip(clip.clone());
-    let k = Arc::new(KnownClip { segments, graph: graphs.add(graph), node, clip });
+    let k = Arc::new(KnownClip { segments, error, graph: graphs.add(graph), node, clip });
     known.0.insert(key, Arc::clone(&k));
     k
 }
@@ -139,13 +145,16 @@ fn known_clip(
 /// Spawns the skeleton of every [`MotionClipRoot`] whose asset has loaded.
 pub fn spawn_motion_clips(
     mut commands: Commands,
-    roots: Query<(Entity, &MotionClipRoot, Option<&Segmenter>, Has<PlayOnce>), Without<MotionPlayback>>,
+    roots: Query<
+        (Entity, &MotionClipRoot, Option<&Segmenter>, Has<PlayOnce>, Has<SegmentLive>),
+        Without<MotionPlayback>,
+    >,
     motions: Res<Assets<MotionAsset>>,
     mut clips: ResMut<Assets<AnimationClip>>,
     mut graphs: ResMut<Assets<AnimationGraph>>,
     mut known: ResMut<KnownClips>,
 ) {
-    for (entity, root, segmenter, once) in &roots {
+    for (entity, root, segmenter, once, live) in &roots {
         let Some(motion) = motions.get(&root.0) else { continue };
         let s = &motion.skeleton;
         let n = s.points();
@@ -178,9 +187,15 @@ pub fn spawn_motion_clips(
                 ))
                 .id();
         }
-        let shared = known_clip(&mut known, root.0.id(), motion, segmenter, &mut clips, &mut graphs);
+        // a clip segmented live is not analysed: its segments come as they are found
+        let analysed = segmenter.filter(|_| !live);
+        let shared = known_clip(&mut known, root.0.id(), motion, analysed, &mut clips, &mut graphs);
         if let Some(segments) = &shared.segments {
-            commands.entity(entity).insert(segments.clone());
+            commands.entity(entity).insert((segments.clone(), super::CurrentSegment::default()));
+        }
+        if let Some(e) = &shared.error {
+            // kept until the segmenter changes, as for live settings that cannot work
+            commands.entity(entity).insert(SegmenterError(e.clone()));
         }
         let node = shared.node;
         let mut player = AnimationPlayer::default();
@@ -214,6 +229,20 @@ pub fn unspawn_motion_clip(e: &mut EntityCommands<'_>, joints: &[Entity]) {
         super::CurrentSegment,
         SkeletonJoints,
     )>();
+}
+
+/// Spawns a motion clip again when one of its joints is gone (a scene or the app despawned
+/// it); clips segmented live notice it as they sample ([`super::live`]).
+pub fn respawn_broken_clips(
+    mut commands: Commands,
+    clips: Query<(Entity, &SkeletonJoints), (With<MotionPlayback>, Without<super::LiveSegmentation>)>,
+    exists: Query<()>,
+) {
+    for (entity, joints) in &clips {
+        if joints.joints.iter().any(|&j| !exists.contains(j)) {
+            unspawn_motion_clip(&mut commands.entity(entity), &joints.joints);
+        }
+    }
 }
 
 /// Starts playback one frame after spawning (the spawn frame shows and samples frame 0).

@@ -77,21 +77,35 @@ fn an_emitted_boundary_is_recorded_on_a_live_track_once_confirmed() {
 
 #[test]
 fn the_parts_of_the_group_stand_alone() {
-    // the core without stream input: it runs, and only the stream plugin registers streams
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, AssetPlugin::default(), bevy::animation::AnimationPlugin))
-        .add_plugins(super::MocapSegPlugin.build().disable::<super::StreamInputPlugin>());
-    app.update();
-    let registry = app.world().resource::<AppTypeRegistry>().read();
-    assert!(registry.get(std::any::TypeId::of::<super::Segmenter>()).is_some());
-    assert!(registry.get(std::any::TypeId::of::<super::MotionStream>()).is_none());
-    drop(registry);
-    // the stream input added on its own afterwards
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, AssetPlugin::default(), bevy::animation::AnimationPlugin))
-        .add_plugins((super::SegmentationPlugin, super::StreamInputPlugin));
-    app.update();
-    assert!(
-        app.world().resource::<AppTypeRegistry>().read().get(std::any::TypeId::of::<super::MotionStream>()).is_some()
-    );
+    // (with every feature Bevy registers reflected types by itself: what a part does is
+    // what tells whether it is there)
+    let app_with = |group: bool| {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, AssetPlugin::default(), bevy::animation::AnimationPlugin));
+        if group {
+            app.add_plugins(super::MocapSegPlugin.build().disable::<super::StreamInputPlugin>());
+        } else {
+            app.add_plugins((super::SegmentationPlugin, super::StreamInputPlugin));
+        }
+        let stream =
+            app.world_mut().spawn((super::MotionStream::listen("127.0.0.1:0"), super::Segmenter::default())).id();
+        // (the socket is bound on the stream's own thread: a moment)
+        for _ in 0..400 {
+            app.update();
+            if app.world().get::<super::StreamStatus>(stream).is_some_and(|s| s.local_addr.is_some()) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let status = app.world().get::<super::StreamStatus>(stream).cloned();
+        let registered =
+            app.world().resource::<AppTypeRegistry>().read().get(std::any::TypeId::of::<super::Segmenter>()).is_some();
+        (registered, status)
+    };
+    // the core without stream input: it runs, and a stream entity is left alone
+    let (registered, status) = app_with(true);
+    assert!(registered && status.is_none(), "{status:?}");
+    // the stream input added on its own afterwards: the stream listens
+    let (registered, status) = app_with(false);
+    assert!(registered && status.is_some_and(|s| s.local_addr.is_some()));
 }

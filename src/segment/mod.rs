@@ -43,6 +43,7 @@ use serde::{Deserialize, Serialize};
 
 /// Whole-clip processing: the online algorithm with its final flush, or the offline variant.
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

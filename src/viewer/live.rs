@@ -93,13 +93,7 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
     .add_plugins((EguiPlugin::default(), MocapSegPlugin));
     let a = &opts.analysis;
     let segmenter = Segmenter {
-        levels: a.levels.clone(),
-        fps: a.fps,
-        derivative: a.derivative,
-        points: a.points.clone(),
-        features: a.features,
-        body: a.body,
-        peaks: a.peaks,
+        options: a.clone(),
         // a paler colour from the novelty's peak on (the paper's rule decides at the peak)
         provisional: a.peaks.is_some(),
     };

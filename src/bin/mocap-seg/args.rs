@@ -245,6 +245,7 @@ impl SegArgs {
             levels,
             points,
             curves,
+            kinds: bevy_mocap_seg::kinds::KindOptions::default(),
         })
     }
 }
