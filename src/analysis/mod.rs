@@ -16,6 +16,8 @@ use crate::motion::{Clip, gaps};
 use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, analyze_auto};
 pub use rule::PeakRule;
+use rule::strengths;
+pub(crate) use rule::{paper_horizon, paper_strength};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -408,30 +410,6 @@ fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> 
 fn own_scale(strengths: &[f64], params: &SegmentParams, fps: f64) -> Vec<(f64, f64, f64)> {
     let window = params.n_nov as f64 / fps;
     strengths.iter().map(|&s| (s, window, s)).collect()
-}
-
-/// Each boundary's strength where every maximum is kept (the paper's rule, which decides at
-/// the peak): how far the curve rose to it within half a window before it, over its height
-/// ([`paper_strength`]), so that a live stream, which cannot wait for the other side, reports
-/// the same value.
-fn strengths(r: &LevelResult) -> Vec<f64> {
-    let at = |i: usize| r.curve.get(i).copied().flatten();
-    r.boundaries.iter().map(|b| paper_strength(b.novelty, b.frame, r.params.n_nov, at)).collect()
-}
-
-/// The strength of a boundary of the paper's rule at frame `c` with smoothed novelty `v`, for
-/// a window of `n_nov` frames: its [`rise`](crate::method::peaks::rise) within `n_nov / 2`
-/// frames over `v`, in 0..1. Files and live streams both take it from here.
-pub(crate) fn paper_strength(v: f64, c: usize, n_nov: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
-    if !(v > 0.0) {
-        return 0.0;
-    }
-    (crate::method::peaks::rise(v, c, paper_horizon(n_nov), value_at) / v).clamp(0.0, 1.0)
-}
-
-/// How far back (frames) the paper's rule measures a boundary's strength: half a window.
-pub(crate) fn paper_horizon(n_nov: usize) -> usize {
-    (n_nov / 2).max(1)
 }
 
 /// Adds times, source frames and segments to a level's raw result.

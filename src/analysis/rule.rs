@@ -1,7 +1,9 @@
-//! The peak rule in the terms users think in ([`PeakRule`]), resolved to the picker's frames.
+//! The boundary rules: the prominent-peak rule in the terms users think in ([`PeakRule`]),
+//! resolved to the picker's frames, and the strength the paper's rule (every maximum at or
+//! above theta) reports, for files and streams alike.
 
 use crate::method::peaks::PeakOptions;
-use crate::segment::ParamError;
+use crate::segment::{LevelResult, ParamError};
 
 /// Peak selection in the terms users think in: seconds, and values relative to the curve.
 /// See [`crate::method::peaks`].
@@ -51,4 +53,28 @@ impl PeakRule {
             warm: n_nov,
         })
     }
+}
+
+/// Each boundary's strength where every maximum is kept (the paper's rule, which decides at
+/// the peak): how far the curve rose to it within half a window before it, over its height
+/// ([`paper_strength`]), so that a live stream, which cannot wait for the other side, reports
+/// the same value.
+pub(super) fn strengths(r: &LevelResult) -> Vec<f64> {
+    let at = |i: usize| r.curve.get(i).copied().flatten();
+    r.boundaries.iter().map(|b| paper_strength(b.novelty, b.frame, r.params.n_nov, at)).collect()
+}
+
+/// The strength of a boundary of the paper's rule at frame `c` with smoothed novelty `v`, for
+/// a window of `n_nov` frames: its [`rise`](crate::method::peaks::rise) within `n_nov / 2`
+/// frames over `v`, in 0..1. Files and live streams both take it from here.
+pub(crate) fn paper_strength(v: f64, c: usize, n_nov: usize, value_at: impl Fn(usize) -> Option<f64>) -> f64 {
+    if !(v > 0.0) {
+        return 0.0;
+    }
+    (crate::method::peaks::rise(v, c, paper_horizon(n_nov), value_at) / v).clamp(0.0, 1.0)
+}
+
+/// How far back (frames) the paper's rule measures a boundary's strength: half a window.
+pub(crate) fn paper_horizon(n_nov: usize) -> usize {
+    (n_nov / 2).max(1)
 }

@@ -8,9 +8,13 @@
 //! the `format` field) may give a boundary's `time` alone; the fields it leaves out read as
 //! their defaults and no reader here uses them.
 
-use crate::analysis::granularity::Candidate;
+mod cut;
+mod params;
+
+pub use cut::{CutIndex, CutParams, CutPoint, PieceEntry};
+pub use params::{BodyParams, LevelParams, PeaksParams, WindowAuto};
+
 use crate::analysis::{Analysis, BoundaryInfo, LevelAnalysis, Segment, Timing};
-use crate::method::body::FeatureKind;
 use crate::motion::Format;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -109,130 +113,6 @@ pub struct AnalysisInfo {
     pub fps: f64,
     /// Analysis frames.
     pub frames: usize,
-}
-
-/// The settings a level was segmented with (its `params` object).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LevelParams {
-    /// `offline` or `online`.
-    pub mode: String,
-    /// Novelty window, analysis frames.
-    pub n_nov: usize,
-    /// Smoothing filter, analysis frames.
-    pub n_filt: usize,
-    /// Novelty window, seconds.
-    pub window_seconds: f64,
-    /// Smoothing filter, seconds.
-    pub filter_seconds: f64,
-    /// Threshold on the smoothed novelty.
-    pub theta: f64,
-    /// Derivative order of the features.
-    pub derivative: u8,
-    /// Frame distance.
-    pub distance: String,
-    /// Gaussian width of the novelty kernel.
-    pub alpha_nov: f64,
-    /// Gaussian width of the smoothing filter.
-    pub alpha_filt: f64,
-    /// Feature frames (`body` or `world`).
-    pub features: String,
-    /// The boundary rule.
-    pub peaks: PeaksParams,
-    /// Weights and window of the body-centric features (when used).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub body: Option<BodyParams>,
-    /// How an automatic window was chosen (when asked for).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window_auto: Option<WindowAuto>,
-}
-
-/// The boundary rule of a level.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "rule", rename_all = "lowercase")]
-pub enum PeaksParams {
-    /// Prominent peaks (the default).
-    Prominent {
-        /// Shortest segment, seconds.
-        min_segment_seconds: f64,
-        /// Minimum prominence, as a multiple of the curve's running mean.
-        min_prominence: f64,
-        /// Minimum strength, 0..1.
-        min_strength: f64,
-        /// How far prominence looks on each side, windows.
-        horizon_windows: f64,
-    },
-    /// Every local maximum at or above theta (the paper).
-    All,
-}
-
-/// The body-centric features' weights and window.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct BodyParams {
-    /// Weight of the pose.
-    pub pose_weight: f64,
-    /// Weight of the motion energy.
-    pub energy_weight: f64,
-    /// Weight of the root's motion.
-    pub root_weight: f64,
-    /// Window, seconds.
-    pub window_seconds: f64,
-}
-
-/// How an automatic window was analysed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WindowAuto {
-    /// The central window, seconds.
-    pub chosen_seconds: f64,
-    /// The widths whose curves were averaged.
-    pub candidates: Vec<Candidate>,
-    /// The central windows of the scales, fine to coarse.
-    pub scales: Vec<f64>,
-    /// Why the octave is not the full one, if it is not.
-    pub note: Option<String>,
-}
-
-impl LevelParams {
-    /// The settings of level `l` of analysis `a`.
-    pub fn of(a: &Analysis, l: &LevelAnalysis) -> Self {
-        let p = &l.params;
-        let peaks = match &a.peaks {
-            Some(r) => PeaksParams::Prominent {
-                min_segment_seconds: l
-                    .peaks
-                    .map_or(r.min_length.unwrap_or(p.n_nov as f64 / a.fps / 4.0), |k| k.gap as f64 / a.fps),
-                min_prominence: r.min_prominence,
-                min_strength: r.min_strength,
-                horizon_windows: r.horizon,
-            },
-            None => PeaksParams::All,
-        };
-        LevelParams {
-            mode: a.mode.name().into(),
-            n_nov: p.n_nov,
-            n_filt: p.n_filt,
-            window_seconds: p.n_nov as f64 / a.fps,
-            filter_seconds: p.n_filt as f64 / a.fps,
-            theta: p.theta,
-            derivative: a.derivative,
-            distance: p.distance.name().into(),
-            alpha_nov: p.alpha_nov,
-            alpha_filt: p.alpha_filt,
-            features: a.features.name().into(),
-            peaks,
-            body: (a.features == FeatureKind::Body).then_some(BodyParams {
-                pose_weight: a.body.pose,
-                energy_weight: a.body.energy,
-                root_weight: a.body.root,
-                window_seconds: a.body.window,
-            }),
-            window_auto: a.window_choice.as_ref().map(|c| WindowAuto {
-                chosen_seconds: c.chosen,
-                candidates: c.candidates.clone(),
-                scales: c.scales.clone(),
-                note: c.note.clone(),
-            }),
-        }
-    }
 }
 
 /// The curves kept with a level (`segment --curves`).
@@ -413,85 +293,6 @@ impl From<SegmentsDocument> for Wire {
             w.levels = Some(d.levels);
         }
         w
-    }
-}
-
-/// Where a cut's boundaries came from: a segmentation (its level's settings) or a file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum CutParams {
-    /// Segmented with these settings.
-    Segmented(LevelParams),
-    /// Read from a boundaries file (`cut --boundaries`).
-    File {
-        /// The file as given.
-        boundaries_file: String,
-    },
-}
-
-/// A place a take was cut, in source frames: a boundary after short segments were merged,
-/// or one read from a file.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CutPoint {
-    /// The source frame the next piece's segment starts at.
-    pub source_frame: usize,
-    /// Seconds, `source_frame / source fps`.
-    pub time: f64,
-}
-
-/// One piece of a cut.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PieceEntry {
-    /// Segment number.
-    pub index: usize,
-    /// The file written (for glTF sources, the GLB holding every piece).
-    pub file: String,
-    /// For glTF sources, the piece's animation in that GLB.
-    pub animation: Option<String>,
-    /// First source frame, handles included.
-    pub start_frame: usize,
-    /// One past the last source frame, handles included.
-    pub end_frame: usize,
-    /// First source frame of the segment itself.
-    pub segment_start_frame: usize,
-    /// One past its last source frame.
-    pub segment_end_frame: usize,
-    /// `start_frame / fps`.
-    pub start_time: f64,
-    /// `end_frame / fps`.
-    pub end_time: f64,
-}
-
-/// The index `cut` writes as `segments.json` beside its pieces.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CutIndex {
-    /// [`DOCUMENT_FORMAT`].
-    pub format: String,
-    /// [`DOCUMENT_VERSION`].
-    pub version: u64,
-    /// The conventions of frames and times.
-    pub conventions: Conventions,
-    /// The take that was cut.
-    pub source: SourceInfo,
-    /// Where the boundaries came from.
-    pub params: CutParams,
-    /// The pieces' format (their extension).
-    pub output_format: String,
-    /// Where the take was cut.
-    pub boundaries: Vec<CutPoint>,
-    /// The pieces, in order.
-    pub pieces: Vec<PieceEntry>,
-    /// Of an FBX take: the GLB beside the BVH pieces, one animation per piece.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub glb: Option<String>,
-}
-
-impl CutIndex {
-    /// Pretty JSON with a final newline, as `cut` writes it.
-    pub fn to_json_text(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).unwrap_or_default();
-        s.push('\n');
-        s
     }
 }
 
