@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 #[serde(untagged)]
 pub enum CutParams {
     /// Segmented with these settings.
-    Segmented(LevelParams),
+    Segmented(Box<LevelParams>),
     /// Read from a boundaries file (`cut --boundaries`).
     File {
         /// The file as given.
@@ -52,9 +52,9 @@ pub struct PieceEntry {
 /// The index `cut` writes as `segments.json` beside its pieces.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CutIndex {
-    /// [`DOCUMENT_FORMAT`].
+    /// [`DOCUMENT_FORMAT`](super::DOCUMENT_FORMAT).
     pub format: String,
-    /// [`DOCUMENT_VERSION`].
+    /// [`DOCUMENT_VERSION`](super::DOCUMENT_VERSION).
     pub version: u64,
     /// The conventions of frames and times.
     pub conventions: Conventions,

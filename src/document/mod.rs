@@ -297,6 +297,8 @@ impl From<SegmentsDocument> for Wire {
 }
 
 /// A document read back: segments, or a cut's index.
+// (read once per file and taken apart at once: boxing a variant would buy nothing)
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum AnyDocument {
     /// What `segment`, the viewer and `batch` write.

@@ -56,7 +56,7 @@ fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
         0,
         0,
         source.extension(),
-        CutParams::Segmented(LevelParams::of(&l.analysis, level)),
+        CutParams::Segmented(Box::new(LevelParams::of(&l.analysis, level))),
     );
     let out = fresh_path(&l.path, "_clips", "");
     cut::write_plan(&plan, &source, &out, false).map_err(|e| e.to_string())?;

@@ -109,7 +109,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
             let level = &a.levels[0];
             let frames = level.boundaries.iter().map(|b| b.source_frame).filter(|&f| f > 0 && f < n).collect();
-            (frames, CutParams::Segmented(LevelParams::of(&a, level)))
+            (frames, CutParams::Segmented(Box::new(LevelParams::of(&a, level))))
         }
     };
     let mut plan = cut::make_plan(
