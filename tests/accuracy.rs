@@ -240,7 +240,7 @@ fn boundaries_carry_their_scale_and_the_granularities_nest() {
         levels: vec![SegmentOptions { window: bevy_mocap_seg::segment::Width::Auto(f), ..Default::default() }],
         ..Default::default()
     };
-    let frames_of = |b: &[bevy_mocap_seg::analysis::BoundaryInfo]| b.iter().map(|b| b.frame).collect::<Vec<_>>();
+    let frames_of = |b: &[bevy_mocap_seg::analysis::Boundary]| b.iter().map(|b| b.frame).collect::<Vec<_>>();
     let mut coarse_total = 0;
     for (name, clip) in &clips {
         let a = analyze(clip, &AnalysisOptions::default()).unwrap();

@@ -22,7 +22,7 @@
 use super::mix::OctaveMix;
 use super::scales::{Nested, Pick, at_scale, nest};
 use crate::method::peaks::PeakOptions;
-use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::{self, LevelResult, Mode, NoveltyPeak, ParamError, SegmentOptions, SegmentParams, Width};
 use serde::Serialize;
 
 /// The central window of the default granularity, seconds.
@@ -335,7 +335,7 @@ pub fn analyze_auto(
             // (a boundary placed by another scale: this scale's novelty there)
             boundaries: chosen
                 .iter()
-                .map(|n| Boundary {
+                .map(|n| NoveltyPeak {
                     frame: n.at.frame,
                     novelty: curve.get(n.at.frame).copied().flatten().unwrap_or(n.at.novelty),
                 })

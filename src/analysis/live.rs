@@ -5,8 +5,8 @@
 //! stream gives exactly what [`analyze`](super::analyze) gives for the same frames in online
 //! mode (the flush included after `finish`).
 
-use super::AnalysisOptions;
 use super::route::Router;
+use super::{AnalysisOptions, Boundary, BoundaryState};
 use crate::method::body::{BodyFeatures, BodyRig, FeatureKind, tallest_axis};
 use crate::method::peaks::PeakPicker;
 use crate::segment::{Derivative, MultiSegmenter, ParamError, SegmentOptions, SegmentParams, Step, Store, Width};
@@ -124,61 +124,15 @@ impl Resampler {
 /// Longest gap between two frames that [`Resampler::push`] interpolates across (seconds).
 pub const MAX_BRIDGE_SECONDS: f64 = 3600.0;
 
-/// Where a live boundary stands ([`LiveAnalyzer::set_provisional`]).
-#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BoundaryState {
-    /// The novelty has just peaked; the peak rule has not decided yet.
-    Provisional,
-    /// Kept by the peak rule (the only state without provisional boundaries).
-    #[default]
-    Confirmed,
-    /// An earlier provisional boundary the peak rule did not keep.
-    Withdrawn,
-}
-
-impl BoundaryState {
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            BoundaryState::Provisional => "provisional",
-            BoundaryState::Confirmed => "confirmed",
-            BoundaryState::Withdrawn => "withdrawn",
-        }
-    }
-}
-
 /// The segment number live boundary `b` starts, counting the confirmed boundaries of each
 /// level in `found` (a provisional or withdrawn one gets one more than the confirmed ones so
 /// far, and is not counted).
-pub fn segment_number(found: &mut [usize], b: &LiveBoundary) -> usize {
+pub fn segment_number(found: &mut [usize], b: &Boundary) -> usize {
     let index = found[b.level] + 1;
     if b.state == BoundaryState::Confirmed {
         found[b.level] = index;
     }
     index
-}
-
-/// A boundary found live.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LiveBoundary {
-    /// Level (index into the levels given).
-    pub level: usize,
-    /// Analysis frame of the stream where the new segment starts (frame 0 is the first frame).
-    pub frame: usize,
-    /// Smoothed novelty at the peak.
-    pub novelty: f64,
-    /// Prominence over height, 0..1 (with the paper's rule, which decides at the peak, how far
-    /// the curve rose to it within half a window, over its height; from the left side only
-    /// while provisional).
-    pub strength: f64,
-    /// Confirmed, or provisional / withdrawn when those are asked for.
-    pub state: BoundaryState,
-    /// The level's window, seconds (an automatic level's central window): the scale it is
-    /// found at. A file's boundaries say how much coarser they persist; a stream runs its
-    /// levels' scales only.
-    pub scale: f64,
 }
 
 #[derive(Debug)]
@@ -200,7 +154,7 @@ pub struct LiveAnalyzer {
     kernels: Vec<SegmentParams>,
     seg: MultiSegmenter,
     route: Router,
-    out: Vec<LiveBoundary>,
+    out: Vec<Boundary>,
     frames: usize,
     /// Values per feature frame.
     dim: usize,
@@ -335,7 +289,7 @@ impl LiveAnalyzer {
         stage
             + self.seg.heap_bytes()
             + self.route.heap_bytes()
-            + self.out.capacity() * size_of::<LiveBoundary>()
+            + self.out.capacity() * size_of::<Boundary>()
             + (self.params.capacity() + self.kernels.capacity()) * size_of::<SegmentParams>()
             + self.parents.as_ref().map_or(0, |p| p.capacity() * size_of::<Option<usize>>())
             + 8 * self.pending.capacity()
@@ -366,7 +320,7 @@ impl LiveAnalyzer {
     }
 
     /// Takes the next position frame; returns the boundaries it confirms.
-    pub fn push(&mut self, frame: &[f64]) -> &[LiveBoundary] {
+    pub fn push(&mut self, frame: &[f64]) -> &[Boundary] {
         assert_eq!(frame.len(), 3 * self.points, "position frame length");
         self.out.clear();
         self.frames += 1;
@@ -402,11 +356,11 @@ impl LiveAnalyzer {
 
     /// Ends the stream: the feature frames still owed, the segmenter's flush and the last
     /// peak decisions; returns their boundaries and starts a new stream.
-    pub fn finish(&mut self) -> Vec<LiveBoundary> {
+    pub fn finish(&mut self) -> Vec<Boundary> {
         self.out.clear();
         self.flush_block();
         // (drained, not taken: the buffer keeps its capacity for the next stream)
-        let mut out: Vec<LiveBoundary> = self.out.drain(..).collect();
+        let mut out: Vec<Boundary> = self.out.drain(..).collect();
         if let Stage::Body(Some(b)) = &mut self.stage {
             let rest = b.finish();
             for f in rest.chunks_exact(self.dim) {

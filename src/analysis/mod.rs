@@ -13,7 +13,7 @@ use crate::kinds::KindOptions;
 use crate::method::body::{BodyFeatures, BodyOptions, BodyRig, FeatureKind, body_features, tallest_axis};
 use crate::method::peaks::{PeakOptions, pick_peaks};
 use crate::motion::{Clip, gaps};
-use crate::segment::{self, Boundary, LevelResult, Mode, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::{self, LevelResult, Mode, NoveltyPeak, ParamError, SegmentOptions, SegmentParams, Width};
 use granularity::{WindowChoice, analyze_auto};
 pub use rule::PeakRule;
 use rule::strengths;
@@ -114,11 +114,42 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 
-/// A boundary with its times. (Read from a document, every field but `time` may be left
-/// out: it then reads as 0; see [`crate::document`].)
+/// Where a boundary stands: a file's are confirmed; a live one may be announced first
+/// ([`LiveAnalyzer::set_provisional`](live::LiveAnalyzer::set_provisional)).
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BoundaryState {
+    /// The novelty has just peaked; the peak rule has not decided yet.
+    Provisional,
+    /// Kept by the peak rule (the only state without provisional boundaries).
+    #[default]
+    Confirmed,
+    /// An earlier provisional boundary the peak rule did not keep.
+    Withdrawn,
+}
+
+impl BoundaryState {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryState::Provisional => "provisional",
+            BoundaryState::Confirmed => "confirmed",
+            BoundaryState::Withdrawn => "withdrawn",
+        }
+    }
+}
+
+/// A segment boundary: the one type a file's analysis, a live stream and the plugin's events
+/// report. In a segments document its level is given by where it is listed and its state is
+/// confirmed, so neither is written; read back, every field but `time` may be left out (it
+/// then reads as 0; see [`crate::document`]).
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct BoundaryInfo {
+pub struct Boundary {
+    /// Level (index into the levels asked for).
+    #[serde(skip)]
+    pub level: usize,
     /// Analysis frame of the first frame of the new segment.
     #[serde(default)]
     pub frame: usize,
@@ -142,6 +173,9 @@ pub struct BoundaryInfo {
     /// Its strength at that scale.
     #[serde(default)]
     pub scale_strength: f64,
+    /// Confirmed; or, live with provisional boundaries asked for, provisional or withdrawn.
+    #[serde(skip)]
+    pub state: BoundaryState,
 }
 
 /// A segment: from one boundary (or the start) to the next (or the end), end exclusive.
@@ -171,7 +205,7 @@ pub struct LevelAnalysis {
     /// Parameters in frames.
     pub params: SegmentParams,
     /// Boundaries in ascending order.
-    pub boundaries: Vec<BoundaryInfo>,
+    pub boundaries: Vec<Boundary>,
     /// Segments covering the whole clip.
     pub segments: Vec<Segment>,
     /// Smoothed novelty aligned to boundary frames (empty unless requested).
@@ -184,13 +218,13 @@ pub struct LevelAnalysis {
     /// Every boundary of every scale, fine to coarse joined (an automatic window; a fixed
     /// window: its boundaries), each with its scale: `boundaries` are those at this level's
     /// scale or coarser, and [`LevelAnalysis::at_scale`] gives those of any other.
-    pub nested: Vec<BoundaryInfo>,
+    pub nested: Vec<Boundary>,
 }
 
 impl LevelAnalysis {
     /// The boundaries that persist at a window of `seconds` or wider (of [`nested`](Self::nested);
     /// the level's own are `at_scale` of its window): a coarser choice only removes boundaries.
-    pub fn at_scale(&self, seconds: f64) -> Vec<BoundaryInfo> {
+    pub fn at_scale(&self, seconds: f64) -> Vec<Boundary> {
         // (scales are central windows in whole frames: a little slack for their rounding)
         self.nested.iter().filter(|b| b.scale >= seconds - 1e-6).copied().collect()
     }
@@ -324,19 +358,21 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         peaks: opts.peaks,
         levels: picked
             .into_iter()
-            .map(|(mut r, marks, peaks, nested)| {
+            .enumerate()
+            .map(|(level, (mut r, marks, peaks, nested))| {
                 if !opts.curves {
                     r.curve = Vec::new();
                 }
                 let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
                 l.peaks = peaks;
                 for (b, (strength, scale, scale_strength)) in l.boundaries.iter_mut().zip(marks) {
-                    (b.strength, b.scale, b.scale_strength) = (strength, scale, scale_strength);
+                    (b.level, b.strength, b.scale, b.scale_strength) = (level, strength, scale, scale_strength);
                 }
                 l.nested = match nested {
                     Some(nested) => nested
                         .into_iter()
-                        .map(|(n, scale)| BoundaryInfo {
+                        .map(|(n, scale)| Boundary {
+                            level,
                             strength: n.at.strength,
                             scale,
                             scale_strength: n.scale_strength,
@@ -398,11 +434,11 @@ pub fn body_rig(clip: &Clip) -> BodyRig {
 
 /// The boundaries `peaks` picks on a level's curve, inside a clip of `frames` frames, and
 /// their strengths.
-fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> (Vec<Boundary>, Vec<f64>) {
+fn pick_boundaries(curve: &[Option<f64>], peaks: PeakOptions, frames: usize) -> (Vec<NoveltyPeak>, Vec<f64>) {
     pick_peaks(curve, peaks)
         .into_iter()
         .filter(|p| p.index > 0 && p.index < frames)
-        .map(|p| (Boundary { frame: p.index, novelty: p.value }, p.strength))
+        .map(|p| (NoveltyPeak { frame: p.index, novelty: p.value }, p.strength))
         .unzip()
 }
 
@@ -414,10 +450,10 @@ fn own_scale(strengths: &[f64], params: &SegmentParams, fps: f64) -> Vec<(f64, f
 
 /// Adds times, source frames and segments to a level's raw result.
 pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, source_frames: usize) -> LevelAnalysis {
-    let boundaries: Vec<BoundaryInfo> = r
+    let boundaries: Vec<Boundary> = r
         .boundaries
         .iter()
-        .map(|b: &Boundary| boundary_info(b.frame, b.novelty, fps, source_fps, source_frames))
+        .map(|b: &NoveltyPeak| boundary_info(b.frame, b.novelty, fps, source_fps, source_frames))
         .collect();
     LevelAnalysis {
         segments: segments_from(&boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), frames, fps),
@@ -432,10 +468,20 @@ pub fn level_analysis(r: LevelResult, frames: usize, fps: f64, source_fps: f64, 
 
 /// A boundary's times: `time = frame / fps`, `source_frame = round(time * source_fps)`
 /// (kept inside the source clip).
-pub fn boundary_info(frame: usize, novelty: f64, fps: f64, source_fps: f64, source_frames: usize) -> BoundaryInfo {
+pub fn boundary_info(frame: usize, novelty: f64, fps: f64, source_fps: f64, source_frames: usize) -> Boundary {
     let time = frame as f64 / fps;
     let source_frame = ((time * source_fps).round() as usize).min(source_frames.saturating_sub(1));
-    BoundaryInfo { frame, time, source_frame, novelty, strength: 0.0, scale: 0.0, scale_strength: 0.0 }
+    Boundary {
+        level: 0,
+        frame,
+        time,
+        source_frame,
+        novelty,
+        strength: 0.0,
+        scale: 0.0,
+        scale_strength: 0.0,
+        state: BoundaryState::Confirmed,
+    }
 }
 
 /// Segments between ascending boundary frames over `frames` frames.

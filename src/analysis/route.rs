@@ -11,8 +11,8 @@
 use super::AnalysisOptions;
 use super::PeakRule;
 use super::granularity::{auto_peaks, octave_kernels};
-use super::live::{BoundaryState, LiveBoundary};
 use super::mix::OctaveMix;
+use super::{Boundary, BoundaryState};
 use crate::method::peaks::{Peak, PeakEvent, PeakPicker};
 use crate::segment::{ParamError, SegmentParams, Step, Width};
 use std::collections::VecDeque;
@@ -75,6 +75,8 @@ pub(super) struct Router {
     early: Vec<Option<Early>>,
     /// Per level: its window, seconds.
     scales: Vec<f64>,
+    /// The analysis rate (a boundary's time is its frame over it).
+    fps: f64,
     /// Per level of the paper's rule: its last smoothed values (up to the newest step's
     /// frame), enough to measure a boundary's strength when the rule decides.
     recent: Vec<Option<Recent>>,
@@ -97,6 +99,7 @@ impl Router {
             pickers: Vec::new(),
             early: Vec::new(),
             scales,
+            fps: opts.fps,
             recent: Vec::new(),
             provisional: false,
         };
@@ -194,11 +197,11 @@ impl Router {
 
     /// Routes each kernel's step (values belong to frames from 0 on; earlier steps fill the
     /// window).
-    pub(super) fn steps(&mut self, steps: impl Iterator<Item = (usize, Step)>, out: &mut Vec<LiveBoundary>) {
+    pub(super) fn steps(&mut self, steps: impl Iterator<Item = (usize, Step)>, out: &mut Vec<Boundary>) {
         let provisional = self.provisional;
         for (k, s) in steps {
             let (level, w) = self.slots[k];
-            let at = (level, self.scales[level]);
+            let at = At { level, scale: self.scales[level], fps: self.fps };
             match (&mut self.mixes[level], &mut self.pickers[level]) {
                 (Some(mix), Some(p)) if s.frame >= 0 => {
                     let early = self.early[level].as_mut().filter(|_| provisional);
@@ -218,14 +221,8 @@ impl Router {
                     let Some(recent) = self.recent[level].as_mut().filter(|_| s.frame >= 0) else { continue };
                     recent.push(s.smoothed);
                     if let Some(b) = s.boundary {
-                        out.push(LiveBoundary {
-                            level,
-                            frame: b.frame,
-                            novelty: b.novelty,
-                            strength: recent.strength(b.frame, b.novelty, s.frame as usize),
-                            state: BoundaryState::Confirmed,
-                            scale: at.1,
-                        });
+                        let strength = recent.strength(b.frame, b.novelty, s.frame as usize);
+                        out.push(at.boundary(b.frame, b.novelty, strength, BoundaryState::Confirmed));
                     }
                 }
             }
@@ -233,10 +230,10 @@ impl Router {
     }
 
     /// The pickers' last decisions at the end of a stream.
-    pub(super) fn finish(&mut self, out: &mut Vec<LiveBoundary>) {
+    pub(super) fn finish(&mut self, out: &mut Vec<Boundary>) {
         for (level, picker) in self.pickers.iter_mut().enumerate() {
             let Some(picker) = picker else { continue };
-            let at = (level, self.scales[level]);
+            let at = At { level, scale: self.scales[level], fps: self.fps };
             match self.early[level].as_mut().filter(|_| self.provisional) {
                 Some(e) => {
                     for k in picker.finish() {
@@ -260,7 +257,7 @@ fn picker_for(rule: Option<&PeakRule>, p: &SegmentParams, fps: f64) -> Result<Op
 
 /// Hands one curve value to the picker of level `at` (index, scale); with `provisional`, its
 /// provisional and withdrawn peaks too.
-fn pick(p: &mut PeakPicker, at: (usize, f64), v: f64, provisional: bool, out: &mut Vec<LiveBoundary>) {
+fn pick(p: &mut PeakPicker, at: At, v: f64, provisional: bool, out: &mut Vec<Boundary>) {
     if provisional {
         p.push_events(v, |e| {
             let b = from_event(at, e);
@@ -276,7 +273,7 @@ fn pick(p: &mut PeakPicker, at: (usize, f64), v: f64, provisional: bool, out: &m
 }
 
 /// The narrowest width's next value: a provisional boundary as soon as it peaks.
-fn announce(e: &mut Early, at: (usize, f64), v: f64, out: &mut Vec<LiveBoundary>) {
+fn announce(e: &mut Early, at: At, v: f64, out: &mut Vec<Boundary>) {
     let Early { picker, announced, .. } = e;
     picker.push_events(v, |ev| {
         if let PeakEvent::Provisional(k) = ev
@@ -291,7 +288,7 @@ fn announce(e: &mut Early, at: (usize, f64), v: f64, out: &mut Vec<LiveBoundary>
 /// The average's next value: its peak rule's decision confirms an announcement (or is a
 /// boundary that was not announced), and the announcements no later boundary can match
 /// are withdrawn.
-fn settle(p: &mut PeakPicker, e: &mut Early, at: (usize, f64), v: f64, out: &mut Vec<LiveBoundary>) {
+fn settle(p: &mut PeakPicker, e: &mut Early, at: At, v: f64, out: &mut Vec<Boundary>) {
     if let Some(k) = p.push(v)
         && k.index > 0
     {
@@ -312,7 +309,7 @@ fn settle(p: &mut PeakPicker, e: &mut Early, at: (usize, f64), v: f64, out: &mut
 }
 
 /// Confirms boundary `k` of the average, settling the announcement nearest it within reach.
-fn confirm(e: &mut Early, at: (usize, f64), k: Peak, out: &mut Vec<LiveBoundary>) {
+fn confirm(e: &mut Early, at: At, k: Peak, out: &mut Vec<Boundary>) {
     let near = e
         .announced
         .iter()
@@ -326,12 +323,39 @@ fn confirm(e: &mut Early, at: (usize, f64), k: Peak, out: &mut Vec<LiveBoundary>
     out.push(from_event(at, PeakEvent::Confirmed(k)));
 }
 
-/// A picker's event as a live boundary of level `at` (index, scale).
-fn from_event((level, scale): (usize, f64), e: PeakEvent) -> LiveBoundary {
+/// Where a level's live boundaries are found: its index, its scale (window, seconds) and the
+/// analysis rate.
+#[derive(Clone, Copy, Debug)]
+struct At {
+    level: usize,
+    scale: f64,
+    fps: f64,
+}
+
+impl At {
+    /// A live boundary of this level. A stream has no source frames: its `source_frame` is
+    /// the analysis frame; it is found at the level's own scale only.
+    fn boundary(self, frame: usize, novelty: f64, strength: f64, state: BoundaryState) -> Boundary {
+        Boundary {
+            level: self.level,
+            frame,
+            time: frame as f64 / self.fps,
+            source_frame: frame,
+            novelty,
+            strength,
+            scale: self.scale,
+            scale_strength: strength,
+            state,
+        }
+    }
+}
+
+/// A picker's event as a live boundary of level `at`.
+fn from_event(at: At, e: PeakEvent) -> Boundary {
     let (k, state) = match e {
         PeakEvent::Provisional(k) => (k, BoundaryState::Provisional),
         PeakEvent::Confirmed(k) => (k, BoundaryState::Confirmed),
         PeakEvent::Withdrawn(k) => (k, BoundaryState::Withdrawn),
     };
-    LiveBoundary { level, frame: k.index, novelty: k.value, strength: k.strength, state, scale }
+    at.boundary(k.index, k.value, k.strength, state)
 }

@@ -4,7 +4,8 @@
 //! Bevy plugin's stream input both run this, so they give the same boundaries.
 
 use super::AnalysisOptions;
-use super::live::{LiveAnalyzer, LiveBoundary, Resampler, live_params};
+use super::Boundary;
+use super::live::{LiveAnalyzer, Resampler, live_params};
 use crate::motion::select::{select_indices, selected_parents};
 use crate::motion::stream::StreamDecoder;
 use crate::segment::{ParamError, SegmentParams};
@@ -33,11 +34,12 @@ pub enum LineOutcome {
     Restarted(String),
 }
 
-/// A boundary confirmed on the stream.
+/// A boundary found on the stream, as it is reported: with its segment number, how late,
+/// and on which stream.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StreamBoundary {
+pub struct StreamReport {
     /// The boundary (frame counted from the current stream's first frame, at the analysis rate).
-    pub boundary: LiveBoundary,
+    pub boundary: Boundary,
     /// 1 for the first confirmed boundary of its level in the current stream, and so on (a
     /// provisional or withdrawn one: one more than the confirmed ones so far).
     pub index: usize,
@@ -62,14 +64,14 @@ pub struct LiveStream {
     found: Vec<usize>,
     faults: usize,
     stream: usize,
-    out: Vec<StreamBoundary>,
+    out: Vec<StreamReport>,
     /// The last time steps between frames (a ring), to see dropped frames.
     steps: [f64; STEPS],
     n_steps: usize,
     /// Frames skipped since the last one taken (their values were not finite).
     bridged: u64,
     /// Boundaries of one line (capacity kept between lines).
-    scratch: Vec<LiveBoundary>,
+    scratch: Vec<Boundary>,
     /// Whether boundaries are announced provisionally ([`LiveAnalyzer::set_provisional`]).
     provisional: bool,
 }
@@ -237,7 +239,7 @@ impl LiveStream {
     }
 
     /// The boundaries confirmed since the last call, in order.
-    pub fn drain(&mut self) -> std::vec::Drain<'_, StreamBoundary> {
+    pub fn drain(&mut self) -> std::vec::Drain<'_, StreamReport> {
         self.out.drain(..)
     }
 
@@ -301,9 +303,9 @@ impl LiveStream {
         self.bridged = 0;
     }
 
-    fn record(&mut self, b: LiveBoundary, fed: u64) {
+    fn record(&mut self, b: Boundary, fed: u64) {
         let index = super::live::segment_number(&mut self.found, &b);
-        self.out.push(StreamBoundary {
+        self.out.push(StreamReport {
             boundary: b,
             index,
             latency_frames: fed.saturating_sub(b.frame as u64),
@@ -339,7 +341,7 @@ mod tests {
         o
     }
 
-    fn run(live: &mut LiveStream, lines: &[String]) -> (Vec<LineOutcome>, Vec<StreamBoundary>) {
+    fn run(live: &mut LiveStream, lines: &[String]) -> (Vec<LineOutcome>, Vec<StreamReport>) {
         let mut outcomes = Vec::new();
         let mut found = Vec::new();
         for l in lines {

@@ -14,7 +14,7 @@ mod params;
 pub use cut::{CutIndex, CutParams, CutPoint, PieceEntry};
 pub use params::{BodyParams, LevelParams, PeaksParams, WindowAuto};
 
-use crate::analysis::{Analysis, BoundaryInfo, LevelAnalysis, Segment, Timing};
+use crate::analysis::{Analysis, Boundary, LevelAnalysis, Segment, Timing};
 use crate::motion::Format;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -129,7 +129,7 @@ pub struct Level {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub params: Option<LevelParams>,
     /// Boundaries in ascending order.
-    pub boundaries: Vec<BoundaryInfo>,
+    pub boundaries: Vec<Boundary>,
     /// Segments covering the take.
     #[serde(default)]
     pub segments: Vec<Segment>,
@@ -222,7 +222,7 @@ struct Wire {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     params: Option<LevelParams>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    boundaries: Option<Vec<BoundaryInfo>>,
+    boundaries: Option<Vec<Boundary>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     segments: Option<Vec<Segment>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -250,7 +250,12 @@ impl TryFrom<Wire> for SegmentsDocument {
             (Some(boundaries), None) => {
                 vec![Level { params: w.params, boundaries, segments: w.segments.unwrap_or_default(), curves: w.curves }]
             }
-            (None, Some(levels)) if !levels.is_empty() => levels,
+            (None, Some(mut levels)) if !levels.is_empty() => {
+                for (k, l) in levels.iter_mut().enumerate() {
+                    l.boundaries.iter_mut().for_each(|b| b.level = k);
+                }
+                levels
+            }
             (None, Some(_)) => return Err("its 'levels' list is empty".into()),
             (Some(_), Some(_)) => return Err("it has both 'boundaries' and 'levels'".into()),
             (None, None) => {
@@ -357,10 +362,12 @@ fn check_header(v: &Value) -> Result<(), DocumentError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::BoundaryState;
 
     #[test]
     fn a_document_reads_back_as_it_was_written_under_one_and_several_levels() {
-        let b = |frame: usize| BoundaryInfo {
+        let b = |frame: usize| Boundary {
+            level: 0,
             frame,
             time: frame as f64 / 30.0,
             source_frame: frame * 4,
@@ -368,6 +375,7 @@ mod tests {
             strength: 0.25,
             scale: 8.0,
             scale_strength: 0.125,
+            state: BoundaryState::Confirmed,
         };
         let seg = Segment { index: 0, start_frame: 0, end_frame: 90, start_time: 0.0, end_time: 3.0, kind: Some(1) };
         let level = Level { params: None, boundaries: vec![b(30), b(60)], segments: vec![seg], curves: None };
@@ -385,7 +393,8 @@ mod tests {
         // one level: its fields at the top, in the order the schema shows
         assert!(one.get("levels").is_none() && one["boundaries"][1]["source_frame"] == 240);
         assert_eq!(AnyDocument::from_value(one).unwrap(), AnyDocument::Segments(doc.clone()));
-        doc.levels.push(Level { boundaries: vec![b(60)], ..level });
+        // (read back, a boundary's level is where it is listed)
+        doc.levels.push(Level { boundaries: vec![Boundary { level: 1, ..b(60) }], ..level });
         let two = serde_json::to_value(&doc).unwrap();
         assert!(two.get("boundaries").is_none() && two["levels"].as_array().unwrap().len() == 2);
         assert_eq!(AnyDocument::from_value(two).unwrap(), AnyDocument::Segments(doc));

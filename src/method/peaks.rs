@@ -1,7 +1,7 @@
 //! Peak selection with judgment: a boundary must stand out from its neighbourhood.
 //!
 //! The paper takes every local maximum of the smoothed novelty above theta. On a long stretch
-//! of steady motion the curve is flat and its tiny wiggles are maxima too. [`PeakPicker`]
+//! of steady motion the curve is flat and its tiny wiggles are maxima too. The picker (`PeakPicker`)
 //! keeps a maximum only when
 //!
 //! - it is a local maximum and the highest one within `gap` frames on either side (so
@@ -37,7 +37,7 @@ pub struct PeakOptions {
 
 /// A peak kept by the selection.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Peak {
+pub(crate) struct Peak {
     /// Index of the peak in the curve.
     pub index: usize,
     /// The curve's value there.
@@ -51,7 +51,7 @@ pub struct Peak {
 /// What the streaming picker says about a peak as the curve arrives
 /// ([`PeakPicker::push_events`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum PeakEvent {
+pub(crate) enum PeakEvent {
     /// A local maximum, one value after it, that is the highest within `gap` before it and
     /// stands out on its left (prominence and strength so far, from the left side only); the
     /// decision on it comes [`lag()`](PeakPicker::lag) values after it.
@@ -64,7 +64,7 @@ pub enum PeakEvent {
 
 /// Streaming peak selection over a curve fed one value at a time.
 #[derive(Clone, Debug)]
-pub struct PeakPicker {
+pub(crate) struct PeakPicker {
     opts: PeakOptions,
     reach: usize,
     /// Provisional peaks not yet decided, oldest first (only with [`push_events`](Self::push_events)).
@@ -324,7 +324,7 @@ fn base(v: f64, c: usize, horizon: usize, value_at: &impl Fn(usize) -> Option<f6
 }
 
 /// The kept peaks of a whole curve (`None` entries have no value).
-pub fn pick_peaks(curve: &[Option<f64>], opts: PeakOptions) -> Vec<Peak> {
+pub(crate) fn pick_peaks(curve: &[Option<f64>], opts: PeakOptions) -> Vec<Peak> {
     let mut p = PeakPicker::new(opts);
     let mut out: Vec<Peak> = curve.iter().filter_map(|v| p.push(v.unwrap_or(f64::NAN))).collect();
     out.extend(p.finish());

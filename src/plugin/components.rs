@@ -2,8 +2,7 @@
 //! maintains ([`Segments`], [`CurrentSegment`], [`SkeletonJoints`]) and what it emits
 //! ([`SegmentBoundary`], [`SegmentMarker`]). All are plain data, usable without an `App`.
 
-use crate::analysis::live::LiveBoundary;
-use crate::analysis::{AnalysisOptions, BoundaryInfo, Segment, boundary_info, segments_from};
+use crate::analysis::{AnalysisOptions, Boundary, Segment, segments_from};
 pub use crate::palette::ColorBy;
 use crate::palette::segment_color;
 use crate::segment::{ParamError, SegmentOptions, SegmentParams, Store};
@@ -11,7 +10,8 @@ use bevy::prelude::*;
 
 pub use crate::analysis::granularity::Granularity;
 
-pub use crate::analysis::live::{BoundaryState, LIVE_AUTO_WINDOW_SECONDS};
+pub use crate::analysis::BoundaryState;
+pub use crate::analysis::live::LIVE_AUTO_WINDOW_SECONDS;
 
 /// Segment this entity's skeleton: put it on a [`MotionClipRoot`](super::MotionClipRoot)
 /// entity, or on the root of a spawned glTF avatar (its joints are found from
@@ -112,7 +112,7 @@ pub struct SegmentTrack {
     /// Parameters in analysis frames.
     pub params: SegmentParams,
     /// Boundaries in time order.
-    pub boundaries: Vec<BoundaryInfo>,
+    pub boundaries: Vec<Boundary>,
     /// Segments; for live input the last one is open-ended (its end is the latest sample).
     pub segments: Vec<Segment>,
     /// Smoothed novelty per analysis frame, where known.
@@ -224,35 +224,38 @@ pub struct SegmentBoundary {
 }
 
 impl SegmentBoundary {
-    /// Builds the event and, for live tracks, records the boundary (confirmed ones only).
-    pub(super) fn emit(
-        entity: Entity,
-        index: usize,
-        b: LiveBoundary,
-        fps: f64,
-        segments: Option<&mut Segments>,
-    ) -> SegmentBoundary {
-        let ev = SegmentBoundary {
+    /// The event of boundary `b` of `entity`, which starts segment `index`.
+    pub fn of(entity: Entity, index: usize, b: &Boundary) -> SegmentBoundary {
+        SegmentBoundary {
             entity,
             level: b.level,
             index,
             frame: b.frame,
-            time: b.frame as f64 / fps,
+            time: b.time,
             novelty: b.novelty,
             strength: b.strength,
             state: b.state,
             scale: b.scale,
-        };
+        }
+    }
+
+    /// Builds the event of a live boundary and, for live tracks, records it (confirmed ones
+    /// only), its segments at `fps`.
+    pub(super) fn emit(
+        entity: Entity,
+        index: usize,
+        b: Boundary,
+        fps: f64,
+        segments: Option<&mut Segments>,
+    ) -> SegmentBoundary {
         if let Some(s) = segments.filter(|s| !s.known_clip && b.state == BoundaryState::Confirmed)
             && let Some(track) = s.levels.get_mut(b.level)
         {
-            let mut info = boundary_info(b.frame, b.novelty, fps, fps, usize::MAX);
-            (info.strength, info.scale, info.scale_strength) = (b.strength, b.scale, b.strength);
-            track.boundaries.push(info);
+            track.boundaries.push(b);
             let frames: Vec<usize> = track.boundaries.iter().map(|b| b.frame).collect();
             track.segments = segments_from(&frames, b.frame + 1, fps);
         }
-        ev
+        SegmentBoundary::of(entity, index, &b)
     }
 }
 
@@ -268,7 +271,7 @@ pub struct SegmentMarker {
     /// Clip time in seconds.
     pub time: f32,
     /// The coarsest window (seconds) at which the boundary persists
-    /// ([`BoundaryInfo::scale`](crate::analysis::BoundaryInfo::scale)).
+    /// ([`Boundary::scale`](crate::analysis::Boundary::scale)).
     pub scale: f32,
 }
 

@@ -2,7 +2,7 @@
 //! boundaries added to the `AnimationClip` as [`SegmentMarker`] events, and each sent as a
 //! [`SegmentBoundary`] as playback crosses its marker: one analysis, one list of boundaries.
 
-use super::components::{BoundaryState, SegmentBoundary, SegmentMarker, Segmenter, Segments};
+use super::components::{SegmentBoundary, SegmentMarker, Segmenter, Segments};
 use crate::analysis::analyze;
 use crate::motion::skeleton::PosedSkeleton;
 use crate::segment::ParamError;
@@ -37,17 +37,7 @@ pub fn boundary_at_marker(
     let Some(b) = segments.levels.get(marker.level).and_then(|l| l.boundaries.get(marker.index.wrapping_sub(1))) else {
         return;
     };
-    let ev = SegmentBoundary {
-        entity,
-        level: marker.level,
-        index: marker.index,
-        frame: b.frame,
-        time: b.time,
-        novelty: b.novelty,
-        strength: b.strength,
-        state: BoundaryState::Confirmed,
-        scale: b.scale,
-    };
+    let ev = SegmentBoundary::of(entity, marker.index, b);
     writer.write(ev);
     commands.trigger(ev);
 }

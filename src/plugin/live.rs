@@ -12,7 +12,8 @@ use super::components::{
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
-use crate::analysis::live::{LiveAnalyzer, LiveBoundary, Resampler, segment_number};
+use crate::analysis::Boundary;
+use crate::analysis::live::{LiveAnalyzer, Resampler, segment_number};
 use crate::motion::select::select_indices;
 use crate::segment::{ParamError, SegmentParams};
 use bevy::mesh::skinning::SkinnedMesh;
@@ -43,7 +44,7 @@ pub struct LiveSegmentation {
     found: Vec<usize>,
     /// Boundaries confirmed this frame, waiting to be emitted (capacity kept between frames).
     #[reflect(ignore)]
-    pending: Vec<LiveBoundary>,
+    pending: Vec<Boundary>,
     /// A sampled joint no longer exists.
     lost: bool,
     /// A new stream started since the last sequential pass (its live tracks start empty).
@@ -109,7 +110,7 @@ impl LiveSegmentation {
             + self.joints.capacity() * size_of::<Entity>()
             + self.params.capacity() * size_of::<SegmentParams>()
             + self.found.capacity() * size_of::<usize>()
-            + self.pending.capacity() * size_of::<LiveBoundary>()
+            + self.pending.capacity() * size_of::<Boundary>()
     }
 
     /// Analysis frames fed so far in this stream.
@@ -124,7 +125,7 @@ impl LiveSegmentation {
 
     /// Takes the sample in `self.cur` at stream time `t`, pushes every analysis tick up to
     /// `t` (interpolating from the previous sample) and reports confirmed boundaries.
-    fn advance(&mut self, t: f64, mut emit: impl FnMut(LiveBoundary)) {
+    fn advance(&mut self, t: f64, mut emit: impl FnMut(Boundary)) {
         // samples within this much before the last count as at it (f32 clocks drift)
         let eps = 1e-3 / self.fps;
         match self.resampler.last_time() {
@@ -149,7 +150,7 @@ impl LiveSegmentation {
 
     /// Ends the stream: flushes the segmenter, returns its last boundaries, and starts
     /// afresh at the next sample.
-    pub fn finish(&mut self) -> Vec<LiveBoundary> {
+    pub fn finish(&mut self) -> Vec<Boundary> {
         let out = self.seg.finish();
         self.resampler.reset();
         self.elapsed = 0.0;

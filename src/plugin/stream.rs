@@ -8,7 +8,7 @@
 //! own timestamps, whatever the app's frame rate.
 
 use super::components::{CurrentSegment, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints};
-use crate::analysis::stream::{LineOutcome, LiveStream, StreamBoundary};
+use crate::analysis::stream::{LineOutcome, LiveStream, StreamReport};
 use bevy::prelude::*;
 use std::io::{BufRead, BufReader, ErrorKind};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -84,7 +84,7 @@ enum Msg {
     Bound(SocketAddr),
     Connected,
     Header { names: Vec<String>, parents: Vec<Option<usize>> },
-    Boundary(StreamBoundary),
+    Boundary(StreamReport),
     Fault(String),
     Ended,
 }
@@ -235,7 +235,7 @@ pub fn drive_motion_streams(
                             t.segments.clear();
                         });
                     }
-                    if b.boundary.state == crate::analysis::live::BoundaryState::Confirmed {
+                    if b.boundary.state == crate::analysis::BoundaryState::Confirmed {
                         worker.found[b.boundary.level] = b.index;
                     }
                     let fps = segments.fps;

@@ -3,7 +3,7 @@
 
 use super::components::{CurrentSegment, MocapSegSettings, SegmentBoundary, SegmentTrack, Segments};
 use super::live::update_current_segment;
-use crate::analysis::live::{BoundaryState, LiveBoundary};
+use crate::analysis::{Boundary, BoundaryState};
 use crate::analysis::{boundary_info, segments_from};
 use crate::palette::ColorBy;
 use crate::segment::SegmentParams;
@@ -57,8 +57,12 @@ fn the_current_segment_of_a_live_track_is_its_count_of_boundaries_coloured_as_se
 #[test]
 fn an_emitted_boundary_is_recorded_on_a_live_track_once_confirmed() {
     let mut segments = live_track(&[], &[]);
-    let b =
-        |frame: usize, state| LiveBoundary { level: 0, frame, novelty: 0.5, strength: 0.8, state, scale: 8.0 / 30.0 };
+    let b = |frame: usize, state| Boundary {
+        state,
+        strength: 0.8,
+        scale: 8.0 / 30.0,
+        ..boundary_info(frame, 0.5, 30.0, 30.0, usize::MAX)
+    };
     let e = Entity::from_raw_u32(7).unwrap();
     let ev = SegmentBoundary::emit(e, 1, b(45, BoundaryState::Provisional), 30.0, Some(&mut segments));
     assert_eq!((ev.entity, ev.index, ev.frame, ev.time, ev.state), (e, 1, 45, 1.5, BoundaryState::Provisional));

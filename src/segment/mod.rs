@@ -26,7 +26,7 @@ pub use features::{Derivative, distance, features};
 pub use lanes::MAX_MANY;
 pub use multi::{MultiSegmenter, segment_online_multi};
 pub use offline::{DistanceBand, segment_offline, segment_offline_band};
-pub use online::{Boundary, LevelResult, OnlineSegmenter, Step, segment_online};
+pub use online::{LevelResult, NoveltyPeak, OnlineSegmenter, Step, segment_online};
 pub use params::{Distance, ParamError, SegmentOptions, SegmentParams, Store, Width};
 pub use pool::{AWAKE, threads, wake};
 

@@ -2,7 +2,7 @@
 //! `n_nov` holds every smaller window as its newest frames, so one distance matrix serves
 //! every level; each level adds only its kernel dot product, filter and peak test.
 
-use super::online::{Boundary, Level, LevelResult, Step, Window, with_flush_buffers, with_rows_buffer};
+use super::online::{Level, LevelResult, NoveltyPeak, Step, Window, with_flush_buffers, with_rows_buffer};
 use super::params::{ParamError, SegmentParams, Store, check_levels};
 
 /// Online segmenter for several levels sharing one window and one distance matrix.
@@ -134,7 +134,7 @@ impl MultiSegmenter {
     }
 
     /// Ends a finite clip and returns the flush's boundaries as `(level, boundary)`.
-    pub fn finish(&mut self) -> Vec<(usize, Boundary)> {
+    pub fn finish(&mut self) -> Vec<(usize, NoveltyPeak)> {
         let mut out = Vec::new();
         self.finish_steps(|i, s| out.extend(s.boundary.map(|b| (i, b))));
         out

@@ -12,7 +12,7 @@
 use super::gemm::{View, gemm};
 use super::kernel::{Checkerboard, filter_kernel, novelty_kernel};
 use super::lanes::{distances_to, squared_norm};
-use super::online::{Boundary, LevelResult, clip_too_short};
+use super::online::{LevelResult, NoveltyPeak, clip_too_short};
 use super::params::{Distance, ParamError, SegmentParams};
 
 /// The band of a clip's distance matrix: `d(i, i + k)` for `k < width`.
@@ -170,7 +170,7 @@ fn finish(nov: Vec<f64>, params: SegmentParams, m: usize, want_curve: bool) -> L
             && x >= params.theta
             && let Some(frame) = i.checked_sub(shift).filter(|&f| f > 0 && f < m)
         {
-            boundaries.push(Boundary { frame, novelty: x });
+            boundaries.push(NoveltyPeak { frame, novelty: x });
         }
     }
     let curve = if want_curve { (0..m).map(|c| smoothed.get(c + shift).copied()).collect() } else { Vec::new() };

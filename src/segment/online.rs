@@ -16,9 +16,11 @@ pub(crate) use super::window::{Window, with_flush_buffers, with_rows_buffer};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// A confirmed segment boundary at the analysis rate.
+/// A peak of the smoothed novelty that the paper's rule confirmed (a local maximum at or
+/// above theta), at the analysis rate: what the algorithm finds. The analysis turns it into a
+/// [`Boundary`](crate::analysis::Boundary) with times, strength and scale.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Boundary {
+pub struct NoveltyPeak {
     /// 0-based analysis frame of the **first frame of the new segment** (ALGORITHM.md section 4).
     pub frame: usize,
     /// Smoothed novelty at the peak.
@@ -34,7 +36,7 @@ pub struct Step {
     /// Smoothed novelty at this step.
     pub smoothed: f64,
     /// A boundary confirmed at this step, if any (already cut to frames `> 0`).
-    pub boundary: Option<Boundary>,
+    pub boundary: Option<NoveltyPeak>,
 }
 
 /// One granularity level: its kernel, its filter buffer and its peak test.
@@ -146,7 +148,7 @@ impl Level {
         // the middle value is the first maximum of P
         let boundary = if p0 < p1 && p1 >= p2 && p1 >= self.params.theta {
             let frame = t - lag - 1;
-            (frame > 0).then_some(Boundary { frame: frame as usize, novelty: p1 })
+            (frame > 0).then_some(NoveltyPeak { frame: frame as usize, novelty: p1 })
         } else {
             None
         };
@@ -207,7 +209,7 @@ impl OnlineSegmenter {
     }
 
     /// Feeds one feature frame (`dim` values); returns the boundary confirmed by it, if any.
-    pub fn push(&mut self, frame: &[f64]) -> Option<Boundary> {
+    pub fn push(&mut self, frame: &[f64]) -> Option<NoveltyPeak> {
         self.push_step(frame).boundary
     }
 
@@ -227,7 +229,7 @@ impl OnlineSegmenter {
 
     /// Ends a finite clip: feeds the zero flush so that peaks near the end are confirmed,
     /// returns the boundaries it confirms (frames `< frames()`), and resets the segmenter.
-    pub fn finish(&mut self) -> Vec<Boundary> {
+    pub fn finish(&mut self) -> Vec<NoveltyPeak> {
         let mut out = Vec::new();
         self.finish_steps(|s| out.extend(s.boundary));
         out
@@ -270,7 +272,7 @@ pub struct LevelResult {
     /// The parameters used.
     pub params: SegmentParams,
     /// Boundaries, ascending, all in `1..frames`.
-    pub boundaries: Vec<Boundary>,
+    pub boundaries: Vec<NoveltyPeak>,
     /// Smoothed novelty aligned to boundary frames: `curve[c]` is the value whose local
     /// maximum marks boundary `c` (`None` where undefined). Empty unless requested.
     pub curve: Vec<Option<f64>>,

@@ -4,7 +4,7 @@
 
 use super::SegArgs;
 use anyhow::{Context, Result};
-use bevy_mocap_seg::analysis::stream::{LineOutcome, LiveStream, StreamBoundary};
+use bevy_mocap_seg::analysis::stream::{LineOutcome, LiveStream, StreamReport};
 use clap::Args;
 use serde_json::json;
 use std::io::{BufRead, Write};
@@ -71,10 +71,10 @@ fn run_stream(live: &mut LiveStream, input: impl BufRead, source: &str) -> Resul
     let mut out = out.lock();
     let fps = live.fps();
     let faults_before = live.faults();
-    let mut print = |b: StreamBoundary| -> Result<()> {
+    let mut print = |b: StreamReport| -> Result<()> {
         let line = json!({
             "stream": b.stream, "level": b.boundary.level, "index": b.index,
-            "frame": b.boundary.frame, "time": b.boundary.frame as f64 / fps, "novelty": b.boundary.novelty,
+            "frame": b.boundary.frame, "time": b.boundary.time, "novelty": b.boundary.novelty,
             "strength": b.boundary.strength, "scale": b.boundary.scale, "state": b.boundary.state.name(), "latency_frames": b.latency_frames,
             "latency_seconds": b.latency_frames as f64 / fps,
         });
