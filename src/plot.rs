@@ -40,6 +40,12 @@ impl Default for PlotSize {
 /// Why a plot could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// The file name does not end in `.png`, the one image format plots are written in.
+    #[error("{}: plots are written as PNG: give a file name ending in .png", path.display())]
+    NotPng {
+        /// The file asked for.
+        path: std::path::PathBuf,
+    },
     /// The analysis was made without its curves.
     #[error("the analysis has no novelty curves (analyse with curves)")]
     NoCurves,
@@ -53,10 +59,18 @@ pub enum PlotError {
     },
 }
 
+/// Checks that `path` names a PNG file (before any analysis is spent on a plot that cannot be
+/// written).
+pub fn check_png_path(path: &Path) -> Result<(), PlotError> {
+    let png = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    if png { Ok(()) } else { Err(PlotError::NotPng { path: path.to_path_buf() }) }
+}
+
 /// Draws the analysis (it needs its curves: analyse with `curves: true`) to a PNG file, the
 /// segment bands coloured as `color_by` says (by kind, each band is labelled with its kind
 /// and a legend under the title gives each kind's colour, segments and duration).
 pub fn plot_png(a: &Analysis, title: &str, path: &Path, size: PlotSize, color_by: ColorBy) -> Result<(), PlotError> {
+    check_png_path(path)?;
     register_font();
     if a.levels.iter().any(|l| l.curve.is_empty()) {
         return Err(PlotError::NoCurves);

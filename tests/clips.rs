@@ -259,6 +259,13 @@ fn plot_draws_curve_boundaries_and_shaded_segments_per_level() {
         Some(2),
         "never overwrites"
     );
+    // a name that is not .png: refused at once, naming the file, nothing written
+    let bvh = out.join("fig.bvh");
+    let o = run(&["plot", "assets/86_01.amc", "-o", bvh.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("fig.bvh") && err.contains("PNG") && err.trim().lines().count() == 1, "{err}");
+    assert!(!bvh.exists());
 }
 
 #[test]

@@ -154,6 +154,7 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
 
 /// Plots the novelty curves of every level.
 pub fn plot(cmd: &PlotCmd) -> Result<()> {
+    bevy_mocap_seg::plot::check_png_path(&cmd.output)?;
     if cmd.output.exists() && !cmd.force {
         bail!("{} already exists (use --force to overwrite)", cmd.output.display());
     }
