@@ -39,10 +39,14 @@ def positions(binary, take):
 
 
 def mocap_seg_seconds(binary, take, extra, repeat):
+    """Best compute time and boundary count, or (None, its one-line error) when the take
+    cannot be segmented so (the paper's 8 s window on a 3 s clip)."""
     best, doc = math.inf, None
     for _ in range(repeat):
-        out = subprocess.run([binary, "segment", str(take), *extra], check=True, capture_output=True, text=True).stdout
-        doc = json.loads(out)
+        run = subprocess.run([binary, "segment", str(take), *extra], capture_output=True, text=True)
+        if run.returncode != 0:
+            return None, run.stderr.strip()
+        doc = json.loads(run.stdout)
         best = min(best, doc["timing"]["compute_seconds"])
     level = doc["levels"][0] if "levels" in doc else doc
     return best, len(level["boundaries"])
@@ -66,6 +70,8 @@ def main():
     takes = a.takes or DEFAULT_TAKES
     print(f"{'take':24} {'frames':>6} {'ruptures s':>10} {'#b':>4} {'default s':>10} {'#b':>4} "
           f"{'paper s':>9} {'#b':>4} {'x default':>9} {'x paper':>8}")
+    total = {"frames": 0, "ruptures": 0.0, "default": 0.0}
+    notes = []
     for take in takes:
         if not take.exists():
             sys.exit(f"{take}: no such file")
@@ -73,7 +79,25 @@ def main():
         r, rb = ruptures_seconds(x, a.repeat)
         d, db = mocap_seg_seconds(a.bin, take, [], a.repeat)
         p, pb = mocap_seg_seconds(a.bin, take, ["--method", "paper"], a.repeat)
-        print(f"{take.name:24} {len(x):6} {r:10.4f} {rb:4} {d:10.4f} {db:4} {p:9.4f} {pb:4} {r / d:9.1f} {r / p:8.1f}")
+        cell = lambda t, n, w: (f"{t:{w}.4f} {n:4}" if t is not None else f"{'-':>{w}} {'-':>4}")
+        ratio = lambda t: f"{r / t:.1f}" if t else "-"
+        for t, msg in ((d, db), (p, pb)):
+            if t is None:
+                notes.append(msg)
+        print(f"{take.name:24} {len(x):6} {r:10.4f} {rb:4} {cell(d, db, 10)} {cell(p, pb, 9)} "
+              f"{ratio(d):>9} {ratio(p):>8}")
+        if d is not None:
+            total["frames"] += len(x)
+            total["ruptures"] += r
+            total["default"] += d
+    if total["default"] > 0:
+        hours = total["frames"] / 30 / 3600
+        print(f"all takes the default segments ({total['frames']} frames, {hours * 60:.1f} min of motion): "
+              f"ruptures {total['ruptures']:.3f} s ({hours / total['ruptures'] * 60:.1f} h/min), "
+              f"mocap-seg default {total['default']:.3f} s ({hours / total['default'] * 60:.1f} h/min), "
+              f"one thread each for ruptures, every core for mocap-seg's novelty")
+    for n in notes:
+        print("note:", n)
 
 
 if __name__ == "__main__":
