@@ -94,3 +94,42 @@ fn what_the_cli_reads_is_checked() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// What the CLI writes reads back through the library's document types as the same
+/// document: read and written again, `segment` (one level and several), `--curves`, and a
+/// cut's `segments.json` come out byte for byte as they went in.
+#[test]
+fn every_document_reads_back_and_writes_again_byte_for_byte() {
+    use bevy_mocap_seg::document::AnyDocument;
+    let dir = std::env::temp_dir().join(format!("mocap-seg-schema-roundtrip-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let take = "assets/test_mocapbank.bvh";
+    let mut texts = Vec::new();
+    for args in [
+        vec!["segment", take],
+        vec!["segment", take, "--levels", "2,6", "--curves"],
+        vec!["segment", take, "--method", "paper", "--window", "4"],
+    ] {
+        let o = common::run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        texts.push(String::from_utf8(o.stdout).unwrap());
+    }
+    let o = common::run(&["cut", take, "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    texts.push(std::fs::read_to_string(dir.join("segments.json")).unwrap());
+    for (k, text) in texts.iter().enumerate() {
+        let again = match AnyDocument::from_json(text).unwrap_or_else(|e| panic!("document {k}: {e}")) {
+            AnyDocument::Segments(d) => {
+                assert_eq!(d.levels.len(), if k == 1 { 2 } else { 1 }, "document {k}");
+                assert!(d.levels.iter().enumerate().all(|(l, lv)| lv.boundaries.iter().all(|b| b.level == l)));
+                d.to_json_text()
+            }
+            AnyDocument::Cut(c) => {
+                assert_eq!(k, 3, "only the cut's index is a cut index");
+                c.to_json_text()
+            }
+        };
+        assert_eq!(&again, text, "document {k} does not write back as read");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
