@@ -233,8 +233,10 @@ fn screenshot_driver(
         return;
     }
     view.settled += 1;
-    // a few frames for the pose, the colour and the render to catch up
-    if view.settled < 12 {
+    // a few frames for the pose, the colour and the render to catch up, and the stream's last
+    // decisions (a provisional boundary confirmed or withdrawn by its flush) to arrive
+    // (bounded: a busy machine renders slowly, but does not stop)
+    if view.settled < 12 || (view.provisional.pending.is_some() && view.settled < 240) {
         return;
     }
     match view.capturing {
