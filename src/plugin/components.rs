@@ -87,7 +87,8 @@ impl Segmenter {
 /// segmenter confirms each [`SegmentBoundary`] half a window and a filter after it, as it
 /// would for a stream or a skinned avatar. Without it, a clip's boundaries come from its
 /// analysis, on its markers. (What a benchmark of live crowds, or a demonstration of the
-/// live latency, wants.)
+/// live latency, wants.) It is read when the clip spawns: added or removed later, it applies
+/// with the next change of the entity's [`Segmenter`].
 #[derive(Component, Reflect, Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[reflect(Component, Default, Debug)]
 pub struct SegmentLive;
@@ -146,6 +147,15 @@ pub struct Segments {
 }
 
 impl Segments {
+    /// Empty live tracks at `params`' levels, which fill as boundaries are confirmed.
+    pub fn live(fps: f64, params: &[SegmentParams]) -> Self {
+        let levels = params
+            .iter()
+            .map(|&params| SegmentTrack { params, boundaries: Vec::new(), segments: Vec::new(), curve: Vec::new() })
+            .collect();
+        Segments { known_clip: false, fps, levels }
+    }
+
     /// The segments of a clip known in advance, from its analysis.
     pub fn from_analysis(a: &crate::analysis::Analysis) -> Self {
         Segments {

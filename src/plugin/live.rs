@@ -7,8 +7,7 @@
 //! and the app's virtual time otherwise, so frame-rate changes do not move boundaries.
 
 use super::components::{
-    CurrentSegment, FinishSegmentation, MocapSegSettings, SegmentBoundary, SegmentTrack, Segmenter, Segments,
-    SkeletonJoints,
+    CurrentSegment, FinishSegmentation, MocapSegSettings, SegmentBoundary, Segmenter, Segments, SkeletonJoints,
 };
 use super::spawn::ClipClock;
 use super::stream::MotionStream;
@@ -243,18 +242,7 @@ pub fn start_live_segmentation(
         });
         match state {
             Ok(state) => {
-                // live tracks: they fill as boundaries are confirmed
-                let levels = state
-                    .params
-                    .iter()
-                    .map(|&params| SegmentTrack {
-                        params,
-                        boundaries: Vec::new(),
-                        segments: Vec::new(),
-                        curve: Vec::new(),
-                    })
-                    .collect();
-                let segments = Segments { known_clip: false, fps: seg.options.fps, levels };
+                let segments = Segments::live(seg.options.fps, &state.params);
                 commands.entity(entity).insert((segments, state, CurrentSegment::default()));
             }
             Err(e) => {

@@ -7,7 +7,7 @@
 //! the boundaries and the faults each update. Every frame of the stream is analysed, at its
 //! own timestamps, whatever the app's frame rate.
 
-use super::components::{CurrentSegment, SegmentBoundary, SegmentTrack, Segmenter, Segments, SkeletonJoints};
+use super::components::{CurrentSegment, SegmentBoundary, Segmenter, Segments, SkeletonJoints};
 use crate::analysis::stream::{LineOutcome, LiveStream, StreamReport};
 use bevy::prelude::*;
 use std::io::{BufRead, BufReader, ErrorKind};
@@ -153,12 +153,7 @@ pub fn start_motion_streams(
                 continue;
             }
         };
-        let tracks = live
-            .params()
-            .iter()
-            .map(|&params| SegmentTrack { params, boundaries: Vec::new(), segments: Vec::new(), curve: Vec::new() })
-            .collect();
-        let segments = Segments { known_clip: false, fps: opts.fps, levels: tracks };
+        let segments = Segments::live(opts.fps, live.params());
         let (tx, rx) = sync_channel(1024);
         let latest = Arc::new(Mutex::new(Latest::default()));
         let stop = Arc::new(AtomicBool::new(false));
