@@ -71,9 +71,9 @@ impl ClipClock {
 /// entity, reused by the rest (a thousand copies of a clip are analysed once and hold no
 /// copy of its curves).
 struct KnownClip {
-    segments: Option<Segments>,
-    /// Why the clip could not be segmented with the settings.
-    error: Option<String>,
+    /// The clip's segments, or why it could not be segmented with the settings (`None`:
+    /// no analysis asked for).
+    analysis: Option<Result<Segments, String>>,
     graph: Handle<AnimationGraph>,
     node: AnimationNodeIndex,
     clip: Handle<AnimationClip>,
@@ -120,24 +120,21 @@ fn known_clip(
         return Arc::clone(k);
     }
     let mut clip = motion.clip.clone();
-    let (mut segments, mut error) = (None, None);
-    if let Some(seg) = segmenter {
-        match segment_known_clip(&motion.skeleton, seg) {
-            Ok(s) => {
-                if let Some(mut marked) = clips.get(&motion.clip).cloned() {
-                    add_markers(&mut marked, &s);
-                    clip = clips.add(marked);
-                }
-                segments = Some(s);
+    let analysis = segmenter.map(|seg| match segment_known_clip(&motion.skeleton, seg) {
+        Ok(s) => {
+            if let Some(mut marked) = clips.get(&motion.clip).cloned() {
+                add_markers(&mut marked, &s);
+                clip = clips.add(marked);
             }
-            Err(e) => {
-                warn!("segmenting the clip of {id}: {e}");
-                error = Some(e.to_string());
-            }
+            Ok(s)
         }
-    }
+        Err(e) => {
+            warn!("segmenting the clip of {id}: {e}");
+            Err(e.to_string())
+        }
+    });
     let (graph, node) = AnimationGraph::from_clip(clip.clone());
-    let k = Arc::new(KnownClip { segments, error, graph: graphs.add(graph), node, clip });
+    let k = Arc::new(KnownClip { analysis, graph: graphs.add(graph), node, clip });
     known.0.insert(key, Arc::clone(&k));
     k
 }
@@ -190,12 +187,15 @@ pub fn spawn_motion_clips(
         // a clip segmented live is not analysed: its segments come as they are found
         let analysed = segmenter.filter(|_| !live);
         let shared = known_clip(&mut known, root.0.id(), motion, analysed, &mut clips, &mut graphs);
-        if let Some(segments) = &shared.segments {
-            commands.entity(entity).insert((segments.clone(), super::CurrentSegment::default()));
-        }
-        if let Some(e) = &shared.error {
+        match &shared.analysis {
+            Some(Ok(segments)) => {
+                commands.entity(entity).insert((segments.clone(), super::CurrentSegment::default()));
+            }
             // kept until the segmenter changes, as for live settings that cannot work
-            commands.entity(entity).insert(SegmenterError(e.clone()));
+            Some(Err(e)) => {
+                commands.entity(entity).insert(SegmenterError(e.clone()));
+            }
+            None => {}
         }
         let node = shared.node;
         let mut player = AnimationPlayer::default();
