@@ -73,6 +73,16 @@ pub fn companion_names(format: Format, path: &Path) -> Vec<String> {
     names
 }
 
+/// Where the companion file of `path` (of `format`) is: `given` when there is one, else the
+/// first of [`companion_names`] beside it that exists; `None` for a format that needs none.
+pub fn companion_path(format: Format, path: &Path, given: Option<&Path>) -> Result<Option<PathBuf>, LoadError> {
+    match (format.spec().companion, given) {
+        (None, _) => Ok(None),
+        (Some(_), Some(p)) => Ok(Some(p.to_path_buf())),
+        (Some(_), None) => asf::find_skeleton(path).map(Some),
+    }
+}
+
 fn unsupported(path: &Path) -> LoadError {
     let list = format::extensions().map(|e| format!(".{e}")).collect::<Vec<_>>().join(", ");
     LoadError::new(path, format!("unsupported file type (expected one of: {list})"))
@@ -98,15 +108,9 @@ impl Motion {
             let format = Format::sniff(&bytes).ok_or_else(|| unsupported(path))?;
             return Motion::decode(path, format, bytes, None, opts);
         };
-        let companion = match format.spec().companion {
+        let companion = match companion_path(format, path, opts.skeleton.as_deref())? {
             None => None,
-            Some(_) => {
-                let found = match &opts.skeleton {
-                    Some(p) => p.clone(),
-                    None => asf::find_skeleton(path)?,
-                };
-                Some(Companion { bytes: read_bytes(&found)?, path: found })
-            }
+            Some(found) => Some(Companion { bytes: read_bytes(&found)?, path: found }),
         };
         Motion::decode(path, format, read_bytes(path)?, companion, opts)
     }

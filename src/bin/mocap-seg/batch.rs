@@ -250,8 +250,12 @@ fn process(
 fn up_to_date(file: &Path, rel: &str, result_path: &Path, settings_key: &str) -> Option<Outcome> {
     let result_time = mtime(result_path)?;
     let mut inputs = vec![mtime(file)?];
-    if Format::from_path(file) == Some(Format::Amc) {
-        inputs.push(mtime(&motion::asf::find_skeleton(file).ok()?)?);
+    let companion = match Format::from_path(file) {
+        Some(format) => motion::read::companion_path(format, file, None).ok()?,
+        None => None,
+    };
+    if let Some(companion) = companion {
+        inputs.push(mtime(&companion)?);
     }
     if inputs.iter().any(|t| *t > result_time) {
         return None;
