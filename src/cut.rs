@@ -277,7 +277,9 @@ pub struct CutPlan {
 
 /// Plans the cut of a take of `frames` source frames at `fps` at the given source-frame
 /// boundaries: short segments merged (`min_len` frames), `handles` frames added each side.
-/// `params` describes where the boundaries came from, for the index.
+/// `params` describes where the boundaries came from, for the index. The pieces are in
+/// `source`'s own format where it has a writer; a source without one (FBX) gets BVH pieces
+/// and the GLB beside them that the index names ([`companion_glb`]).
 #[allow(clippy::too_many_arguments)]
 pub fn make_plan(
     file: &Path,
@@ -287,9 +289,10 @@ pub fn make_plan(
     bounds: &[usize],
     min_len: usize,
     handles: usize,
-    ext: &str,
+    source: &Source,
     params: CutParams,
 ) -> CutPlan {
+    let ext = source.extension();
     let mut b: Vec<usize> = bounds.iter().copied().filter(|&f| f > 0 && f < frames).collect();
     b.sort_unstable();
     b.dedup();
@@ -324,7 +327,7 @@ pub fn make_plan(
                 end_time: p.end as f64 / fps,
             })
             .collect(),
-        glb: None,
+        glb: companion_glb(source, file),
     };
     CutPlan { pieces, names, index }
 }

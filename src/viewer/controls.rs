@@ -55,7 +55,7 @@ fn cut_clips(viewer: &Viewer) -> Result<PathBuf, String> {
         &bounds,
         0,
         0,
-        source.extension(),
+        &source,
         CutParams::Segmented(Box::new(LevelParams::of(&l.analysis, level))),
     );
     let out = fresh_path(&l.path, "_clips", "");

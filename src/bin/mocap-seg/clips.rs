@@ -112,7 +112,7 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
             (frames, CutParams::Segmented(Box::new(LevelParams::of(&a, level))))
         }
     };
-    let mut plan = cut::make_plan(
+    let plan = cut::make_plan(
         file,
         clip.format,
         fps,
@@ -120,17 +120,13 @@ pub fn cut(cmd: &CutCmd) -> Result<()> {
         &bounds,
         secs_to_frames(cmd.min_length, fps, "--min-length")?,
         secs_to_frames(cmd.handles, fps, "--handles")?,
-        source.extension(),
+        &source,
         params,
     );
-    let companion = cut::companion_glb(&source, file);
-    if let Some(name) = &companion {
-        plan.index.glb = Some(name.clone());
-    }
     let text = plan.index.to_json_text();
     if !cmd.dry_run {
         cut::write_plan(&plan, &source, &cmd.out, cmd.force)?;
-        if let Some(name) = companion {
+        if let Some(name) = &plan.index.glb {
             eprintln!(
                 "{} is {}: no FBX writer exists, so the pieces are BVH, and {name} holds one animation per piece",
                 file.display(),
