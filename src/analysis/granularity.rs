@@ -18,11 +18,18 @@
 //!
 //! `W` is at most half the clip ([`MAX_CLIP_FRACTION`]), so every width fits in it; the JSON's
 //! note says when the clip made it shorter than asked.
+//!
+//! Every automatic level is analysed at three scales, fine, medium and coarse
+//! ([`SCALE_FACTORS`]), each its own octave, so that each boundary carries how far it persists
+//! ([`scales`](super::scales)); the coarse scale runs on frames averaged in fours
+//! ([`COARSE_DECIMATION`], `ladder.rs`).
 
+pub use super::ladder::COARSE_DECIMATION;
+use super::ladder::{Plan, Run, at_full_rate, plan, run_rates};
 use super::mix::OctaveMix;
 use super::scales::{Nested, Pick, at_scale, nest};
 use crate::method::peaks::PeakOptions;
-use crate::segment::{self, LevelResult, Mode, NoveltyPeak, ParamError, SegmentOptions, SegmentParams, Width};
+use crate::segment::{LevelResult, Mode, NoveltyPeak, ParamError, SegmentOptions, SegmentParams, Width};
 use serde::Serialize;
 
 /// The central window of the default granularity, seconds.
@@ -195,54 +202,6 @@ pub fn auto_peaks(
 /// ([`scales`](super::scales)) and the presets select from one analysis.
 pub const SCALE_FACTORS: [f64; 3] = [0.5, 1.0, 2.0];
 
-/// One scale's plan: its central kernel, its octave's kernels, the note on a short clip.
-struct Plan {
-    /// The granularity factors it stands for (several when a short clip makes them equal).
-    factors: Vec<f64>,
-    centre: SegmentParams,
-    kernels: Vec<SegmentParams>,
-    note: Option<String>,
-}
-
-/// The octave at granularity `factor` for a clip of `frames` frames.
-fn plan(factor: f64, frames: usize, fps: f64, template: &SegmentOptions) -> Result<Plan, ParamError> {
-    let at = |w: Width| SegmentOptions { window: w, ..template.clone() }.resolve(fps);
-    let (centre, widths) = octave(factor, frames, fps);
-    if widths.is_empty() {
-        let even = frames - frames % 2;
-        if even < 4 {
-            return Err(ParamError::unusable(format!(
-                "the clip has {frames} analysis frames at {fps} fps: at least 4 are needed to segment it"
-            )));
-        }
-        let whole = at(Width::Frames(even))?;
-        let note = format!(
-            "the clip ({:.2} s) is shorter than the narrowest automatic window ({:.2} s): window {:.2} s, the whole clip",
-            frames as f64 / fps,
-            centre * 2f64.powf(LADDER_THIRDS[0] / 3.0),
-            even as f64 / fps
-        );
-        return Ok(Plan { factors: vec![factor], centre: whole, kernels: vec![whole], note: Some(note) });
-    }
-    // (a clip of a few frames: the centre is still a valid kernel, at least 4 frames)
-    let centre_params = at(Width::Seconds(centre.max(4.0 / fps)))?;
-    let kernels = octave_kernels(&centre_params, template, frames, fps)?;
-    let kernels = if kernels.is_empty() { vec![centre_params] } else { kernels };
-    let asked = CENTRE_SECONDS * factor;
-    // the widths as used (whole even frames), like the window the level reports
-    let secs = |p: &SegmentParams| p.n_nov as f64 / fps;
-    let note = (centre < asked).then(|| {
-        format!(
-            "the clip ({:.2} s) is shorter than twice the central window ({asked} s): window {:.2} s, widths {:.2} s to {:.2} s",
-            frames as f64 / fps,
-            secs(&centre_params),
-            secs(&kernels[0]),
-            secs(&kernels[kernels.len() - 1])
-        )
-    });
-    Ok(Plan { factors: vec![factor], centre: centre_params, kernels, note })
-}
-
 /// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
 /// `factor`. Every scale of [`SCALE_FACTORS`] (and `factor`, if it is not one) is analysed
 /// in one pass sharing the distances: each its octave's curves averaged ([`OctaveMix`]),
@@ -273,7 +232,7 @@ pub fn analyze_auto(
     for f in factors {
         let p = plan(f, frames, fps, template)?;
         match plans.last_mut() {
-            Some(last) if last.centre.n_nov == p.centre.n_nov => {
+            Some(last) if last.report.n_nov == p.report.n_nov => {
                 last.factors.push(f);
                 if f == factor {
                     last.note = p.note;
@@ -282,40 +241,43 @@ pub fn analyze_auto(
             _ => plans.push(p),
         }
     }
-    let mut kernels: Vec<SegmentParams> = Vec::new();
-    for k in plans.iter().flat_map(|p| &p.kernels) {
-        if !kernels.contains(k) {
-            kernels.push(*k);
-        }
-    }
-    let results = segment::segment_levels(features, dim, &kernels, mode, true)?;
-    let len = results.iter().map(|r| r.curve.len()).max().unwrap_or(frames);
-    // per scale: its curve, peak settings and widths' means, and its boundaries
+    let runs = run_rates(&plans, features, dim, mode)?;
+    // the curves' length at the analysis rate (the online mode's run past the clip's end)
+    let len =
+        runs.iter().filter(|r| r.rate == 1).flat_map(|r| &r.results).map(|r| r.curve.len()).max().unwrap_or(frames);
+    // per scale: its curve (at the analysis rate), peak settings and widths' means, and its
+    // boundaries
     let mut scales = Vec::with_capacity(plans.len());
     let mut picks: Vec<Vec<Pick>> = Vec::with_capacity(plans.len());
     for p in &plans {
+        let Run { kernels, results, .. } = runs.iter().find(|r| r.rate == p.rate).expect("every rate ran");
         let mine: Vec<&LevelResult> = p
             .kernels
             .iter()
             .map(|k| &results[kernels.iter().position(|x| x == k).expect("every kernel ran")])
             .collect();
+        let own_len = if p.rate == 1 { len } else { mine.iter().map(|r| r.curve.len()).max().unwrap_or(0) };
         let mut mix = OctaveMix::new(mine.len());
-        let mut curve = vec![None; len];
-        for t in 0..len {
+        let mut curve = vec![None; own_len];
+        for t in 0..own_len {
             for (w, r) in mine.iter().enumerate() {
                 let v = r.curve.get(t).copied().flatten().unwrap_or(f64::NAN);
                 mix.push(w, v, |i, a| curve[i] = a.is_finite().then_some(a));
             }
         }
         let widest = p.kernels.iter().map(|k| k.n_nov).max().unwrap_or(p.centre.n_nov);
-        let peaks = auto_peaks(rule, &p.centre, widest, fps)?;
-        let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames);
+        let peaks = auto_peaks(rule, &p.centre, widest, fps / p.rate as f64)?;
+        let (boundaries, strengths) = super::pick_boundaries(&curve, peaks, frames.div_ceil(p.rate));
         let mine_picks = boundaries
             .iter()
             .zip(&strengths)
-            .map(|(b, &strength)| Pick { frame: b.frame, novelty: b.novelty, strength })
+            .map(|(b, &strength)| Pick { frame: b.frame * p.rate, novelty: b.novelty, strength })
+            .filter(|b| b.frame < frames)
             .collect();
-        scales.push((curve, peaks, mix.means()));
+        // a decimated scale's curve holds each of its values for its frames
+        let curve =
+            if p.rate == 1 { curve } else { (0..len).map(|t| curve.get(t / p.rate).copied().flatten()).collect() };
+        scales.push((curve, at_full_rate(peaks, p.rate), mix.means()));
         picks.push(mine_picks);
     }
     // a coarser scale's boundary looks for its match within half its minimum segment
@@ -324,14 +286,14 @@ pub fn analyze_auto(
     let nested = nest(&picks, &tolerance, anchor);
     let own = plans.iter().position(|p| p.factors.contains(&factor)).unwrap_or(0);
     let chosen = at_scale(&nested, own);
-    let centres: Vec<f64> = plans.iter().map(|p| p.centre.n_nov as f64 / fps).collect();
+    let centres: Vec<f64> = plans.iter().map(|p| p.report.n_nov as f64 / fps).collect();
     let plan = &plans[own];
     let (curve, peaks, means) = scales.swap_remove(own);
     Ok(AutoLevel {
         strengths: chosen.iter().map(|n| n.at.strength).collect(),
         scales: chosen.iter().map(|n| (centres[n.scale], n.scale_strength)).collect(),
         result: LevelResult {
-            params: plan.centre,
+            params: plan.report,
             // (a boundary placed by another scale: this scale's novelty there)
             boundaries: chosen
                 .iter()
@@ -344,12 +306,12 @@ pub fn analyze_auto(
         },
         peaks,
         choice: WindowChoice {
-            chosen: plan.centre.n_nov as f64 / fps,
+            chosen: plan.report.n_nov as f64 / fps,
             candidates: plan
                 .kernels
                 .iter()
                 .zip(means)
-                .map(|(p, mean_novelty)| Candidate { window: p.n_nov as f64 / fps, mean_novelty })
+                .map(|(p, mean_novelty)| Candidate { window: p.n_nov as f64 * plan.rate as f64 / fps, mean_novelty })
                 .collect(),
             scales: centres.clone(),
             note: plan.note.clone(),

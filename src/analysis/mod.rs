@@ -2,6 +2,7 @@
 //! resampling to the analysis rate, feature frames, and one or several segmentation levels.
 
 pub mod granularity;
+mod ladder;
 pub mod live;
 pub mod mix;
 mod route;

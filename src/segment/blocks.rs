@@ -1,9 +1,9 @@
 //! The online algorithm over a whole clip as blocks of steps (issue 9).
 //!
 //! Each block of steps computes the distances of its new frames to the `n_nov - 1` frames
-//! before them, a panel of 64 steps at a time in register tiles (`segment/tiles/`: directly,
-//! difference, square, sum, so no distance loses digits to cancellation), and while they are
-//! in cache feeds them to the novelty's diagonal form (`segment/diagonal.rs`): running sums
+//! before them, a panel of 64 steps at a time (Euclidean: one matrix product of centred
+//! frames, `segment/gram.rs`; cityblock and cosine: register tiles, `segment/tiles/`), and
+//! while they are in cache feeds them to the novelty's diagonal form (`segment/diagonal.rs`): running sums
 //! along the distance matrix's anti-diagonals, `O(n)` work per step instead of the `O(n^2)`
 //! of the kernel dot product. It is the novelty of the frame-by-frame segmenter, in the same
 //! online semantics (zero frames before the clip, the zero flush after it), up to rounding.
@@ -16,6 +16,7 @@
 //! first lags.
 
 use super::diagonal::{DiagonalKernel, Diagonals, PANEL_STEPS};
+use super::gram;
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
 use super::pool;
@@ -47,6 +48,9 @@ struct Clip<'a> {
     kmax: usize,
     kind: Distance,
     zeros: Vec<f64>,
+    /// The clip's mean frame, which the Euclidean distances' product form subtracts from
+    /// every frame (padding included) first ([`gram`]); empty for the other distances.
+    centre: Vec<f64>,
     kernels: Vec<Arc<DiagonalKernel>>,
     /// Each level's steps (its novelty's length).
     steps: Vec<usize>,
@@ -71,8 +75,11 @@ impl Clip<'_> {
 /// One worker's buffers.
 #[derive(Default)]
 struct Scratch {
-    /// The frames a block reads, coordinate by coordinate (`kmax + chunk(kmax)` columns).
+    /// The frames a block reads (`kmax + chunk(kmax)` of them): centred, frame by frame, for
+    /// the Euclidean distance; coordinate by coordinate for the others.
     block: Vec<f64>,
+    /// A panel's dot products (the Euclidean distance).
+    products: Vec<f64>,
     norms: Vec<f64>,
     /// A panel's distances, one row per lag: `dist[q * PANEL + c]` = d(new frame of step
     /// `t0 + c0 + c`, the frame `kmax - q` before it).
@@ -129,17 +136,33 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
     let frames = features.len() / dim.max(1);
     let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
     let rows = steps.iter().copied().max().unwrap_or(0);
-    novelty_steps(features, dim, levels, steps, rows, true)
+    let centre = centre_for(features, dim, levels);
+    novelty_steps(features, dim, levels, steps, rows, true, centre)
+}
+
+/// The frame the Euclidean distances' product form centres on: the clip's mean (empty for
+/// the other distances, which take no product form).
+pub(crate) fn centre_for(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<f64> {
+    match levels.first() {
+        Some(p) if p.distance == Distance::Euclidean => gram::mean(features, dim),
+        _ => Vec::new(),
+    }
 }
 
 /// The sums over the pairs of clip frames alone (`frames * dim` values, at least `n_nov`
 /// frames) for each level: step `t` (of `frames + n_nov / 2`) sums `K(i, j) d(a_i, a_j)` over
 /// its window of frames `t - n_nov + 1 ..= t`, pairs with a frame outside the clip left out.
 /// The offline variant adds those pairs (its padded corners) in closed form.
-pub(crate) fn clip_pairs_novelty(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<Vec<f64>> {
+/// `centre` is [`centre_for`] the clip.
+pub(crate) fn clip_pairs_novelty(
+    features: &[f64],
+    dim: usize,
+    levels: &[SegmentParams],
+    centre: Vec<f64>,
+) -> Vec<Vec<f64>> {
     let frames = features.len() / dim.max(1);
     let steps = levels.iter().map(|p| frames + p.n_nov / 2).collect();
-    novelty_steps(features, dim, levels, steps, frames, false)
+    novelty_steps(features, dim, levels, steps, frames, false, centre)
 }
 
 /// The novelty of `steps[l]` steps of each level, the first `rows` of them bringing a frame.
@@ -150,6 +173,7 @@ fn novelty_steps(
     steps: Vec<usize>,
     rows: usize,
     zero_frames: bool,
+    centre: Vec<f64>,
 ) -> Vec<Vec<f64>> {
     let frames = features.len() / dim.max(1);
     let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return Vec::new() };
@@ -163,6 +187,7 @@ fn novelty_steps(
         kmax: width - 1,
         kind,
         zeros: vec![0.0; dim],
+        centre,
         kernels: levels.iter().map(|p| DiagonalKernel::shared(p.n_nov, p.alpha_nov)).collect(),
         steps,
         rows,
@@ -245,22 +270,33 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     // the distance tiles take whole groups of 4 steps; the steps past the last are not used
     let padded = cols.next_multiple_of(4);
     let block_len = kmax + chunk(kmax);
-    let Scratch { block, norms, dist } = scratch;
-    // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a
-    // coordinate row fills a cache line
+    let Scratch { block, products, norms, dist } = scratch;
     let filled = kmax + padded;
-    for j0 in (0..filled).step_by(8) {
-        let group = 8.min(filled - j0);
-        let frames: [&[f64]; 8] = std::array::from_fn(|i| clip.frame(t0 + j0 + i.min(group - 1)));
-        for e in 0..dim {
-            let row = &mut block[e * block_len + j0..e * block_len + j0 + group];
-            for (x, f) in row.iter_mut().zip(&frames) {
-                *x = f[e];
+    if kind == Distance::Euclidean {
+        // frame by frame, centred: the distances come from dot products (gram.rs)
+        for jj in 0..filled {
+            let row = &mut block[jj * dim..(jj + 1) * dim];
+            for ((x, &f), &c) in row.iter_mut().zip(clip.frame(t0 + jj)).zip(&clip.centre) {
+                *x = f - c;
             }
+            norms[jj] = squared_norm(row);
         }
-        if kind == Distance::Cosine {
-            for (n, f) in norms[j0..j0 + group].iter_mut().zip(&frames) {
-                *n = squared_norm(f);
+    } else {
+        // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a
+        // coordinate row fills a cache line
+        for j0 in (0..filled).step_by(8) {
+            let group = 8.min(filled - j0);
+            let frames: [&[f64]; 8] = std::array::from_fn(|i| clip.frame(t0 + j0 + i.min(group - 1)));
+            for e in 0..dim {
+                let row = &mut block[e * block_len + j0..e * block_len + j0 + group];
+                for (x, f) in row.iter_mut().zip(&frames) {
+                    *x = f[e];
+                }
+            }
+            if kind == Distance::Cosine {
+                for (n, f) in norms[j0..j0 + group].iter_mut().zip(&frames) {
+                    *n = squared_norm(f);
+                }
             }
         }
     }
@@ -272,7 +308,11 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     // a panel of steps at a time: its distances are still in cache when the sums meet them
     for c0 in (0..padded).step_by(PANEL) {
         let width = PANEL.min(padded - c0);
-        band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
+        if kind == Distance::Euclidean {
+            gram::panel_distances(block, dim, norms, kmax + c0, kmax, width, products, dist);
+        } else {
+            band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
+        }
         let real = width.min(cols - c0);
         if !clip.zero_frames {
             // no pairs with the frames before the clip: step t has only t of them

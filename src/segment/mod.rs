@@ -12,6 +12,7 @@ mod cpu;
 mod diagonal;
 pub mod features;
 pub mod gemm;
+mod gram;
 pub mod kernel;
 pub(crate) mod lanes;
 pub mod multi;

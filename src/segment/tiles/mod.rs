@@ -6,9 +6,10 @@
 //! from the file system then, which alone costs more than segmenting a short clip), and
 //! none of the work in the zero triangle of `W` or outside the distance band.
 //!
-//! - [`band_distances`]: the distances of each new frame to the `kmax` frames before it,
-//!   directly (difference, square, sum: no dot-product form, so nothing cancels), 4 steps
-//!   by 12 lags per tile, each coordinate row loaded once per tile.
+//! - [`band_distances`]: the cityblock distances (or the cosine distance's dot products)
+//!   of each new frame to the `kmax` frames before it, 4 steps by 12 lags per tile, each
+//!   coordinate row loaded once per tile. (The Euclidean distance has a matrix-product form,
+//!   `super::gram`, which a general matrix multiply runs faster.)
 //! - [`scatter_frames`]: `N(b + c + u) += sum_k W[u, k] S_c[k]` for a live stream's block
 //!   of frames (or one frame), 8 rows of `W` by up to 4 frames per tile
 //!   ([`ScatterKernel::live`]), in an order that makes a block's result that of its frames
@@ -34,7 +35,7 @@ fn fast() -> bool {
     super::cpu::avx2_fma()
 }
 
-/// The distance band of a block: `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in
+/// The distance band of a block (cityblock or cosine): `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in
 /// `0..kmax` and `c` in `0..cols`, where coordinate `e` of block frame `j` is
 /// `block[e * stride + j]` and `norms[j]` its squared norm (read for the cosine distance
 /// only). `cols` is a multiple of 4 and the block holds `kmax + cols` frames.
@@ -50,6 +51,7 @@ pub(crate) fn band_distances(
     out: &mut [f64],
     ld: usize,
 ) {
+    assert!(kind != Distance::Euclidean, "Euclidean distances come from their product form (gram.rs)");
     assert!(cols.is_multiple_of(STEPS) && kmax + cols <= stride && ld >= cols, "bad block shape");
     assert!(dim == 0 || block.len() >= (dim - 1) * stride + kmax + cols, "block too short");
     assert!(out.len() >= kmax.saturating_sub(1) * ld + cols && norms.len() >= kmax + cols, "output too short");
@@ -94,8 +96,8 @@ pub(crate) fn band_distances(
 }
 
 /// Portable distance tile: for the 4 steps whose new frames are block frames `new..` and
-/// their predecessors `pred + j..` (`j < lags`), `out[at + j * ld + l]` = the distance (for
-/// the cosine distance, the dot product) of frames `new + l` and `pred + j + l`.
+/// their predecessors `pred + j..` (`j < lags`), `out[at + j * ld + l]` = the cityblock
+/// distance (for the cosine distance, the dot product) of frames `new + l` and `pred + j + l`.
 #[allow(clippy::too_many_arguments)]
 fn distance_tile(
     kind: Distance,
@@ -117,17 +119,14 @@ fn distance_tile(
             let p = &row[pred + j..pred + j + STEPS];
             for l in 0..STEPS {
                 s[l] += match kind {
-                    Distance::Euclidean => (n[l] - p[l]) * (n[l] - p[l]),
                     Distance::Cityblock => (n[l] - p[l]).abs(),
-                    Distance::Cosine => n[l] * p[l],
+                    Distance::Euclidean | Distance::Cosine => n[l] * p[l],
                 };
             }
         }
     }
     for (j, s) in sums.iter().enumerate().take(lags) {
-        for (o, &v) in out[at + j * ld..at + j * ld + STEPS].iter_mut().zip(s) {
-            *o = if kind == Distance::Euclidean { v.sqrt() } else { v };
-        }
+        out[at + j * ld..at + j * ld + STEPS].copy_from_slice(s);
     }
 }
 
@@ -244,24 +243,17 @@ mod avx {
                 }
             };
         }
-        let sq = |a, n, p| {
-            let d = _mm256_sub_pd(n, p);
-            _mm256_fmadd_pd(d, d, a)
-        };
         let abs = |a, n, p| _mm256_add_pd(a, _mm256_andnot_pd(sign, _mm256_sub_pd(n, p)));
         let dot = |a, n, p| _mm256_fmadd_pd(n, p, a);
         // a full tile has a constant trip count, so its loop over lags unrolls
         match (kind, lags == LAGS) {
-            (Distance::Euclidean, true) => run!(LAGS, sq),
-            (Distance::Euclidean, false) => run!(lags, sq),
             (Distance::Cityblock, true) => run!(LAGS, abs),
             (Distance::Cityblock, false) => run!(lags, abs),
-            (Distance::Cosine, true) => run!(LAGS, dot),
-            (Distance::Cosine, false) => run!(lags, dot),
+            (Distance::Euclidean | Distance::Cosine, true) => run!(LAGS, dot),
+            (Distance::Euclidean | Distance::Cosine, false) => run!(lags, dot),
         }
         let op = out.as_mut_ptr();
-        for (j, &a) in acc.iter().enumerate().take(lags) {
-            let v = if kind == Distance::Euclidean { _mm256_sqrt_pd(a) } else { a };
+        for (j, &v) in acc.iter().enumerate().take(lags) {
             // SAFETY: `out[at + j * ld..][..4]` is inside `out` (j < lags).
             unsafe { _mm256_storeu_pd(op.add(at + j * ld), v) };
         }

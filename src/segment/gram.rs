@@ -1,0 +1,178 @@
+//! Euclidean distances of many frame pairs from one matrix product (issue 24).
+//!
+//! `|a - b|^2 = |a|^2 + |b|^2 - 2 a.b`: the dot products of a panel of frames with the frames
+//! before it are one matrix product (the `gemm` crate's kernels, one multiply-add per
+//! coordinate of a pair), where the direct form spends a difference and a multiply-add and
+//! cannot be blocked for the cache as well. The form loses digits where `|a - b|^2` is small
+//! beside `|a|^2 + |b|^2`, so the frames are first centred on the clip's mean (which changes
+//! no distance), and a pair whose squared distance is under [`DIRECT_BELOW`] of `|a|^2 + |b|^2`
+//! is computed directly: every distance keeps about 11 significant digits or more, where the
+//! direct form keeps about 15, and identical frames are exactly 0 apart.
+
+use super::diagonal::PANEL_STEPS;
+use super::gemm::{View, gemm};
+
+/// A pair is computed directly when its squared distance by the product form is under this
+/// fraction of `|a|^2 + |b|^2`. The product form's error is at most about
+/// `2 dim eps (|a|^2 + |b|^2)` (`eps = 2^-53`): at `2^-10`, under `2^-33` relative for a
+/// width of 300 values, and pairs that close are few (a held pose, the stream's zero frames).
+pub(crate) const DIRECT_BELOW: f64 = 1.0 / 1024.0;
+
+/// The distances of a panel of up to [`PANEL_STEPS`] new frames to the `kmax` frames before
+/// each, laid out lag by lag as the diagonal form reads them: `out[q * PANEL_STEPS + c]` is
+/// the distance of frame `new + c` to frame `new + c - kmax + q` (`q < kmax`, `c < cols`).
+/// `frames` holds centred frames of `dim` values, row by row, from `new - kmax` on;
+/// `norms[j]` is frame `j`'s squared norm. `products` is the caller's buffer.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn panel_distances(
+    frames: &[f64],
+    dim: usize,
+    norms: &[f64],
+    new: usize,
+    kmax: usize,
+    cols: usize,
+    products: &mut Vec<f64>,
+    out: &mut [f64],
+) {
+    const P: usize = PANEL_STEPS;
+    assert!(cols <= P && new >= kmax && out.len() >= kmax.saturating_sub(1) * P + cols, "bad panel shape");
+    let first = new - kmax;
+    let span = kmax + cols;
+    // the product of new frame c and frame first + j lands on row j - c (offset by P - 1,
+    // so rows start at 0) of column c: row P - 1 + q is lag row q, contiguous over the panel
+    products.clear();
+    products.resize((span + P) * P, 0.0);
+    let (d, p) = (dim as isize, P as isize);
+    gemm(
+        [cols, dim, span],
+        View::new(frames, new * dim, d, 1),
+        View::new(frames, first * dim, 1, d),
+        View::new_mut(products, (P - 1) * P, 1 - p, p),
+    );
+    let na = &norms[new..new + cols];
+    let mut close = false;
+    for q in 0..kmax {
+        let g = &products[(P - 1 + q) * P..(P - 1 + q) * P + cols];
+        let nb = &norms[first + q..first + q + cols];
+        let row = &mut out[q * P..q * P + cols];
+        for (((o, &g), &a), &b) in row.iter_mut().zip(g).zip(na).zip(nb) {
+            let sq = a + b - 2.0 * g;
+            close |= sq < DIRECT_BELOW * (a + b);
+            *o = sq.max(0.0).sqrt();
+        }
+    }
+    if close {
+        // the few pairs the product form cannot give to full precision
+        for q in 0..kmax {
+            for c in 0..cols {
+                let (a, b) = (new + c, first + q + c);
+                let sq = norms[a] + norms[b] - 2.0 * products[(P - 1 + q) * P + c];
+                if sq < DIRECT_BELOW * (norms[a] + norms[b]) {
+                    out[q * P + c] = direct(&frames[a * dim..(a + 1) * dim], &frames[b * dim..(b + 1) * dim]);
+                }
+            }
+        }
+    }
+}
+
+/// For `a = 0..=count`, the sum of the distances over the ordered pairs of frames `0..a`
+/// (`frames` centred, row by row; `norms` their squared norms).
+pub(crate) fn prefix_pair_sums(
+    frames: &[f64],
+    dim: usize,
+    norms: &[f64],
+    count: usize,
+    products: &mut Vec<f64>,
+) -> Vec<f64> {
+    const P: usize = PANEL_STEPS;
+    let mut sums = vec![0.0; count + 1];
+    for r0 in (0..count).step_by(P) {
+        let rows = P.min(count - r0);
+        let cols = r0 + rows;
+        products.clear();
+        products.resize(rows * cols, 0.0);
+        let (d, c) = (dim as isize, cols as isize);
+        gemm(
+            [rows, dim, cols],
+            View::new(frames, r0 * dim, d, 1),
+            View::new(frames, 0, 1, d),
+            View::new_mut(products, 0, c, 1),
+        );
+        for r in 0..rows {
+            let a = r0 + r;
+            let mut row = 0.0;
+            for b in 0..a {
+                let sq = norms[a] + norms[b] - 2.0 * products[r * cols + b];
+                row += if sq < DIRECT_BELOW * (norms[a] + norms[b]) {
+                    direct(&frames[a * dim..(a + 1) * dim], &frames[b * dim..(b + 1) * dim])
+                } else {
+                    sq.sqrt()
+                };
+            }
+            sums[a + 1] = sums[a] + 2.0 * row;
+        }
+    }
+    sums
+}
+
+/// `|a - b|`, coordinate by coordinate.
+pub(crate) fn direct(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+}
+
+/// The mean of `frames` (`m * dim` values, row-major), coordinate by coordinate.
+pub(crate) fn mean(frames: &[f64], dim: usize) -> Vec<f64> {
+    let m = frames.len() / dim.max(1);
+    let mut mean = vec![0.0; dim];
+    for f in frames.chunks_exact(dim.max(1)) {
+        mean.iter_mut().zip(f).for_each(|(s, x)| *s += x);
+    }
+    if m > 0 {
+        mean.iter_mut().for_each(|s| *s /= m as f64);
+    }
+    mean
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Far from the origin, close together, identical: every distance to 1e-11 of the direct
+    /// one, and identical frames exactly 0 apart; the prefix sums add them up.
+    #[test]
+    fn product_distances_equal_direct_ones() {
+        let dim = 7;
+        let m = 150;
+        let raw: Vec<f64> = (0..m * dim)
+            .map(|i| {
+                let (t, e) = (i / dim, i % dim);
+                // frames 80..85 are one held pose; the rest move a little, far from 0
+                let t = if (80..85).contains(&t) { 80 } else { t };
+                1000.0 * (e + 1) as f64 + (t as f64 * 0.3 + e as f64).sin() * 1e-2
+            })
+            .collect();
+        let mu = mean(&raw, dim);
+        let frames: Vec<f64> = raw.chunks_exact(dim).flat_map(|f| f.iter().zip(&mu).map(|(x, u)| x - u)).collect();
+        let norms: Vec<f64> = frames.chunks_exact(dim).map(|f| f.iter().map(|x| x * x).sum()).collect();
+        let want = |a: usize, b: usize| direct(&raw[a * dim..(a + 1) * dim], &raw[b * dim..(b + 1) * dim]);
+        let (kmax, new, cols) = (70, 78, 50);
+        let mut products = Vec::new();
+        let mut out = vec![f64::NAN; kmax * PANEL_STEPS];
+        panel_distances(&frames, dim, &norms, new, kmax, cols, &mut products, &mut out);
+        for q in 0..kmax {
+            for c in 0..cols {
+                let (a, b) = (new + c, new + c - kmax + q);
+                let (got, want) = (out[q * PANEL_STEPS + c], want(a, b));
+                assert!((got - want).abs() <= 1e-11 * want, "{a} {b}: {got} vs {want}");
+                if (80..85).contains(&a) && (80..85).contains(&b) {
+                    assert_eq!(got, 0.0);
+                }
+            }
+        }
+        let sums = prefix_pair_sums(&frames, dim, &norms, 100, &mut products);
+        for a in [0, 1, 2, 63, 64, 65, 100] {
+            let want: f64 = (0..a).flat_map(|x| (0..a).map(move |y| (x, y))).map(|(x, y)| want(x, y)).sum();
+            assert!((sums[a] - want).abs() <= 1e-11 * want.max(1e-300), "{a}: {} vs {want}", sums[a]);
+        }
+    }
+}
