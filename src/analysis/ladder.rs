@@ -30,10 +30,15 @@ pub const COARSE_DECIMATION: usize = 4;
 /// `features` (`frames * dim`) averaged over groups of `rate` frames (the last group may be
 /// shorter).
 fn decimated(features: &[f64], dim: usize, rate: usize) -> Vec<f64> {
+    let dim = dim.max(1);
     let mut out = Vec::with_capacity(features.len().div_ceil(rate.max(1)));
-    for group in features.chunks(rate * dim.max(1)) {
-        let count = (group.len() / dim.max(1)).max(1) as f64;
-        out.extend((0..dim).map(|e| group.iter().skip(e).step_by(dim).sum::<f64>() / count));
+    for group in features.chunks(rate * dim) {
+        let mut sum = vec![0.0; dim];
+        for frame in group.chunks_exact(dim) {
+            sum.iter_mut().zip(frame).for_each(|(s, x)| *s += x);
+        }
+        let count = (group.len() / dim) as f64;
+        out.extend(sum.iter().map(|s| s / count));
     }
     out
 }

@@ -279,7 +279,7 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
             for ((x, &f), &c) in row.iter_mut().zip(clip.frame(t0 + jj)).zip(&clip.centre) {
                 *x = f - c;
             }
-            norms[jj] = squared_norm(row);
+            norms[jj] = gram::squared_norm(row);
         }
     } else {
         // block column jj is padded frame t0 + jj; 8 frames at a time, so each write of a

@@ -49,18 +49,7 @@ pub(crate) fn panel_distances(
         View::new(frames, first * dim, 1, d),
         View::new_mut(products, (P - 1) * P, 1 - p, p),
     );
-    let na = &norms[new..new + cols];
-    let mut close = false;
-    for q in 0..kmax {
-        let g = &products[(P - 1 + q) * P..(P - 1 + q) * P + cols];
-        let nb = &norms[first + q..first + q + cols];
-        let row = &mut out[q * P..q * P + cols];
-        for (((o, &g), &a), &b) in row.iter_mut().zip(g).zip(na).zip(nb) {
-            let sq = a + b - 2.0 * g;
-            close |= sq < DIRECT_BELOW * (a + b);
-            *o = sq.max(0.0).sqrt();
-        }
-    }
+    let close = to_distances(&products[(P - 1) * P..], &norms[new..new + cols], &norms[first..], kmax, cols, out);
     if close {
         // the few pairs the product form cannot give to full precision
         for q in 0..kmax {
@@ -73,6 +62,42 @@ pub(crate) fn panel_distances(
             }
         }
     }
+}
+
+/// `out[q * P + c]` = the distance whose dot product is `g[q * P + c]` and whose frames'
+/// squared norms are `na[c]` and `nb[q + c]` (`P` = [`PANEL_STEPS`]); whether any pair was
+/// closer than [`DIRECT_BELOW`] (its value is then to be computed directly).
+fn to_distances(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if super::cpu::avx() {
+        // SAFETY: the CPU has AVX (checked just above).
+        return unsafe { to_distances_avx(g, na, nb, kmax, cols, out) };
+    }
+    to_distances_body(g, na, nb, kmax, cols, out)
+}
+
+/// [`to_distances`] compiled with AVX (the same values: a square root is exact).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn to_distances_avx(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
+    to_distances_body(g, na, nb, kmax, cols, out)
+}
+
+#[inline(always)]
+fn to_distances_body(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
+    const P: usize = PANEL_STEPS;
+    let mut close = false;
+    for q in 0..kmax {
+        let g = &g[q * P..q * P + cols];
+        let nb = &nb[q..q + cols];
+        let row = &mut out[q * P..q * P + cols];
+        for (((o, &g), &a), &b) in row.iter_mut().zip(g).zip(&na[..cols]).zip(nb) {
+            let sq = a + b - 2.0 * g;
+            close |= sq < DIRECT_BELOW * (a + b);
+            *o = sq.max(0.0).sqrt();
+        }
+    }
+    close
 }
 
 /// For `a = 0..=count`, the sum of the distances over the ordered pairs of frames `0..a`
@@ -113,6 +138,19 @@ pub(crate) fn prefix_pair_sums(
         }
     }
     sums
+}
+
+/// `|a|^2`, in four running sums (vector lanes; the product form needs no particular order).
+pub(crate) fn squared_norm(a: &[f64]) -> f64 {
+    let mut s = [0.0; 4];
+    let mut quads = a.chunks_exact(4);
+    for q in &mut quads {
+        for (s, x) in s.iter_mut().zip(q) {
+            *s += x * x;
+        }
+    }
+    let rest: f64 = quads.remainder().iter().map(|x| x * x).sum();
+    (s[0] + s[1]) + (s[2] + s[3]) + rest
 }
 
 /// `|a - b|`, coordinate by coordinate.

@@ -135,7 +135,7 @@ fn block_sums(
     if kind == Distance::Euclidean {
         // centred, frame by frame: the distances come from dot products (gram.rs)
         let frames: Vec<f64> = (0..count).flat_map(|a| at(a).iter().zip(centre).map(|(x, c)| x - c)).collect();
-        let norms: Vec<f64> = frames.chunks_exact(dim.max(1)).map(squared_norm).collect();
+        let norms: Vec<f64> = frames.chunks_exact(dim.max(1)).map(super::gram::squared_norm).collect();
         return super::gram::prefix_pair_sums(&frames, dim, &norms, count, &mut Vec::new());
     }
     let (rows, norms) = by_coordinate(count, dim, at);
