@@ -29,13 +29,15 @@
 //! So when row `b` is made, its values are added to the partial sums of those steps: per
 //! step a handful of passes over `n` values, no kernel matrix, and the state of a stream is
 //! two rows of `n` values and the partial sums. It is the same novelty as the matrix form
-//! (the tests hold it against [`ScatterKernel`](super::kernel::ScatterKernel)'s `W`), in a
+//! (the tests hold it against `kernel::ScatterKernel`'s `W`), in a
 //! different summation order: the running sums add distances with positive weights, and the
 //! signs enter only in the last few differences.
 //!
-//! Files use it ([`super::blocks`]); live streams keep the matrix form, whose state is `n`
-//! partial sums a level against the `3 n` here (a thousand skeletons' memory is a target of
-//! their own), and whose cost is a vector pass over a `W` they all share.
+//! Files use it in panels of steps ([`super::blocks`]), live streams one step at a time
+//! ([`DiagonalKernel::step`], a block's frames one after the other, so blocks change
+//! nothing). The matrix form it replaced for streams cost `O(n^2)` a step, a pass over a
+//! `W` of `n^2` values that a thousand skeletons streamed from the cache every frame; its
+//! state was `n` partial sums a level against the `3 n` here.
 
 use super::kernel::{Checkerboard, shared_kernel};
 use std::sync::{Arc, OnceLock};
@@ -115,6 +117,58 @@ impl DiagonalKernel {
             Some(dist) => self.panel_body::<true>(state, dist, ld, kmax, cols, out),
             None => self.panel_body::<false>(state, &[], ld, kmax, cols, out),
         }
+    }
+
+    /// One step of a live stream: its new frame's distances `row[k]` to the `k`-th frames
+    /// before it (`k = 1..n`; `row[0]` unused) enter the running sums, and the step's
+    /// contributions are added to `out[u]`, the novelty of the step `u` after it (`out` holds
+    /// `n - 1` values; `out[0]` is complete afterwards). The same novelty as
+    /// [`advance_panel`](Self::advance_panel) up to rounding, in an order of its own that a
+    /// stream keeps whether its frames come one by one or in blocks.
+    pub(crate) fn step(&self, state: &mut LiveDiagonals, row: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if super::cpu::avx() {
+            // SAFETY: the CPU has AVX (checked just above).
+            return unsafe { self.step_avx(state, row, out) };
+        }
+        self.step_body(state, row, out)
+    }
+
+    /// [`step`](Self::step) compiled with AVX (the same values: no fused multiply-adds).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn step_avx(&self, state: &mut LiveDiagonals, row: &[f64], out: &mut [f64]) {
+        self.step_body(state, row, out)
+    }
+
+    #[inline(always)]
+    fn step_body(&self, state: &mut LiveDiagonals, row: &[f64], out: &mut [f64]) {
+        let (n, h) = (self.n, self.n / 2);
+        assert!(row.len() >= n && out.len() + 1 >= n && state.g.len() > n, "bad step shape");
+        let (g, o) = (&mut state.g, &mut state.o);
+        // G[k] = G_prev[k - 2] + w(k) d, O[k] = O_prev[k - 2] + d, in place (entry k at
+        // [k + 1]): from the last lag down, each old entry is read before it is replaced
+        for k in (1..n).rev() {
+            g[k + 1] = g[k - 1] + self.w[k] * row[k];
+            o[k + 1] = o[k - 1] + row[k];
+        }
+        let (g, o) = (&g[2..n + 1], &o[2..n + 1]);
+        // v1 reaches this step and the step n - 1 - k after it; v2 the steps h - 1 - k and h
+        let (mut tot1, mut tot2) = ([0.0f64; 4], [0.0f64; 4]);
+        for k in 1..n {
+            let v = self.a1[k] * g[k - 1] + self.b1[k] * o[k - 1];
+            tot1[k % 4] += v;
+            if k <= n - 2 {
+                out[n - 1 - k] += v;
+            }
+        }
+        for k in 1..h.saturating_sub(1) {
+            let v = self.a2[k] * g[k - 1] + self.b2 * o[k - 1];
+            tot2[k % 4] += v;
+            out[h - 1 - k] += v;
+        }
+        out[0] += (tot1[0] + tot1[1]) + (tot1[2] + tot1[3]);
+        out[h] += (tot2[0] + tot2[1]) + (tot2[2] + tot2[3]);
     }
 
     /// [`advance_panel`](Self::advance_panel) compiled with AVX (the same values).
@@ -235,6 +289,33 @@ impl Diagonals {
     }
 }
 
+/// A live stream's running sums along anti-diagonals: one row of `G` and one of `O`, updated
+/// in place a step at a time (a file's panels keep two of each, [`Diagonals`]).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct LiveDiagonals {
+    /// Entry `k` at `[k + 1]`.
+    g: Vec<f64>,
+    o: Vec<f64>,
+}
+
+impl LiveDiagonals {
+    /// The sums of a stream before its first frame (all zero) for width `n`.
+    pub(crate) fn new(n: usize) -> Self {
+        LiveDiagonals { g: vec![0.0; n + 1], o: vec![0.0; n + 1] }
+    }
+
+    /// Back to the sums before a first frame.
+    pub(crate) fn reset(&mut self) {
+        self.g.iter_mut().for_each(|v| *v = 0.0);
+        self.o.iter_mut().for_each(|v| *v = 0.0);
+    }
+
+    /// Heap bytes held.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        8 * (self.g.capacity() + self.o.capacity())
+    }
+}
+
 /// Element `i` to write and element `j` to read of one array (`i != j`).
 fn two<T>(a: &mut [T], i: usize, j: usize) -> (&mut T, &T) {
     if i < j {
@@ -286,6 +367,27 @@ mod tests {
 
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() <= 1e-13 * (1.0 + b.abs())
+    }
+
+    /// A live stream's steps, one at a time or as blocks of them (the same calls), equal the
+    /// matrix form; and streams of one width and alpha share one kernel.
+    #[test]
+    fn live_steps_equal_the_matrix_form() {
+        for n in [4usize, 6, 10, 16, 74] {
+            let d = field(3 * n + 5, n, 3 + n as u64);
+            let want = matrix_form(&d, n);
+            let kernel = DiagonalKernel::shared(n, 2.5);
+            let mut state = LiveDiagonals::new(n);
+            let mut acc = vec![0.0; n - 1];
+            for (t, row) in d.iter().enumerate() {
+                kernel.step(&mut state, row, &mut acc);
+                assert!(close(acc[0], want[t]), "n={n} t={t}: {} vs {}", acc[0], want[t]);
+                acc.copy_within(1.., 0);
+                acc[n - 2] = 0.0;
+            }
+        }
+        assert!(Arc::ptr_eq(&DiagonalKernel::shared(10, 2.5), &DiagonalKernel::shared(10, 2.5)));
+        assert!(!Arc::ptr_eq(&DiagonalKernel::shared(10, 2.5), &DiagonalKernel::shared(10, 2.0)));
     }
 
     #[test]

@@ -15,8 +15,8 @@ pub fn novelty_kernel(n: usize, alpha: f64) -> Vec<f64> {
     (0..n * n).map(|ij| k.at(ij / n, ij % n)).collect()
 }
 
-/// The checkerboard's entries one at a time, without the `n x n` matrix (the scatter
-/// layouts take only half of them, in their own order).
+/// The checkerboard's entries one at a time, without the `n x n` matrix (the diagonal form
+/// takes its weights from the Gaussian's values, in its own order).
 pub(crate) struct Checkerboard {
     /// The Gaussian's values on the half-integer grid.
     e: Vec<f64>,
@@ -79,115 +79,24 @@ pub(crate) fn shared_kernel<T>(cache: &OnceLock<Cache<T>>, n: usize, alpha: f64,
     k
 }
 
-/// The last few kernels built, kept alive between runs (`batch` segments many files at one
-/// setting, and a kernel costs `n^2` values to build).
-struct Recent<T>(Mutex<Vec<Arc<T>>>);
-
-impl<T> Recent<T> {
-    const KEEP: usize = 4;
-
-    fn keep(&self, k: &Arc<T>) {
-        let mut list = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        if !list.iter().any(|x| Arc::ptr_eq(x, k)) {
-            if list.len() == Self::KEEP {
-                list.remove(0);
-            }
-            list.push(Arc::clone(k));
-        }
-    }
-}
-
-/// The novelty kernel laid out for the online scatter form (issue 9): when frame `b`
-/// arrives, its distance `s_k` to frame `b - k` (k = 1..m) enters the novelty of the next
-/// `m - k` steps with the weights `W[u, k] = K(m-1-k-u, m-1-u)`, u = 0..m-k: at step `b + u`
-/// the window's newest frame `b + u` sits at logical index `m - 1`, so frame `b` is at
-/// `m - 1 - u` and frame `b - k` at `m - 1 - k - u`.
-///
-/// `W` is `m` rows by `m - 1` columns (`k = 1..m`), zero where `u >= m - k`. The distances of
-/// a block of frames are a block of columns `S`, and their contributions are one product
-/// `W S` added along anti-diagonals (`segment/tiles/`); `W` is kept in bands of rows for a
-/// live stream's products and dense for plain use. No distance matrix is kept. (A file's
-/// novelty takes the diagonal form instead, `O(n)` per step: see `segment/diagonal.rs`.)
-/// Streams with the same width and alpha share one copy ([`ScatterKernel::shared`]), so a
-/// thousand live skeletons do not stream a thousand kernels through the cache every frame.
-#[derive(Debug)]
+/// The novelty kernel as the matrix form of the online algorithm, the reference the
+/// diagonal form (`segment/diagonal.rs`) is tested against: when frame `b` arrives, its
+/// distance `s_k` to frame `b - k` (k = 1..m) enters the novelty of the next `m - k` steps
+/// with the weights `W[u, k] = K(m-1-k-u, m-1-u)`, u = 0..m-k: at step `b + u` the window's
+/// newest frame `b + u` sits at logical index `m - 1`, so frame `b` is at `m - 1 - u` and
+/// frame `b - k` at `m - 1 - k - u`. `W` is `m` rows by `m - 1` columns, zero where
+/// `u >= m - k`.
+#[cfg(test)]
 pub(crate) struct ScatterKernel {
     m: usize,
-    alpha: f64,
-    /// `W` dense (the plain layout the tests check the bands against); built on first use.
-    #[cfg(test)]
-    data: OnceLock<Vec<f64>>,
-    /// The bands of `W` for live streams (frame by frame or in blocks), built on first use.
-    live: OnceLock<PackedScatter>,
-}
-
-impl PartialEq for ScatterKernel {
-    /// The same width and alpha: the same weights (whichever layouts are built yet).
-    fn eq(&self, other: &Self) -> bool {
-        self.m == other.m && self.alpha.to_bits() == other.alpha.to_bits()
-    }
-}
-
-/// Rows of `W` per band of [`ScatterKernel::live`] (the height of a live block's tile: two
-/// vectors of `W` against up to 4 frames' distances).
-pub(crate) const LIVE_ROWS: usize = 8;
-
-/// `W` in bands of `rows` rows for the register tiles of [`super::tiles`]: band `b` holds
-/// rows `b * rows..` for `k = 1..=depth_b` (`depth_b = m - 1 - b * rows`, the top row's
-/// non-zero columns), `rows` values per `k` (zero past each row's own columns and past `m`).
-#[derive(Debug, PartialEq)]
-pub(crate) struct PackedScatter {
-    rows: usize,
+    /// `W` column-major (`W[u, k]` at `(k - 1) * m + u`).
     data: Vec<f64>,
-    /// Start of each band in `data`, and its depth.
-    bands: Vec<(usize, usize)>,
 }
 
-impl PackedScatter {
-    /// The bands of the kernel (`W[u, k] = K(m-1-k-u, m-1-u)`), `rows` rows each.
-    fn new(m: usize, full: &Checkerboard, rows: usize) -> Self {
-        let mut data = Vec::new();
-        let mut bands = Vec::new();
-        for u0 in (0..m).step_by(rows) {
-            let depth = m - 1 - u0;
-            bands.push((data.len(), depth));
-            for k in 1..=depth {
-                for u in u0..u0 + rows {
-                    data.push(if u < m && k < m - u { full.at(m - 1 - k - u, m - 1 - u) } else { 0.0 });
-                }
-            }
-        }
-        PackedScatter { rows, data, bands }
-    }
-
-    /// Number of bands.
-    pub(crate) fn bands(&self) -> usize {
-        self.bands.len()
-    }
-
-    /// Band `b`'s values (`rows` per `k`) and its depth.
-    pub(crate) fn band(&self, b: usize) -> (&[f64], usize) {
-        let (start, depth) = self.bands[b];
-        (&self.data[start..start + depth * self.rows], depth)
-    }
-}
-
+#[cfg(test)]
 impl ScatterKernel {
-    /// The scatter matrix of the width-`m` kernel (its layouts are built when first
-    /// asked for).
+    /// The scatter matrix of the width-`m` kernel.
     pub fn new(m: usize, alpha: f64) -> Self {
-        ScatterKernel {
-            m,
-            alpha,
-            #[cfg(test)]
-            data: OnceLock::new(),
-            live: OnceLock::new(),
-        }
-    }
-
-    /// `W` dense, column-major.
-    #[cfg(test)]
-    fn build_dense(m: usize, alpha: f64) -> Vec<f64> {
         let full = Checkerboard::new(m, alpha);
         let mut data = vec![0.0; m * (m - 1)];
         for k in 1..m {
@@ -195,39 +104,18 @@ impl ScatterKernel {
                 data[(k - 1) * m + u] = full.at(m - 1 - k - u, m - 1 - u);
             }
         }
-        data
-    }
-
-    /// A shared copy for this width and alpha (built on first use, freed when unused).
-    pub fn shared(m: usize, alpha: f64) -> Arc<Self> {
-        static CACHE: OnceLock<Cache<ScatterKernel>> = OnceLock::new();
-        static RECENT: Recent<ScatterKernel> = Recent(Mutex::new(Vec::new()));
-        let k = shared_kernel(&CACHE, m, alpha, ScatterKernel::new);
-        RECENT.keep(&k);
-        k
-    }
-
-    /// Kernel width.
-    pub fn width(&self) -> usize {
-        self.m
+        ScatterKernel { m, data }
     }
 
     /// `W[u, k]` for `u` in `0..m - k` (`k` in `1..m`): the non-zero part of column `k`.
-    #[cfg(test)]
     pub fn column(&self, k: usize) -> &[f64] {
         let start = (k - 1) * self.m;
-        &self.dense()[start..start + self.m - k]
+        &self.data[start..start + self.m - k]
     }
 
-    /// The whole matrix, column-major (`W[u, k]` at `(k - 1) * m + u`).
-    #[cfg(test)]
+    /// The whole matrix, column-major.
     pub fn dense(&self) -> &[f64] {
-        self.data.get_or_init(|| Self::build_dense(self.m, self.alpha))
-    }
-
-    /// `W` in bands for live streams (built once per kernel).
-    pub(crate) fn live(&self) -> &PackedScatter {
-        self.live.get_or_init(|| PackedScatter::new(self.m, &Checkerboard::new(self.m, self.alpha), LIVE_ROWS))
+        &self.data
     }
 }
 
@@ -321,14 +209,6 @@ mod tests {
         assert_eq!(w.column(1), &[k[2 * 4 + 3], k[4 + 2], k[1]]);
         assert_eq!(w.column(3), &[k[3]]);
         assert_eq!(w.dense()[2 * 4 + 1..3 * 4], [0.0; 3]);
-    }
-
-    #[test]
-    fn scatter_kernels_are_shared() {
-        let a = ScatterKernel::shared(10, 2.5);
-        let b = ScatterKernel::shared(10, 2.5);
-        assert!(Arc::ptr_eq(&a, &b));
-        assert!(!Arc::ptr_eq(&a, &ScatterKernel::shared(10, 2.0)));
     }
 
     #[test]

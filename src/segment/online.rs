@@ -2,16 +2,16 @@
 //! feature frame in, at most one boundary out, constant work and no allocation per frame.
 //!
 //! `Window` holds the last `n_nov` feature frames and the newest one's distances to the
-//! others; `Level` holds one granularity's kernel (in the scatter layout), its partial sums,
-//! filter and peak test. The novelty is computed in the scatter form: each new distance is
-//! added, weighted, to the partial sums of the steps it belongs to, so no distance matrix is
-//! kept and the work is vector passes rather than one long ordered sum. [`OnlineSegmenter`] is one window
-//! with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among several.
+//! others; `Level` holds one granularity's kernel, the running sums of its novelty's diagonal
+//! form (`diagonal.rs`, as a file's: `O(n)` work a step), the partial sums of the next steps,
+//! the filter and the peak test. No distance matrix is kept. [`OnlineSegmenter`] is one
+//! window with one level; [`MultiSegmenter`](super::MultiSegmenter) shares one window among
+//! several.
 
-use super::kernel::{LIVE_ROWS, ScatterKernel, filter_kernel};
+use super::diagonal::{DiagonalKernel, LiveDiagonals};
+use super::kernel::filter_kernel;
 use super::lanes::MAX_MANY;
 use super::params::{ParamError, SegmentParams, Store, check_levels};
-use super::tiles::scatter_frames;
 pub(crate) use super::window::{Window, with_flush_buffers, with_rows_buffer};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -43,9 +43,11 @@ pub struct Step {
 #[derive(Clone, Debug)]
 pub(crate) struct Level {
     pub(crate) params: SegmentParams,
-    kernel: Arc<ScatterKernel>,
+    kernel: Arc<DiagonalKernel>,
+    /// The running sums along the distance matrix's anti-diagonals.
+    sums: LiveDiagonals,
     /// The novelty partial sums of the next steps: `acc[u]` is what the pairs seen so far add
-    /// to the novelty `u` steps ahead (room for a block's frames and a tile's overhang).
+    /// to the novelty `u` steps ahead.
     acc: Vec<f64>,
     filter: Vec<f64>,
     /// Ring of the last `n_filt` novelty values, held twice (empty without a filter).
@@ -58,20 +60,18 @@ pub(crate) struct Level {
 }
 
 impl Level {
-    /// A level fed frame by frame or in blocks: its kernel's live layout is built now, so no
-    /// frame allocates.
+    /// A level fed frame by frame or in blocks.
     pub(crate) fn streaming(params: SegmentParams) -> Self {
-        let level = Self::new(params);
-        level.kernel.live();
-        level
+        Self::new(params)
     }
 
     /// A level for the filter and peak test (its novelty computed elsewhere).
     pub(crate) fn new(params: SegmentParams) -> Self {
         let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
-            kernel: ScatterKernel::shared(params.n_nov, params.alpha_nov),
-            acc: vec![0.0; params.n_nov.div_ceil(LIVE_ROWS) * LIVE_ROWS + MAX_MANY],
+            kernel: DiagonalKernel::shared(params.n_nov, params.alpha_nov),
+            sums: LiveDiagonals::new(params.n_nov),
+            acc: vec![0.0; params.n_nov - 1],
             // twice over, so the last `n_filt` values are always one contiguous run
             nov: vec![0.0; 2 * filter.len()],
             filter,
@@ -83,6 +83,7 @@ impl Level {
     }
 
     pub(crate) fn reset(&mut self) {
+        self.sums.reset();
         self.acc.iter_mut().for_each(|v| *v = 0.0);
         self.nov.iter_mut().for_each(|v| *v = 0.0);
         self.nov_head = 0;
@@ -91,8 +92,8 @@ impl Level {
     }
 
     /// The novelty of the step whose new frame has the distances `latest[k]` to the `k`-th
-    /// frames before it (the scatter form): they are spread over the next steps' partial
-    /// sums, then the current one is complete.
+    /// frames before it: they enter the running sums and the next steps' partial sums, then
+    /// the current one is complete.
     pub(crate) fn novelty(&mut self, latest: &[f64]) -> f64 {
         let mut out = [0.0];
         self.novelties(latest, latest.len(), &mut out);
@@ -100,22 +101,24 @@ impl Level {
     }
 
     /// The novelties of `out.len()` steps (at most [`MAX_MANY`]) whose new frames have the
-    /// distances `rows[c * stride + k]` to the `k`-th frames before them: the same values,
-    /// bit for bit, as one step per frame.
+    /// distances `rows[c * stride + k]` to the `k`-th frames before them (`k < n_nov`): the
+    /// same values, bit for bit, as one step per frame (a block's frames enter the sums one
+    /// after the other; the block saves reading the window, which its distances did).
     pub(crate) fn novelties(&mut self, rows: &[f64], stride: usize, out: &mut [f64]) {
-        let b = out.len();
-        assert!(b <= MAX_MANY, "at most {MAX_MANY} frames per block");
-        scatter_frames(&self.kernel, rows, stride, b, &mut self.acc);
-        out.copy_from_slice(&self.acc[..b]);
-        // the steps done leave; the partial sums move up and the new last ones start at zero
-        let len = self.acc.len();
-        self.acc.copy_within(b.., 0);
-        self.acc[len - b..].iter_mut().for_each(|v| *v = 0.0);
+        let (b, n) = (out.len(), self.params.n_nov);
+        assert!(b <= MAX_MANY && (b == 0 || rows.len() >= (b - 1) * stride + n), "bad block");
+        for (c, o) in out.iter_mut().enumerate() {
+            self.kernel.step(&mut self.sums, &rows[c * stride..c * stride + n], &mut self.acc[..n - 1]);
+            *o = self.acc[0];
+            // this step leaves; the partial sums move up and the new last one starts at zero
+            self.acc.copy_within(1..n - 1, 0);
+            self.acc[n - 2] = 0.0;
+        }
     }
 
     /// Heap bytes held (for the per-stream memory figure; the shared kernel not counted).
     pub(crate) fn heap_bytes(&self) -> usize {
-        8 * (self.acc.capacity() + self.filter.capacity() + self.nov.capacity())
+        8 * (self.acc.capacity() + self.filter.capacity() + self.nov.capacity()) + self.sums.heap_bytes()
     }
 
     /// One feed step, from the new frame's distances to the frames before it.

@@ -34,42 +34,6 @@ fn band_distances_are_the_distances() {
     }
 }
 
-/// The scatter tiles add `W S` along anti-diagonals: checked against the sum written out
-/// from the dense kernel, for widths that fill and do not fill the last band.
-/// A live block's contributions are `W S` along anti-diagonals (against the sum written
-/// out from the dense kernel), and a block adds, bit for bit, what its frames added one
-/// at a time add: blocks of 1 to 9 frames (two tiles and a part), widths that fill and do
-/// not fill the last band, rows wider than the kernel (a narrower level's window).
-#[test]
-fn live_blocks_are_the_product_and_their_frames_exactly() {
-    for m in [4usize, 10, 14, 20, 24] {
-        let kernel = ScatterKernel::new(m, 2.5);
-        let stride = m + 3;
-        for b in 1..=9 {
-            let rows: Vec<f64> =
-                (0..b * stride).map(|i| ((i * 13) % 17) as f64 * 0.25 + (i as f64 * 0.1).sin()).collect();
-            let len = b - 1 + kernel.live().bands() * LIVE_ROWS;
-            let start: Vec<f64> = (0..len).map(|i| (i as f64 * 0.31).cos()).collect();
-            let mut block = start.clone();
-            scatter_frames(&kernel, &rows, stride, b, &mut block);
-            let mut want = start.clone();
-            let mut singles = start.clone();
-            for c in 0..b {
-                for u in 0..m {
-                    for k in 1..m - u {
-                        want[c + u] += kernel.dense()[(k - 1) * m + u] * rows[c * stride + k];
-                    }
-                }
-                scatter_frames(&kernel, &rows[c * stride..], stride, 1, &mut singles[c..]);
-            }
-            for (p, ((g, w), one)) in block.iter().zip(&want).zip(&singles).enumerate() {
-                assert!((g - w).abs() < 1e-14, "m {m} b {b} position {p}: {g} vs {w}");
-                assert_eq!(g.to_bits(), one.to_bits(), "m {m} b {b} position {p}: block vs frames");
-            }
-        }
-    }
-}
-
 /// The portable tiles give what the vector ones give (to the rounding of fused
 /// multiply-adds), so a CPU without AVX2 segments the same.
 #[test]
@@ -107,28 +71,6 @@ fn portable_tiles_match_the_vector_ones() {
                 // the places no tile writes stay NaN in both
                 assert!((p.is_nan() && v.is_nan()) || (p - v).abs() < 1e-12 * (1.0 + p.abs()), "{kind:?}: {p} vs {v}");
             }
-        }
-    }
-    let w: Vec<f64> = (0..9 * LIVE_ROWS).map(|i| (i as f64 * 0.7).cos()).collect();
-    let rows: Vec<f64> = (0..3 * 12).map(|i| (i as f64 * 0.3).sin()).collect();
-    let mut portable = vec![1.0; 2 + LIVE_ROWS];
-    live_tile(&w, 9, &rows, 1, 12, 3, &mut portable);
-    let mut want = vec![1.0; 2 + LIVE_ROWS];
-    for c in 0..3 {
-        for r in 0..LIVE_ROWS {
-            want[c + r] += (1..=9).map(|k| w[(k - 1) * LIVE_ROWS + r] * rows[1 + c * 12 + k]).sum::<f64>();
-        }
-    }
-    for (p, v) in portable.iter().zip(&want) {
-        assert!((p - v).abs() < 1e-12, "portable live scatter: {p} vs {v}");
-    }
-    #[cfg(target_arch = "x86_64")]
-    if fast() {
-        let mut vector = vec![1.0; 2 + LIVE_ROWS];
-        // SAFETY: AVX2 and FMA checked; rows up to 1 + 2 * 12 + 9 < 36, writes to 2 + 8.
-        unsafe { avx::live_tile::<3>(&w, 9, &rows, 1, 12, &mut vector) };
-        for (p, v) in portable.iter().zip(&vector) {
-            assert!((p - v).abs() < 1e-12, "vector live scatter: {p} vs {v}");
         }
     }
 }
