@@ -2,6 +2,8 @@
 """Benchmark (not a test): mocap-seg against ruptures' KernelCPD on the same positions.
 
     python3 benches/ruptures_compare.py [--bin target/release/mocap-seg] [TAKE ...]
+    python3 benches/ruptures_compare.py --bin ... --batch LIBRARY_DIR
+
 
 For each take, the positions at 30 fps come from `mocap-seg positions TAKE --fps 30
 --fill-gaps` (frames x 3*points); ruptures' KernelCPD (rbf kernel, its C implementation,
@@ -10,6 +12,11 @@ defaults and with `--method paper`. Times are the best of --repeat runs, each me
 one run: ruptures' fit + predict, mocap-seg's own `compute_seconds` (features, novelty, peaks,
 kinds: what the library spends; loading the file is left out of both). ruptures is not a
 dependency of the crate: `pip install ruptures numpy`.
+
+With --batch, a whole library instead: `mocap-seg batch DIR` with the defaults on one and on
+two threads (`--jobs`, a fresh output folder each; its own figure of mocap hours per minute of
+wall time, loading, analysis and writing included), and ruptures over the positions of every
+file `batch` segmented (fit + predict only, one thread; loading left out).
 """
 import argparse
 import io
@@ -61,12 +68,49 @@ def ruptures_seconds(x, repeat):
     return best, len(bkps) - 1  # the last "breakpoint" is the end
 
 
+def batch_hours_per_minute(binary, library, jobs):
+    """`mocap-seg batch`'s own figure (mocap hours per minute of wall time) and its summary rows."""
+    import csv
+    import re
+    import tempfile
+    with tempfile.TemporaryDirectory() as out:
+        run = subprocess.run([binary, "batch", str(library), "--out", f"{out}/results", "--jobs", str(jobs)],
+                             capture_output=True, text=True, check=True)
+        m = re.search(r"([0-9.]+) mocap hours/min", run.stdout + run.stderr)
+        with open(f"{out}/results/summary.csv") as f:
+            rows = [r for r in csv.DictReader(f) if r["status"] == "ok"]
+    return float(m.group(1)), rows
+
+
+def library(a):
+    for jobs in (1, 2):
+        hpm, rows = batch_hours_per_minute(a.bin, a.batch, jobs)
+        # each file's own computation (features, novelty, peaks, kinds), from its realtime factor
+        compute = sum(float(r["duration_s"]) / float(r["realtime_factor"]) for r in rows)
+        data_h = sum(float(r["duration_s"]) for r in rows) / 3600
+        print(f"mocap-seg batch --jobs {jobs}: {len(rows)} files, {hpm:.1f} mocap h/min of wall time "
+              f"(loading and writing included); their computation {compute:.2f} s, "
+              f"{data_h / compute * 60:.1f} h/min per thread")
+    seconds, frames = 0.0, 0
+    for r in rows:
+        x = positions(a.bin, a.batch / r["file"])
+        t, _ = ruptures_seconds(x, 1)
+        seconds += t
+        frames += len(x)
+    hours = frames / 30 / 3600
+    print(f"ruptures KernelCPD on the same {len(rows)} files' positions: {seconds:.2f} s, "
+          f"{hours / seconds * 60:.1f} mocap h/min (fit + predict, one thread)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=str(ROOT / "target/release/mocap-seg"))
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--batch", type=Path, help="a library folder to run `batch` on instead")
     ap.add_argument("takes", nargs="*", type=Path)
     a = ap.parse_args()
+    if a.batch:
+        return library(a)
     takes = a.takes or DEFAULT_TAKES
     print(f"{'take':24} {'frames':>6} {'ruptures s':>10} {'#b':>4} {'default s':>10} {'#b':>4} "
           f"{'paper s':>9} {'#b':>4} {'x default':>9} {'x paper':>8}")

@@ -123,10 +123,18 @@ impl Scratch {
     }
 }
 
-/// Makes this thread's buffers at the size [`WARM_DIM`] and [`WARM_WIDTH`] give (the pool's
-/// threads run it when they start).
+/// Makes this thread's buffers at the size [`WARM_DIM`] and [`WARM_WIDTH`] give, and runs
+/// one panel's matrix product of that size (the pool's threads run it when they start): the
+/// matrix-multiply library reads the CPU's cache sizes from the file system on its first
+/// product in a process (about 2 ms here) and makes each thread's packing buffers on its
+/// first, all of which is then done while the caller loads its file.
 pub(crate) fn warm() {
-    Scratch::take(WARM_DIM, WARM_WIDTH - 1).put_back();
+    let mut s = Scratch::take(WARM_DIM, WARM_WIDTH - 1);
+    let (dim, kmax) = (WARM_DIM, WARM_WIDTH - 1);
+    let frames = vec![0.0; (kmax + PANEL) * dim];
+    let norms = vec![0.0; kmax + PANEL];
+    gram::panel_distances(&frames, dim, &norms, kmax, kmax, PANEL, &mut s.products, &mut s.dist);
+    s.put_back();
 }
 
 /// The raw novelty of every step of an online run over `features` (`frames * dim` values,
