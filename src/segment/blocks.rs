@@ -345,16 +345,18 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
 }
 
 /// Floating-point operations an online run of `frames` frames of `dim` values at these
-/// levels spends here: per step, `3 dim` per distance to each of the `n_nov - 1` frames
-/// before it (difference, square, sum), and for each level the diagonal form's `8` per lag
-/// (`n_nov - 1` of them) and `5` per lag below `n_nov / 2 - 1`, over every step of the
-/// widest level and the `n_nov / 2` steps each block's sums run on past it. (The matrix
-/// form, `2` per kernel weight, `n_nov (n_nov - 1)` per step, would be 4 to 30 times as
-/// many for the paper's widths.)
+/// levels spends here: per step, for each of the `n_nov - 1` frames before it, `2 dim` for a
+/// Euclidean distance (a multiply-add per coordinate of the product form) or `3 dim` for the
+/// others (difference, then square or absolute value, sum), and for each level the diagonal
+/// form's `8` per lag (`n_nov - 1` of them) and `5` per lag below `n_nov / 2 - 1`, over
+/// every step of the widest level and the `n_nov / 2` steps each block's sums run on past it.
+/// (The matrix form, `2` per kernel weight, `n_nov (n_nov - 1)` per step, would be 4 to 30
+/// times as many for the paper's widths.)
 pub fn online_flops(frames: usize, dim: usize, levels: &[SegmentParams]) -> f64 {
     let width = levels.iter().map(|p| p.n_nov).max().unwrap_or(0);
     let steps = levels.iter().map(|p| frames + p.flush_len()).max().unwrap_or(0);
-    let distances = (steps * (width - 1) * 3 * dim) as f64;
+    let per_coordinate = if levels.first().is_some_and(|p| p.distance == Distance::Euclidean) { 2 } else { 3 };
+    let distances = (steps * (width - 1) * per_coordinate * dim) as f64;
     let blocks = steps.div_ceil(chunk(width - 1));
     let sums: usize = levels
         .iter()
@@ -443,8 +445,11 @@ mod tests {
     #[test]
     fn flop_count_by_hand() {
         // n = 4, 10 frames, no filter: flush 4/2 + 0 + 1 = 3, so 13 steps in one block;
-        // distances 13 * 3 * 3 * 2 = 234; sums (13 + 2) steps * (8 * 3 + 5 * 0) = 360
+        // Euclidean distances 13 * 3 * 2 * 2 = 156 (cityblock 13 * 3 * 3 * 2 = 234); sums
+        // (13 + 2) steps * (8 * 3 + 5 * 0) = 360
         let p = SegmentParams::new(4, 0, 0.0).unwrap();
-        assert_eq!(online_flops(10, 2, &[p]), 234.0 + 360.0);
+        assert_eq!(online_flops(10, 2, &[p]), 156.0 + 360.0);
+        let city = SegmentParams { distance: Distance::Cityblock, ..p };
+        assert_eq!(online_flops(10, 2, &[city]), 234.0 + 360.0);
     }
 }

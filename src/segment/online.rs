@@ -354,10 +354,10 @@ mod tests {
         s
     }
 
-    /// The scatter form gives the novelty of the whole window evaluated directly, step by
+    /// A live level (the diagonal form, a step at a time) gives the novelty of the whole window evaluated directly, step by
     /// step from the zero-filled start, for the window's width and for a narrower level.
     #[test]
-    fn scatter_novelty_equals_direct_evaluation() {
+    fn live_novelty_equals_direct_evaluation() {
         let n = 8;
         let kernel = super::super::kernel::novelty_kernel(n, 2.5);
         let small = super::super::kernel::novelty_kernel(4, 2.5);

@@ -106,7 +106,7 @@ macro_rules! with_rows {
 }
 
 /// The sliding window of the newest feature frames, and the distances of the newest one to
-/// the others: all the scatter form needs (no distance matrix is kept).
+/// the others: all the diagonal form needs (no distance matrix is kept).
 #[derive(Clone, Debug)]
 pub(crate) struct Window {
     n: usize,

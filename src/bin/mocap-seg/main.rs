@@ -358,10 +358,10 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
     }
     println!("T/T = seconds of motion per second of computation (the paper's T_data/T_comp).");
     println!(
-        "GFLOP/s = the arithmetic the online run spends (3 per coordinate of each distance, 8 per lag of each step's"
+        "GFLOP/s = the arithmetic the online run spends (a multiply-add per coordinate of each distance, 8 per lag of each"
     );
     println!(
-        "running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above."
+        "step's running sums: the diagonal form) per second; `of mm` = that as a share of the matrix-multiply rate above."
     );
     Ok(())
 }
