@@ -354,8 +354,9 @@ mod tests {
         s
     }
 
-    /// A live level (the diagonal form, a step at a time) gives the novelty of the whole window evaluated directly, step by
-    /// step from the zero-filled start, for the window's width and for a narrower level.
+    /// A live level (the diagonal form, a step at a time) gives the novelty of the whole
+    /// window evaluated directly, step by step from the zero-filled start, for the window's
+    /// width and for a narrower level.
     #[test]
     fn live_novelty_equals_direct_evaluation() {
         let n = 8;
