@@ -51,13 +51,17 @@ fn points_agree_with_an_independent_reader() {
         let clip = load(&file, &LoadOptions::default()).unwrap();
         let name = file.display();
         let frames = r["frames"].as_array().unwrap();
-        // POINT:LABELS may list more labels than POINT:USED points: the first ones are theirs
+        // POINT:LABELS may list more labels than POINT:USED points: the first ones are theirs;
+        // a gait model's outputs (angles, forces, ...) are not markers, and ours leaves them out
         let points = frames[0].as_array().unwrap().len();
-        let labels: Vec<String> =
+        let model: Vec<&str> = r["model_outputs"].as_array().unwrap().iter().map(|l| l.as_str().unwrap()).collect();
+        let all: Vec<String> =
             r["labels"].as_array().unwrap().iter().take(points).map(|l| l.as_str().unwrap().to_string()).collect();
+        let markers: Vec<usize> = (0..points).filter(|&i| !model.contains(&all[i].as_str())).collect();
+        let labels: Vec<&String> = markers.iter().map(|&i| &all[i]).collect();
         // ours are unique: a repeated or empty label is numbered / named
         for (a, b) in clip.names.iter().zip(&labels) {
-            assert!(a == b || a.starts_with(&format!("{b}#")) || b.is_empty(), "{name}: {a} vs {b}");
+            assert!(a == *b || a.starts_with(&format!("{b}#")) || b.is_empty(), "{name}: {a} vs {b}");
         }
         assert_eq!(clip.names.len(), labels.len(), "{name}");
         assert_eq!(clip.fps, r["rate"].as_f64().unwrap(), "{name}");
@@ -69,7 +73,8 @@ fn points_agree_with_an_independent_reader() {
         };
         let (mut compared, mut gaps) = (0, 0);
         for (f, frame) in frames.iter().enumerate() {
-            for (p, v) in frame.as_array().unwrap().iter().enumerate() {
+            for (p, &i) in markers.iter().enumerate() {
+                let v = &frame.as_array().unwrap()[i];
                 let v: Vec<f64> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
                 let ours = clip.point(f, p);
                 if v[3] < 0.0 || v[..3].iter().all(|x| *x == 0.0) {

@@ -1,6 +1,7 @@
 //! The pipeline from a loaded [`Clip`] to segments: point selection, gap filling (markers),
 //! resampling to the analysis rate, feature frames, and one or several segmentation levels.
 
+pub mod feet;
 pub mod granularity;
 mod ladder;
 pub mod live;

@@ -4,4 +4,5 @@
 //! above theta. The segmenter itself is the paper's, unchanged.
 
 pub mod body;
+pub mod contacts;
 pub mod peaks;

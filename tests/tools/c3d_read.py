@@ -2,7 +2,8 @@
 points and labels, `ezc3d` for the events where it supports the file.
 
 Usage: python3 c3d_read.py FILE  ->  JSON on stdout:
-  {"rate", "first_frame", "labels", "units", "frames": [[[x, y, z, residual], ...], ...],
+  {"rate", "first_frame", "labels", "model_outputs" (the labels POINT:ANGLES, FORCES, MOMENTS,
+   POWERS, SCALARS, REACTIONS list), "units", "frames": [[[x, y, z, residual], ...], ...],
    "events": [{"context", "label", "time"}] (EVENT group, via ezc3d; null if unsupported),
    "header_events": [[label, time], ...] (via c3d)}
 """
@@ -22,6 +23,13 @@ def main(path):
         out["rate"] = float(r.point_rate)
         out["first_frame"] = int(r.first_frame)
         out["labels"] = [s.strip() for s in r.point_labels]
+        # the gait model's outputs stored as points (angles, forces, moments, powers)
+        model = set()
+        for group in ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS"):
+            param = r.get("POINT:" + group)
+            if param is not None:
+                model.update(s.strip() for s in param.string_array if s.strip())
+        out["model_outputs"] = sorted(model)
         units = r.get("POINT:UNITS")
         out["units"] = units.string_value.strip() if units is not None else None
         frames = []

@@ -6,6 +6,7 @@
 mod args;
 mod batch;
 mod clips;
+mod contacts;
 mod eval;
 mod kinds;
 mod live;
@@ -42,6 +43,8 @@ enum Command {
     Segment(SegmentCmd),
     /// Write the world positions of a motion file as CSV (time,POINT.x,POINT.y,POINT.z,...).
     Positions(PositionsCmd),
+    /// Find when each foot is on the ground (contacts, Foot Strike and Foot Off), as JSON.
+    Contacts(contacts::ContactsCmd),
     /// Cut a take into one clip per segment, in its own format where it can be written (else BVH), plus segments.json.
     Cut(clips::CutCmd),
     /// Convert a skeleton take (any format but the marker captures) to BVH.
@@ -140,6 +143,7 @@ fn main() -> ExitCode {
             ok(segment(&cmd))
         }
         Some(Command::Positions(cmd)) => ok(positions(&cmd)),
+        Some(Command::Contacts(cmd)) => ok(contacts::contacts(&cmd)),
         Some(Command::Cut(cmd)) => {
             all_cores();
             ok(clips::cut(&cmd))
@@ -368,7 +372,7 @@ fn bench(cmd: &BenchCmd) -> Result<()> {
 
 /// Writes `text` to `path` (refusing to replace an existing file unless `force`), or to
 /// standard output.
-fn write_output(path: Option<&Path>, force: bool, text: &str) -> Result<()> {
+pub(crate) fn write_output(path: Option<&Path>, force: bool, text: &str) -> Result<()> {
     match path {
         Some(p) => match export::write_file(p, text.as_bytes(), force) {
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {

@@ -22,6 +22,32 @@ pub struct Event {
     pub time: f64,
 }
 
+/// The events a C3D file holds in its `EVENT` group (`USED` of them; `TIMES` as (minutes,
+/// seconds) pairs), in the order stored; none when the group is missing or inconsistent.
+pub fn read_events(c: &C3d) -> Vec<Event> {
+    let p = &c.params;
+    let (Some(labels), Some(times)) = (p.strings("EVENT", "LABELS"), p.numbers("EVENT", "TIMES")) else {
+        return Vec::new();
+    };
+    let contexts = p.strings("EVENT", "CONTEXTS").unwrap_or_default();
+    let descriptions = p.strings("EVENT", "DESCRIPTIONS").unwrap_or_default();
+    let used = p.unsigned("EVENT", "USED").unwrap_or(labels.len()).min(labels.len()).min(times.len() / 2);
+    (0..used)
+        .map(|i| Event {
+            context: contexts.get(i).cloned().unwrap_or_default(),
+            label: labels[i].clone(),
+            description: descriptions.get(i).cloned().unwrap_or_default(),
+            time: times[2 * i] * 60.0 + times[2 * i + 1],
+        })
+        .collect()
+}
+
+/// The stored frame (0-based) of an event at `time`: the inverse of [`event_time`], not
+/// rounded.
+pub fn event_frame(c: &C3d, time: f64) -> f64 {
+    time * c.rate - c.first_frame.saturating_sub(1) as f64
+}
+
 /// The header's event slots.
 const HEADER_SLOTS: usize = 18;
 

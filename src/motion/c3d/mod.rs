@@ -107,6 +107,31 @@ impl C3d {
 
     /// Point labels, one per point (see the module notes).
     pub fn labels(&self) -> Vec<String> {
+        let labels = self.raw_labels();
+        super::unique_names(
+            (0..self.points)
+                .map(|i| labels.get(i).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("P{}", i + 1))),
+        )
+    }
+
+    /// Which points are a gait model's outputs rather than markers: those `POINT:ANGLES`,
+    /// `FORCES`, `MOMENTS`, `POWERS`, `SCALARS` or `REACTIONS` list (Vicon's Plug-in Gait
+    /// stores joint angles, forces, moments and powers as 3-D "points" in degrees, newtons,
+    /// newton-millimetres and watts).
+    pub fn model_outputs(&self) -> Vec<bool> {
+        let listed: std::collections::HashSet<String> =
+            ["ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS"]
+                .iter()
+                .filter_map(|g| self.params.strings("POINT", g))
+                .flatten()
+                .filter(|l| !l.is_empty())
+                .collect();
+        let labels = self.raw_labels();
+        (0..self.points).map(|i| labels.get(i).is_some_and(|l| listed.contains(l))).collect()
+    }
+
+    /// `POINT:LABELS` (and `LABELS2`, ...) as stored, trimmed, at most one per point.
+    fn raw_labels(&self) -> Vec<String> {
         let mut labels: Vec<String> = Vec::new();
         for name in std::iter::once("LABELS".to_string()).chain((2..100).map(|k| format!("LABELS{k}"))) {
             match self.params.strings("POINT", &name) {
@@ -118,10 +143,7 @@ impl C3d {
             }
         }
         labels.truncate(self.points);
-        super::unique_names(
-            (0..self.points)
-                .map(|i| labels.get(i).filter(|l| !l.is_empty()).cloned().unwrap_or_else(|| format!("P{}", i + 1))),
-        )
+        labels
     }
 
     /// Metres per unit of the file's `POINT:UNITS`.
@@ -136,7 +158,8 @@ impl C3d {
     }
 }
 
-/// Parses a whole C3D file's bytes into a clip.
+/// Parses a whole C3D file's bytes into a clip of its markers (a gait model's outputs,
+/// [`C3d::model_outputs`], are left out: they are not positions).
 pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, ParseError> {
     let c = C3d::parse(bytes)?;
     if c.points == 0 {
@@ -163,11 +186,16 @@ pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, ParseError> 
     let p = c.params.processor;
     let float = c.scale < 0.0;
     let unit = c.metres_per_unit() * if float { 1.0 } else { c.scale.abs() };
-    let mut positions = Vec::with_capacity(c.frames * c.points * 3);
+    let model = c.model_outputs();
+    let kept = model.iter().filter(|m| !**m).count();
+    if kept == 0 {
+        return Err("the file's points are all model outputs (angles, forces, moments, powers): no markers".into());
+    }
+    let mut positions = Vec::with_capacity(c.frames * kept * 3);
     let mut at = c.data_offset();
     for _ in 0..c.frames {
         let frame_start = at;
-        for _ in 0..c.points {
+        for &skip in &model {
             let mut v = [0f64; 4];
             for x in &mut v {
                 *x = if float {
@@ -181,12 +209,16 @@ pub fn parse(bytes: &[u8], source_fps: Option<f64>) -> Result<Clip, ParseError> 
                 };
             }
             // a negative residual marks an invalid sample; some writers leave zeros instead
+            if skip {
+                continue;
+            }
             let gap = v[3] < 0.0 || (v[0] == 0.0 && v[1] == 0.0 && v[2] == 0.0) || !v.iter().all(|x| x.is_finite());
             positions.extend(v[..3].iter().map(|x| if gap { f64::NAN } else { x * unit }));
         }
         at = frame_start + c.frame_bytes();
     }
-    Ok(Clip { names: c.labels(), parents: vec![None; c.points], fps, frames: c.frames, positions, format: Format::C3d })
+    let names = c.labels().into_iter().zip(&model).filter(|(_, m)| !**m).map(|(n, _)| n).collect();
+    Ok(Clip { names, parents: vec![None; kept], fps, frames: c.frames, positions, format: Format::C3d })
 }
 
 /// A copy of a C3D file holding only its frames `start..end` (0-based, of the stored ones):

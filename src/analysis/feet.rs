@@ -1,0 +1,74 @@
+//! Foot contacts of a loaded clip (issue 25): the feet found by name or chosen, the marker
+//! gaps filled, then [`method::contacts`](crate::method::contacts) at the clip's own rate.
+
+use crate::method::contacts::{Contact, FootEvent, FootOptions, Side, contacts, feet_of, find_feet, foot_events};
+use crate::motion::{Clip, gaps, select};
+use crate::segment::ParamError;
+use serde::Serialize;
+
+/// A clip's foot contacts and their events, at the clip's rate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FootContacts {
+    /// Frames per second of the clip (the frames below are its frames).
+    pub fps: f64,
+    /// Number of frames.
+    pub frames: usize,
+    /// The points each foot was made of, by name.
+    pub feet: Vec<FootPoints>,
+    /// The thresholds used.
+    pub options: FootOptions,
+    /// Each foot's contacts, in order of start.
+    pub contacts: Vec<Contact>,
+    /// Their Foot Strike and Foot Off events, in order of frame.
+    pub events: Vec<FootEvent>,
+}
+
+/// The points of one foot.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FootPoints {
+    /// Which foot.
+    pub side: Side,
+    /// Its points' names.
+    pub points: Vec<String>,
+}
+
+/// The foot contacts of `clip`: feet from `feet` (comma-separated names or glob patterns,
+/// each on the side its name gives) or, without it, every point named like a foot's.
+pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Result<FootContacts, ParamError> {
+    for (name, v) in [("the contact speed", opts.speed), ("the contact height", opts.height)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(ParamError::range(name, "positive", v));
+        }
+    }
+    if !(opts.min_seconds.is_finite() && opts.min_seconds >= 0.0) {
+        return Err(ParamError::range("the shortest contact", "zero or positive", opts.min_seconds));
+    }
+    let found = match feet {
+        Some(list) => {
+            let chosen = select::select_indices(&clip.names, list).map_err(|e| ParamError::unusable(e.to_string()))?;
+            feet_of(&clip.names, chosen)
+        }
+        None => find_feet(&clip.names),
+    };
+    if found.is_empty() {
+        return Err(ParamError::unusable(
+            "no foot points found (names like LHEE, LTOE, LeftFoot, lfoot): choose them with --feet",
+        ));
+    }
+    let mut filled = clip.clone();
+    gaps::fill_clip_gaps(&mut filled);
+    let up = super::body_rig(&filled).up;
+    let found_contacts = contacts(&filled.positions, filled.points(), filled.fps, up, &found, opts);
+    let events = foot_events(&found_contacts, filled.frames, filled.fps);
+    Ok(FootContacts {
+        fps: filled.fps,
+        frames: filled.frames,
+        feet: found
+            .iter()
+            .map(|f| FootPoints { side: f.side, points: f.points.iter().map(|&i| clip.names[i].clone()).collect() })
+            .collect(),
+        options: *opts,
+        contacts: found_contacts,
+        events,
+    })
+}

@@ -1,0 +1,109 @@
+//! Foot contacts against human annotation: the Foot Strike and Foot Off events a gait lab
+//! marked in two shared C3D trials (17 of them), scored as issue 25 asks: matched one to one
+//! and per side within 3 frames at the capture rate; extra detections counted only inside the
+//! annotated span (first event - 0.2 s to last event + 0.2 s, per side).
+
+mod common;
+
+use bevy_mocap_seg::analysis::feet::foot_contacts;
+use bevy_mocap_seg::method::contacts::{FootOptions, Side};
+use bevy_mocap_seg::motion::c3d::C3d;
+use bevy_mocap_seg::motion::c3d::events::{event_frame, read_events};
+use bevy_mocap_seg::motion::{LoadOptions, load};
+use serde_json::Value;
+
+/// (annotated, matched, extra) of one trial.
+fn score(file: &std::path::Path) -> (usize, usize, usize) {
+    let c3d = C3d::parse(&std::fs::read(file).unwrap()).unwrap();
+    let truth = read_events(&c3d);
+    assert!(truth.len() >= 8, "{}: {} events", file.display(), truth.len());
+    let clip = load(file, &LoadOptions::default()).unwrap();
+    let found = foot_contacts(&clip, None, &FootOptions::default()).unwrap();
+    assert_eq!(found.fps, c3d.rate, "scored at the capture rate");
+    let (mut annotated, mut matched, mut extra) = (0, 0, 0);
+    for side in [Side::Left, Side::Right] {
+        let mine: Vec<_> = truth.iter().filter(|e| e.context == side.context()).collect();
+        let lo = mine.iter().map(|e| e.time).fold(f64::INFINITY, f64::min) - 0.2;
+        let hi = mine.iter().map(|e| e.time).fold(f64::NEG_INFINITY, f64::max) + 0.2;
+        let (lo, hi) = (event_frame(&c3d, lo), event_frame(&c3d, hi));
+        for label in ["Foot Strike", "Foot Off"] {
+            let want: Vec<f64> = mine.iter().filter(|e| e.label == label).map(|e| event_frame(&c3d, e.time)).collect();
+            let got: Vec<f64> = found
+                .events
+                .iter()
+                .filter(|e| e.side == side && e.kind.label() == label)
+                .map(|e| e.frame as f64)
+                .collect();
+            // one to one: each annotated event takes the nearest free detection within 3 frames
+            let mut used = vec![false; got.len()];
+            for w in &want {
+                let best = (0..got.len())
+                    .filter(|&j| !used[j] && (got[j] - w).abs() <= 3.0)
+                    .min_by(|&a, &b| (got[a] - w).abs().total_cmp(&(got[b] - w).abs()));
+                if let Some(j) = best {
+                    used[j] = true;
+                    matched += 1;
+                }
+            }
+            extra += (0..got.len()).filter(|&j| !used[j] && got[j] >= lo && got[j] <= hi).count();
+            annotated += want.len();
+            eprintln!("{} {side:?} {label}: annotated {want:?}, found {got:?}", file.display());
+        }
+    }
+    (annotated, matched, extra)
+}
+
+#[test]
+fn contacts_match_the_gait_labs_events() {
+    let Some(data) = common::shared_data("contacts_match_the_gait_labs_events") else { return };
+    let (mut annotated, mut matched, mut extra) = (0, 0, 0);
+    for name in ["gait-pig.c3d", "sub_labels.c3d"] {
+        let (a, m, e) = score(&data.join("c3d").join(name));
+        (annotated, matched, extra) = (annotated + a, matched + m, extra + e);
+    }
+    assert_eq!(annotated, 17, "the two trials carry 17 foot events");
+    let found = matched + extra;
+    eprintln!("matched {matched} of {annotated}, {extra} extra of {found} found in the annotated spans");
+    assert!(matched as f64 >= 0.85 * annotated as f64, "matched {matched} of {annotated}");
+    assert!(extra as f64 <= 0.15 * found as f64, "{extra} extra of {found}");
+}
+
+#[test]
+fn the_contacts_command_prints_them_and_refuses_a_take_without_feet() {
+    let Some(data) = common::shared_data("the_contacts_command_prints_them") else { return };
+    let file = data.join("c3d/sub_labels.c3d");
+    let out = common::run(&["contacts", file.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let contacts = v["contacts"].as_array().unwrap();
+    assert!(contacts.len() >= 4, "{v}");
+    for c in contacts {
+        assert!(["left", "right"].contains(&c["side"].as_str().unwrap()));
+        assert!(c["start_time"].as_f64().unwrap() < c["end_time"].as_f64().unwrap());
+    }
+    // the same as the library gives
+    let clip = load(&file, &LoadOptions::default()).unwrap();
+    let lib = foot_contacts(&clip, None, &FootOptions::default()).unwrap();
+    assert_eq!(contacts.len(), lib.contacts.len());
+    // points with no foot names are refused, naming the file and the way out
+    let dir = std::env::temp_dir().join(format!("mocap-seg-contacts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("upper.csv");
+    let out = common::run(&[
+        "positions",
+        file.to_str().unwrap(),
+        "--points",
+        "Matt:C7,Matt:RCLA,Matt:LCLA",
+        "--output",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = common::run(&["contacts", csv.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("upper.csv") && err.contains("--feet"), "{err}");
+    // chosen by hand, they are used
+    let out = common::run(&["contacts", csv.to_str().unwrap(), "--feet", "Matt:LCLA,Matt:RCLA"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
