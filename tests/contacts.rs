@@ -81,6 +81,17 @@ fn the_contacts_command_prints_them_and_refuses_a_take_without_feet() {
         assert!(["left", "right"].contains(&c["side"].as_str().unwrap()));
         assert!(c["start_time"].as_f64().unwrap() < c["end_time"].as_f64().unwrap());
     }
+    // each foot's phase per frame: 0 at its strikes, rising between them
+    for ph in v["phase"].as_array().unwrap() {
+        let values = ph["values"].as_array().unwrap();
+        assert_eq!(values.len(), v["frames"].as_u64().unwrap() as usize);
+        let side = ph["side"].as_str().unwrap();
+        for e in v["events"].as_array().unwrap().iter().filter(|e| e["side"] == side && e["kind"] == "Foot Strike") {
+            let at = &values[e["frame"].as_u64().unwrap() as usize];
+            assert!(at.is_null() || at.as_f64() == Some(0.0), "{side}: {at} at a strike");
+        }
+        assert!(values.iter().any(|x| x.as_f64().is_some_and(|p| p > 0.4 && p < 0.6)), "{side}: no phase");
+    }
     // the same as the library gives
     let clip = load(&file, &LoadOptions::default()).unwrap();
     let lib = foot_contacts(&clip, None, &FootOptions::default()).unwrap();
@@ -105,5 +116,57 @@ fn the_contacts_command_prints_them_and_refuses_a_take_without_feet() {
     // chosen by hand, they are used
     let out = common::run(&["contacts", csv.to_str().unwrap(), "--feet", "Matt:LCLA,Matt:RCLA"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `segment --write-events OUT --contacts`: the copy holds the file's own events, the
+/// boundaries and the `contacts` command's Foot Strike and Foot Off, read back by ezc3d.
+#[test]
+fn foot_events_are_written_into_a_c3d_copy() {
+    let Some(data) = common::shared_data("foot_events_are_written") else { return };
+    let src = data.join("c3d/sub_labels.c3d");
+    let dir = std::env::temp_dir().join(format!("mocap-seg-foot-events-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("with_feet.c3d");
+    let run = common::run(&["segment", src.to_str().unwrap(), "--write-events", out.to_str().unwrap(), "--contacts"]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let doc: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let contacts = common::run(&["contacts", src.to_str().unwrap()]);
+    let feet: Value = serde_json::from_slice(&contacts.stdout).unwrap();
+    let want: Vec<(String, String, f64)> = feet["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            let side = if e["side"] == "left" { "Left" } else { "Right" };
+            (side.to_string(), e["kind"].as_str().unwrap().to_string(), e["time"].as_f64().unwrap())
+        })
+        .collect();
+    assert!(want.len() >= 6, "{feet}");
+    // read back independently (ezc3d, through the C3D tests' reader)
+    let py = std::process::Command::new("python3")
+        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/tools/c3d_read.py"))
+        .arg(&out)
+        .output()
+        .expect("python3");
+    assert!(py.status.success(), "{}", String::from_utf8_lossy(&py.stderr));
+    let read: Value = serde_json::from_slice(&py.stdout).unwrap();
+    let events = read["events"].as_array().expect("ezc3d reads the copy's events");
+    let original = read_events(&C3d::parse(&std::fs::read(&src).unwrap()).unwrap());
+    let boundaries = doc["boundaries"].as_array().unwrap().len();
+    assert_eq!(events.len(), original.len() + boundaries + want.len());
+    let mocap_seg: Vec<&Value> =
+        events.iter().filter(|e| e["label"] == "Foot Strike" || e["label"] == "Foot Off").collect();
+    // the file's own gait events are kept beside ours
+    assert_eq!(mocap_seg.len(), original.iter().filter(|e| e.label.starts_with("Foot")).count() + want.len());
+    for (side, label, time) in &want {
+        // times are stored as f32 seconds
+        let found = mocap_seg.iter().any(|e| {
+            e["context"] == side.as_str()
+                && e["label"] == label.as_str()
+                && (e["time"].as_f64().unwrap() - time).abs() < 1e-5
+        });
+        assert!(found, "{side} {label} at {time} s not in the copy: {events:?}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

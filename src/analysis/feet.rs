@@ -1,7 +1,9 @@
 //! Foot contacts of a loaded clip (issue 25): the feet found by name or chosen, the marker
 //! gaps filled, then [`method::contacts`](crate::method::contacts) at the clip's own rate.
 
-use crate::method::contacts::{Contact, FootEvent, FootOptions, Side, contacts, feet_of, find_feet, foot_events};
+use crate::method::contacts::{
+    Contact, FootEvent, FootOptions, Side, contacts, feet_of, find_feet, foot_events, gait_phase,
+};
 use crate::motion::{Clip, gaps, select};
 use crate::segment::ParamError;
 use serde::Serialize;
@@ -21,6 +23,17 @@ pub struct FootContacts {
     pub contacts: Vec<Contact>,
     /// Their Foot Strike and Foot Off events, in order of frame.
     pub events: Vec<FootEvent>,
+    /// Each foot's gait phase per frame ([`gait_phase`]: 0 at a strike, to 1 at the next).
+    pub phase: Vec<FootPhase>,
+}
+
+/// One foot's gait phase per frame.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FootPhase {
+    /// Which foot.
+    pub side: Side,
+    /// Per frame, `null` outside its first and last strikes.
+    pub values: Vec<Option<f64>>,
 }
 
 /// The points of one foot.
@@ -68,6 +81,10 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
             .map(|f| FootPoints { side: f.side, points: f.points.iter().map(|&i| clip.names[i].clone()).collect() })
             .collect(),
         options: *opts,
+        phase: found
+            .iter()
+            .map(|f| FootPhase { side: f.side, values: gait_phase(&events, f.side, filled.frames) })
+            .collect(),
         contacts: found_contacts,
         events,
     })

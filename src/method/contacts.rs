@@ -295,6 +295,21 @@ pub fn foot_events(contacts: &[Contact], frames: usize, fps: f64) -> Vec<FootEve
     out
 }
 
+/// Each frame's gait phase for one foot: 0 at a Foot Strike, rising evenly to 1 at the
+/// same foot's next strike; `None` before its first strike and from its last one on.
+pub fn gait_phase(events: &[FootEvent], side: Side, frames: usize) -> Vec<Option<f64>> {
+    let strikes: Vec<usize> =
+        events.iter().filter(|e| e.side == side && e.kind == FootEventKind::Strike).map(|e| e.frame).collect();
+    let mut phase = vec![None; frames];
+    for w in strikes.windows(2) {
+        let (a, b) = (w[0], w[1].min(frames));
+        for (t, p) in phase.iter_mut().enumerate().take(b).skip(a) {
+            *p = Some((t - a) as f64 / (w[1] - a) as f64);
+        }
+    }
+    phase
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -348,6 +363,11 @@ mod tests {
         use FootEventKind::*;
         assert_eq!(got, vec![(Off, 9), (Strike, 16), (Off, 29), (Strike, 36)]);
         assert!((e[1].time - 0.16).abs() < 1e-12);
+        // strikes at 16 and 36: the phase runs 0 .. 1 between them, nothing outside
+        let phase = gait_phase(&e, Side::Left, 45);
+        assert_eq!((phase[15], phase[16], phase[26], phase[36]), (None, Some(0.0), Some(0.5), None));
+        assert!((phase[35].unwrap() - 0.95).abs() < 1e-12);
+        assert!(gait_phase(&e, Side::Right, 45).iter().all(Option::is_none));
     }
 
     #[test]

@@ -90,6 +90,10 @@ struct SegmentCmd {
     /// label "Segment N"; existing events kept), and the segments as `<OUT>.segments.json`.
     #[arg(long, value_name = "OUT.c3d")]
     write_events: Option<PathBuf>,
+    /// With --write-events: also write each foot's "Foot Strike" and "Foot Off" (contexts
+    /// Left and Right), as `mocap-seg contacts` finds them with its defaults.
+    #[arg(long, requires = "write_events")]
+    contacts: bool,
 }
 
 #[derive(Args, Debug)]
@@ -221,7 +225,7 @@ fn write_events(
     }
     let bytes = std::fs::read(file).with_context(|| format!("cannot read {}", file.display()))?;
     let c = C3d::parse(&bytes).map_err(|m| anyhow::anyhow!("{}: {m}", file.display()))?;
-    let list: Vec<events::Event> = a.levels[0]
+    let mut list: Vec<events::Event> = a.levels[0]
         .boundaries
         .iter()
         .enumerate()
@@ -232,6 +236,19 @@ fn write_events(
             time: events::event_time(&c, b.source_frame),
         })
         .collect();
+    if cmd.contacts {
+        // the clip as loaded is at the capture's rate: its frames are the file's
+        let clip = cmd.input.load()?;
+        let feet = bevy_mocap_seg::analysis::feet::foot_contacts(&clip, None, &Default::default())
+            .map_err(anyhow::Error::msg)
+            .with_context(|| file.display().to_string())?;
+        list.extend(feet.events.iter().map(|e| events::Event {
+            context: e.side.context().into(),
+            label: e.kind.label().into(),
+            description: "mocap-seg foot contact".into(),
+            time: events::event_time(&c, e.frame),
+        }));
+    }
     let copy = events::with_events(&bytes, &list).map_err(|m| anyhow::anyhow!("{}: {m}", file.display()))?;
     let json_path = out.with_extension("segments.json");
     for p in [out, json_path.as_path()] {
