@@ -170,3 +170,45 @@ fn foot_events_are_written_into_a_c3d_copy() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `mocap-seg loops`: on the bundled take, loops inside their segments (the walks among
+/// them); on a motion that goes one way, none.
+#[test]
+fn loops_lie_in_their_segments_and_a_one_way_motion_has_none() {
+    let take = common::asset("86_01.amc");
+    let out = common::run(&["loops", take.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let seg = common::run(&["segment", take.to_str().unwrap()]);
+    let doc: Value = serde_json::from_slice(&seg.stdout).unwrap();
+    let segments = doc["segments"].as_array().unwrap();
+    let loops = v["loops"].as_array().unwrap();
+    assert!(loops.len() >= 3, "{v}");
+    for l in loops {
+        let s = &segments[l["segment"].as_u64().unwrap() as usize];
+        let (a, b) = (l["start_time"].as_f64().unwrap(), l["end_time"].as_f64().unwrap());
+        assert!(
+            a >= s["start_time"].as_f64().unwrap() - 0.01 && b <= s["end_time"].as_f64().unwrap() + 0.01,
+            "{l} in {s}"
+        );
+        assert!(b - a >= 0.4 && l["cycles"].as_u64().unwrap() >= 1, "{l}");
+        assert!(l["seam_pose"].as_f64().unwrap() >= 0.0 && l["seam_steps"].as_f64().unwrap().is_finite());
+    }
+    // a reach: the hands rise steadily for 4 s while the body stands still
+    let dir = std::env::temp_dir().join(format!("mocap-seg-loops-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("reach.csv");
+    let mut text = String::from(
+        "time,Root.x,Root.y,Root.z,Head.x,Head.y,Head.z,LHand.x,LHand.y,LHand.z,RHand.x,RHand.y,RHand.z\n",
+    );
+    for t in 0..120 {
+        let (s, h) = (t as f64 / 30.0, 0.8 + 0.2 * t as f64 / 30.0);
+        text.push_str(&format!("{s},0,1,0,0,1.7,0.05,-0.3,{h},0.1,0.3,{h},0.1\n"));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let out = common::run(&["loops", csv.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["loops"].as_array().unwrap().len(), 0, "{v}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

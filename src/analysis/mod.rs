@@ -5,6 +5,7 @@ pub mod feet;
 pub mod granularity;
 mod ladder;
 pub mod live;
+pub mod loops;
 pub mod mix;
 mod route;
 mod rule;

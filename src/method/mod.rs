@@ -5,4 +5,5 @@
 
 pub mod body;
 pub mod contacts;
+pub mod loops;
 pub mod peaks;

@@ -1,9 +1,12 @@
-//! `mocap-seg contacts`: when each foot is on the ground, and its Foot Strike and Foot Off.
+//! `mocap-seg contacts`: when each foot is on the ground, and its Foot Strike and Foot Off;
+//! `mocap-seg loops`: the loop of each segment that repeats.
 
 use crate::args::InputArgs;
 use anyhow::{Context, Result};
 use bevy_mocap_seg::analysis::feet::foot_contacts;
+use bevy_mocap_seg::analysis::loops::find_loops;
 use bevy_mocap_seg::method::contacts::FootOptions;
+use bevy_mocap_seg::method::loops::LoopOptions;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -40,6 +43,40 @@ pub fn contacts(cmd: &ContactsCmd) -> Result<()> {
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;
     let mut text = serde_json::to_string_pretty(&found)?;
+    text.push('\n');
+    crate::write_output(cmd.output.as_deref(), cmd.force, &text)
+}
+
+#[derive(Args, Debug)]
+pub struct LoopsCmd {
+    #[command(flatten)]
+    input: InputArgs,
+    #[command(flatten)]
+    seg: crate::args::SegArgs,
+    /// Shortest loop, seconds.
+    #[arg(long, default_value_t = LoopOptions::default().min_seconds)]
+    min_loop: f64,
+    /// Largest seam (pose plus velocity error), as a fraction of how far the loop's poses go
+    /// from its first one.
+    #[arg(long, default_value_t = LoopOptions::default().max_seam)]
+    max_seam: f64,
+    /// Write to this file instead of standard output (never overwrites without --force).
+    #[arg(long, short = 'o', value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    force: bool,
+}
+
+/// `mocap-seg loops`: the loop of each segment that repeats.
+pub fn loops(cmd: &LoopsCmd) -> Result<()> {
+    let clip = cmd.input.load()?;
+    let opts = cmd.seg.options(cmd.input.read.points.clone(), false)?;
+    let loop_opts = LoopOptions { min_seconds: cmd.min_loop, max_seam: cmd.max_seam, ..Default::default() };
+    let found = find_loops(&clip, &opts, &loop_opts)
+        .map_err(anyhow::Error::msg)
+        .with_context(|| cmd.input.file.display().to_string())?;
+    let mut text = serde_json::to_string_pretty(&serde_json::json!({ "fps": clip.fps, "loops": found }))?;
     text.push('\n');
     crate::write_output(cmd.output.as_deref(), cmd.force, &text)
 }

@@ -45,6 +45,8 @@ enum Command {
     Positions(PositionsCmd),
     /// Find when each foot is on the ground (contacts, Foot Strike and Foot Off), as JSON.
     Contacts(contacts::ContactsCmd),
+    /// Find the loop of each segment that repeats (in and out frames, seam errors), as JSON.
+    Loops(contacts::LoopsCmd),
     /// Cut a take into one clip per segment, in its own format where it can be written (else BVH), plus segments.json.
     Cut(clips::CutCmd),
     /// Convert a skeleton take (any format but the marker captures) to BVH.
@@ -148,6 +150,7 @@ fn main() -> ExitCode {
         }
         Some(Command::Positions(cmd)) => ok(positions(&cmd)),
         Some(Command::Contacts(cmd)) => ok(contacts::contacts(&cmd)),
+        Some(Command::Loops(cmd)) => ok(contacts::loops(&cmd)),
         Some(Command::Cut(cmd)) => {
             all_cores();
             ok(clips::cut(&cmd))

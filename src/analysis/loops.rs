@@ -1,0 +1,119 @@
+//! Loops of a loaded clip (issue 25): each segment of the default analysis searched for a
+//! loop ([`method::loops`](crate::method::loops)) at the clip's own rate.
+
+use super::{AnalysisOptions, analyze, body_rig};
+use crate::method::body::{BodyFeatures, BodyOptions, body_features};
+use crate::method::loops::{LoopOptions, best_loop};
+use crate::motion::{Clip, gaps};
+use crate::segment::ParamError;
+use serde::Serialize;
+
+/// A loop found in one segment.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Loop {
+    /// The segment it lies in (0-based).
+    pub segment: usize,
+    /// First frame of the loop (the clip's frames, at its own rate).
+    pub start_frame: usize,
+    /// One past its last frame.
+    pub end_frame: usize,
+    /// `start_frame / fps`.
+    pub start_time: f64,
+    /// `end_frame / fps`.
+    pub end_time: f64,
+    /// Cycles of the motion in the loop.
+    pub cycles: usize,
+    /// Seam pose error, per point (RMS), body sizes.
+    pub seam_pose: f64,
+    /// Seam velocity error, per point (RMS), body sizes per frame.
+    pub seam_velocity: f64,
+    /// The median step between consecutive frames of the segment, body sizes.
+    pub step: f64,
+    /// The seam (pose plus velocity error) in those steps: under about 1.5 it looks like any
+    /// other step of the take.
+    pub seam_steps: f64,
+    /// How far the root travels over one loop, in the file's units (horizontal and vertical).
+    pub root_travel: f64,
+}
+
+/// The loops of `clip`'s segments (segmented with `opts`), at most one per segment.
+pub fn find_loops(clip: &Clip, opts: &AnalysisOptions, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
+    if !(loop_opts.min_seconds.is_finite() && loop_opts.min_seconds > 0.0) {
+        return Err(ParamError::range("the shortest loop", "positive", loop_opts.min_seconds));
+    }
+    let a = analyze(clip, opts)?;
+    let mut filled = clip.clone();
+    gaps::fill_clip_gaps(&mut filled);
+    let n = filled.points();
+    let rig = body_rig(&filled);
+    // the body-frame pose alone, back in body sizes (the features divide by sqrt(points))
+    let pose_only = BodyOptions { pose: 1.0, energy: 0.0, root: 0.0, window: 0.0 };
+    let features = body_features(&filled.positions, &rig, pose_only, filled.fps)?;
+    let width = BodyFeatures::dim_for(n);
+    let scale = (n as f64).sqrt();
+    let poses: Vec<f64> =
+        features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
+    let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
+    let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * filled.fps).round() as usize;
+    let mut out = Vec::new();
+    for s in &a.levels[0].segments {
+        let (from, to) = (to_source(s.start_frame), to_source(s.end_frame).min(filled.frames));
+        let span = &poses[from * 3 * n..to * 3 * n];
+        let Some(l) = best_loop(span, 3 * n, min_len).filter(|l| l.repeats(loop_opts)) else { continue };
+        let (start, end) = (from + l.start, from + l.end);
+        let root = |t: usize| match rig.root {
+            Some(r) => filled.point(t, r),
+            None => centroid(&filled, t),
+        };
+        let (r0, r1) = (root(start), root(end));
+        let travel = ((r1[0] - r0[0]).powi(2) + (r1[1] - r0[1]).powi(2) + (r1[2] - r0[2]).powi(2)).sqrt();
+        out.push(Loop {
+            segment: s.index,
+            start_frame: start,
+            end_frame: end,
+            start_time: start as f64 / filled.fps,
+            end_time: end as f64 / filled.fps,
+            cycles: cycles(span, 3 * n, l.start, l.end, l.travel),
+            seam_pose: l.pose,
+            seam_velocity: l.velocity,
+            step: l.step,
+            seam_steps: l.steps(),
+            root_travel: travel,
+        });
+    }
+    Ok(out)
+}
+
+/// The mean of a frame's valid points (a marker set's root).
+fn centroid(clip: &Clip, t: usize) -> [f64; 3] {
+    let (mut c, mut k) = ([0.0; 3], 0.0);
+    for p in 0..clip.points() {
+        let v = clip.point(t, p);
+        if v.iter().all(|x| x.is_finite()) {
+            (0..3).for_each(|i| c[i] += v[i]);
+            k += 1.0;
+        }
+    }
+    if k > 0.0 { c.map(|x| x / k) } else { c }
+}
+
+/// Cycles in the loop `a..b` of `poses`: one, plus each return of the pose to within a
+/// quarter of the loop's travel of its first pose (a local minimum of the distance to it).
+fn cycles(poses: &[f64], dim: usize, a: usize, b: usize, travel: f64) -> usize {
+    let f = |t: usize| &poses[t * dim..(t + 1) * dim];
+    let n = (dim / 3).max(1) as f64;
+    let d: Vec<f64> =
+        (a..b).map(|t| (f(t).iter().zip(f(a)).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / n).sqrt()).collect();
+    // a return must first leave: the distance has passed half the travel since the last one
+    let (mut count, mut left) = (1, false);
+    for i in 1..d.len().saturating_sub(1) {
+        if d[i] > 0.5 * travel {
+            left = true;
+        }
+        if left && d[i] < 0.25 * travel && d[i] <= d[i - 1] && d[i] <= d[i + 1] {
+            count += 1;
+            left = false;
+        }
+    }
+    count
+}
