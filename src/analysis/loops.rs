@@ -53,13 +53,17 @@ pub fn find_loops(clip: &Clip, opts: &AnalysisOptions, loop_opts: &LoopOptions) 
     let scale = (n as f64).sqrt();
     let poses: Vec<f64> =
         features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
+    if !(loop_opts.max_seconds.is_finite() && loop_opts.max_seconds >= loop_opts.min_seconds) {
+        return Err(ParamError::range("the longest loop", "at least the shortest", loop_opts.max_seconds));
+    }
     let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
+    let max_len = (loop_opts.max_seconds * filled.fps).round() as usize;
     let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * filled.fps).round() as usize;
     let mut out = Vec::new();
     for s in &a.levels[0].segments {
         let (from, to) = (to_source(s.start_frame), to_source(s.end_frame).min(filled.frames));
         let span = &poses[from * 3 * n..to * 3 * n];
-        let Some(l) = best_loop(span, 3 * n, min_len).filter(|l| l.repeats(loop_opts)) else { continue };
+        let Some(l) = best_loop(span, 3 * n, min_len, max_len).filter(|l| l.repeats(loop_opts)) else { continue };
         let (start, end) = (from + l.start, from + l.end);
         let root = |t: usize| match rig.root {
             Some(r) => filled.point(t, r),

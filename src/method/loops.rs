@@ -24,6 +24,9 @@ use serde::{Deserialize, Serialize};
 pub struct LoopOptions {
     /// Shortest loop, seconds (0.4: shorter than any gait cycle).
     pub min_seconds: f64,
+    /// Longest loop, seconds (10: a few cycles of any gait; it keeps the search linear in
+    /// the segment's length).
+    pub max_seconds: f64,
     /// Largest seam (pose plus velocity error), as a fraction of how far the loop's poses go
     /// from its first one (0.25).
     pub max_seam: f64,
@@ -33,7 +36,7 @@ pub struct LoopOptions {
 
 impl Default for LoopOptions {
     fn default() -> Self {
-        LoopOptions { min_seconds: 0.4, max_seam: 0.25, min_travel: 0.05 }
+        LoopOptions { min_seconds: 0.4, max_seconds: 10.0, max_seam: 0.25, min_travel: 0.05 }
     }
 }
 
@@ -88,9 +91,9 @@ pub fn seam(poses: &[f64], dim: usize, a: usize, b: usize) -> (f64, f64) {
 }
 
 /// The loop of `poses` (`frames * dim`: body-frame poses, `dim = 3 * points`) with the
-/// smallest seam over every pair of frames at least `min_len` apart, or `None` when the span
-/// is too short for one.
-pub fn best_loop(poses: &[f64], dim: usize, min_len: usize) -> Option<LoopSeam> {
+/// smallest seam over every pair of frames `min_len` to `max_len` apart, or `None` when the
+/// span is too short for one.
+pub fn best_loop(poses: &[f64], dim: usize, min_len: usize, max_len: usize) -> Option<LoopSeam> {
     let frames = poses.len() / dim.max(1);
     let min_len = min_len.max(2);
     // the seam reads the steps after a and after b: b + 1 < frames
@@ -103,7 +106,7 @@ pub fn best_loop(poses: &[f64], dim: usize, min_len: usize) -> Option<LoopSeam> 
     let step = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
     let mut best: Option<(f64, usize, usize, f64, f64)> = None;
     for a in 0..frames - 1 {
-        for b in a + min_len..frames - 1 {
+        for b in a + min_len..(a + max_len + 1).min(frames - 1) {
             let (pose, velocity) = seam(poses, dim, a, b);
             let cost = pose + velocity;
             if best.is_none_or(|(c, ..)| cost < c) {
@@ -131,17 +134,17 @@ mod tests {
                 [p.cos(), p.sin(), 0.0, 0.5 * (2.0 * p).sin(), 0.0, 0.3]
             })
             .collect();
-        let l = best_loop(&cyc, 6, 12).unwrap();
+        let l = best_loop(&cyc, 6, 12, 1000).unwrap();
         assert_eq!((l.end - l.start) % 25, 0, "{l:?}");
         assert!(l.pose < 1e-9 && l.velocity < 1e-9, "{l:?}");
         assert!(l.repeats(&LoopOptions::default()), "{l:?}");
         let line: Vec<f64> = (0..frames).flat_map(|t| [t as f64 * 0.01, 0.0, 0.0, 0.0, 1.0, 0.0]).collect();
-        let l = best_loop(&line, 6, 12).unwrap();
+        let l = best_loop(&line, 6, 12, 1000).unwrap();
         assert!(!l.repeats(&LoopOptions::default()), "{l:?}");
         // a held pose repeats trivially: it goes nowhere
         let held = vec![0.5; 6 * frames];
-        assert!(best_loop(&held, 6, 12).is_none_or(|l| !l.repeats(&LoopOptions::default())));
-        assert!(best_loop(&cyc[..6 * 10], 6, 12).is_none());
+        assert!(best_loop(&held, 6, 12, 1000).is_none_or(|l| !l.repeats(&LoopOptions::default())));
+        assert!(best_loop(&cyc[..6 * 10], 6, 12, 1000).is_none());
     }
 
     /// The search is the brute-force optimum: the seam of every pair, written out.
@@ -154,7 +157,7 @@ mod tests {
                 (t * 0.29 + e as f64).sin() + 0.3 * (t * 0.61 * (e + 1) as f64).cos()
             })
             .collect();
-        let l = best_loop(&poses, 6, 9).unwrap();
+        let l = best_loop(&poses, 6, 9, 40).unwrap();
         let f = |t: usize| &poses[t * 6..t * 6 + 6];
         let by_hand = |a: usize, b: usize| {
             let d = |x: &[f64], y: &[f64]| (x.iter().zip(y).map(|(p, q)| (p - q) * (p - q)).sum::<f64>() / 2.0).sqrt();
@@ -163,7 +166,7 @@ mod tests {
         };
         let mut best = (f64::INFINITY, 0, 0);
         for a in 0..frames {
-            for b in a + 9..frames - 1 {
+            for b in (a + 9..frames - 1).filter(|b| b - a <= 40) {
                 if by_hand(a, b) < best.0 {
                     best = (by_hand(a, b), a, b);
                 }

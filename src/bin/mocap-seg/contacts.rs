@@ -56,6 +56,9 @@ pub struct LoopsCmd {
     /// Shortest loop, seconds.
     #[arg(long, default_value_t = LoopOptions::default().min_seconds)]
     min_loop: f64,
+    /// Longest loop, seconds.
+    #[arg(long, default_value_t = LoopOptions::default().max_seconds)]
+    max_loop: f64,
     /// Largest seam (pose plus velocity error), as a fraction of how far the loop's poses go
     /// from its first one.
     #[arg(long, default_value_t = LoopOptions::default().max_seam)]
@@ -72,7 +75,12 @@ pub struct LoopsCmd {
 pub fn loops(cmd: &LoopsCmd) -> Result<()> {
     let clip = cmd.input.load()?;
     let opts = cmd.seg.options(cmd.input.read.points.clone(), false)?;
-    let loop_opts = LoopOptions { min_seconds: cmd.min_loop, max_seam: cmd.max_seam, ..Default::default() };
+    let loop_opts = LoopOptions {
+        min_seconds: cmd.min_loop,
+        max_seconds: cmd.max_loop,
+        max_seam: cmd.max_seam,
+        ..Default::default()
+    };
     let found = find_loops(&clip, &opts, &loop_opts)
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;
