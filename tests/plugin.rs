@@ -11,9 +11,9 @@ use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
-    BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, LiveSegmentation, MocapSegPlugin, MotionAsset,
-    MotionClipRoot, MotionPlayback, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, Segmenter, SegmenterError,
-    Segments,
+    BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, Footstep, LiveSegmentation, MocapSegPlugin,
+    MotionAsset, MotionClipRoot, MotionPlayback, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, Segmenter,
+    SegmenterError, Segments,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
 use std::collections::HashMap;
@@ -502,6 +502,37 @@ fn a_known_clips_markers_and_boundary_events_are_one_list() {
         }
     }
 }
+
+/// A known clip fires one [`Footstep`] per Foot Strike of its foot contacts, at its time and
+/// on its side, as playback crosses it.
+#[test]
+fn a_known_clip_fires_its_footsteps() {
+    let mut app = headless_app();
+    app.init_resource::<Steps>().add_observer(|f: On<Footstep>, mut steps: ResMut<Steps>| steps.0.push(*f.event()));
+    let (e, handle) = spawn_known(&mut app, "86_01.amc", Segmenter::default(), true);
+    wait_spawned(&mut app, e);
+    let duration = app.world().resource::<Assets<MotionAsset>>().get(&handle).unwrap().duration as f64;
+    for _ in 0..(duration * FPS) as usize + 10 {
+        app.update();
+    }
+    let clip = load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap();
+    let feet = bevy_mocap_seg::analysis::feet::foot_contacts(&clip, None, &Default::default()).unwrap();
+    let strikes: Vec<_> = feet
+        .events
+        .iter()
+        .filter(|e| e.kind == bevy_mocap_seg::method::contacts::FootEventKind::Strike && e.time < duration - 1e-3)
+        .collect();
+    let steps = &app.world().resource::<Steps>().0;
+    assert!(strikes.len() >= 10, "{} strikes", strikes.len());
+    assert_eq!(steps.len(), strikes.len());
+    for (s, want) in steps.iter().zip(&strikes) {
+        assert_eq!((s.side, s.time), (want.side, want.time as f32));
+    }
+}
+
+/// The footsteps a test saw.
+#[derive(Resource, Default)]
+struct Steps(Vec<Footstep>);
 
 /// The bundled take at 30 fps as CSV rows (times and positions at full precision, so the
 /// stream reads exactly these values), and its online boundaries as a CSV file.

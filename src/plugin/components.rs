@@ -285,6 +285,18 @@ pub struct SegmentMarker {
     pub scale: f32,
 }
 
+/// Animation event added to a known clip at each Foot Strike its foot contacts give
+/// ([`foot_contacts`](crate::analysis::feet::foot_contacts), the defaults); fires on the
+/// `AnimationPlayer` entity as playback crosses it, on every loop: where a footstep sound goes.
+#[derive(bevy::animation::AnimationEvent, Reflect, Clone, Copy, Debug, PartialEq)]
+#[reflect(Debug)]
+pub struct Footstep {
+    /// Which foot comes down.
+    pub side: crate::method::contacts::Side,
+    /// Clip time in seconds.
+    pub time: f32,
+}
+
 /// Ends a live segmentation: flushes the segmenter of `entity` (its last boundaries are
 /// then emitted as [`SegmentBoundary`]) and starts a fresh stream.
 #[derive(EntityEvent, Reflect, Clone, Copy, Debug, PartialEq, Eq)]

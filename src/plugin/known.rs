@@ -1,9 +1,12 @@
 //! Clips known in advance: segmented once with the entity's [`Segmenter`] settings, their
 //! boundaries added to the `AnimationClip` as [`SegmentMarker`] events, and each sent as a
-//! [`SegmentBoundary`] as playback crosses its marker: one analysis, one list of boundaries.
+//! [`SegmentBoundary`] as playback crosses its marker: one analysis, one list of boundaries;
+//! and their Foot Strikes as [`Footstep`] events.
 
-use super::components::{SegmentBoundary, SegmentMarker, Segmenter, Segments};
+use super::components::{Footstep, SegmentBoundary, SegmentMarker, Segmenter, Segments};
 use crate::analysis::analyze;
+use crate::analysis::feet::foot_contacts;
+use crate::method::contacts::{FootEventKind, FootOptions};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::segment::ParamError;
 use bevy::prelude::*;
@@ -20,6 +23,16 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
             let time = b.time as f32;
             clip.add_event(time, SegmentMarker { level, index: i + 1, time, scale: b.scale as f32 });
         }
+    }
+}
+
+/// Adds one [`Footstep`] per Foot Strike of the skeleton's foot contacts to a clip (none
+/// when its joints have no foot names).
+pub fn add_footsteps(clip: &mut AnimationClip, s: &PosedSkeleton) {
+    let Ok(feet) = foot_contacts(&s.to_clip(), None, &FootOptions::default()) else { return };
+    for e in feet.events.iter().filter(|e| e.kind == FootEventKind::Strike) {
+        let time = e.time as f32;
+        clip.add_event(time, Footstep { side: e.side, time });
     }
 }
 

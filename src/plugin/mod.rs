@@ -45,8 +45,8 @@ mod tests;
 
 pub use asset::{MotionAsset, MotionAssetLoader, MotionLoaderSettings};
 pub use components::{
-    BoundaryState, ColorBy, CurrentSegment, FinishSegmentation, Granularity, MocapSegSettings, SegmentBoundary,
-    SegmentLive, SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
+    BoundaryState, ColorBy, CurrentSegment, FinishSegmentation, Footstep, Granularity, MocapSegSettings,
+    SegmentBoundary, SegmentLive, SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
@@ -104,6 +104,7 @@ impl Plugin for SegmentationPlugin {
             .register_type::<SegmentBoundary>()
             .register_type::<BoundaryState>()
             .register_type::<SegmentMarker>()
+            .register_type::<Footstep>()
             .register_type::<FinishSegmentation>()
             .register_type::<MocapSegSettings>()
             .register_type::<MotionClipRoot>()

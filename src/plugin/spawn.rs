@@ -5,7 +5,7 @@
 use super::asset::MotionAsset;
 use super::components::Segments;
 use super::components::{SegmentLive, Segmenter, SkeletonJoints};
-use super::known::{add_markers, segment_known_clip};
+use super::known::{add_footsteps, add_markers, segment_known_clip};
 use super::live::SegmenterError;
 use bevy::animation::{AnimatedBy, RepeatAnimation};
 use bevy::platform::collections::HashMap;
@@ -124,6 +124,7 @@ fn known_clip(
         Ok(s) => {
             if let Some(mut marked) = clips.get(&motion.clip).cloned() {
                 add_markers(&mut marked, &s);
+                add_footsteps(&mut marked, &motion.skeleton);
                 clip = clips.add(marked);
             }
             Ok(s)
