@@ -38,6 +38,11 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
         seg.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // the contacts the add-on's markers must show
+    let contacts = dir.join("contacts.json");
+    let o = common::run(&["contacts", take.to_str().unwrap(), "-o", contacts.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let feet: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&contacts).unwrap()).unwrap();
     // the add-on runs mocap-seg itself too: the binary under test comes first on PATH
     let bin_dir = Path::new(env!("CARGO_BIN_EXE_mocap-seg")).parent().unwrap();
     let path = format!("{}:{}", bin_dir.display(), std::env::var("PATH").unwrap_or_default());
@@ -45,7 +50,7 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
         .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
         .arg(root.join("integrations/blender/tests/test_addon.py"))
         .arg("--")
-        .args([&take, &seg, &dir, &cut.join("segments.json")])
+        .args([&take, &seg, &dir, &contacts, &cut.join("segments.json")])
         .env("PATH", path)
         .output()
         .unwrap();
@@ -57,6 +62,9 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     assert_eq!(report["markers"].as_array().unwrap().len(), doc["boundaries"].as_array().unwrap().len());
     assert_eq!(report["actions"].as_array().unwrap().len(), segs.len());
     assert_eq!(report["cut_index_actions"], report["actions"], "the cut index gives other actions");
+    let events = feet["events"].as_array().unwrap();
+    assert!(!events.is_empty(), "the take has foot events: {feet}");
+    assert_eq!(report["contact_markers"].as_array().unwrap().len(), events.len());
     // the FBX Blender wrote, read by the project's own loader: the whole take and one take
     // per segment, each as long as its segment
     let fbx = dir.join("segments.fbx");

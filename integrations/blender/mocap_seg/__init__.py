@@ -141,6 +141,43 @@ def segment_file(context, take_path, armature=None, binary="mocap-seg", extra_ar
         return import_segments(context, out, armature=armature, **kw)
 
 
+CONTACT_MARKERS = {("left", "Foot Strike"): "L strike", ("left", "Foot Off"): "L off",
+                   ("right", "Foot Strike"): "R strike", ("right", "Foot Off"): "R off"}
+
+
+def import_contacts(context, path, armature=None):
+    """Imports a `mocap-seg contacts` file: a timeline marker per Foot Strike and Foot Off
+    (`L strike`, `L off`, `R strike`, `R off`). Returns the markers made."""
+    with open(path) as f:
+        doc = json.load(f)
+    if not isinstance(doc, dict) or "events" not in doc:
+        raise SegmentsError(f"{path}: not a contacts file (expected 'events')")
+    scene = context.scene
+    fps = _scene_fps(scene)
+    first = _start_frame(scene, armature)
+    made = []
+    for e in doc["events"]:
+        name = CONTACT_MARKERS.get((e.get("side"), e.get("kind")))
+        if name is None:
+            raise SegmentsError(f"{path}: an event of unknown side or kind: {e}")
+        m = scene.timeline_markers.new(name, frame=int(round(first + e["time"] * fps)))
+        made.append((m.name, m.frame))
+    return made
+
+
+def contacts_file(context, take_path, armature=None, binary="mocap-seg"):
+    """Runs `mocap-seg contacts` on a take (the binary on PATH) and imports its markers."""
+    exe = shutil.which(binary)
+    if exe is None:
+        raise SegmentsError(f"{binary} is not on PATH")
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "contacts.json")
+        r = subprocess.run([exe, "contacts", take_path, "-o", out], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SegmentsError(r.stderr.strip() or f"mocap-seg exited with {r.returncode}")
+        return import_contacts(context, out, armature=armature)
+
+
 def _armature(context):
     obj = context.active_object
     return obj if obj is not None and obj.type == "ARMATURE" else None

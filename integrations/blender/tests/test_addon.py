@@ -1,11 +1,12 @@
 """The add-on in real Blender, headless:
 
-    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR [CUT_INDEX.json]
+    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR CONTACTS.json [CUT_INDEX.json]
 
 imports the take, imports the segments (markers, one action per segment, NLA strips) through
 the File > Import operator, checks marker frames and action ranges against the JSON, exports
 FBX with all actions, re-imports it and checks one take per segment of the right length, and
-runs `mocap-seg` itself (on PATH) through the add-on. Writes OUT_DIR/report.json; any failed
+runs `mocap-seg` itself (on PATH) through the add-on, for segments and for foot contacts
+(markers against CONTACTS.json, `mocap-seg contacts`' own output). Writes OUT_DIR/report.json; any failed
 check raises, which makes Blender exit with 1."""
 import json
 import os
@@ -18,8 +19,8 @@ sys.path.insert(0, os.path.dirname(here))
 import mocap_seg  # noqa: E402
 
 args = sys.argv[sys.argv.index("--") + 1:]
-take, seg_path, out = args[:3]
-cut_index = args[3] if len(args) > 3 else None
+take, seg_path, out, contacts_path = args[:4]
+cut_index = args[4] if len(args) > 4 else None
 doc = json.load(open(seg_path))
 report = {}
 
@@ -94,6 +95,17 @@ arm = import_take()
 made = mocap_seg.segment_file(bpy.context, take, armature=arm, actions=False)
 assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
 report["segment_file_markers"] = made["markers"]
+
+# foot contacts: a marker per Foot Strike / Foot Off, named by side, at its time
+fresh()
+arm = import_take()
+contacts = json.load(open(contacts_path))
+made = mocap_seg.contacts_file(bpy.context, take, armature=arm)
+names = {("left", "Foot Strike"): "L strike", ("left", "Foot Off"): "L off",
+         ("right", "Foot Strike"): "R strike", ("right", "Foot Off"): "R off"}
+want = [(names[(e["side"], e["kind"])], int(round(first + e["time"] * fps))) for e in contacts["events"]]
+assert made == want, f"contact markers {made} vs {want}"
+report["contact_markers"] = made
 
 # a cut's segments.json (the same boundaries) gives the same markers and actions
 if cut_index:
