@@ -203,8 +203,8 @@ pub fn auto_peaks(
 pub const SCALE_FACTORS: [f64; 3] = [0.5, 1.0, 2.0];
 
 /// Segments feature frames (`frames * dim`) at `fps` with an automatic window at granularity
-/// `factor`. Every scale of [`SCALE_FACTORS`] (and `factor`, if it is not one) is analysed
-/// in one pass sharing the distances: each its octave's curves averaged ([`OctaveMix`]),
+/// `factor`. Every scale of [`SCALE_FACTORS`] (and `factor`, if it is not one) is analysed,
+/// the scales of one rate in one pass sharing the distances ([`COARSE_DECIMATION`]): each its octave's curves averaged ([`OctaveMix`]),
 /// peaks picked with `rule` or every local maximum of the average without one
 /// ([`auto_peaks`]); the scales' boundaries are joined ([`nest`]) and
 /// the level keeps those at `factor`'s scale or coarser. The other settings of each width

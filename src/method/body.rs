@@ -161,7 +161,8 @@ fn horizontal(up: usize, v: &[f64; 3]) -> [f64; 2] {
     }
 }
 
-fn valid(p: [f64; 3]) -> bool {
+/// A point's coordinates are a position: finite, and not the exact zeros of a marker gap.
+pub(crate) fn valid(p: &[f64]) -> bool {
     p.iter().all(|v| v.is_finite()) && p.iter().any(|v| *v != 0.0)
 }
 
@@ -284,7 +285,7 @@ impl BodyFeatures {
                 let (mut c, mut k) = ([0.0; 3], 0.0);
                 for p in 0..n {
                     let v = point(frame, p);
-                    if valid(v) {
+                    if valid(&v) {
                         (0..3).for_each(|i| c[i] += v[i]);
                         k += 1.0;
                     }
@@ -303,7 +304,7 @@ impl BodyFeatures {
             let (mut s, mut k) = (0.0, 0.0);
             for p in 0..n {
                 let v = point(frame, p);
-                if valid(v) {
+                if valid(&v) {
                     let d = sub(v, root);
                     s += d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
                     k += 1.0;

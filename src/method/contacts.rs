@@ -11,6 +11,7 @@
 //! starts with the take or ends with it has no strike or no off: the foot was already down,
 //! or still is.
 
+use super::body::valid;
 use serde::{Deserialize, Serialize};
 
 /// Thresholds of the contact test.
@@ -186,11 +187,6 @@ pub fn body_height(positions: &[f64], points: usize, up: usize) -> f64 {
     }
     let mid = spans.len() / 2;
     *spans.select_nth_unstable_by(mid, f64::total_cmp).1
-}
-
-/// A point's coordinates are a position (finite, not the exact zeros of a marker gap).
-fn valid(p: &[f64]) -> bool {
-    p.iter().all(|v| v.is_finite()) && p.iter().any(|v| *v != 0.0)
 }
 
 /// The contacts of each foot in `positions` (`frames * points * 3`) at `fps`, `up` the

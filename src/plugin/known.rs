@@ -7,13 +7,14 @@ use super::components::{Footstep, SegmentBoundary, SegmentMarker, Segmenter, Seg
 use crate::analysis::analyze;
 use crate::analysis::feet::foot_contacts;
 use crate::method::contacts::{FootEventKind, FootOptions};
-use crate::motion::skeleton::PosedSkeleton;
+use crate::motion::Clip;
 use crate::segment::ParamError;
 use bevy::prelude::*;
 
-/// Segments a posed skeleton offline with a segmenter's settings.
-pub fn segment_known_clip(s: &PosedSkeleton, seg: &Segmenter) -> Result<Segments, ParamError> {
-    Ok(Segments::from_analysis(&analyze(&s.to_clip(), &seg.analysis_options())?))
+/// Segments a posed skeleton's clip ([`PosedSkeleton::to_clip`](crate::motion::skeleton::PosedSkeleton::to_clip))
+/// offline with a segmenter's settings.
+pub fn segment_known_clip(posed: &Clip, seg: &Segmenter) -> Result<Segments, ParamError> {
+    Ok(Segments::from_analysis(&analyze(posed, &seg.analysis_options())?))
 }
 
 /// Adds one [`SegmentMarker`] per boundary of every level to a clip.
@@ -26,10 +27,10 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
     }
 }
 
-/// Adds one [`Footstep`] per Foot Strike of the skeleton's foot contacts to a clip (none
-/// when its joints have no foot names).
-pub fn add_footsteps(clip: &mut AnimationClip, s: &PosedSkeleton) {
-    let Ok(feet) = foot_contacts(&s.to_clip(), None, &FootOptions::default()) else { return };
+/// Adds one [`Footstep`] per Foot Strike of the posed skeleton's foot contacts to its
+/// animation clip (none when its joints have no foot names).
+pub fn add_footsteps(clip: &mut AnimationClip, posed: &Clip) {
+    let Ok(feet) = foot_contacts(posed, None, &FootOptions::default()) else { return };
     for e in feet.events.iter().filter(|e| e.kind == FootEventKind::Strike) {
         let time = e.time as f32;
         clip.add_event(time, Footstep { side: e.side, time });

@@ -120,18 +120,22 @@ fn known_clip(
         return Arc::clone(k);
     }
     let mut clip = motion.clip.clone();
-    let analysis = segmenter.map(|seg| match segment_known_clip(&motion.skeleton, seg) {
-        Ok(s) => {
-            if let Some(mut marked) = clips.get(&motion.clip).cloned() {
-                add_markers(&mut marked, &s);
-                add_footsteps(&mut marked, &motion.skeleton);
-                clip = clips.add(marked);
+    let analysis = segmenter.map(|seg| {
+        // the skeleton's positions, once for the segments and the footsteps
+        let posed = motion.skeleton.to_clip();
+        match segment_known_clip(&posed, seg) {
+            Ok(s) => {
+                if let Some(mut marked) = clips.get(&motion.clip).cloned() {
+                    add_markers(&mut marked, &s);
+                    add_footsteps(&mut marked, &posed);
+                    clip = clips.add(marked);
+                }
+                Ok(s)
             }
-            Ok(s)
-        }
-        Err(e) => {
-            warn!("segmenting the clip of {id}: {e}");
-            Err(e.to_string())
+            Err(e) => {
+                warn!("segmenting the clip of {id}: {e}");
+                Err(e.to_string())
+            }
         }
     });
     let (graph, node) = AnimationGraph::from_clip(clip.clone());

@@ -11,6 +11,7 @@
 
 use super::diagonal::PANEL_STEPS;
 use super::gemm::{View, gemm};
+use super::params::Distance;
 
 /// A pair is computed directly when its squared distance by the product form is under this
 /// fraction of `|a|^2 + |b|^2`. The product form's error is at most about
@@ -55,10 +56,7 @@ pub(crate) fn panel_distances(
         for q in 0..kmax {
             for c in 0..cols {
                 let (a, b) = (new + c, first + q + c);
-                let sq = norms[a] + norms[b] - 2.0 * products[(P - 1 + q) * P + c];
-                if sq < DIRECT_BELOW * (norms[a] + norms[b]) {
-                    out[q * P + c] = direct(&frames[a * dim..(a + 1) * dim], &frames[b * dim..(b + 1) * dim]);
-                }
+                out[q * P + c] = pair_distance(frames, dim, norms, a, b, products[(P - 1 + q) * P + c]);
             }
         }
     }
@@ -127,12 +125,7 @@ pub(crate) fn prefix_pair_sums(
             let a = r0 + r;
             let mut row = 0.0;
             for b in 0..a {
-                let sq = norms[a] + norms[b] - 2.0 * products[r * cols + b];
-                row += if sq < DIRECT_BELOW * (norms[a] + norms[b]) {
-                    direct(&frames[a * dim..(a + 1) * dim], &frames[b * dim..(b + 1) * dim])
-                } else {
-                    sq.sqrt()
-                };
+                row += pair_distance(frames, dim, norms, a, b, products[r * cols + b]);
             }
             sums[a + 1] = sums[a] + 2.0 * row;
         }
@@ -153,9 +146,20 @@ pub(crate) fn squared_norm(a: &[f64]) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + rest
 }
 
-/// `|a - b|`, coordinate by coordinate.
-pub(crate) fn direct(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+/// The distance of frames `a` and `b` of `frames` whose dot product is `product`: by the
+/// product form, or directly where that would lose digits ([`DIRECT_BELOW`]).
+fn pair_distance(frames: &[f64], dim: usize, norms: &[f64], a: usize, b: usize, product: f64) -> f64 {
+    let sq = norms[a] + norms[b] - 2.0 * product;
+    if sq < DIRECT_BELOW * (norms[a] + norms[b]) {
+        direct(&frames[a * dim..(a + 1) * dim], &frames[b * dim..(b + 1) * dim])
+    } else {
+        sq.sqrt()
+    }
+}
+
+/// `|a - b|`, coordinate by coordinate (the scalar distance).
+fn direct(a: &[f64], b: &[f64]) -> f64 {
+    super::distance(Distance::Euclidean, a, b)
 }
 
 /// The mean of `frames` (`m * dim` values, row-major), coordinate by coordinate.

@@ -31,7 +31,7 @@ impl MultiSegmenter {
         let n = levels.iter().map(|p| p.n_nov).max().unwrap_or(first.n_nov);
         Ok(MultiSegmenter {
             window: Window::new(n, dim, first.distance, store),
-            levels: levels.iter().copied().map(Level::streaming).collect(),
+            levels: levels.iter().copied().map(Level::new).collect(),
             dim,
             data_frames: 0,
             steps: vec![Step { frame: 0, smoothed: 0.0, boundary: None }; levels.len()],

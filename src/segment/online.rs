@@ -60,12 +60,8 @@ pub(crate) struct Level {
 }
 
 impl Level {
-    /// A level fed frame by frame or in blocks.
-    pub(crate) fn streaming(params: SegmentParams) -> Self {
-        Self::new(params)
-    }
-
-    /// A level for the filter and peak test (its novelty computed elsewhere).
+    /// A level fed frame by frame or in blocks, or used for its filter and peak test alone
+    /// (a file's novelty computed elsewhere).
     pub(crate) fn new(params: SegmentParams) -> Self {
         let filter = if params.has_filter() { filter_kernel(params.n_filt, params.alpha_filt) } else { Vec::new() };
         Level {
@@ -190,7 +186,7 @@ impl OnlineSegmenter {
         check_levels(std::slice::from_ref(&params), dim)?;
         Ok(OnlineSegmenter {
             window: Window::new(params.n_nov, dim, params.distance, Store::F64),
-            level: Level::streaming(params),
+            level: Level::new(params),
             dim,
             data_frames: 0,
         })

@@ -205,7 +205,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
         OutFormat::Csv => export::to_csv(&a),
     };
     if let Some(out) = &cmd.write_events {
-        write_events(cmd, &a, out, &doc)?;
+        write_events(cmd, &clip, &a, out, &doc)?;
     }
     write_output(cmd.output.as_deref(), cmd.force, &text)
 }
@@ -214,6 +214,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
 /// beside it. The source is never written.
 fn write_events(
     cmd: &SegmentCmd,
+    clip: &Clip,
     a: &bevy_mocap_seg::analysis::Analysis,
     out: &Path,
     doc: &SegmentsDocument,
@@ -241,8 +242,7 @@ fn write_events(
         .collect();
     if cmd.contacts {
         // the clip as loaded is at the capture's rate: its frames are the file's
-        let clip = cmd.input.load()?;
-        let feet = bevy_mocap_seg::analysis::feet::foot_contacts(&clip, None, &Default::default())
+        let feet = bevy_mocap_seg::analysis::feet::foot_contacts(clip, None, &Default::default())
             .map_err(anyhow::Error::msg)
             .with_context(|| file.display().to_string())?;
         list.extend(feet.events.iter().map(|e| events::Event {

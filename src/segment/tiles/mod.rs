@@ -21,8 +21,8 @@ fn fast() -> bool {
     super::cpu::avx2_fma()
 }
 
-/// The distance band of a block (cityblock or cosine): `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in
-/// `0..kmax` and `c` in `0..cols`, where coordinate `e` of block frame `j` is
+/// The distance band of a block (cityblock or cosine):
+/// `out[q * ld + c] = d(x_{kmax + c}, x_{c + q})` for `q` in `0..kmax` and `c` in `0..cols`, where coordinate `e` of block frame `j` is
 /// `block[e * stride + j]` and `norms[j]` its squared norm (read for the cosine distance
 /// only). `cols` is a multiple of 4 and the block holds `kmax + cols` frames.
 #[allow(clippy::too_many_arguments)]
