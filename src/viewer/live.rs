@@ -74,6 +74,7 @@ struct LiveView {
     provisional: Provisional,
     screenshot: Option<PathBuf>,
     settled: u32,
+    waited: u32,
     capturing: Option<u32>,
     said_addr: bool,
 }
@@ -91,6 +92,7 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
         ..default()
     }))
     .add_plugins((EguiPlugin::default(), MocapSegPlugin));
+    scene::track_pipelines(&mut app);
     let a = &opts.analysis;
     let segmenter = Segmenter {
         options: a.clone(),
@@ -104,6 +106,7 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
         provisional: Provisional::default(),
         screenshot: opts.screenshot,
         settled: 0,
+        waited: 0,
         capturing: None,
         said_addr: false,
     })
@@ -219,6 +222,7 @@ fn screenshot_driver(
     mut view: ResMut<LiveView>,
     q: Query<(&StreamStatus, Option<&CurrentSegment>, Option<&Segments>, Option<&SolidParts>)>,
     capturing: Query<(), With<Capturing>>,
+    ready: Res<scene::PipelinesReady>,
     mut exit: MessageWriter<AppExit>,
 ) {
     let Ok((status, current, segments, parts)) = q.get(view.avatar) else { return };
@@ -230,6 +234,16 @@ fn screenshot_driver(
     }
     let Some(path) = view.screenshot.clone() else { return };
     if status.ended == 0 || parts.is_none() {
+        return;
+    }
+    view.waited += 1;
+    if view.waited > 3000 {
+        eprintln!("error: timed out before the screenshot could be taken");
+        exit.write(AppExit::from_code(2));
+        return;
+    }
+    if !ready.0 && view.capturing.is_none() {
+        view.settled = 0; // the avatar may not be drawn yet: start settling again
         return;
     }
     view.settled += 1;

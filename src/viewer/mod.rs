@@ -96,6 +96,7 @@ pub struct ViewerPlugin;
 
 impl Plugin for ViewerPlugin {
     fn build(&self, app: &mut App) {
+        scene::track_pipelines(app);
         app.add_systems(Startup, scene::setup_scene)
             .add_systems(
                 Update,
@@ -401,6 +402,7 @@ fn screenshot_driver(
     mut viewer: ResMut<Viewer>,
     avatars: Query<(&CurrentSegment, &ClipClock, Option<&SkeletonJoints>, Option<&SolidParts>)>,
     capturing: Query<(), With<Capturing>>,
+    ready: Res<scene::PipelinesReady>,
     mut exit: MessageWriter<AppExit>,
 ) {
     let v = &mut *viewer;
@@ -424,12 +426,17 @@ fn screenshot_driver(
         return; // the solid body is not spawned yet
     }
     let at = shot.request.at.clamp(0.0, loaded.duration);
+    if !ready.0 && shot.capturing.is_none() {
+        shot.settled = 0; // the avatar may not be drawn yet: start settling again
+        return;
+    }
     if shot.settled == 0 {
         v.playing = false;
         v.seek = Some(at);
     }
     shot.settled += 1;
-    // a few frames for the pose, the colour and the render to catch up
+    // a few frames with every pipeline compiled, for the pose, the colour and the render to
+    // catch up
     if shot.settled < 12 {
         return;
     }

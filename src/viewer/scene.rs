@@ -5,7 +5,31 @@ use crate::plugin::{CurrentSegment, SkeletonJoints};
 use bevy::core_pipeline::tonemapping::Tonemapping;
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
+use bevy::render::{ExtractSchedule, MainWorld, RenderApp, render_resource::PipelineCache};
 use bevy_egui::input::EguiWantsInput;
+
+/// Whether the renderer has compiled every pipeline it was asked for: until then a frame may
+/// be drawn without the avatar (or black), so screenshots wait for it. Bevy compiles pipelines
+/// in the background, and a busy machine's software renderer takes many frames to do so.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct PipelinesReady(pub bool);
+
+/// Keeps [`PipelinesReady`] up to date from the render world's pipeline cache.
+pub fn track_pipelines(app: &mut App) {
+    app.init_resource::<PipelinesReady>();
+    if let Some(render) = app.get_sub_app_mut(RenderApp) {
+        render.add_systems(ExtractSchedule, copy_pipelines_ready);
+    }
+}
+
+fn copy_pipelines_ready(mut main: ResMut<MainWorld>, cache: Res<PipelineCache>) {
+    if let Some(mut ready) = main.get_resource_mut::<PipelinesReady>() {
+        let now = PipelinesReady(cache.waiting_pipelines().next().is_none());
+        if *ready != now {
+            *ready = now;
+        }
+    }
+}
 
 /// Orbit camera state: looks at `target` from `distance` at `yaw` / `pitch` (radians).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
