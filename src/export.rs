@@ -49,3 +49,24 @@ pub fn to_csv(a: &Analysis) -> String {
     }
     s
 }
+
+/// `time,<point>.x,<point>.y,<point>.z,...`; a missing marker sample (NaN) is an empty cell.
+pub fn positions_csv(clip: &crate::motion::Clip) -> String {
+    let mut s = String::from("time");
+    for n in &clip.names {
+        let _ = write!(s, ",{n}.x,{n}.y,{n}.z");
+    }
+    s.push('\n');
+    for f in 0..clip.frames {
+        let _ = write!(s, "{}", f as f64 / clip.fps);
+        for v in clip.frame(f) {
+            if v.is_nan() {
+                s.push(',');
+            } else {
+                let _ = write!(s, ",{v}");
+            }
+        }
+        s.push('\n');
+    }
+    s
+}

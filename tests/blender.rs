@@ -43,6 +43,14 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let o = common::run(&["contacts", take.to_str().unwrap(), "-o", contacts.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let feet: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&contacts).unwrap()).unwrap();
+    // a walking take for the loops (the bundled one has none): the bundled AMC as BVH
+    let walk = dir.join("86_01.bvh");
+    let o = common::run(&["convert", "assets/86_01.amc", "-o", walk.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let loops = dir.join("86_01_loops.json");
+    let o = common::run(&["loops", walk.to_str().unwrap(), "-o", loops.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let found: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&loops).unwrap()).unwrap();
     // the add-on runs mocap-seg itself too: the binary under test comes first on PATH
     let bin_dir = Path::new(env!("CARGO_BIN_EXE_mocap-seg")).parent().unwrap();
     let path = format!("{}:{}", bin_dir.display(), std::env::var("PATH").unwrap_or_default());
@@ -50,7 +58,7 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
         .args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"])
         .arg(root.join("integrations/blender/tests/test_addon.py"))
         .arg("--")
-        .args([&take, &seg, &dir, &contacts, &cut.join("segments.json")])
+        .args([&take, &seg, &dir, &contacts, &cut.join("segments.json"), &walk, &loops])
         .env("PATH", path)
         .output()
         .unwrap();
@@ -65,6 +73,9 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let events = feet["events"].as_array().unwrap();
     assert!(!events.is_empty(), "the take has foot events: {feet}");
     assert_eq!(report["contact_markers"].as_array().unwrap().len(), events.len());
+    let loops = found["loops"].as_array().unwrap();
+    assert!(!loops.is_empty(), "the walking take has loops: {found}");
+    assert_eq!(report["loop_actions"].as_array().unwrap().len(), loops.len());
     // the FBX Blender wrote, read by the project's own loader: the whole take and one take
     // per segment, each as long as its segment
     let fbx = dir.join("segments.fbx");

@@ -212,3 +212,77 @@ fn loops_lie_in_their_segments_and_a_one_way_motion_has_none() {
     assert_eq!(v["loops"].as_array().unwrap().len(), 0, "{v}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `mocap-seg loops --out`: one clip per loop. Without options its frames are the take's own
+/// (a skeleton's world positions through a second forward kinematics, a marker table's
+/// values exactly); in place with a seam blend, the step from its last frame back to its first
+/// is no larger than the clip's own steps and the root ends where it began.
+#[test]
+fn loop_clips_hold_the_takes_frames_and_close_their_seam() {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-loop-clips-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let take = common::asset("86_01.amc");
+    let clip = load(&take, &LoadOptions::default()).unwrap();
+    let rms = |a: &[f64], b: &[f64]| {
+        (a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / (a.len() / 3) as f64).sqrt()
+    };
+    let loops_of = |out: &std::path::Path, extra: &[&str]| -> Vec<Value> {
+        let mut args = vec!["loops", take.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let o = common::run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["loops"].as_array().unwrap().clone()
+    };
+    let own = loops_of(&dir.join("own"), &[]);
+    assert!(own.len() >= 3);
+    for l in &own {
+        let (a, b) = (l["start_frame"].as_u64().unwrap() as usize, l["end_frame"].as_u64().unwrap() as usize);
+        let c = load(std::path::Path::new(l["file"].as_str().unwrap()), &LoadOptions::default()).unwrap();
+        assert_eq!((c.frames, c.names.len(), c.fps), (b - a, clip.names.len(), clip.fps));
+        for t in 0..c.frames {
+            assert!(rms(c.frame(t), clip.frame(a + t)) < 1e-9, "{l}: frame {t}");
+        }
+    }
+    let blended = loops_of(&dir.join("blended"), &["--in-place", "--blend", "12"]);
+    assert_eq!(blended.len(), own.len());
+    let root = clip.names.iter().position(|n| n == "root").unwrap();
+    for l in &blended {
+        let c = load(std::path::Path::new(l["file"].as_str().unwrap()), &LoadOptions::default()).unwrap();
+        let steps: Vec<f64> = (1..c.frames).map(|t| rms(c.frame(t - 1), c.frame(t))).collect();
+        let wrap = rms(c.frame(c.frames - 1), c.frame(0));
+        let largest = steps.iter().cloned().fold(0.0, f64::max);
+        assert!(wrap <= largest, "{l}: the seam {wrap} is a larger step than any of the clip's ({largest})");
+        let (p, q) = (c.point(0, root), c.point(c.frames - 1, root));
+        let drift = ((p[0] - q[0]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+        assert!(drift < 0.05 * l["root_travel"].as_f64().unwrap().max(0.1), "{l}: the root drifts {drift}");
+    }
+    // a marker table: CSV clips whose values are the take's, exactly
+    let csv = dir.join("take.csv");
+    assert!(
+        common::run(&["positions", take.to_str().unwrap(), "--fps", "30", "-o", csv.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let table = load(&csv, &LoadOptions::default()).unwrap();
+    let o = common::run(&["loops", csv.to_str().unwrap(), "--out", dir.join("csv").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let loops = v["loops"].as_array().unwrap();
+    assert!(!loops.is_empty());
+    for l in loops {
+        let file = l["file"].as_str().unwrap();
+        assert!(file.ends_with(".csv"), "{file}");
+        let c = load(std::path::Path::new(file), &LoadOptions::default()).unwrap();
+        let a = l["start_frame"].as_u64().unwrap() as usize;
+        assert_eq!(c.positions[..], table.positions[a * table.dim()..(a + c.frames) * table.dim()]);
+    }
+    // a blend longer than half a loop is refused in one line, and nothing is written
+    let o =
+        common::run(&["loops", csv.to_str().unwrap(), "--out", dir.join("none").to_str().unwrap(), "--blend", "10000"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("longer than half the loop") && err.lines().count() == 1, "{err}");
+    assert!(!dir.join("none").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -89,7 +89,7 @@ pub fn find_loops(clip: &Clip, opts: &AnalysisOptions, loop_opts: &LoopOptions) 
 }
 
 /// The mean of a frame's valid points (a marker set's root).
-fn centroid(clip: &Clip, t: usize) -> [f64; 3] {
+pub(crate) fn centroid(clip: &Clip, t: usize) -> [f64; 3] {
     let (mut c, mut k) = ([0.0; 3], 0.0);
     for p in 0..clip.points() {
         let v = clip.point(t, p);

@@ -178,6 +178,69 @@ def contacts_file(context, take_path, armature=None, binary="mocap-seg"):
         return import_contacts(context, out, armature=armature)
 
 
+def loop_name(take, segment, count, start, end):
+    """`<take>_<NN>_loop_<first>-<last>` as `mocap-seg loops --out` names its clips."""
+    width = max(2, len(str(count - 1)))
+    return f"{take}_{segment:0{width}d}_loop_{start}-{end - 1}"
+
+
+def import_loops(context, path, armature):
+    """Imports a `mocap-seg loops` file onto `armature`: per loop an Action holding the loop's
+    frames only, its frame range the loop (the end is the frame where the next cycle starts,
+    as Blender's cyclic actions count it), keyed again at that end with the first frame's
+    values, and a Cycles modifier on every F-curve, so it plays as a seamless loop.
+    Returns (name, frame_start, frame_end) of each action made."""
+    with open(path) as f:
+        doc = json.load(f)
+    if not isinstance(doc, dict) or "loops" not in doc:
+        raise SegmentsError(f"{path}: not a loops file (expected 'loops')")
+    ad = armature.animation_data if armature else None
+    if not ad or not ad.action:
+        raise SegmentsError("the loops need an armature with the take's action")
+    scene = context.scene
+    src = ad.action
+    scale = _scene_fps(scene) / (doc.get("fps") or _scene_fps(scene))
+    first = src.frame_range[0]
+    take = os.path.splitext(os.path.basename(doc.get("source") or path))[0]
+    count = max((lp["segment"] for lp in doc["loops"]), default=0) + 1
+    made = []
+    for lp in doc["loops"]:
+        a, b = lp["start_frame"], lp["end_frame"]
+        start, end = first + a * scale, first + b * scale
+        act = bpy.data.actions.new(loop_name(take, lp["segment"], count, a, b))
+        act.use_fake_user = True
+        frames = [first + t * scale for t in range(a, b)]
+        for fc in src.fcurves:
+            new = act.fcurves.new(fc.data_path, index=fc.array_index, action_group=fc.group.name if fc.group else "")
+            values = [fc.evaluate(t) for t in frames] + [fc.evaluate(start)]
+            new.keyframe_points.add(len(values))
+            co = [c for t, v in zip(frames + [end], values) for c in (t, v)]
+            new.keyframe_points.foreach_set("co", co)
+            for k in new.keyframe_points:
+                k.interpolation = "LINEAR"
+            new.update()
+            new.modifiers.new("CYCLES")
+        act.use_frame_range = True
+        act.frame_start, act.frame_end = start, end
+        if hasattr(act, "use_cyclic"):
+            act.use_cyclic = True
+        made.append((act.name, act.frame_start, act.frame_end))
+    return made
+
+
+def loops_file(context, take_path, armature, binary="mocap-seg", extra_args=()):
+    """Runs `mocap-seg loops` on a take (the binary on PATH) and imports its loops."""
+    exe = shutil.which(binary)
+    if exe is None:
+        raise SegmentsError(f"{binary} is not on PATH")
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, os.path.splitext(os.path.basename(take_path))[0] + ".json")
+        r = subprocess.run([exe, "loops", take_path, "-o", out, *extra_args], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SegmentsError(r.stderr.strip() or f"mocap-seg exited with {r.returncode}")
+        return import_loops(context, out, armature)
+
+
 def _armature(context):
     obj = context.active_object
     return obj if obj is not None and obj.type == "ARMATURE" else None

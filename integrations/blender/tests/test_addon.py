@@ -1,12 +1,14 @@
 """The add-on in real Blender, headless:
 
-    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR CONTACTS.json [CUT_INDEX.json]
+    blender -b --factory-startup --python-exit-code 1 --python test_addon.py -- TAKE.bvh SEGMENTS.json OUT_DIR CONTACTS.json [CUT_INDEX.json [LOOP_TAKE.bvh LOOPS.json]]
 
 imports the take, imports the segments (markers, one action per segment, NLA strips) through
 the File > Import operator, checks marker frames and action ranges against the JSON, exports
 FBX with all actions, re-imports it and checks one take per segment of the right length, and
 runs `mocap-seg` itself (on PATH) through the add-on, for segments and for foot contacts
-(markers against CONTACTS.json, `mocap-seg contacts`' own output). Writes OUT_DIR/report.json; any failed
+(markers against CONTACTS.json, `mocap-seg contacts`' own output), and imports the loops of a
+walking take (LOOPS.json, `mocap-seg loops`' output): one cyclic action per loop whose frames
+are the take's and repeat with the loop's period. Writes OUT_DIR/report.json; any failed
 check raises, which makes Blender exit with 1."""
 import json
 import os
@@ -21,6 +23,7 @@ import mocap_seg  # noqa: E402
 args = sys.argv[sys.argv.index("--") + 1:]
 take, seg_path, out, contacts_path = args[:4]
 cut_index = args[4] if len(args) > 4 else None
+loop_take, loops_path = args[5:7] if len(args) > 6 else (None, None)
 doc = json.load(open(seg_path))
 report = {}
 
@@ -33,12 +36,12 @@ def fresh():
         report["registered"] = True
 
 
-def import_take():
+def import_take(path=take):
     # Debian's Blender 3.4 runs on Python 3.11, where the BVH importer's open(path, 'rU')
     # fails: give that module an open() that drops the 'U' (Blender 3.5+ fixed the importer)
     import io_anim_bvh.import_bvh as importer
     importer.open = lambda p, mode="r", *a, **k: open(p, mode.replace("U", ""), *a, **k)
-    bpy.ops.import_anim.bvh(filepath=take, update_scene_fps=True, update_scene_duration=True)
+    bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
     arm = bpy.context.active_object
     assert arm is not None and arm.type == "ARMATURE", "the BVH import gives an armature"
     return arm
@@ -115,6 +118,38 @@ if cut_index:
     assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
     assert [(n, a, b) for n, a, b in made["actions"]] == report["actions"], (made["actions"], report["actions"])
     report["cut_index_actions"] = made["actions"]
+
+# loops: an action per loop, the take's own frames, repeating with the loop's period
+if loops_path:
+    fresh()
+    arm = import_take(loop_take)
+    src = arm.animation_data.action
+    first = src.frame_range[0]
+    loops = json.load(open(loops_path))["loops"]
+    made = mocap_seg.import_loops(bpy.context, loops_path, arm)
+    assert len(made) == len(loops) > 0, (made, loops)
+    stem = os.path.splitext(os.path.basename(loop_take))[0]
+    count = max(lp["segment"] for lp in loops) + 1
+    for (name, start, end), lp in zip(made, loops):
+        a, b = lp["start_frame"], lp["end_frame"]
+        assert name == mocap_seg.loop_name(stem, lp["segment"], count, a, b), name
+        assert (start, end) == (first + a, first + b), (name, start, end, a, b)
+        act = bpy.data.actions[name]
+        assert len(act.fcurves) == len(src.fcurves)
+        for fc in act.fcurves:
+            assert [m.type for m in fc.modifiers] == ["CYCLES"], (name, fc.data_path)
+            orig = src.fcurves.find(fc.data_path, index=fc.array_index)
+            for k in (0, 1, (b - a) // 2, b - a - 1):
+                # the loop's frames are the take's, and one period later they come again
+                v = fc.evaluate(start + k)
+                assert abs(v - orig.evaluate(first + a + k)) < 1e-4, (name, fc.data_path, k)
+                assert abs(fc.evaluate(end + k) - v) < 1e-4, (name, fc.data_path, k, "not cyclic")
+    report["loop_actions"] = made
+    # the add-on running `mocap-seg loops` itself: the same actions
+    fresh()
+    arm = import_take(loop_take)
+    again = mocap_seg.loops_file(bpy.context, loop_take, arm)
+    assert again == made, (again, made)
 
 with open(os.path.join(out, "report.json"), "w") as f:
     json.dump(report, f, indent=1)

@@ -5,6 +5,7 @@ use crate::args::InputArgs;
 use anyhow::{Context, Result};
 use bevy_mocap_seg::analysis::feet::foot_contacts;
 use bevy_mocap_seg::analysis::loops::find_loops;
+use bevy_mocap_seg::cut::loops::{LoopClipOptions, LoopSource, loop_name, write_loops};
 use bevy_mocap_seg::method::contacts::FootOptions;
 use bevy_mocap_seg::method::loops::LoopOptions;
 use clap::Args;
@@ -63,17 +64,28 @@ pub struct LoopsCmd {
     /// from its first one.
     #[arg(long, default_value_t = LoopOptions::default().max_seam)]
     max_seam: f64,
+    /// Write one clip per loop into this folder: BVH for skeletons, CSV for marker captures
+    /// (each loop's `file` in the output names it).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The clips stay in place: the root's horizontal travel over the loop is taken out.
+    #[arg(long, requires = "out")]
+    in_place: bool,
+    /// Ease the clips' seam over this many frames (0: the frames are the take's own).
+    #[arg(long, value_name = "FRAMES", default_value_t = 0, requires = "out")]
+    blend: usize,
     /// Write to this file instead of standard output (never overwrites without --force).
     #[arg(long, short = 'o', value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Overwrite the output file if it exists.
+    /// Overwrite the output file and the clips if they exist.
     #[arg(long)]
     force: bool,
 }
 
 /// `mocap-seg loops`: the loop of each segment that repeats.
 pub fn loops(cmd: &LoopsCmd) -> Result<()> {
-    let clip = cmd.input.load()?;
+    let motion = cmd.input.read()?;
+    let clip = motion.clip();
     let opts = cmd.seg.options(cmd.input.read.points.clone(), false)?;
     let loop_opts = LoopOptions {
         min_seconds: cmd.min_loop,
@@ -84,7 +96,26 @@ pub fn loops(cmd: &LoopsCmd) -> Result<()> {
     let found = find_loops(&clip, &opts, &loop_opts)
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;
-    let mut text = serde_json::to_string_pretty(&serde_json::json!({ "fps": clip.fps, "loops": found }))?;
+    let mut listed = serde_json::to_value(&found)?;
+    if let Some(dir) = &cmd.out {
+        let source = LoopSource::of(&motion)?;
+        let stem = cmd.input.file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
+        let segments = found.iter().map(|l| l.segment + 1).max().unwrap_or(0);
+        let names: Vec<String> = found.iter().map(|l| loop_name(stem, l, segments, source.extension())).collect();
+        let opts = LoopClipOptions { in_place: cmd.in_place, blend: cmd.blend };
+        write_loops(&source, &found, &names, dir, opts, cmd.force)
+            .with_context(|| cmd.input.file.display().to_string())?;
+        if let Some(list) = listed.as_array_mut() {
+            for (l, name) in list.iter_mut().zip(&names) {
+                l["file"] = serde_json::Value::String(dir.join(name).display().to_string());
+            }
+        }
+    }
+    let mut text = serde_json::to_string_pretty(&serde_json::json!({
+        "source": cmd.input.file.display().to_string(),
+        "fps": clip.fps,
+        "loops": listed,
+    }))?;
     text.push('\n');
     crate::write_output(cmd.output.as_deref(), cmd.force, &text)
 }

@@ -289,29 +289,7 @@ fn positions(cmd: &PositionsCmd) -> Result<()> {
             .map_err(anyhow::Error::msg)
             .with_context(|| cmd.input.file.display().to_string())?;
     }
-    write_output(cmd.output.as_deref(), cmd.force, &positions_csv(&clip))
-}
-
-/// `time,<point>.x,<point>.y,<point>.z,...`; a missing marker sample (NaN) is an empty cell.
-fn positions_csv(clip: &Clip) -> String {
-    use std::fmt::Write as _;
-    let mut s = String::from("time");
-    for n in &clip.names {
-        let _ = write!(s, ",{n}.x,{n}.y,{n}.z");
-    }
-    s.push('\n');
-    for f in 0..clip.frames {
-        let _ = write!(s, "{}", f as f64 / clip.fps);
-        for v in clip.frame(f) {
-            if v.is_nan() {
-                s.push(',');
-            } else {
-                let _ = write!(s, ",{v}");
-            }
-        }
-        s.push('\n');
-    }
-    s
+    write_output(cmd.output.as_deref(), cmd.force, &bevy_mocap_seg::export::positions_csv(&clip))
 }
 
 fn bench(cmd: &BenchCmd) -> Result<()> {

@@ -11,6 +11,8 @@ use crate::motion::bvh::Bvh;
 use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
 use std::path::{Path, PathBuf};
 
+pub mod loops;
+
 /// Why the pieces of a take could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum CutError {
@@ -46,6 +48,9 @@ pub enum CutError {
     /// A piece cannot be made from the source.
     #[error(transparent)]
     Piece(#[from] ParseError),
+    /// A loop clip cannot be made as asked (its seam blend needs more frames than there are).
+    #[error("{0}")]
+    Loop(String),
 }
 
 /// One clip to write: source frames `start..end` (handles included), holding segment
@@ -352,13 +357,7 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
         .chain(companion.clone())
         .chain(std::iter::once(index_file.clone()))
         .collect();
-    if !force {
-        let existing: Vec<PathBuf> = targets.iter().filter(|p| p.exists()).cloned().collect();
-        if !existing.is_empty() {
-            return Err(CutError::Exists { all: existing.len() == targets.len(), existing });
-        }
-    }
-    std::fs::create_dir_all(out).map_err(|e| CutError::Create { path: out.to_path_buf(), error: e })?;
+    prepare_folder(out, &targets, force)?;
     if let Source::Gltf { bytes, base, animation, fps, .. } = source {
         let pieces: Vec<gltf::CutAnimation> = plan
             .pieces
@@ -398,6 +397,18 @@ pub fn write_plan(plan: &CutPlan, source: &Source, out: &Path, force: bool) -> R
     crate::export::write_file(&index_file, text.as_bytes(), force)
         .map_err(|e| CutError::Write { path: index_file.clone(), error: e })?;
     Ok(targets)
+}
+
+/// Checks that none of `targets` exists (unless `force`: nothing is written when one does)
+/// and creates the folder `out`.
+pub fn prepare_folder(out: &Path, targets: &[PathBuf], force: bool) -> Result<(), CutError> {
+    if !force {
+        let existing: Vec<PathBuf> = targets.iter().filter(|p| p.exists()).cloned().collect();
+        if !existing.is_empty() {
+            return Err(CutError::Exists { all: existing.len() == targets.len(), existing });
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|e| CutError::Create { path: out.to_path_buf(), error: e })
 }
 
 /// File name of a piece: `<stem>_<NN>_<first>-<last>.<ext>` with the first and last source
