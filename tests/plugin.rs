@@ -11,9 +11,9 @@ use bevy_mocap_seg::motion::resample::resampled_len;
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use bevy_mocap_seg::palette::segment_color;
 use bevy_mocap_seg::plugin::{
-    BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, Footstep, LiveSegmentation, MocapSegPlugin,
-    MotionAsset, MotionClipRoot, MotionPlayback, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, Segmenter,
-    SegmenterError, Segments,
+    BoundaryState, ClipClock, CurrentSegment, FinishSegmentation, Footstep, LiveSegmentation, LoopSearch,
+    MocapSegPlugin, MotionAsset, MotionClipRoot, MotionPlayback, PlayLoop, PlayOnce, SegmentBoundary, SegmentLive,
+    SegmentLoops, SegmentMarker, Segmenter, SegmenterError, Segments, SkeletonJoints,
 };
 use bevy_mocap_seg::segment::{Mode, SegmentOptions};
 use std::collections::HashMap;
@@ -528,6 +528,67 @@ fn a_known_clip_fires_its_footsteps() {
     for (s, want) in steps.iter().zip(&strikes) {
         assert_eq!((s.side, s.time), (want.side, want.time as f32));
     }
+}
+
+/// A loop of a known clip ([`LoopSearch`], [`PlayLoop`]) plays over and over: the pose
+/// never jumps where the loop starts again (no step larger than the loop's own, where the
+/// take's root would travel back a metre and more), the current segment stays the loop's,
+/// its footsteps come once per cycle, and removing [`PlayLoop`] plays the whole take again.
+#[test]
+fn a_loop_plays_over_and_over_without_a_jump() {
+    let mut app = headless_app();
+    app.init_resource::<Steps>().add_observer(|f: On<Footstep>, mut steps: ResMut<Steps>| steps.0.push(*f.event()));
+    let (e, _) = spawn_known(&mut app, "86_01.amc", Segmenter::default(), false);
+    app.world_mut().entity_mut(e).insert((LoopSearch::default(), PlayLoop(1)));
+    wait_spawned(&mut app, e);
+    let loops = app.world().get::<SegmentLoops>(e).unwrap().0.clone();
+    assert!(loops.len() >= 3, "{loops:?}");
+    let l = &loops[1];
+    let len = l.end_time - l.start_time;
+    let joints = app.world().get::<SkeletonJoints>(e).unwrap().joints.clone();
+    let pose = |app: &App| -> Vec<Vec3> {
+        joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
+    };
+    let rms = |a: &[Vec3], b: &[Vec3]| {
+        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
+    };
+    app.update();
+    let (mut poses, mut times) = (vec![pose(&app)], vec![]);
+    for _ in 0..(2.5 * len as f64 * FPS) as usize {
+        app.update();
+        let clock = *app.world().get::<ClipClock>(e).unwrap();
+        let player = app.world().get::<AnimationPlayer>(e).unwrap();
+        let t = clock.clip_time(player).unwrap();
+        assert_eq!(clock.offset, l.start_time);
+        assert_eq!(app.world().get::<CurrentSegment>(e).unwrap().index, l.segment, "at loop time {t}");
+        times.push(t);
+        poses.push(pose(&app));
+    }
+    // a wrap: the loop's clock goes back
+    let wraps: Vec<usize> = (1..times.len()).filter(|&i| times[i] < times[i - 1]).collect();
+    assert!(wraps.len() >= 2, "{wraps:?}");
+    let steps: Vec<f32> = (1..poses.len()).map(|i| rms(&poses[i - 1], &poses[i])).collect();
+    // steps[i] goes from poses[i] to poses[i + 1], the pose at times[i] (poses[0] is the one
+    // before the loop started, so steps[0] is the switch to it)
+    let own = (1..steps.len()).filter(|i| !wraps.contains(i)).map(|i| steps[i]).fold(0.0, f32::max);
+    assert!(own > 0.0, "the loop does not move");
+    for &w in &wraps {
+        assert!(steps[w] <= own, "the pose jumps {} where the loop starts again (its own steps: {own})", steps[w]);
+    }
+    // the take's Foot Strikes inside the loop, once per cycle, at loop times
+    let steps_seen = &app.world().resource::<Steps>().0;
+    assert!(!steps_seen.is_empty() && steps_seen.iter().all(|s| (0.0..len).contains(&s.time)));
+    let per_cycle: Vec<f32> = steps_seen.iter().map(|s| s.time).take_while(|&t| t >= 0.0).collect();
+    let cycles = wraps.len();
+    assert!(per_cycle.len() >= cycles, "{} footsteps in {cycles} cycles", per_cycle.len());
+    // back to the whole take, where the loop was
+    app.world_mut().entity_mut(e).remove::<PlayLoop>();
+    app.update();
+    let clock = *app.world().get::<ClipClock>(e).unwrap();
+    assert_eq!(clock.offset, 0.0);
+    let player = app.world().get::<AnimationPlayer>(e).unwrap();
+    let t = clock.take_time(player).unwrap();
+    assert!((l.start_time..l.end_time + 0.1).contains(&t), "the take goes on at {t}");
 }
 
 /// The footsteps a test saw.

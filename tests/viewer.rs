@@ -289,6 +289,31 @@ fn colour_by_kind_gives_every_walk_the_same_colour() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The "loop" toggle (`view --loop`): the loop of the segment under the playhead plays, the
+/// one `mocap-seg loops` finds there, and the avatar is drawn in that segment's colour.
+#[test]
+fn the_loop_toggle_plays_the_loop_of_the_segment_under_the_playhead() {
+    if !xvfb_or_skip("loop toggle") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-loop-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("loop.png");
+    let v = shoot_with(&png, 6.5, &["--loop"]);
+    let o = common::run(&["loops", "assets/86_01.amc"]);
+    assert!(o.status.success());
+    let loops: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let want = loops["loops"].as_array().unwrap().iter().position(|l| l["segment"] == v["segment"]);
+    assert!(want.is_some(), "the segment at 6.5 s has a loop: {loops}");
+    assert_eq!(v["loop"].as_u64(), want.map(|k| k as u64), "{v}");
+    let c = v["segment_color"].as_array().unwrap();
+    let c = [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8);
+    let (_, _, px) = read_png(&png);
+    let body = px[1280 * 70..1280 * 540].iter().filter(|p| **p == c).count();
+    assert!(body > 2000, "only {body} pixels of the segment colour {c:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `view --frame-stats`: the clip plays for the time asked, then the frame times are printed
 /// and the viewer exits by itself.
 #[test]

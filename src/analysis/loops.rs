@@ -1,7 +1,7 @@
 //! Loops of a loaded clip (issue 25): each segment of the default analysis searched for a
 //! loop ([`method::loops`](crate::method::loops)) at the clip's own rate.
 
-use super::{AnalysisOptions, analyze, body_rig};
+use super::{Analysis, AnalysisOptions, analyze, body_rig};
 use crate::method::body::{BodyFeatures, BodyOptions, body_features};
 use crate::method::loops::{LoopOptions, best_loop};
 use crate::motion::{Clip, gaps};
@@ -38,10 +38,23 @@ pub struct Loop {
 
 /// The loops of `clip`'s segments (segmented with `opts`), at most one per segment.
 pub fn find_loops(clip: &Clip, opts: &AnalysisOptions, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
+    check(loop_opts)?;
+    loops_of(clip, &analyze(clip, opts)?, loop_opts)
+}
+
+fn check(loop_opts: &LoopOptions) -> Result<(), ParamError> {
     if !(loop_opts.min_seconds.is_finite() && loop_opts.min_seconds > 0.0) {
         return Err(ParamError::range("the shortest loop", "positive", loop_opts.min_seconds));
     }
-    let a = analyze(clip, opts)?;
+    if !(loop_opts.max_seconds.is_finite() && loop_opts.max_seconds >= loop_opts.min_seconds) {
+        return Err(ParamError::range("the longest loop", "at least the shortest", loop_opts.max_seconds));
+    }
+    Ok(())
+}
+
+/// The loops of the segments of `a`, an analysis of `clip` already made.
+pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
+    check(loop_opts)?;
     let mut filled = clip.clone();
     gaps::fill_clip_gaps(&mut filled);
     let n = filled.points();
@@ -53,9 +66,6 @@ pub fn find_loops(clip: &Clip, opts: &AnalysisOptions, loop_opts: &LoopOptions) 
     let scale = (n as f64).sqrt();
     let poses: Vec<f64> =
         features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
-    if !(loop_opts.max_seconds.is_finite() && loop_opts.max_seconds >= loop_opts.min_seconds) {
-        return Err(ParamError::range("the longest loop", "at least the shortest", loop_opts.max_seconds));
-    }
     let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
     let max_len = (loop_opts.max_seconds * filled.fps).round() as usize;
     let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * filled.fps).round() as usize;

@@ -1,21 +1,13 @@
-//! Clips known in advance: segmented once with the entity's [`Segmenter`] settings, their
+//! Clips known in advance: segmented once with the entity's [`Segmenter`](super::Segmenter) settings, their
 //! boundaries added to the `AnimationClip` as [`SegmentMarker`] events, and each sent as a
 //! [`SegmentBoundary`] as playback crosses its marker: one analysis, one list of boundaries;
 //! and their Foot Strikes as [`Footstep`] events.
 
-use super::components::{Footstep, SegmentBoundary, SegmentMarker, Segmenter, Segments};
-use crate::analysis::analyze;
+use super::components::{Footstep, SegmentBoundary, SegmentMarker, Segments};
 use crate::analysis::feet::foot_contacts;
-use crate::method::contacts::{FootEventKind, FootOptions};
+use crate::method::contacts::{FootEvent, FootEventKind, FootOptions};
 use crate::motion::Clip;
-use crate::segment::ParamError;
 use bevy::prelude::*;
-
-/// Segments a posed skeleton's clip ([`PosedSkeleton::to_clip`](crate::motion::skeleton::PosedSkeleton::to_clip))
-/// offline with a segmenter's settings.
-pub fn segment_known_clip(posed: &Clip, seg: &Segmenter) -> Result<Segments, ParamError> {
-    Ok(Segments::from_analysis(&analyze(posed, &seg.analysis_options())?))
-}
 
 /// Adds one [`SegmentMarker`] per boundary of every level to a clip.
 pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
@@ -27,11 +19,15 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
     }
 }
 
-/// Adds one [`Footstep`] per Foot Strike of the posed skeleton's foot contacts to its
-/// animation clip (none when its joints have no foot names).
-pub fn add_footsteps(clip: &mut AnimationClip, posed: &Clip) {
-    let Ok(feet) = foot_contacts(posed, None, &FootOptions::default()) else { return };
-    for e in feet.events.iter().filter(|e| e.kind == FootEventKind::Strike) {
+/// The Foot Strikes and Foot Offs of a posed skeleton's clip (none when its joints have no
+/// foot names).
+pub fn foot_events(posed: &Clip) -> Vec<FootEvent> {
+    foot_contacts(posed, None, &FootOptions::default()).map_or_else(|_| Vec::new(), |f| f.events)
+}
+
+/// Adds one [`Footstep`] per Foot Strike of `events` to an animation clip.
+pub fn add_footsteps(clip: &mut AnimationClip, events: &[FootEvent]) {
+    for e in events.iter().filter(|e| e.kind == FootEventKind::Strike) {
         let time = e.time as f32;
         clip.add_event(time, Footstep { side: e.side, time });
     }

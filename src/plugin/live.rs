@@ -382,7 +382,7 @@ pub fn update_current_segment(
     for (mut current, segments, clock, live) in &mut q {
         let index = match (segments.known_clip, clock.and_then(|c| players.get(c.player).ok().map(|p| (c, p)))) {
             (true, Some((clock, player))) => clock
-                .clip_time(player)
+                .take_time(player)
                 .map_or(0, |t| segments.levels.first().map_or(0, |l| l.segment_at(t as f64, segments.fps))),
             // live tracks: as many segments started as boundaries found in this stream
             _ => live.map_or_else(

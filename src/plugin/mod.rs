@@ -38,6 +38,7 @@ pub mod components;
 pub mod draw;
 pub mod known;
 pub mod live;
+pub mod loops;
 pub mod spawn;
 pub mod stream;
 #[cfg(test)]
@@ -49,6 +50,7 @@ pub use components::{
     SegmentBoundary, SegmentLive, SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
+pub use loops::{LoopSearch, PlayLoop, SegmentLoop, SegmentLoops};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
 pub use stream::{MotionStream, StreamSource, StreamStatus};
 
@@ -114,6 +116,8 @@ impl Plugin for SegmentationPlugin {
             .register_type::<spawn::ClipClock>()
             .register_type::<LiveSegmentation>()
             .register_type::<SegmenterError>()
+            .register_type::<SegmentLoops>()
+            .register_type::<PlayLoop>()
             .configure_sets(
                 PostUpdate,
                 (MocapSegSystems::Segment, MocapSegSystems::Present).chain().after(TransformSystems::Propagate),
@@ -126,6 +130,7 @@ impl Plugin for SegmentationPlugin {
                         spawn::respawn_broken_clips,
                         spawn::start_motion_playback,
                         spawn::spawn_motion_clips,
+                        loops::play_segment_loops,
                         live::find_skinned_joints,
                     )
                         .chain()

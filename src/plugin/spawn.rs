@@ -5,8 +5,10 @@
 use super::asset::MotionAsset;
 use super::components::Segments;
 use super::components::{SegmentLive, Segmenter, SkeletonJoints};
-use super::known::{add_footsteps, add_markers, segment_known_clip};
+use super::known::{add_footsteps, add_markers, foot_events};
 use super::live::SegmenterError;
+use super::loops::{LoopSearch, SegmentLoops, loop_clips};
+use crate::analysis::analyze;
 use bevy::animation::{AnimatedBy, RepeatAnimation};
 use bevy::platform::collections::HashMap;
 use bevy::prelude::*;
@@ -32,6 +34,10 @@ pub struct MotionPlayback {
     pub clip: Handle<AnimationClip>,
     /// Playback starts the frame after spawning, so the first sampled pose is frame 0.
     pub(crate) started: bool,
+    /// The whole clip's node and duration (what [`PlayLoop`](super::PlayLoop)'s removal
+    /// goes back to).
+    pub(crate) take_node: AnimationNodeIndex,
+    pub(crate) take_duration: f32,
 }
 
 /// The animation whose clock a segmenter entity follows: its stream time for live
@@ -46,6 +52,9 @@ pub struct ClipClock {
     pub node: AnimationNodeIndex,
     /// Clip duration in seconds.
     pub duration: f32,
+    /// Take time of the clip's start, seconds: 0 for a whole take, a loop's start while
+    /// [`PlayLoop`](super::PlayLoop) plays it.
+    pub offset: f32,
 }
 
 impl ClipClock {
@@ -64,6 +73,11 @@ impl ClipClock {
     pub fn clip_time(&self, player: &AnimationPlayer) -> Option<f32> {
         Some(player.animation(self.node)?.seek_time().clamp(0.0, self.duration))
     }
+
+    /// Time in the take of `player`'s pose, seconds: the clip time plus [`ClipClock::offset`].
+    pub fn take_time(&self, player: &AnimationPlayer) -> Option<f32> {
+        Some(self.offset + self.clip_time(player)?)
+    }
 }
 
 /// What every entity playing one motion asset with one [`Segmenter`] setting shares: the
@@ -74,6 +88,8 @@ struct KnownClip {
     /// The clip's segments, or why it could not be segmented with the settings (`None`:
     /// no analysis asked for).
     analysis: Option<Result<Segments, String>>,
+    /// The loops of its segments, when a [`LoopSearch`] asked for them.
+    loops: Option<SegmentLoops>,
     graph: Handle<AnimationGraph>,
     node: AnimationNodeIndex,
     clip: Handle<AnimationClip>,
@@ -105,30 +121,38 @@ pub fn forget_changed_clips(mut events: MessageReader<AssetEvent<MotionAsset>>, 
     }
 }
 
-/// The shared analysis, clip and graph of `motion` under `segmenter`, built on first use.
+/// The shared analysis, clip, loops and graph of `motion` under `segmenter` (and
+/// `search`), built on first use.
 fn known_clip(
     known: &mut KnownClips,
     id: AssetId<MotionAsset>,
     motion: &MotionAsset,
-    segmenter: Option<&Segmenter>,
+    (segmenter, search): (Option<&Segmenter>, Option<&LoopSearch>),
     clips: &mut Assets<AnimationClip>,
     graphs: &mut Assets<AnimationGraph>,
 ) -> Arc<KnownClip> {
     // the settings' Debug text is the key: it prints every field, floats exactly
-    let key = (id, segmenter.map(|s| format!("{s:?}")));
+    let key = (id, segmenter.map(|s| format!("{s:?} {search:?}")));
     if let Some(k) = known.0.get(&key) {
         return Arc::clone(k);
     }
     let mut clip = motion.clip.clone();
+    let mut graph = AnimationGraph::new();
+    let mut loops = None;
     let analysis = segmenter.map(|seg| {
-        // the skeleton's positions, once for the segments and the footsteps
+        // the skeleton's positions, once for the segments, the footsteps and the loops
         let posed = motion.skeleton.to_clip();
-        match segment_known_clip(&posed, seg) {
-            Ok(s) => {
+        let feet = foot_events(&posed);
+        match analyze(&posed, &seg.analysis_options()) {
+            Ok(a) => {
+                let s = Segments::from_analysis(&a);
                 if let Some(mut marked) = clips.get(&motion.clip).cloned() {
                     add_markers(&mut marked, &s);
-                    add_footsteps(&mut marked, &posed);
+                    add_footsteps(&mut marked, &feet);
                     clip = clips.add(marked);
+                }
+                if let Some(search) = search {
+                    loops = Some(SegmentLoops(loop_clips(motion, &posed, &a, search, &feet, clips, &mut graph)));
                 }
                 Ok(s)
             }
@@ -138,8 +162,8 @@ fn known_clip(
             }
         }
     });
-    let (graph, node) = AnimationGraph::from_clip(clip.clone());
-    let k = Arc::new(KnownClip { analysis, graph: graphs.add(graph), node, clip });
+    let node = graph.add_clip(clip.clone(), 1.0, graph.root);
+    let k = Arc::new(KnownClip { analysis, loops, graph: graphs.add(graph), node, clip });
     known.0.insert(key, Arc::clone(&k));
     k
 }
@@ -148,7 +172,7 @@ fn known_clip(
 pub fn spawn_motion_clips(
     mut commands: Commands,
     roots: Query<
-        (Entity, &MotionClipRoot, Option<&Segmenter>, Has<PlayOnce>, Has<SegmentLive>),
+        (Entity, &MotionClipRoot, Option<&Segmenter>, Option<&LoopSearch>, Has<PlayOnce>, Has<SegmentLive>),
         Without<MotionPlayback>,
     >,
     motions: Res<Assets<MotionAsset>>,
@@ -156,7 +180,7 @@ pub fn spawn_motion_clips(
     mut graphs: ResMut<Assets<AnimationGraph>>,
     mut known: ResMut<KnownClips>,
 ) {
-    for (entity, root, segmenter, once, live) in &roots {
+    for (entity, root, segmenter, search, once, live) in &roots {
         let Some(motion) = motions.get(&root.0) else { continue };
         let s = &motion.skeleton;
         let n = s.points();
@@ -191,7 +215,7 @@ pub fn spawn_motion_clips(
         }
         // a clip segmented live is not analysed: its segments come as they are found
         let analysed = segmenter.filter(|_| !live);
-        let shared = known_clip(&mut known, root.0.id(), motion, analysed, &mut clips, &mut graphs);
+        let shared = known_clip(&mut known, root.0.id(), motion, (analysed, search), &mut clips, &mut graphs);
         match &shared.analysis {
             Some(Ok(segments)) => {
                 commands.entity(entity).insert((segments.clone(), super::CurrentSegment::default()));
@@ -201,6 +225,9 @@ pub fn spawn_motion_clips(
                 commands.entity(entity).insert(SegmenterError(e.clone()));
             }
             None => {}
+        }
+        if let Some(loops) = &shared.loops {
+            commands.entity(entity).insert(loops.clone());
         }
         let node = shared.node;
         let mut player = AnimationPlayer::default();
@@ -212,8 +239,13 @@ pub fn spawn_motion_clips(
         commands.entity(entity).insert((
             player,
             AnimationGraphHandle(shared.graph.clone()),
-            MotionPlayback { clip: shared.clip.clone(), started: false },
-            ClipClock { player: entity, node, duration: motion.duration },
+            MotionPlayback {
+                clip: shared.clip.clone(),
+                started: false,
+                take_node: node,
+                take_duration: motion.duration,
+            },
+            ClipClock { player: entity, node, duration: motion.duration, offset: 0.0 },
             SkeletonJoints { joints, parents: s.parents.clone(), names: s.names.clone() },
         ));
     }
@@ -233,6 +265,7 @@ pub fn unspawn_motion_clip(e: &mut EntityCommands<'_>, joints: &[Entity]) {
         super::Segments,
         super::CurrentSegment,
         SkeletonJoints,
+        SegmentLoops,
     )>();
 }
 

@@ -86,7 +86,8 @@ pub(super) fn ui(
             }
             ui.label("speed");
             ui.add(egui::Slider::new(&mut v.speed, 0.1..=3.0).step_by(0.05));
-            ui.checkbox(&mut v.looping, "loop");
+            ui.checkbox(&mut v.looping, "repeat");
+            ui.checkbox(&mut v.play_loop, "loop").on_hover_text("play the loop of the segment under the playhead");
             if ui.button("reset view (R)").clicked() {
                 cams.iter_mut().for_each(|mut c| *c = OrbitCamera::default());
             }

@@ -13,6 +13,7 @@
 
 mod controls;
 pub mod live;
+mod loops;
 mod open;
 pub mod scene;
 mod stats;
@@ -58,6 +59,8 @@ pub struct ViewerOptions {
     pub color_by: crate::palette::ColorBy,
     /// Play for this many seconds, then print the frame times as JSON and exit.
     pub frame_stats: Option<f64>,
+    /// Start with the "loop" toggle on.
+    pub play_loop: bool,
 }
 
 /// Runs the viewer until its window closes (or the screenshot is written).
@@ -83,7 +86,10 @@ pub fn run(opts: ViewerOptions) -> AppExit {
             }),
     )
     .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
-    .insert_resource(Viewer::new(opts.file, opts.load, analysis, opts.screenshot))
+    .insert_resource(Viewer {
+        play_loop: opts.play_loop,
+        ..Viewer::new(opts.file, opts.load, analysis, opts.screenshot)
+    })
     .insert_resource(crate::plugin::MocapSegSettings { color_by: opts.color_by, ..default() });
     if let Some(seconds) = opts.frame_stats {
         app.insert_resource(stats::FrameStats::new(seconds)).add_systems(Update, stats::gather);
@@ -106,6 +112,7 @@ impl Plugin for ViewerPlugin {
                     open::finish_gltf_avatar,
                     resegment,
                     keyboard,
+                    loops::follow_loop_toggle,
                     apply_playback,
                     follow_avatar,
                     scene::orbit_controls,
@@ -159,6 +166,8 @@ pub struct Viewer {
     playing: bool,
     speed: f32,
     looping: bool,
+    /// Play the loop of the segment under the playhead over and over.
+    play_loop: bool,
     time: f64,
     seek: Option<f64>,
     /// Automatic window at this factor (a preset), or `None` for the slider's window.
@@ -200,6 +209,7 @@ impl Viewer {
             playing: shot.is_none(),
             speed: 1.0,
             looping: true,
+            play_loop: false,
             time: 0.0,
             seek: None,
             dirty: false,
@@ -267,7 +277,11 @@ fn resegment(mut commands: Commands, mut viewer: ResMut<Viewer>) {
     };
     match analysis::analyze(&loaded.clip, &opts) {
         Ok(a) => {
-            commands.entity(loaded.avatar).insert(Segments::from_analysis(&a));
+            // the loops were found in the old segments
+            commands
+                .entity(loaded.avatar)
+                .insert(Segments::from_analysis(&a))
+                .remove::<(crate::plugin::SegmentLoops, crate::plugin::PlayLoop)>();
             if let Some(l) = viewer.loaded.as_mut() {
                 l.analysis = a;
             }
@@ -321,16 +335,22 @@ fn neighbour_boundary(a: &Analysis, time: f64, step: i32) -> Option<f64> {
 }
 
 /// Applies play / pause, speed, looping and seeks to the avatar's animation.
-fn apply_playback(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, mut players: Query<&mut AnimationPlayer>) {
+fn apply_playback(
+    mut viewer: ResMut<Viewer>,
+    clocks: Query<(&ClipClock, Option<&crate::plugin::MotionPlayback>)>,
+    mut players: Query<&mut AnimationPlayer>,
+) {
     let Some(avatar) = viewer.loaded.as_ref().map(|l| l.avatar) else { return };
-    let Ok(clock) = clocks.get(avatar) else { return };
+    let Ok((clock, playback)) = clocks.get(avatar) else { return };
     let Ok(mut player) = players.get_mut(clock.player) else { return };
     let Some(anim) = player.animation_mut(clock.node) else { return };
-    if let Some(t) = viewer.seek.take() {
-        anim.seek_to(t as f32);
+    // a loop plays: a seek waits until the take plays again (the loop toggle stops it)
+    let in_loop = playback.is_some_and(|p| p.take_node != clock.node);
+    if !in_loop && let Some(t) = viewer.seek.take() {
+        anim.seek_to(t as f32 - clock.offset);
         viewer.time = t;
     }
-    let repeat = if viewer.looping { RepeatAnimation::Forever } else { RepeatAnimation::Never };
+    let repeat = if viewer.looping || in_loop { RepeatAnimation::Forever } else { RepeatAnimation::Never };
     if anim.repeat_mode() != repeat {
         anim.set_repeat(repeat);
     }
@@ -390,7 +410,7 @@ fn follow_avatar(
 fn follow_time(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, players: Query<&AnimationPlayer>) {
     let Some(avatar) = viewer.loaded.as_ref().map(|l| l.avatar) else { return };
     let Ok(clock) = clocks.get(avatar) else { return };
-    if let Some(t) = players.get(clock.player).ok().and_then(|p| clock.clip_time(p)) {
+    if let Some(t) = players.get(clock.player).ok().and_then(|p| clock.take_time(p)) {
         viewer.time = t as f64;
     }
 }
@@ -401,6 +421,7 @@ fn screenshot_driver(
     mut commands: Commands,
     mut viewer: ResMut<Viewer>,
     avatars: Query<(&CurrentSegment, &ClipClock, Option<&SkeletonJoints>, Option<&SolidParts>)>,
+    loops: Query<loops::LoopView>,
     capturing: Query<(), With<Capturing>>,
     ready: Res<scene::PipelinesReady>,
     mut exit: MessageWriter<AppExit>,
@@ -434,6 +455,11 @@ fn screenshot_driver(
         v.playing = false;
         v.seek = Some(at);
     }
+    let looping = loops.get(loaded.avatar).ok().and_then(|l| loops::playing(&l, &loaded.analysis, at));
+    if v.play_loop && looping.is_none() {
+        shot.settled = 1; // sought already: the loop is found and starts playing first
+        return;
+    }
     shot.settled += 1;
     // a few frames with every pipeline compiled, for the pose, the colour and the render to
     // catch up
@@ -456,6 +482,7 @@ fn screenshot_driver(
                         "time": at,
                         "segment": current.index,
                         "segment_color": current.srgb(),
+                        "loop": looping.flatten(),
                     })
                 );
                 exit.write(AppExit::Success);

@@ -188,6 +188,6 @@ pub(super) fn finish_gltf_avatar(
         pl.play(node).repeat();
         let duration = viewer.loaded.as_ref().map_or(0.0, |l| l.duration) as f32;
         commands.entity(player).insert(AnimationGraphHandle(graphs.add(graph)));
-        commands.entity(e).remove::<PendingGltf>().insert(ClipClock { player, node, duration });
+        commands.entity(e).remove::<PendingGltf>().insert(ClipClock { player, node, duration, offset: 0.0 });
     }
 }

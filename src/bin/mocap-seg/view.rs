@@ -44,6 +44,10 @@ pub struct ViewCmd {
     /// occurrence of an action in one colour); the top bar switches it.
     #[arg(long, value_name = "segment|kind", default_value = "segment")]
     pub color_by: String,
+    /// Start with the "loop" toggle on: the loop of the segment under the playhead plays over
+    /// and over (the screenshot's JSON line names it).
+    #[arg(long = "loop", conflicts_with_all = ["listen", "connect"])]
+    pub play_loop: bool,
 }
 
 pub fn view(cmd: &ViewCmd) -> Result<ExitCode> {
@@ -106,6 +110,7 @@ pub fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         screenshot: cmd.screenshot.clone().map(|path| ScreenshotRequest { path, at: cmd.at }),
         size: (w, h),
         frame_stats: cmd.frame_stats,
+        play_loop: cmd.play_loop,
     };
     Ok(exit_code(bevy_mocap_seg::viewer::run(opts)))
 }
