@@ -54,6 +54,22 @@ fn check(loop_opts: &LoopOptions) -> Result<(), ParamError> {
 
 /// The loops of the segments of `a`, an analysis of `clip` already made.
 pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
+    let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * clip.fps).round() as usize;
+    let spans: Vec<(usize, usize, usize)> = a.levels[0]
+        .segments
+        .iter()
+        .map(|s| (s.index, to_source(s.start_frame), to_source(s.end_frame).min(clip.frames)))
+        .collect();
+    loops_in(clip, &spans, loop_opts)
+}
+
+/// The loops of spans `(segment, start_frame, end_frame)` of `clip` (its own frames, end
+/// exclusive): at most one per span.
+pub fn loops_in(
+    clip: &Clip,
+    spans: &[(usize, usize, usize)],
+    loop_opts: &LoopOptions,
+) -> Result<Vec<Loop>, ParamError> {
     check(loop_opts)?;
     let mut filled = clip.clone();
     gaps::fill_clip_gaps(&mut filled);
@@ -68,10 +84,12 @@ pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Ve
         features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
     let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
     let max_len = (loop_opts.max_seconds * filled.fps).round() as usize;
-    let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * filled.fps).round() as usize;
     let mut out = Vec::new();
-    for s in &a.levels[0].segments {
-        let (from, to) = (to_source(s.start_frame), to_source(s.end_frame).min(filled.frames));
+    for &(segment, from, to) in spans {
+        let to = to.min(filled.frames);
+        if from >= to {
+            continue;
+        }
         let span = &poses[from * 3 * n..to * 3 * n];
         let Some(l) = best_loop(span, 3 * n, min_len, max_len).filter(|l| l.repeats(loop_opts)) else { continue };
         let (start, end) = (from + l.start, from + l.end);
@@ -82,7 +100,7 @@ pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Ve
         let (r0, r1) = (root(start), root(end));
         let travel = ((r1[0] - r0[0]).powi(2) + (r1[1] - r0[1]).powi(2) + (r1[2] - r0[2]).powi(2)).sqrt();
         out.push(Loop {
-            segment: s.index,
+            segment,
             start_frame: start,
             end_frame: end,
             start_time: start as f64 / filled.fps,

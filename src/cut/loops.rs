@@ -15,6 +15,7 @@
 use super::CutError;
 use crate::analysis::loops::Loop;
 use crate::motion::bvh::{Bvh, Channel};
+use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{Clip, Document, LoadError, Motion, gaps};
 use std::path::{Path, PathBuf};
 
@@ -25,6 +26,19 @@ pub struct LoopClipOptions {
     pub in_place: bool,
     /// Frames of the seam blend (0: off, the frames are the take's own).
     pub blend: usize,
+}
+
+/// How long a seam is eased in clips made to be played over and over (the plugin's loops,
+/// `library export`), seconds: the pose does not jump where the loop starts again.
+pub const PLAYBACK_BLEND_SECONDS: f64 = 0.1;
+
+impl LoopClipOptions {
+    /// The options of a loop of `frames` frames at `fps` eased over `blend_seconds` (at most
+    /// half the loop).
+    pub fn eased(in_place: bool, blend_seconds: f64, fps: f64, frames: usize) -> LoopClipOptions {
+        let blend = (blend_seconds.max(0.0) * fps).round() as usize;
+        LoopClipOptions { in_place, blend: blend.min(frames / 2) }
+    }
 }
 
 /// What a value of a frame is, for moving and easing it.
@@ -222,6 +236,21 @@ impl LoopSource {
             )));
         }
         Ok(out)
+    }
+
+    /// The poses of loop `start..end` for a player that repeats it: its frames, then its first
+    /// again one frame time after its last, so the repeat wraps from a pose to the same pose.
+    pub fn periodic_poses(&self, start: usize, end: usize, opts: LoopClipOptions) -> Result<PosedSkeleton, CutError> {
+        let mut rows = self.loop_frames(start, end, opts)?;
+        rows.push(rows[0].clone());
+        Ok(match self {
+            LoopSource::Skeleton(b) => Bvh { frames: rows.len(), motion: rows.concat(), ..b.clone() }.posed(false),
+            LoopSource::Markers { clip, .. } => {
+                let mut c = Clip { frames: rows.len(), positions: rows.concat(), ..clip.clone() };
+                gaps::fill_clip_gaps(&mut c);
+                PosedSkeleton::from_markers(&c)
+            }
+        })
     }
 
     /// The file of loop `start..end`.

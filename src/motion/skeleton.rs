@@ -52,6 +52,22 @@ impl PosedSkeleton {
         }
     }
 
+    /// Frames `start..end` (clamped to the take) as a skeleton of their own.
+    pub fn frames_range(&self, start: usize, end: usize) -> PosedSkeleton {
+        let n = self.points();
+        let end = end.min(self.frames);
+        let start = start.min(end);
+        PosedSkeleton {
+            names: self.names.clone(),
+            parents: self.parents.clone(),
+            fps: self.fps,
+            frames: end - start,
+            rotations: self.rotations[start * n..end * n].to_vec(),
+            positions: self.positions[start * n..end * n].to_vec(),
+            format: self.format,
+        }
+    }
+
     /// The point clip: world positions only.
     pub fn to_clip(&self) -> Clip {
         Clip {

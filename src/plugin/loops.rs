@@ -14,7 +14,7 @@ use super::components::Footstep;
 use super::spawn::{ClipClock, MotionPlayback};
 use crate::analysis::Analysis;
 use crate::analysis::loops::loops_of;
-use crate::cut::loops::{LoopClipOptions, LoopSource};
+use crate::cut::loops::{LoopClipOptions, LoopSource, PLAYBACK_BLEND_SECONDS};
 use crate::method::contacts::{FootEvent, FootEventKind};
 use crate::method::loops::LoopOptions;
 use crate::motion::Clip;
@@ -37,7 +37,7 @@ pub struct LoopSearch {
 
 impl Default for LoopSearch {
     fn default() -> Self {
-        LoopSearch { find: LoopOptions::default(), in_place: true, blend_seconds: 0.1 }
+        LoopSearch { find: LoopOptions::default(), in_place: true, blend_seconds: PLAYBACK_BLEND_SECONDS }
     }
 }
 
@@ -45,8 +45,7 @@ impl LoopSearch {
     /// The clip options at a take's rate (a blend too long for a loop is shortened to half
     /// of it).
     fn clip(&self, fps: f64, frames: usize) -> LoopClipOptions {
-        let blend = (self.blend_seconds.max(0.0) * fps).round() as usize;
-        LoopClipOptions { in_place: self.in_place, blend: blend.min(frames / 2) }
+        LoopClipOptions::eased(self.in_place, self.blend_seconds, fps, frames)
     }
 }
 
@@ -103,18 +102,13 @@ pub fn loop_clips(
     let mut out = Vec::new();
     for l in found {
         let opts = search.clip(posed.fps, l.end_frame - l.start_frame);
-        let rows = match source.loop_frames(l.start_frame, l.end_frame, opts) {
-            Ok(r) => r,
+        let looped = match source.periodic_poses(l.start_frame, l.end_frame, opts) {
+            Ok(p) => p,
             Err(e) => {
                 warn!("the loop of segment {}: {e}", l.segment);
                 continue;
             }
         };
-        let LoopSource::Skeleton(take) = &source else { unreachable!() };
-        let frames = rows.len();
-        // the first frame again one frame time after the last: the curve ends where it starts
-        let motion_rows: Vec<f64> = rows.iter().chain(rows.first()).flatten().copied().collect();
-        let looped = Bvh { frames: frames + 1, motion: motion_rows, ..take.clone() }.posed(false);
         let (mut clip, _, _) = build_clip(&looped);
         let (start, end) = (l.start_time as f32, l.end_time as f32);
         for e in feet.iter().filter(|e| e.kind == FootEventKind::Strike) {

@@ -69,7 +69,7 @@ pub fn kinds(cmd: &KindsCmd) -> Result<()> {
 }
 
 /// The library folder `p` names (a folder holding `library.json`, or that file).
-fn library_dir(p: &Path) -> Option<&Path> {
+pub fn library_dir(p: &Path) -> Option<&Path> {
     if p.is_dir() && p.join(library::INDEX).is_file() {
         Some(p)
     } else if p.file_name().is_some_and(|n| n == library::INDEX) && p.is_file() {

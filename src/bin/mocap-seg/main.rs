@@ -9,6 +9,7 @@ mod clips;
 mod contacts;
 mod eval;
 mod kinds;
+mod library;
 mod live;
 #[cfg(feature = "viewer")]
 mod view;
@@ -63,6 +64,8 @@ enum Command {
     Kinds(kinds::KindsCmd),
     /// Find the segments of a library most like one segment of a take.
     Find(kinds::FindCmd),
+    /// Export a `batch` library for a game: one GLB of clips, a database, matching features.
+    Library(library::LibraryCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -151,6 +154,7 @@ fn main() -> ExitCode {
         Some(Command::Positions(cmd)) => ok(positions(&cmd)),
         Some(Command::Contacts(cmd)) => ok(contacts::contacts(&cmd)),
         Some(Command::Loops(cmd)) => ok(contacts::loops(&cmd)),
+        Some(Command::Library(cmd)) => ok(library::library(&cmd)),
         Some(Command::Cut(cmd)) => {
             all_cores();
             ok(clips::cut(&cmd))

@@ -11,6 +11,9 @@
 //! complete index.
 
 use crate::kinds::{Described, Kinds, distance};
+
+pub mod export;
+pub mod features;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

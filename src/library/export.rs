@@ -1,0 +1,221 @@
+//! `mocap-seg library export` (issue 26): a `batch` library as files a game loads.
+//!
+//! - `motions.glb`: each take's skeleton once (under a node named after the take), and one
+//!   animation per clip: every segment (`<take>_<NN>_<kind>`) and every loop found in one
+//!   (`<take>_<NN>_<kind>_loop`: in place, its seam eased, repeating from a pose to itself);
+//! - `database.json` (schema: `docs/motion-library.schema.json`): per clip its source, frame range,
+//!   kind, tags, loop flag, foot contacts and where its feature rows are;
+//! - `features.f32`: the matching features ([`super::features`]) of every clip at a stated
+//!   rate, little-endian `f32`, one row of [`WIDTH`] after another in clip order, normalised
+//!   per feature (`(value - mean) / scale`, both in `database.json`).
+
+use super::Library;
+use super::features::{FEATURE_NAMES, FeatureTrack, WIDTH, normalisation};
+use crate::analysis::feet::foot_contacts;
+use crate::analysis::loops::loops_in;
+use crate::cut::loops::{LoopClipOptions, LoopSource, PLAYBACK_BLEND_SECONDS};
+use crate::cut::{CutError, prepare_folder};
+use crate::method::contacts::FootOptions;
+use crate::method::loops::LoopOptions;
+use crate::motion::skeleton::PosedSkeleton;
+use crate::motion::{LoadOptions, Motion, glb};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// The GLB's name in the export folder.
+pub const GLB: &str = "motions.glb";
+/// The database's name.
+pub const DATABASE: &str = "database.json";
+/// The feature matrix's name.
+pub const FEATURES: &str = "features.f32";
+/// The database's `format`.
+pub const DATABASE_FORMAT: &str = "mocap-seg motion database";
+
+/// How a library is exported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExportOptions {
+    /// Feature rows per second.
+    pub rate: f64,
+    /// How loops are found in the segments (`None`: no loop clips).
+    pub loops: Option<LoopOptions>,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        ExportOptions { rate: 30.0, loops: Some(LoopOptions::default()) }
+    }
+}
+
+/// What an export wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Exported {
+    /// The files, GLB, database and features.
+    pub files: Vec<PathBuf>,
+    /// Clips (animations) written.
+    pub clips: usize,
+    /// Feature rows written.
+    pub rows: usize,
+}
+
+/// One clip before it is written.
+struct Planned {
+    entry: Value,
+    skeleton: usize,
+    poses: PosedSkeleton,
+    rows: Vec<[f64; WIDTH]>,
+}
+
+fn failed(path: &Path, e: impl std::fmt::Display) -> CutError {
+    CutError::Loop(format!("{}: {e}", path.display()))
+}
+
+/// Exports `lib` into `out` (created if missing; existing files are an error unless
+/// `force`, checked before anything is written). Takes are read again from the library's
+/// root with the default read options.
+pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> Result<Exported, CutError> {
+    if !(opts.rate.is_finite() && opts.rate > 0.0 && opts.rate <= 1000.0) {
+        return Err(CutError::Loop(format!(
+            "the feature rate must be between 0 and 1000 per second, got {}",
+            opts.rate
+        )));
+    }
+    let targets = [GLB, DATABASE, FEATURES].map(|n| out.join(n));
+    if !force && let Some(p) = targets.iter().find(|p| p.exists()) {
+        return Err(CutError::Exists { existing: vec![p.clone()], all: false });
+    }
+    let kinds = lib.kinds.as_ref().map(|k| &k.kind);
+    let mut item = 0;
+    let mut skeletons: Vec<(String, PosedSkeleton)> = Vec::new();
+    let mut planned: Vec<Planned> = Vec::new();
+    for take in &lib.takes {
+        let path = lib.root.join(&take.file);
+        let motion = Motion::read(&path, &LoadOptions::default()).map_err(|e| CutError::Loop(e.to_string()))?;
+        let (clip, posed) = (motion.clip(), motion.posed());
+        let stem = Path::new(&take.file).file_stem().and_then(|s| s.to_str()).unwrap_or("take").to_string();
+        let track = FeatureTrack::new(&clip);
+        let contacts = foot_contacts(&clip, None, &FootOptions::default()).map(|c| c.contacts).unwrap_or_default();
+        let fps = clip.fps;
+        let frame = |t: f64| ((t * fps).round() as usize).min(clip.frames);
+        let width = take.segments.len().saturating_sub(1).to_string().len().max(2);
+        let spans: Vec<(usize, usize, usize)> =
+            take.segments.iter().map(|s| (s.segment, frame(s.start_time), frame(s.end_time))).collect();
+        let loops = match &opts.loops {
+            Some(o) => loops_in(&clip, &spans, o).map_err(|e| failed(&path, e))?,
+            None => Vec::new(),
+        };
+        let source = LoopSource::of(&motion).map_err(|e| CutError::Loop(e.to_string()))?;
+        let skeleton = skeletons.len();
+        for (k, &(segment, start, end)) in spans.iter().enumerate() {
+            let kind = kinds.and_then(|kk| kk.get(item + k)).copied();
+            let kind_name = kind.map_or_else(|| "unkinded".to_string(), |k| format!("kind{}", k + 1));
+            let name = format!("{stem}_{segment:0width$}_{kind_name}");
+            if start >= end {
+                continue;
+            }
+            let base = json!({
+                "source": take.file,
+                "segment": segment,
+                "fps": fps,
+                "kind": kind,
+                "tags": [],
+                "mirror_of": null,
+            });
+            let clip_contacts = |a: usize, b: usize| -> Vec<Value> {
+                contacts
+                    .iter()
+                    .filter(|c| c.start_frame < b && c.end_frame > a)
+                    .map(|c| {
+                        let (s, e) = (c.start_frame.max(a) - a, c.end_frame.min(b) - a);
+                        json!({ "side": c.side, "start_time": s as f64 / fps, "end_time": e as f64 / fps })
+                    })
+                    .collect()
+            };
+            let mut entry = base.clone();
+            entry["name"] = json!(name);
+            entry["loop"] = json!(false);
+            set_range(&mut entry, start, end, fps);
+            entry["contacts"] = json!(clip_contacts(start, end));
+            planned.push(Planned {
+                entry,
+                skeleton,
+                poses: posed.frames_range(start, end),
+                rows: track.rows(start, end, opts.rate),
+            });
+            for l in loops.iter().filter(|l| l.segment == segment) {
+                let len = l.end_frame - l.start_frame;
+                let eased = LoopClipOptions::eased(true, PLAYBACK_BLEND_SECONDS, fps, len);
+                let poses = source.periodic_poses(l.start_frame, l.end_frame, eased)?;
+                let mut entry = base.clone();
+                entry["name"] = json!(format!("{name}_loop"));
+                entry["loop"] = json!(true);
+                set_range(&mut entry, l.start_frame, l.end_frame, fps);
+                entry["cycles"] = json!(l.cycles);
+                entry["seam_steps"] = json!(l.seam_steps);
+                entry["contacts"] = json!(clip_contacts(l.start_frame, l.end_frame));
+                let rows = track.rows(l.start_frame, l.end_frame, opts.rate);
+                planned.push(Planned { entry, skeleton, poses, rows });
+            }
+        }
+        item += take.segments.len();
+        skeletons.push((stem, posed));
+    }
+    let all: Vec<[f64; WIDTH]> = planned.iter().flat_map(|p| p.rows.iter().copied()).collect();
+    let (mean, scale) = normalisation(&all);
+    let mut bin = Vec::with_capacity(all.len() * WIDTH * 4);
+    for r in &all {
+        for i in 0..WIDTH {
+            bin.extend((((r[i] - mean[i]) / scale[i]) as f32).to_le_bytes());
+        }
+    }
+    let mut row = 0;
+    let mut clips = Vec::with_capacity(planned.len());
+    for (animation, p) in planned.iter().enumerate() {
+        let mut e = p.entry.clone();
+        e["animation"] = json!(animation);
+        e["feature_rows"] = json!({ "first": row, "count": p.rows.len() });
+        row += p.rows.len();
+        clips.push(e);
+    }
+    let db = json!({
+        "format": DATABASE_FORMAT,
+        "version": 1,
+        "glb": GLB,
+        "library": { "root": lib.root, "settings": lib.settings },
+        "features": {
+            "file": FEATURES,
+            "rate": opts.rate,
+            "rows": all.len(),
+            "width": WIDTH,
+            "layout": "little-endian f32, rows of `width` one after another (row-major), clips in order, normalised: (value - mean) / scale",
+            "names": FEATURE_NAMES,
+            "mean": mean,
+            "scale": scale,
+        },
+        "clips": clips,
+    });
+    let sk: Vec<glb::Skeleton> = skeletons.iter().map(|(n, s)| glb::Skeleton { name: Some(n), rest: s }).collect();
+    let anims: Vec<glb::Animation> = planned
+        .iter()
+        .map(|p| glb::Animation {
+            name: p.entry["name"].as_str().unwrap_or("clip").to_string(),
+            skeleton: p.skeleton,
+            poses: &p.poses,
+        })
+        .collect();
+    let glb_bytes = glb::write(&sk, &anims);
+    let mut text = serde_json::to_string_pretty(&db).expect("a JSON value serializes");
+    text.push('\n');
+    prepare_folder(out, &targets, force)?;
+    for (path, bytes) in targets.iter().zip([&glb_bytes, text.as_bytes(), &bin[..]]) {
+        crate::export::write_file(path, bytes, force).map_err(|e| CutError::Write { path: path.clone(), error: e })?;
+    }
+    Ok(Exported { files: targets.to_vec(), clips: planned.len(), rows: all.len() })
+}
+
+/// A clip's frame range and times in the take.
+fn set_range(entry: &mut Value, start: usize, end: usize, fps: f64) {
+    entry["start_frame"] = json!(start);
+    entry["end_frame"] = json!(end);
+    entry["start_time"] = json!(start as f64 / fps);
+    entry["end_time"] = json!(end as f64 / fps);
+}
