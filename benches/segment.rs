@@ -6,6 +6,8 @@
 //! - `crowd/1000_f64`, `crowd/1000_f32`: the segmentation of 1000 live skeletons (31 joints'
 //!   body features, 8 s window, blocks of 4 frames taken in turns, as the plugin runs them)
 //!   for 4 analysis frames, one thread, with each window store;
+//! - `nearest/100000`: the brute-force nearest-row query of a motion library's matching
+//!   features (`library::features::nearest_row`, 21 features) over 100,000 rows;
 //! - `recording1/*`: the paper's recording 1 (`../shared/data/mendoza`), the whole
 //!   computation of `mocap-seg segment` (features, segmentation, strengths), online at 1a and
 //!   1b and offline at 1a; skipped with a message when the file is not there.
@@ -149,5 +151,26 @@ fn recording1(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, online, crowd, recording1);
+fn nearest(c: &mut Criterion) {
+    use bevy_mocap_seg::library::features::{WIDTH, nearest_row};
+    let rows = 100_000;
+    // a fixed pseudo-random matrix: the search's time does not depend on the values
+    let mut x = 0x9e3779b97f4a7c15u64;
+    let matrix: Vec<f32> = (0..rows * WIDTH)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        })
+        .collect();
+    let query = &matrix[..WIDTH].to_vec();
+    let mut g = c.benchmark_group("nearest");
+    g.sample_size(20);
+    g.throughput(Throughput::Elements(rows as u64));
+    g.bench_function("100000", |b| b.iter(|| black_box(nearest_row(&matrix, query, 0..rows))));
+    g.finish();
+}
+
+criterion_group!(benches, online, crowd, nearest, recording1);
 criterion_main!(benches);

@@ -5,7 +5,7 @@
 
 mod common;
 
-use bevy_mocap_seg::library::features::{FeatureTrack, WIDTH};
+use bevy_mocap_seg::library::features::{FeatureTrack, WIDTH, nearest_row};
 use bevy_mocap_seg::motion::{LoadOptions, load};
 use serde_json::Value;
 use std::path::Path;
@@ -92,6 +92,34 @@ fn the_export_loads_in_the_validator_blender_jsonschema_and_numpy() {
             }
         }
     }
+
+    // the nearest-row query against numpy's brute force, on 100 queries near rows and between
+    let bytes = std::fs::read(out.join("features.f32")).unwrap();
+    let matrix: Vec<f32> = bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    let rows = matrix.len() / WIDTH;
+    let queries: Vec<Vec<f32>> = (0..100)
+        .map(|q| {
+            let (a, b) = ((q * 7919) % rows, (q * 104729 + 13) % rows);
+            let t = (q % 10) as f32 / 10.0;
+            (0..WIDTH)
+                .map(|i| (1.0 - t) * matrix[a * WIDTH + i] + t * matrix[b * WIDTH + i] + 0.01 * (i as f32 - 10.0))
+                .collect()
+        })
+        .collect();
+    let ours: Vec<usize> = queries.iter().map(|q| nearest_row(&matrix, q, 0..rows).unwrap().0).collect();
+    let qfile = dir.join("queries.json");
+    std::fs::write(&qfile, serde_json::to_string(&queries).unwrap()).unwrap();
+    let script = "import sys, json, numpy as np\n\
+                  db = json.load(open(sys.argv[1] + '/database.json'))\n\
+                  f = db['features']\n\
+                  m = np.fromfile(sys.argv[1] + '/' + f['file'], dtype='<f4').reshape(f['rows'], f['width']).astype(np.float64)\n\
+                  q = np.array(json.load(open(sys.argv[2])), dtype=np.float32).astype(np.float64)\n\
+                  d = ((m[None, :, :] - q[:, None, :]) ** 2).sum(axis=2)\n\
+                  print(json.dumps([int(i) for i in d.argmin(axis=1)]))";
+    let o = Command::new("python3").args(["-c", script]).arg(&out).arg(&qfile).output().unwrap();
+    assert!(o.status.success(), "numpy: {}", String::from_utf8_lossy(&o.stderr));
+    let theirs: Vec<usize> = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(ours, theirs, "the nearest rows");
 
     // the Khronos validator: no errors
     let node_path = std::env::var("MOCAP_SEG_NODE_PATH").unwrap_or_default();

@@ -591,6 +591,68 @@ fn a_loop_plays_over_and_over_without_a_jump() {
     assert!((l.start_time..l.end_time + 0.1).contains(&t), "the take goes on at {t}");
 }
 
+/// A loop of an exported motion library ([`MotionLibrary`], [`PlayLibraryClip`]) plays twice
+/// over on its take's skeleton in the GLB's scene with no pose jump where it starts again
+/// (no step larger than the loop's own).
+#[cfg(feature = "viewer")]
+#[test]
+fn a_library_loop_plays_twice_without_a_jump() {
+    use bevy::animation::AnimationTargetId;
+    use bevy::gltf::GltfAssetLabel;
+    use bevy::world_serialization::WorldAssetRoot;
+    use bevy_mocap_seg::library::export::{ExportOptions, export};
+    use bevy_mocap_seg::library::{Library, Take};
+    use bevy_mocap_seg::plugin::{MotionLibrary, PlayLibraryClip, PlayingLibraryClip};
+    let dir = std::env::temp_dir().join(format!("mocap-seg-plugin-library-{}", std::process::id()));
+    // the bundled take as `batch` + `library export` make it
+    let opts = AnalysisOptions::default();
+    let clip = load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap();
+    let mut lib = Library::new(common::asset(""), format!("{opts:?}"));
+    lib.takes.push(Take::from_analysis("86_01.amc".into(), &analyze(&clip, &opts).unwrap()).unwrap());
+    lib.group(opts.kinds.factor);
+    export(&lib, &dir, &ExportOptions::default(), true).unwrap();
+    let mut app = gltf_app(&dir);
+    let library: Handle<MotionLibrary> = app.world().resource::<AssetServer>().load("database.json");
+    let scene = app.world().resource::<AssetServer>().load(GltfAssetLabel::Scene(0).from_asset("motions.glb"));
+    let e = app.world_mut().spawn(WorldAssetRoot(scene)).id();
+    update_until(&mut app, |app| app.world().resource::<Assets<MotionLibrary>>().get(&library).is_some());
+    let (k, duration) = {
+        let lib = app.world().resource::<Assets<MotionLibrary>>().get(&library).unwrap();
+        let (k, c) = lib.clips.iter().enumerate().find(|(_, c)| c.looping).expect("the walks have loops");
+        (k, c.duration)
+    };
+    app.world_mut().entity_mut(e).insert(PlayLibraryClip { library, clip: k });
+    update_until(&mut app, |app| app.world().get::<PlayingLibraryClip>(e).is_some());
+    let playing = *app.world().get::<PlayingLibraryClip>(e).unwrap();
+    let mut q = app.world_mut().query_filtered::<Entity, (With<AnimationTargetId>, Without<AnimationPlayer>)>();
+    let joints: Vec<Entity> = q.iter(app.world()).collect();
+    assert!(joints.len() >= 20, "{} joints", joints.len());
+    let pose = |app: &App| -> Vec<Vec3> {
+        joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
+    };
+    let rms = |a: &[Vec3], b: &[Vec3]| {
+        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
+    };
+    app.update();
+    let (mut poses, mut times) = (vec![pose(&app)], vec![]);
+    for _ in 0..(2.5 * duration as f64 * FPS) as usize {
+        app.update();
+        let player = app.world().get::<AnimationPlayer>(playing.player).unwrap();
+        times.push(player.animation(playing.node).unwrap().seek_time());
+        poses.push(pose(&app));
+    }
+    let wraps: Vec<usize> = (1..times.len()).filter(|&i| times[i] < times[i - 1]).collect();
+    assert!(wraps.len() >= 2, "played twice over: {wraps:?}");
+    // steps[i] goes from poses[i] to poses[i + 1], the pose at times[i]
+    let steps: Vec<f32> = (1..poses.len()).map(|i| rms(&poses[i - 1], &poses[i])).collect();
+    let own = (1..steps.len()).filter(|i| !wraps.contains(i)).map(|i| steps[i]).fold(0.0, f32::max);
+    assert!(own > 0.0, "the loop does not move");
+    for &w in &wraps {
+        assert!(steps[w] <= own, "the pose jumps {} where the loop starts again (its own steps: {own})", steps[w]);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The footsteps a test saw.
 #[derive(Resource, Default)]
 struct Steps(Vec<Footstep>);

@@ -159,6 +159,35 @@ pub fn normalisation(rows: &[[f64; WIDTH]]) -> ([f64; WIDTH], [f64; WIDTH]) {
     (mean, scale)
 }
 
+/// The squared Euclidean distance, in lanes of 8 the compiler vectorises.
+pub fn squared_distance(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0.0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            let d = x[i] - y[i];
+            acc[i] += d * d;
+        }
+    }
+    acc.iter().sum::<f32>() + ra.iter().zip(rb).map(|(x, y)| (x - y) * (x - y)).sum::<f32>()
+}
+
+/// The row of `matrix` (rows of `query.len()` values, one after another) nearest `query`
+/// among `rows`, and its squared distance: a brute-force search over every row.
+pub fn nearest_row(matrix: &[f32], query: &[f32], rows: std::ops::Range<usize>) -> Option<(usize, f32)> {
+    let w = query.len();
+    let mut best: Option<(usize, f32)> = None;
+    for r in rows {
+        let Some(row) = matrix.get(r * w..(r + 1) * w) else { break };
+        let d = squared_distance(row, query);
+        if best.is_none_or(|(_, b)| d < b) {
+            best = Some((r, d));
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

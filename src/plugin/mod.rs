@@ -37,6 +37,7 @@ pub mod components;
 #[cfg(feature = "render")]
 pub mod draw;
 pub mod known;
+pub mod library;
 pub mod live;
 pub mod loops;
 pub mod spawn;
@@ -49,6 +50,7 @@ pub use components::{
     BoundaryState, ColorBy, CurrentSegment, FinishSegmentation, Footstep, Granularity, MocapSegSettings,
     SegmentBoundary, SegmentLive, SegmentMarker, SegmentTrack, Segmenter, Segments, SkeletonJoints,
 };
+pub use library::{LibraryClip, MotionLibrary, MotionLibraryLoader, PlayLibraryClip, PlayingLibraryClip};
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use loops::{LoopSearch, PlayLoop, SegmentLoop, SegmentLoops};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
@@ -94,6 +96,8 @@ impl Plugin for SegmentationPlugin {
     fn build(&self, app: &mut App) {
         app.init_asset::<MotionAsset>()
             .register_asset_loader(MotionAssetLoader)
+            .init_asset::<MotionLibrary>()
+            .register_asset_loader(MotionLibraryLoader)
             .add_message::<SegmentBoundary>()
             .init_resource::<MocapSegSettings>()
             .init_resource::<spawn::KnownClips>()
@@ -131,6 +135,7 @@ impl Plugin for SegmentationPlugin {
                         spawn::start_motion_playback,
                         spawn::spawn_motion_clips,
                         loops::play_segment_loops,
+                        library::play_library_clips,
                         live::find_skinned_joints,
                     )
                         .chain()
