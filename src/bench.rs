@@ -156,7 +156,12 @@ pub fn synthetic_library(segments: usize, kinds: usize, width: usize, seed: u64)
         let d: Vec<f32> = centres[k].iter().map(|c| (c + spread * 3f64.sqrt() * (2.0 * rand() - 1.0)) as f32).collect();
         let take = lib.takes.last_mut().expect("a take was pushed");
         let n = take.segments.len() as f64;
-        take.segments.push(Entry { segment: take.segments.len(), start_time: 4.0 * n, end_time: 4.0 * n + 4.0 });
+        take.segments.push(Entry {
+            segment: take.segments.len(),
+            start_time: 4.0 * n,
+            end_time: 4.0 * n + 4.0,
+            tags: Vec::new(),
+        });
         take.described.descriptors.push(Some(d));
         take.described.halves.push(1.5 * spread * 2f64.sqrt() * (0.9 + 0.2 * rand()));
     }

@@ -39,6 +39,18 @@ fn the_export_loads_in_the_validator_blender_jsonschema_and_numpy() {
     let lib = dir.join("lib");
     let o = common::run(&["batch", takes.to_str().unwrap(), "--out", lib.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // tags on a segment and on a kind, kept by a later batch that segments a take again
+    let l = lib.to_str().unwrap();
+    let o = common::run(&["tag", l, "--take", "86_01.amc", "--segment", "1", "--add", "first jump"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = common::run(&["tag", l, "--kind", "1", "--add", "walk,locomotion"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = common::run(&["tag", l, "--take", "nothere.bvh", "--segment", "0", "--add", "x"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no take nothere.bvh"));
+    let amc = std::fs::File::options().append(true).open(takes.join("86_01.amc")).unwrap();
+    amc.set_modified(std::time::SystemTime::now() + std::time::Duration::from_secs(5)).unwrap();
+    let o = common::run(&["batch", takes.to_str().unwrap(), "--out", l]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = dir.join("out");
     let o = common::run(&["library", "export", lib.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -48,6 +60,12 @@ fn the_export_loads_in_the_validator_blender_jsonschema_and_numpy() {
     assert_eq!(summary["clips"].as_u64(), Some(clips.len() as u64));
     assert!(clips.iter().any(|c| c["loop"] == true), "the walks have loops");
     assert!(clips.iter().all(|c| c["kind"].is_u64()), "the library has kinds");
+    for c in clips {
+        let tags: Vec<&str> = c["tags"].as_array().unwrap().iter().map(|t| t.as_str().unwrap()).collect();
+        assert_eq!(tags.contains(&"walk"), c["kind"] == 0, "{}: {tags:?}", c["name"]);
+        let jump = c["source"] == "86_01.amc" && c["segment"] == 1;
+        assert_eq!(tags.contains(&"first jump"), jump, "{}: {tags:?}", c["name"]);
+    }
     // again without --force: refused in one line, the files kept
     let o = common::run(&["library", "export", lib.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("--force"));
@@ -175,5 +193,77 @@ fn the_export_loads_in_the_validator_blender_jsonschema_and_numpy() {
             assert!((len - want).abs() < 0.5, "{name}: {len} frames in Blender, {want} wanted");
         }
     }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Mirrors: a take and its mirror image (`convert --mirror`) in one library. The segments
+/// whose mirror is of another kind (the take's asymmetric actions) are found as each other's
+/// `mirror_of`, the same segment of the other take, both ways; the symmetric ones (walks) are
+/// not. `--mirrors` writes each segment's mirror image, and its animation (read back by our
+/// glTF loader) is the mirrored take's motion (read by the BVH loader).
+#[test]
+fn mirrors_are_found_and_their_clips_are_the_mirrored_take() {
+    use bevy_mocap_seg::motion::AnimationChoice;
+    use bevy_mocap_seg::motion::gltf::read_slice;
+    let dir = std::env::temp_dir().join(format!("mocap-seg-library-mirrors-{}", std::process::id()));
+    let (both, one) = (dir.join("both"), dir.join("one"));
+    std::fs::create_dir_all(&both).unwrap();
+    std::fs::create_dir_all(&one).unwrap();
+    let plain = both.join("plain.bvh");
+    let mirrored = dir.join("mirrored.bvh");
+    assert!(common::run(&["convert", "assets/86_01.amc", "-o", plain.to_str().unwrap()]).status.success());
+    let o = common::run(&["convert", "assets/86_01.amc", "--mirror", "-o", mirrored.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    std::fs::copy(&mirrored, both.join("mirrored.bvh")).unwrap();
+    std::fs::copy(&plain, one.join("plain.bvh")).unwrap();
+    let export = |takes: &Path, name: &str| -> (std::path::PathBuf, Value) {
+        let (lib, out) = (dir.join(format!("{name}-lib")), dir.join(format!("{name}-out")));
+        assert!(common::run(&["batch", takes.to_str().unwrap(), "--out", lib.to_str().unwrap()]).status.success());
+        let o = common::run(&["library", "export", lib.to_str().unwrap(), "--out", out.to_str().unwrap(), "--mirrors"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let db = serde_json::from_str(&std::fs::read_to_string(out.join("database.json")).unwrap()).unwrap();
+        (out, db)
+    };
+    let (_, db) = export(&both, "both");
+    assert_eq!(db["mirrors"]["searched"], true, "{}", db["mirrors"]);
+    let clips = db["clips"].as_array().unwrap();
+    let segments: Vec<&Value> =
+        clips.iter().filter(|c| c["loop"] == false && !c["name"].as_str().unwrap().ends_with("_mirror")).collect();
+    let by_name = |n: &str| segments.iter().find(|c| c["name"] == n).copied();
+    let mut pairs = 0;
+    for c in &segments {
+        let Some(m) = c["mirror_of"].as_str() else { continue };
+        let other = by_name(m).unwrap_or_else(|| panic!("{m} is no segment"));
+        assert_ne!(other["source"], c["source"], "{} mirrors a segment of its own take", c["name"]);
+        assert_eq!(other["segment"], c["segment"], "{} mirrors {m}", c["name"]);
+        assert_eq!(other["mirror_of"], c["name"], "the mirror goes both ways");
+        assert_ne!(other["kind"], c["kind"]);
+        pairs += 1;
+    }
+    assert!(pairs >= 2, "the take's asymmetric actions are found: {pairs}");
+    // the symmetric segments (the walks: the library's commonest kind) are nobody's mirror
+    assert!(segments.iter().filter(|c| c["kind"] == 0).all(|c| c["mirror_of"].is_null()));
+
+    // the mirror clips of a library of the take alone, against the mirrored take
+    let (out, db) = export(&one, "one");
+    let rig = read_slice(&std::fs::read(out.join("motions.glb")).unwrap()).unwrap();
+    let want = load(&mirrored, &LoadOptions::default()).unwrap();
+    let mut checked = 0;
+    for c in db["clips"].as_array().unwrap().iter().filter(|c| c["name"].as_str().unwrap().ends_with("_mirror")) {
+        assert_eq!(c["mirror_of"].as_str().map(|m| format!("{m}_mirror")).as_deref(), c["name"].as_str());
+        let got = rig.clip(Some(&AnimationChoice::Name(c["name"].as_str().unwrap().into())), want.fps).unwrap();
+        let a = c["start_frame"].as_u64().unwrap() as usize;
+        assert_eq!(got.frames, c["end_frame"].as_u64().unwrap() as usize - a);
+        for f in (0..got.frames).step_by(7) {
+            for (p, name) in got.names.iter().enumerate() {
+                let q = want.names.iter().position(|n| n == name).unwrap();
+                let (x, y) = (got.point(f, p), want.point(a + f, q));
+                let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
+                assert!(d < 1e-4, "{} frame {f} {name}: {x:?} vs {y:?}", c["name"]);
+            }
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 7, "one mirror clip per segment");
     std::fs::remove_dir_all(&dir).unwrap();
 }

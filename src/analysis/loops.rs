@@ -2,7 +2,7 @@
 //! loop ([`method::loops`](crate::method::loops)) at the clip's own rate.
 
 use super::{Analysis, AnalysisOptions, analyze, body_rig};
-use crate::method::body::{BodyFeatures, BodyOptions, body_features};
+use crate::method::body::{BodyFeatures, BodyOptions, body_features, body_size};
 use crate::method::loops::{LoopOptions, best_loop};
 use crate::motion::{Clip, gaps};
 use crate::segment::ParamError;
@@ -25,6 +25,8 @@ pub struct Loop {
     pub cycles: usize,
     /// Seam pose error, per point (RMS), body sizes.
     pub seam_pose: f64,
+    /// The same in centimetres, where the format states its units (`None` for BVH and CSV).
+    pub seam_pose_cm: Option<f64>,
     /// Seam velocity error, per point (RMS), body sizes per frame.
     pub seam_velocity: f64,
     /// The median step between consecutive frames of the segment, body sizes.
@@ -84,6 +86,13 @@ pub fn loops_in(
         features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
     let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
     let max_len = (loop_opts.max_seconds * filled.fps).round() as usize;
+    // the features' body size, in centimetres where the file's units are known
+    let root0 = match rig.root {
+        Some(r) => filled.point(0, r),
+        None => centroid(&filled, 0),
+    };
+    let size_cm =
+        filled.format.spec().metres_per_unit.zip(body_size(filled.frame(0), n, root0)).map(|(m, s)| 100.0 * m * s);
     let mut out = Vec::new();
     for &(segment, from, to) in spans {
         let to = to.min(filled.frames);
@@ -107,6 +116,7 @@ pub fn loops_in(
             end_time: end as f64 / filled.fps,
             cycles: cycles(span, 3 * n, l.start, l.end, l.travel),
             seam_pose: l.pose,
+            seam_pose_cm: size_cm.map(|s| s * l.pose),
             seam_velocity: l.velocity,
             step: l.step,
             seam_steps: l.steps(),

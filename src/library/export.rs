@@ -11,6 +11,8 @@
 
 use super::Library;
 use super::features::{FEATURE_NAMES, FeatureTrack, WIDTH, normalisation};
+use super::mirror::{find_mirrors, mirror_clip, mirror_posed};
+use crate::analysis::body_rig;
 use crate::analysis::feet::foot_contacts;
 use crate::analysis::loops::loops_in;
 use crate::cut::loops::{LoopClipOptions, LoopSource, PLAYBACK_BLEND_SECONDS};
@@ -38,11 +40,13 @@ pub struct ExportOptions {
     pub rate: f64,
     /// How loops are found in the segments (`None`: no loop clips).
     pub loops: Option<LoopOptions>,
+    /// Also write each segment's mirror image (`<name>_mirror`, left and right swapped).
+    pub mirrors: bool,
 }
 
 impl Default for ExportOptions {
     fn default() -> Self {
-        ExportOptions { rate: 30.0, loops: Some(LoopOptions::default()) }
+        ExportOptions { rate: 30.0, loops: Some(LoopOptions::default()), mirrors: false }
     }
 }
 
@@ -84,6 +88,24 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         return Err(CutError::Exists { existing: vec![p.clone()], all: false });
     }
     let kinds = lib.kinds.as_ref().map(|k| &k.kind);
+    let kind_name = |item: usize| {
+        kinds.and_then(|kk| kk.get(item)).map_or_else(|| "unkinded".to_string(), |k| format!("kind{}", k + 1))
+    };
+    // every segment's clip name, for the mirrors found among them
+    let names: Vec<String> = lib
+        .items()
+        .enumerate()
+        .map(|(i, (t, s))| {
+            let take = &lib.takes[t];
+            let stem = Path::new(&take.file).file_stem().and_then(|s| s.to_str()).unwrap_or("take");
+            let width = take.segments.len().saturating_sub(1).to_string().len().max(2);
+            format!("{stem}_{:0width$}_{}", take.segments[s].segment, kind_name(i))
+        })
+        .collect();
+    let (mirror_of, mirrors_note) = match find_mirrors(lib) {
+        Ok(m) => (m, json!({ "searched": true })),
+        Err(why) => (Vec::new(), json!({ "searched": false, "why": why })),
+    };
     let mut item = 0;
     let mut skeletons: Vec<(String, PosedSkeleton)> = Vec::new();
     let mut planned: Vec<Planned> = Vec::new();
@@ -93,10 +115,10 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let (clip, posed) = (motion.clip(), motion.posed());
         let stem = Path::new(&take.file).file_stem().and_then(|s| s.to_str()).unwrap_or("take").to_string();
         let track = FeatureTrack::new(&clip);
+        let mirror_track = opts.mirrors.then(|| FeatureTrack::new(&mirror_clip(&clip, body_rig(&clip).up)));
         let contacts = foot_contacts(&clip, None, &FootOptions::default()).map(|c| c.contacts).unwrap_or_default();
         let fps = clip.fps;
         let frame = |t: f64| ((t * fps).round() as usize).min(clip.frames);
-        let width = take.segments.len().saturating_sub(1).to_string().len().max(2);
         let spans: Vec<(usize, usize, usize)> =
             take.segments.iter().map(|s| (s.segment, frame(s.start_time), frame(s.end_time))).collect();
         let loops = match &opts.loops {
@@ -107,8 +129,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let skeleton = skeletons.len();
         for (k, &(segment, start, end)) in spans.iter().enumerate() {
             let kind = kinds.and_then(|kk| kk.get(item + k)).copied();
-            let kind_name = kind.map_or_else(|| "unkinded".to_string(), |k| format!("kind{}", k + 1));
-            let name = format!("{stem}_{segment:0width$}_{kind_name}");
+            let name = names[item + k].clone();
             if start >= end {
                 continue;
             }
@@ -117,8 +138,8 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
                 "segment": segment,
                 "fps": fps,
                 "kind": kind,
-                "tags": [],
-                "mirror_of": null,
+                "tags": take.segments[k].tags,
+                "mirror_of": mirror_of.get(item + k).copied().flatten().map(|j| names[j].clone()),
             });
             let clip_contacts = |a: usize, b: usize| -> Vec<Value> {
                 contacts
@@ -141,6 +162,20 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
                 poses: posed.frames_range(start, end),
                 rows: track.rows(start, end, opts.rate),
             });
+            if let Some(mt) = &mirror_track {
+                let mut entry = base.clone();
+                entry["name"] = json!(format!("{name}_mirror"));
+                entry["loop"] = json!(false);
+                entry["mirror_of"] = json!(name);
+                set_range(&mut entry, start, end, fps);
+                let mut swapped = clip_contacts(start, end);
+                for c in &mut swapped {
+                    c["side"] = json!(if c["side"] == "left" { "right" } else { "left" });
+                }
+                entry["contacts"] = json!(swapped);
+                let poses = mirror_posed(&posed.frames_range(start, end));
+                planned.push(Planned { entry, skeleton, poses, rows: mt.rows(start, end, opts.rate) });
+            }
             for l in loops.iter().filter(|l| l.segment == segment) {
                 let len = l.end_frame - l.start_frame;
                 let eased = LoopClipOptions::eased(true, PLAYBACK_BLEND_SECONDS, fps, len);
@@ -181,6 +216,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         "version": 1,
         "glb": GLB,
         "library": { "root": lib.root, "settings": lib.settings },
+        "mirrors": mirrors_note,
         "features": {
             "file": FEATURES,
             "rate": opts.rate,

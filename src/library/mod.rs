@@ -14,6 +14,8 @@ use crate::kinds::{Described, Kinds, distance};
 
 pub mod export;
 pub mod features;
+pub mod mirror;
+pub mod tags;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -38,6 +40,9 @@ pub struct Entry {
     pub start_time: f64,
     /// End in seconds.
     pub end_time: f64,
+    /// The user's tags (`mocap-seg tag`), kept by later runs of `batch`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tags: Vec<String>,
 }
 
 /// One take of the library: its segments and their descriptors.
@@ -88,7 +93,7 @@ impl Take {
             segments: level
                 .segments
                 .iter()
-                .map(|s| Entry { segment: s.index, start_time: s.start_time, end_time: s.end_time })
+                .map(|s| Entry { segment: s.index, start_time: s.start_time, end_time: s.end_time, tags: Vec::new() })
                 .collect(),
             described: level.described.clone()?,
         })
@@ -300,7 +305,7 @@ mod tests {
         Take {
             file: file.into(),
             segments: (0..rows.len())
-                .map(|s| Entry { segment: s, start_time: s as f64, end_time: s as f64 + 1.0 })
+                .map(|s| Entry { segment: s, start_time: s as f64, end_time: s as f64 + 1.0, tags: Vec::new() })
                 .collect(),
             described: Described { descriptors: rows.iter().map(|r| Some(r.to_vec())).collect(), halves: vec![0.5] },
         }

@@ -161,6 +161,21 @@ fn horizontal(up: usize, v: &[f64; 3]) -> [f64; 2] {
     }
 }
 
+/// The body's size in a frame, the unit of the body-centric features: the RMS distance of
+/// its valid points from `root` (`None` when no point is away from it).
+pub fn body_size(frame: &[f64], points: usize, root: [f64; 3]) -> Option<f64> {
+    let (mut s, mut k) = (0.0, 0.0);
+    for p in 0..points {
+        let v = point(frame, p);
+        if valid(&v) {
+            let d = sub(v, root);
+            s += d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            k += 1.0;
+        }
+    }
+    (k > 0.0 && s > 0.0).then(|| (s / k).sqrt())
+}
+
 /// A point's coordinates are a position: finite, and not the exact zeros of a marker gap.
 pub(crate) fn valid(p: &[f64]) -> bool {
     p.iter().all(|v| v.is_finite()) && p.iter().any(|v| *v != 0.0)
@@ -301,18 +316,7 @@ impl BodyFeatures {
             None => 0.0,
         };
         if self.scale.is_none() {
-            let (mut s, mut k) = (0.0, 0.0);
-            for p in 0..n {
-                let v = point(frame, p);
-                if valid(&v) {
-                    let d = sub(v, root);
-                    s += d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                    k += 1.0;
-                }
-            }
-            if k > 0.0 && s > 0.0 {
-                self.scale = Some((s / k).sqrt());
-            }
+            self.scale = body_size(frame, n, root);
         }
         let scale = self.scale.unwrap_or(1.0);
         let (c, s) = (yaw.cos(), yaw.sin());

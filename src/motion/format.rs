@@ -42,6 +42,9 @@ pub struct FormatSpec {
     pub companion: Option<&'static str>,
     /// Whether points are optical markers (whose gaps are filled) rather than joints.
     pub markers: bool,
+    /// Metres per unit of the positions it loads as, where the format says (`None`: BVH and
+    /// CSV files do not state their units).
+    pub metres_per_unit: Option<f64>,
     /// Recognises the start of a file of this format; `None` where the format has no
     /// signature (plain tables, AMC).
     pub magic: Option<fn(&[u8]) -> bool>,
@@ -56,6 +59,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["bvh"],
         companion: None,
         markers: false,
+        metres_per_unit: None,
         magic: Some(|b| text_start(b).starts_with(b"HIERARCHY")),
     },
     FormatSpec {
@@ -65,6 +69,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["amc"],
         companion: Some("asf"),
         markers: false,
+        metres_per_unit: Some(1.0),
         magic: None,
     },
     FormatSpec {
@@ -74,6 +79,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["gltf", "glb"],
         companion: None,
         markers: false,
+        metres_per_unit: Some(1.0),
         magic: Some(|b| b.starts_with(b"glTF") || text_start(b).starts_with(b"{")),
     },
     FormatSpec {
@@ -83,6 +89,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["tsv"],
         companion: None,
         markers: true,
+        metres_per_unit: Some(0.001),
         magic: Some(|b| text_start(b).starts_with(b"NO_OF_FRAMES")),
     },
     FormatSpec {
@@ -92,6 +99,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["csv"],
         companion: None,
         markers: true,
+        metres_per_unit: None,
         magic: None,
     },
     FormatSpec {
@@ -101,6 +109,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["c3d"],
         companion: None,
         markers: true,
+        metres_per_unit: Some(1.0),
         // byte 1 is the C3D key 0x50; byte 0 points at the parameter block (2 or later)
         magic: Some(|b| b.len() >= 512 && b[1] == 0x50 && b[0] >= 2),
     },
@@ -111,6 +120,7 @@ pub const FORMATS: &[FormatSpec] = &[
         extensions: &["fbx"],
         companion: None,
         markers: false,
+        metres_per_unit: Some(1.0),
         magic: Some(|b| b.starts_with(b"Kaydara FBX Binary") || text_start(b).starts_with(b"; FBX")),
     },
 ];

@@ -182,6 +182,11 @@ fn write_library(cmd: &BatchCmd, settings: String, outcomes: &[Outcome]) -> Resu
     if !lib.group(KindOptions::default().factor) {
         eprintln!("note: the files' skeletons differ in their number of points: the library has no kinds");
     }
+    // the user's tags stay with their segments (those of a changed take with the new segments
+    // that cover them)
+    if let Ok(Some(old)) = Library::read(&cmd.out) {
+        lib.keep_tags(&old);
+    }
     lib.write(&cmd.out)?;
     let kinds = lib.kinds.as_ref().map_or(0, |k| k.representative.len());
     eprintln!(

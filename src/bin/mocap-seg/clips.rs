@@ -46,6 +46,10 @@ pub struct ConvertCmd {
     /// Output BVH file.
     #[arg(long, short = 'o', value_name = "OUT.bvh")]
     pub output: PathBuf,
+    /// Write the take's mirror image: reflected through its sagittal plane, left and right
+    /// swapped by name (LeftFoot/RightFoot, LHEE/RHEE, lfemur/rfemur).
+    #[arg(long)]
+    pub mirror: bool,
     /// Overwrite the output file if it exists.
     #[arg(long)]
     pub force: bool,
@@ -142,7 +146,14 @@ pub fn convert(cmd: &ConvertCmd) -> Result<()> {
     if cmd.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() != Some("bvh") {
         bail!("{}: the output must be a .bvh file", cmd.output.display());
     }
-    let bvh = cmd.input.read()?.to_bvh()?;
+    let motion = cmd.input.read()?;
+    let bvh = if cmd.mirror {
+        // (marker captures have no skeleton to write: to_bvh says so)
+        motion.to_bvh()?;
+        bevy_mocap_seg::motion::bvh::Bvh::from_posed(&bevy_mocap_seg::library::mirror::mirror_posed(&motion.posed()))
+    } else {
+        motion.to_bvh()?
+    };
     write_output(Some(&cmd.output), cmd.force, &bvh.write(0..bvh.frames))?;
     eprintln!("wrote {} ({} joints, {} frames)", cmd.output.display(), bvh.joints.len(), bvh.frames);
     Ok(())

@@ -33,9 +33,65 @@ struct ExportCmd {
     /// No loop clips (only one clip per segment).
     #[arg(long)]
     no_loops: bool,
+    /// Also write each segment's mirror image (`<clip>_mirror`: left and right swapped).
+    #[arg(long)]
+    mirrors: bool,
     /// Overwrite the files if they exist.
     #[arg(long)]
     force: bool,
+}
+
+/// `mocap-seg tag`.
+#[derive(Args, Debug)]
+pub struct TagCmd {
+    /// The library folder `batch` wrote (holding library.json).
+    results: PathBuf,
+    /// The take whose segment is tagged, as the library lists it (relative to its root).
+    #[arg(long, requires = "segment", conflicts_with = "kind")]
+    take: Option<String>,
+    /// The segment's number (0-based, as in `segment`'s output).
+    #[arg(long, requires = "take")]
+    segment: Option<usize>,
+    /// Tag every segment of this kind (1-based, as `kinds` prints them) instead.
+    #[arg(long, required_unless_present = "take")]
+    kind: Option<usize>,
+    /// Tags to add, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    add: Vec<String>,
+    /// Tags to remove, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    remove: Vec<String>,
+}
+
+/// `mocap-seg tag`: adds or removes tags on a segment or on every segment of a kind.
+pub fn tag(cmd: &TagCmd) -> Result<()> {
+    use bevy_mocap_seg::library::tags::Target;
+    let Some(dir) = crate::kinds::library_dir(&cmd.results) else {
+        bail!(
+            "{}: not a library folder (no library.json; `mocap-seg batch DIR --out RESULTS` makes one)",
+            cmd.results.display()
+        );
+    };
+    let Some(mut lib) = Library::read(dir)? else { bail!("{}: no library.json", dir.display()) };
+    let target = match (&cmd.take, cmd.segment, cmd.kind) {
+        (Some(take), Some(segment), _) => Target::Segment { take, segment },
+        (_, _, Some(0)) => bail!("kinds are numbered from 1"),
+        (_, _, Some(k)) => Target::Kind(k - 1),
+        _ => bail!("--take FILE --segment N or --kind K says what to tag"),
+    };
+    if cmd.add.is_empty() && cmd.remove.is_empty() {
+        bail!("nothing to do: give --add TAGS or --remove TAGS");
+    }
+    let changed = lib.tag(&target, &cmd.add, &cmd.remove).with_context(|| dir.display().to_string())?;
+    lib.write(dir)?;
+    let tagged: Vec<serde_json::Value> = lib
+        .takes
+        .iter()
+        .flat_map(|t| t.segments.iter().filter(|e| !e.tags.is_empty()).map(move |e| (t, e)))
+        .map(|(t, e)| serde_json::json!({ "take": t.file, "segment": e.segment, "tags": e.tags }))
+        .collect();
+    println!("{}", serde_json::json!({ "changed": changed, "tagged": tagged }));
+    Ok(())
 }
 
 pub fn library(cmd: &LibraryCmd) -> Result<()> {
@@ -55,7 +111,8 @@ fn export_cmd(cmd: &ExportCmd) -> Result<()> {
     if lib.takes.is_empty() {
         bail!("{}: the library has no takes", dir.display());
     }
-    let opts = ExportOptions { rate: cmd.rate, loops: (!cmd.no_loops).then(LoopOptions::default) };
+    let opts =
+        ExportOptions { rate: cmd.rate, loops: (!cmd.no_loops).then(LoopOptions::default), mirrors: cmd.mirrors };
     let done = export(&lib, &cmd.out, &opts, cmd.force).with_context(|| format!("exporting {}", dir.display()))?;
     println!(
         "{}",

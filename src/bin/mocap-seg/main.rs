@@ -66,6 +66,8 @@ enum Command {
     Find(kinds::FindCmd),
     /// Export a `batch` library for a game: one GLB of clips, a database, matching features.
     Library(library::LibraryCmd),
+    /// Tag a segment of a `batch` library, or every segment of a kind (kept by later batches).
+    Tag(library::TagCmd),
     /// Time the 13 settings of the paper's Table 1 on synthetic motion (build with --release).
     Bench(BenchCmd),
     /// Open the viewer: the clip playing, its segments on a timeline [default: the bundled clip].
@@ -155,6 +157,7 @@ fn main() -> ExitCode {
         Some(Command::Contacts(cmd)) => ok(contacts::contacts(&cmd)),
         Some(Command::Loops(cmd)) => ok(contacts::loops(&cmd)),
         Some(Command::Library(cmd)) => ok(library::library(&cmd)),
+        Some(Command::Tag(cmd)) => ok(library::tag(&cmd)),
         Some(Command::Cut(cmd)) => {
             all_cores();
             ok(clips::cut(&cmd))
