@@ -314,6 +314,45 @@ fn the_loop_toggle_plays_the_loop_of_the_segment_under_the_playhead() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Tagging from the viewer (`view --library RESULTS`): the library segment under the
+/// playhead, or every segment of its kind, gets the tag in the library, as `mocap-seg tag`
+/// gives it.
+#[test]
+fn the_viewer_tags_the_library_segment_under_the_playhead() {
+    if !xvfb_or_skip("tagging") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-tag-{}", std::process::id()));
+    let takes = dir.join("takes");
+    std::fs::create_dir_all(&takes).unwrap();
+    for f in ["86_01.amc", "86.asf"] {
+        std::fs::copy(common::asset(f), takes.join(f)).unwrap();
+    }
+    let lib = dir.join("lib");
+    assert!(common::run(&["batch", takes.to_str().unwrap(), "--out", lib.to_str().unwrap()]).status.success());
+    let take = takes.join("86_01.amc");
+    let png = dir.join("tag.png");
+    let l = lib.to_str().unwrap();
+    let v = shoot_with(&png, 12.0, &[take.to_str().unwrap(), "--library", l, "--tag", "second walk", "--force"]);
+    assert!(v["message"].as_str().unwrap().starts_with("tagged segment 2 of 86_01.amc"), "{v}");
+    let v = shoot_with(&png, 12.0, &[take.to_str().unwrap(), "--library", l, "--tag", "walk", "--tag-kind", "--force"]);
+    assert!(v["message"].as_str().unwrap().contains("every segment of kind"), "{v}");
+    let read = bevy_mocap_seg::library::Library::read(&lib).unwrap().unwrap();
+    let kinds = read.kinds.as_ref().unwrap();
+    let segs = &read.takes[0].segments;
+    let at12 = segs.iter().position(|e| e.start_time <= 12.0 && 12.0 < e.end_time).unwrap();
+    assert_eq!(segs[at12].tags, ["second walk", "walk"]);
+    for (k, e) in segs.iter().enumerate() {
+        assert_eq!(
+            e.tags.contains(&"walk".to_string()),
+            kinds.kind[k] == kinds.kind[at12],
+            "segment {k}: {:?}",
+            e.tags
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// `view --frame-stats`: the clip plays for the time asked, then the frame times are printed
 /// and the viewer exits by itself.
 #[test]

@@ -82,6 +82,26 @@ impl MotionLibrary {
         gltfs.get(&self.gltf)?.animations.get(self.clips.get(clip)?.animation).cloned()
     }
 
+    /// Plays clip `clip` on `player` (the `AnimationPlayer` of its take in the GLB's scene),
+    /// stopping what it played: looped when the clip is a loop. Returns the graph to insert
+    /// on the player's entity (as `AnimationGraphHandle`) and the clip's node in it; `None`
+    /// until the GLB has loaded, or for a clip the library does not have.
+    pub fn play(
+        &self,
+        clip: usize,
+        gltfs: &Assets<Gltf>,
+        graphs: &mut Assets<AnimationGraph>,
+        player: &mut AnimationPlayer,
+    ) -> Option<(AnimationGraphHandle, AnimationNodeIndex)> {
+        let (graph, node) = AnimationGraph::from_clip(self.animation(clip, gltfs)?);
+        player.stop_all();
+        let active = player.play(node);
+        if self.clips[clip].looping {
+            active.repeat();
+        }
+        Some((AnimationGraphHandle(graphs.add(graph)), node))
+    }
+
     /// A feature row, normalised.
     pub fn row(&self, row: usize) -> &[f32] {
         &self.features[row * self.width..(row + 1) * self.width]
@@ -270,10 +290,9 @@ pub fn play_library_clips(
         }
         let Some(lib) = libraries.get(&want.library) else { continue };
         let Some(clip) = lib.clips.get(want.clip) else {
-            warn!("{e}: the library has no clip {}", want.clip);
+            warn_once!("{e}: the library has no clip {}", want.clip);
             continue;
         };
-        let Some(animation) = lib.animation(want.clip, &gltfs) else { continue };
         // the take's node carries its player (Bevy's glTF loader puts one on each animated root)
         let Some(player) = children
             .iter_descendants(e)
@@ -281,14 +300,9 @@ pub fn play_library_clips(
         else {
             continue;
         };
-        let (graph, node) = AnimationGraph::from_clip(animation);
         let Ok(mut p) = players.get_mut(player) else { continue };
-        p.stop_all();
-        let active = p.play(node);
-        if clip.looping {
-            active.repeat();
-        }
-        commands.entity(player).insert(AnimationGraphHandle(graphs.add(graph)));
+        let Some((graph, node)) = lib.play(want.clip, &gltfs, &mut graphs, &mut p) else { continue };
+        commands.entity(player).insert(graph);
         commands.entity(e).insert(PlayingLibraryClip { player, clip: want.clip, node });
     }
 }

@@ -135,6 +135,19 @@ pub(super) fn ui(
             if ui.button("cut clips").clicked() {
                 v.message = Some(cut_clips(v).map_or_else(|e| e, |p| format!("wrote clips to {}", p.display())));
             }
+            if let Some(lib) = v.library.clone() {
+                ui.separator();
+                ui.add(egui::TextEdit::singleline(&mut v.tag_text).hint_text("tag").desired_width(90.0));
+                for (label, kind) in [("tag segment", false), ("tag kind", true)] {
+                    if ui.button(label).clicked()
+                        && let Some(l) = v.loaded.as_ref()
+                    {
+                        let tag = v.tag_text.trim().to_string();
+                        let done = super::tags::tag_at(&lib, &l.path, v.time, &tag, kind);
+                        v.message = Some(done.unwrap_or_else(|e| e));
+                    }
+                }
+            }
         });
         if let Some(e) = &v.error {
             ui.colored_label(egui::Color32::from_rgb(255, 110, 110), e);

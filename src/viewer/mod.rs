@@ -17,6 +17,7 @@ mod loops;
 mod open;
 pub mod scene;
 mod stats;
+pub mod tags;
 pub mod timeline;
 
 use crate::analysis::{self, Analysis, AnalysisOptions};
@@ -61,6 +62,11 @@ pub struct ViewerOptions {
     pub frame_stats: Option<f64>,
     /// Start with the "loop" toggle on.
     pub play_loop: bool,
+    /// The `batch` library the tag field writes into.
+    pub library: Option<PathBuf>,
+    /// Tag the library segment at the screenshot's time (with `true`: every segment of its
+    /// kind) before the screenshot is taken.
+    pub tag: Option<(String, bool)>,
 }
 
 /// Runs the viewer until its window closes (or the screenshot is written).
@@ -88,6 +94,8 @@ pub fn run(opts: ViewerOptions) -> AppExit {
     .add_plugins((EguiPlugin::default(), MocapSegPlugin, ViewerPlugin))
     .insert_resource(Viewer {
         play_loop: opts.play_loop,
+        library: opts.library,
+        tag_request: opts.tag,
         ..Viewer::new(opts.file, opts.load, analysis, opts.screenshot)
     })
     .insert_resource(crate::plugin::MocapSegSettings { color_by: opts.color_by, ..default() });
@@ -168,6 +176,10 @@ pub struct Viewer {
     looping: bool,
     /// Play the loop of the segment under the playhead over and over.
     play_loop: bool,
+    /// The library the tag field writes into, the tag typed, and a tag to apply at once.
+    library: Option<PathBuf>,
+    tag_text: String,
+    tag_request: Option<(String, bool)>,
     time: f64,
     seek: Option<f64>,
     /// Automatic window at this factor (a preset), or `None` for the slider's window.
@@ -210,6 +222,9 @@ impl Viewer {
             speed: 1.0,
             looping: true,
             play_loop: false,
+            library: None,
+            tag_text: String::new(),
+            tag_request: None,
             time: 0.0,
             seek: None,
             dirty: false,
@@ -461,6 +476,9 @@ fn screenshot_driver(
         return;
     }
     shot.settled += 1;
+    if let (Some((tag, kind)), Some(lib)) = (v.tag_request.take(), v.library.as_ref()) {
+        v.message = Some(tags::tag_at(lib, &loaded.path, at, &tag, kind).unwrap_or_else(|e| e));
+    }
     // a few frames with every pipeline compiled, for the pose, the colour and the render to
     // catch up
     if shot.settled < 12 {
@@ -483,6 +501,7 @@ fn screenshot_driver(
                         "segment": current.index,
                         "segment_color": current.srgb(),
                         "loop": looping.flatten(),
+                        "message": v.message,
                     })
                 );
                 exit.write(AppExit::Success);

@@ -48,6 +48,17 @@ pub struct ViewCmd {
     /// and over (the screenshot's JSON line names it).
     #[arg(long = "loop", conflicts_with_all = ["listen", "connect"])]
     pub play_loop: bool,
+    /// The `batch` library (RESULTS folder) that holds the take: the top bar gets a tag field
+    /// that tags the segment under the playhead, or its kind, in it (as `mocap-seg tag`).
+    #[arg(long, value_name = "RESULTS", conflicts_with_all = ["listen", "connect"])]
+    pub library: Option<PathBuf>,
+    /// With --screenshot and --library: tag the library's segment at --at with TAG first (the
+    /// JSON line says what was tagged).
+    #[arg(long, value_name = "TAG", requires_all = ["library", "screenshot"])]
+    pub tag: Option<String>,
+    /// With --tag: tag every segment of that segment's kind instead.
+    #[arg(long, requires = "tag")]
+    pub tag_kind: bool,
 }
 
 pub fn view(cmd: &ViewCmd) -> Result<ExitCode> {
@@ -111,6 +122,8 @@ pub fn view(cmd: &ViewCmd) -> Result<ExitCode> {
         size: (w, h),
         frame_stats: cmd.frame_stats,
         play_loop: cmd.play_loop,
+        library: cmd.library.clone(),
+        tag: cmd.tag.clone().map(|t| (t, cmd.tag_kind)),
     };
     Ok(exit_code(bevy_mocap_seg::viewer::run(opts)))
 }
