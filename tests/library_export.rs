@@ -139,60 +139,8 @@ fn the_export_loads_in_the_validator_blender_jsonschema_and_numpy() {
     let theirs: Vec<usize> = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(ours, theirs, "the nearest rows");
 
-    // the Khronos validator: no errors
-    let node_path = std::env::var("MOCAP_SEG_NODE_PATH").unwrap_or_default();
-    if let Some(o) = tool(
-        Command::new("node")
-            .arg(root.join("tests/tools/gltf_validate.js"))
-            .arg(out.join("motions.glb"))
-            .env("NODE_PATH", &node_path),
-        "the glTF validator",
-        "MOCAP_SEG_REQUIRE_GLTF_VALIDATOR",
-    ) {
-        let line = String::from_utf8_lossy(&o.stdout);
-        let err = String::from_utf8_lossy(&o.stderr);
-        if err.contains("Cannot find module") && std::env::var_os("MOCAP_SEG_REQUIRE_GLTF_VALIDATOR").is_none() {
-            eprintln!("SKIPPED the glTF validator: npm gltf-validator is not installed");
-        } else {
-            let report: Value = serde_json::from_str(line.trim()).unwrap_or_else(|e| panic!("{e}: {line} {err}"));
-            assert_eq!(report["errors"], 0, "{report}");
-        }
-    }
-
-    // Blender's importer: one action per clip, each as long as the clip
-    let script = format!(
-        "import bpy, json\nbpy.ops.import_scene.gltf(filepath={:?})\nfps = bpy.context.scene.render.fps / bpy.context.scene.render.fps_base\n\
-         print('ACTIONS ' + json.dumps({{'fps': fps, 'actions': {{a.name: list(a.frame_range) for a in bpy.data.actions}}}}))",
-        out.join("motions.glb").display().to_string()
-    );
-    let py = dir.join("import.py");
-    std::fs::write(&py, script).unwrap();
-    if let Some(o) = tool(
-        Command::new("blender").args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"]).arg(&py),
-        "Blender",
-        "MOCAP_SEG_REQUIRE_BLENDER",
-    ) {
-        let log = String::from_utf8_lossy(&o.stdout);
-        assert!(o.status.success(), "Blender: {log} {}", String::from_utf8_lossy(&o.stderr));
-        let line = log.lines().find_map(|l| l.strip_prefix("ACTIONS ")).unwrap_or_else(|| panic!("{log}"));
-        let v: Value = serde_json::from_str(line).unwrap();
-        let fps = v["fps"].as_f64().unwrap();
-        let actions = v["actions"].as_object().unwrap();
-        assert_eq!(actions.len(), clips.len(), "{:?}", actions.keys().collect::<Vec<_>>());
-        for c in clips {
-            let name = c["name"].as_str().unwrap();
-            // Blender names an action after its animation and the object it moves (the take's
-            // node)
-            let take = Path::new(c["source"].as_str().unwrap()).file_stem().unwrap().to_string_lossy().to_string();
-            let range = &actions.get(&format!("{name}_{take}")).unwrap_or_else(|| panic!("no action {name}_{take}"));
-            let len = range[1].as_f64().unwrap() - range[0].as_f64().unwrap();
-            let frames = (c["end_frame"].as_u64().unwrap() - c["start_frame"].as_u64().unwrap()) as f64;
-            // a segment's animation lasts to its last frame, a loop's to its first one again
-            let last = if c["loop"] == true { frames } else { frames - 1.0 };
-            let want = last / c["fps"].as_f64().unwrap() * fps;
-            assert!((len - want).abs() < 0.5, "{name}: {len} frames in Blender, {want} wanted");
-        }
-    }
+    check_validator(root, &out);
+    check_blender(&dir, &out, clips);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -265,5 +213,90 @@ fn mirrors_are_found_and_their_clips_are_the_mirrored_take() {
         checked += 1;
     }
     assert_eq!(checked, 7, "one mirror clip per segment");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The Khronos validator reports no error on the export's GLB.
+fn check_validator(root: &Path, out: &Path) {
+    let node_path = std::env::var("MOCAP_SEG_NODE_PATH").unwrap_or_default();
+    if let Some(o) = tool(
+        Command::new("node")
+            .arg(root.join("tests/tools/gltf_validate.js"))
+            .arg(out.join("motions.glb"))
+            .env("NODE_PATH", &node_path),
+        "the glTF validator",
+        "MOCAP_SEG_REQUIRE_GLTF_VALIDATOR",
+    ) {
+        let line = String::from_utf8_lossy(&o.stdout);
+        let err = String::from_utf8_lossy(&o.stderr);
+        if err.contains("Cannot find module") && std::env::var_os("MOCAP_SEG_REQUIRE_GLTF_VALIDATOR").is_none() {
+            eprintln!("SKIPPED the glTF validator: npm gltf-validator is not installed");
+        } else {
+            let report: Value = serde_json::from_str(line.trim()).unwrap_or_else(|e| panic!("{e}: {line} {err}"));
+            assert_eq!(report["errors"], 0, "{report}");
+        }
+    }
+}
+
+/// Blender's glTF importer makes one action per clip of the export, each as long as the clip.
+fn check_blender(dir: &Path, out: &Path, clips: &[Value]) {
+    let script = format!(
+        "import bpy, json\nbpy.ops.import_scene.gltf(filepath={:?})\nfps = bpy.context.scene.render.fps / bpy.context.scene.render.fps_base\n\
+         print('ACTIONS ' + json.dumps({{'fps': fps, 'actions': {{a.name: list(a.frame_range) for a in bpy.data.actions}}}}))",
+        out.join("motions.glb").display().to_string()
+    );
+    let py = dir.join("import.py");
+    std::fs::write(&py, script).unwrap();
+    let Some(o) = tool(
+        Command::new("blender").args(["-b", "--factory-startup", "--python-exit-code", "1", "--python"]).arg(&py),
+        "Blender",
+        "MOCAP_SEG_REQUIRE_BLENDER",
+    ) else {
+        return;
+    };
+    let log = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "Blender: {log} {}", String::from_utf8_lossy(&o.stderr));
+    let line = log.lines().find_map(|l| l.strip_prefix("ACTIONS ")).unwrap_or_else(|| panic!("{log}"));
+    let v: Value = serde_json::from_str(line).unwrap();
+    let fps = v["fps"].as_f64().unwrap();
+    let actions = v["actions"].as_object().unwrap();
+    assert_eq!(actions.len(), clips.len(), "{:?}", actions.keys().collect::<Vec<_>>());
+    for c in clips {
+        let name = c["name"].as_str().unwrap();
+        // Blender names an action after its animation and the object it moves (the take's node)
+        let take = c["take"].as_str().unwrap();
+        // (Blender's names hold at most 63 bytes)
+        let full = format!("{name}_{take}");
+        let key = &full[..full.len().min(63)];
+        let range = &actions.get(key).unwrap_or_else(|| panic!("no action {key}"));
+        let len = range[1].as_f64().unwrap() - range[0].as_f64().unwrap();
+        let frames = (c["end_frame"].as_u64().unwrap() - c["start_frame"].as_u64().unwrap()) as f64;
+        // a segment's animation lasts to its last frame, a loop's to its first one again
+        let last = if c["loop"] == true { frames } else { frames - 1.0 };
+        let want = last / c["fps"].as_f64().unwrap() * fps;
+        assert!((len - want).abs() < 0.5, "{name}: {len} frames in Blender, {want} wanted");
+    }
+}
+
+/// The export of every shared take (BVH, AMC, glTF, FBX, C3D, TSV), with their mirrors: the
+/// validator and Blender read it whole.
+#[test]
+fn the_export_of_the_shared_takes_validates_and_imports_in_blender() {
+    let Some(data) = common::shared_data("library export of the shared takes") else { return };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("mocap-seg-library-shared-{}", std::process::id()));
+    let (lib, out) = (dir.join("lib"), dir.join("out"));
+    std::fs::create_dir_all(&dir).unwrap();
+    // (a file the loaders refuse fails in the batch without stopping it: exit 1)
+    let o = common::run(&["batch", data.to_str().unwrap(), "--out", lib.to_str().unwrap()]);
+    assert!(lib.join("library.json").is_file(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = common::run(&["library", "export", lib.to_str().unwrap(), "--out", out.to_str().unwrap(), "--mirrors"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let db: Value = serde_json::from_str(&std::fs::read_to_string(out.join("database.json")).unwrap()).unwrap();
+    let clips = db["clips"].as_array().unwrap();
+    let takes: std::collections::HashSet<&str> = clips.iter().map(|c| c["source"].as_str().unwrap()).collect();
+    assert!(takes.len() >= 12 && clips.len() > 100, "{} clips of {} takes", clips.len(), takes.len());
+    check_validator(root, &out);
+    check_blender(&dir, &out, clips);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -91,13 +91,14 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
     let kind_name = |item: usize| {
         kinds.and_then(|kk| kk.get(item)).map_or_else(|| "unkinded".to_string(), |k| format!("kind{}", k + 1))
     };
+    let stems = take_names(lib);
     // every segment's clip name, for the mirrors found among them
     let names: Vec<String> = lib
         .items()
         .enumerate()
         .map(|(i, (t, s))| {
             let take = &lib.takes[t];
-            let stem = Path::new(&take.file).file_stem().and_then(|s| s.to_str()).unwrap_or("take");
+            let stem = &stems[t];
             let width = take.segments.len().saturating_sub(1).to_string().len().max(2);
             format!("{stem}_{:0width$}_{}", take.segments[s].segment, kind_name(i))
         })
@@ -109,11 +110,10 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
     let mut item = 0;
     let mut skeletons: Vec<(String, PosedSkeleton)> = Vec::new();
     let mut planned: Vec<Planned> = Vec::new();
-    for take in &lib.takes {
+    for (take, stem) in lib.takes.iter().zip(&stems) {
         let path = lib.root.join(&take.file);
         let motion = Motion::read(&path, &LoadOptions::default()).map_err(|e| CutError::Loop(e.to_string()))?;
         let (clip, posed) = (motion.clip(), motion.posed());
-        let stem = Path::new(&take.file).file_stem().and_then(|s| s.to_str()).unwrap_or("take").to_string();
         let track = FeatureTrack::new(&clip);
         let mirror_track = opts.mirrors.then(|| FeatureTrack::new(&mirror_clip(&clip, body_rig(&clip).up)));
         let contacts = foot_contacts(&clip, None, &FootOptions::default()).map(|c| c.contacts).unwrap_or_default();
@@ -135,6 +135,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
             }
             let base = json!({
                 "source": take.file,
+                "take": stem,
                 "segment": segment,
                 "fps": fps,
                 "kind": kind,
@@ -192,7 +193,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
             }
         }
         item += take.segments.len();
-        skeletons.push((stem, posed));
+        skeletons.push((stem.clone(), posed));
     }
     let all: Vec<[f64; WIDTH]> = planned.iter().flat_map(|p| p.rows.iter().copied()).collect();
     let (mean, scale) = normalisation(&all);
@@ -246,6 +247,29 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         crate::export::write_file(path, bytes, force).map_err(|e| CutError::Write { path: path.clone(), error: e })?;
     }
     Ok(Exported { files: targets.to_vec(), clips: planned.len(), rows: all.len() })
+}
+
+/// Each take's name in the GLB (the node its skeleton hangs under, the start of its clips'
+/// names): its file's stem, with the extension too where two takes share a stem
+/// (`walk.bvh`, `walk.fbx`: `walk_bvh`, `walk_fbx`), and a number where even that repeats.
+fn take_names(lib: &Library) -> Vec<String> {
+    let stem = |f: &str| Path::new(f).file_stem().and_then(|s| s.to_str()).unwrap_or("take").to_string();
+    let mut names: Vec<String> = Vec::with_capacity(lib.takes.len());
+    for t in &lib.takes {
+        let mut name = stem(&t.file);
+        if lib.takes.iter().filter(|o| stem(&o.file) == name).count() > 1 {
+            let ext = Path::new(&t.file).extension().and_then(|e| e.to_str()).unwrap_or("");
+            name = format!("{name}_{ext}");
+        }
+        let base = name.clone();
+        let mut k = 2;
+        while names.contains(&name) {
+            name = format!("{base}_{k}");
+            k += 1;
+        }
+        names.push(name);
+    }
+    names
 }
 
 /// A clip's frame range and times in the take.

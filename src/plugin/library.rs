@@ -151,6 +151,8 @@ struct FeatureLayout {
 struct ClipEntry {
     name: String,
     source: String,
+    #[serde(default)]
+    take: Option<String>,
     animation: usize,
     kind: Option<usize>,
     #[serde(default)]
@@ -215,9 +217,12 @@ impl AssetLoader for MotionLibraryLoader {
                 return Err(err(format!("clip {} lies outside the features or has no frames", c.name)));
             }
             let frames = (c.end_frame - c.start_frame) as f64;
-            let take = std::path::Path::new(&c.source)
-                .file_stem()
-                .map_or_else(String::new, |s| s.to_string_lossy().to_string());
+            // (the node name; older databases had none and named nodes by the file's stem)
+            let take = c.take.unwrap_or_else(|| {
+                std::path::Path::new(&c.source)
+                    .file_stem()
+                    .map_or_else(String::new, |s| s.to_string_lossy().to_string())
+            });
             clips.push(LibraryClip {
                 name: c.name,
                 take,
