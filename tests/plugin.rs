@@ -549,9 +549,6 @@ fn a_loop_plays_over_and_over_without_a_jump() {
     let pose = |app: &App| -> Vec<Vec3> {
         joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
     };
-    let rms = |a: &[Vec3], b: &[Vec3]| {
-        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
-    };
     app.update();
     let (mut poses, mut times) = (vec![pose(&app)], vec![]);
     for _ in 0..(2.5 * len as f64 * FPS) as usize {
@@ -564,17 +561,7 @@ fn a_loop_plays_over_and_over_without_a_jump() {
         times.push(t);
         poses.push(pose(&app));
     }
-    // a wrap: the loop's clock goes back
-    let wraps: Vec<usize> = (1..times.len()).filter(|&i| times[i] < times[i - 1]).collect();
-    assert!(wraps.len() >= 2, "{wraps:?}");
-    let steps: Vec<f32> = (1..poses.len()).map(|i| rms(&poses[i - 1], &poses[i])).collect();
-    // steps[i] goes from poses[i] to poses[i + 1], the pose at times[i] (poses[0] is the one
-    // before the loop started, so steps[0] is the switch to it)
-    let own = (1..steps.len()).filter(|i| !wraps.contains(i)).map(|i| steps[i]).fold(0.0, f32::max);
-    assert!(own > 0.0, "the loop does not move");
-    for &w in &wraps {
-        assert!(steps[w] <= own, "the pose jumps {} where the loop starts again (its own steps: {own})", steps[w]);
-    }
+    let wraps = assert_no_jump_where_it_wraps(&poses, &times);
     // the take's Foot Strikes inside the loop, once per cycle, at loop times
     let steps_seen = &app.world().resource::<Steps>().0;
     assert!(!steps_seen.is_empty() && steps_seen.iter().all(|s| (0.0..len).contains(&s.time)));
@@ -630,9 +617,6 @@ fn a_library_loop_plays_twice_without_a_jump() {
     let pose = |app: &App| -> Vec<Vec3> {
         joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
     };
-    let rms = |a: &[Vec3], b: &[Vec3]| {
-        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
-    };
     app.update();
     let (mut poses, mut times) = (vec![pose(&app)], vec![]);
     for _ in 0..(2.5 * duration as f64 * FPS) as usize {
@@ -641,16 +625,28 @@ fn a_library_loop_plays_twice_without_a_jump() {
         times.push(player.animation(playing.node).unwrap().seek_time());
         poses.push(pose(&app));
     }
+    assert_no_jump_where_it_wraps(&poses, &times);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A loop played over and over: `poses[0]` before it started, `poses[i + 1]` at loop time
+/// `times[i]`. It wraps (its clock goes back) at least twice, moves, and never steps further
+/// where it wraps than its own largest step; the wraps' indices.
+fn assert_no_jump_where_it_wraps(poses: &[Vec<Vec3>], times: &[f32]) -> Vec<usize> {
+    let rms = |a: &[Vec3], b: &[Vec3]| {
+        (a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum::<f32>() / a.len() as f32).sqrt()
+    };
     let wraps: Vec<usize> = (1..times.len()).filter(|&i| times[i] < times[i - 1]).collect();
     assert!(wraps.len() >= 2, "played twice over: {wraps:?}");
-    // steps[i] goes from poses[i] to poses[i + 1], the pose at times[i]
+    // steps[i] goes from poses[i] to poses[i + 1], the pose at times[i] (steps[0] is the
+    // switch to the loop)
     let steps: Vec<f32> = (1..poses.len()).map(|i| rms(&poses[i - 1], &poses[i])).collect();
     let own = (1..steps.len()).filter(|i| !wraps.contains(i)).map(|i| steps[i]).fold(0.0, f32::max);
     assert!(own > 0.0, "the loop does not move");
     for &w in &wraps {
         assert!(steps[w] <= own, "the pose jumps {} where the loop starts again (its own steps: {own})", steps[w]);
     }
-    std::fs::remove_dir_all(&dir).unwrap();
+    wraps
 }
 
 /// The footsteps a test saw.
