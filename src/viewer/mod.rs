@@ -16,22 +16,23 @@ pub mod live;
 mod loops;
 mod open;
 pub mod scene;
+mod shot;
 mod stats;
 pub mod tags;
 pub mod timeline;
 
 use crate::analysis::{self, Analysis, AnalysisOptions};
 use crate::motion::{Clip, LoadOptions};
-use crate::plugin::{ClipClock, CurrentSegment, Granularity, MocapSegPlugin, Segments, SkeletonJoints};
+use crate::plugin::{ClipClock, Granularity, MocapSegPlugin, Segments};
 use crate::segment::{SegmentOptions, Width};
 use bevy::animation::RepeatAnimation;
 use bevy::asset::UnapprovedPathMode;
 use bevy::prelude::*;
-use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
 use bevy::window::WindowResolution;
 use bevy_egui::input::EguiWantsInput;
 use bevy_egui::{EguiPlugin, EguiPrimaryContextPass};
-use scene::{OrbitCamera, SolidParts};
+use scene::OrbitCamera;
+use shot::ShotState;
 use std::path::PathBuf;
 
 /// Render one frame at a clip time to a PNG, print a JSON line, exit.
@@ -131,7 +132,7 @@ impl Plugin for ViewerPlugin {
             )
             .add_systems(
                 PostUpdate,
-                (scene::update_solid_parts, scene::draw_ground, follow_time, screenshot_driver)
+                (scene::update_solid_parts, scene::draw_ground, follow_time, shot::screenshot_driver)
                     .chain()
                     .after(crate::plugin::MocapSegSystems::Present),
             )
@@ -148,18 +149,6 @@ struct Loaded {
     duration: f64,
     /// The glTF animation playing (glTF avatars).
     gltf_animation: Option<usize>,
-}
-
-/// Screenshot progress.
-#[derive(Clone, Debug)]
-struct ShotState {
-    request: ScreenshotRequest,
-    /// Frames since the avatar was posed at the requested time.
-    settled: u32,
-    /// Frames since the capture was requested.
-    capturing: Option<u32>,
-    /// Frames waited overall (for the timeout).
-    frames: u32,
 }
 
 /// The viewer state.
@@ -427,85 +416,5 @@ fn follow_time(mut viewer: ResMut<Viewer>, clocks: Query<&ClipClock>, players: Q
     let Ok(clock) = clocks.get(avatar) else { return };
     if let Some(t) = players.get(clock.player).ok().and_then(|p| clock.take_time(p)) {
         viewer.time = t as f64;
-    }
-}
-
-/// Screenshot mode: once the clip is posed at the requested time and has rendered a few
-/// frames, capture the window, print one JSON line and exit.
-fn screenshot_driver(
-    mut commands: Commands,
-    mut viewer: ResMut<Viewer>,
-    avatars: Query<(&CurrentSegment, &ClipClock, Option<&SkeletonJoints>, Option<&SolidParts>)>,
-    loops: Query<loops::LoopView>,
-    capturing: Query<(), With<Capturing>>,
-    ready: Res<scene::PipelinesReady>,
-    mut exit: MessageWriter<AppExit>,
-) {
-    let v = &mut *viewer;
-    let Some(shot) = v.shot.as_mut() else { return };
-    shot.frames += 1;
-    if shot.frames > 3000 {
-        eprintln!("error: timed out before the screenshot could be taken");
-        exit.write(AppExit::from_code(2));
-        return;
-    }
-    if let Some(e) = &v.error
-        && (v.loaded.is_none() || v.pending_open.is_none())
-    {
-        eprintln!("error: {e}");
-        exit.write(AppExit::from_code(2));
-        return;
-    }
-    let Some(loaded) = v.loaded.as_ref() else { return };
-    let Ok((current, _, joints, parts)) = avatars.get(loaded.avatar) else { return };
-    if joints.is_some() && parts.is_none() {
-        return; // the solid body is not spawned yet
-    }
-    let at = shot.request.at.clamp(0.0, loaded.duration);
-    if !ready.0 && shot.capturing.is_none() {
-        shot.settled = 0; // the avatar may not be drawn yet: start settling again
-        return;
-    }
-    if shot.settled == 0 {
-        v.playing = false;
-        v.seek = Some(at);
-    }
-    let looping = loops.get(loaded.avatar).ok().and_then(|l| loops::playing(&l, &loaded.analysis, at));
-    if v.play_loop && looping.is_none() {
-        shot.settled = 1; // sought already: the loop is found and starts playing first
-        return;
-    }
-    shot.settled += 1;
-    if let (Some((tag, kind)), Some(lib)) = (v.tag_request.take(), v.library.as_ref()) {
-        v.message = Some(tags::tag_at(lib, &loaded.path, at, &tag, kind).unwrap_or_else(|e| e));
-    }
-    // a few frames with every pipeline compiled, for the pose, the colour and the render to
-    // catch up
-    if shot.settled < 12 {
-        return;
-    }
-    match shot.capturing {
-        None => {
-            commands.spawn(Screenshot::primary_window()).observe(save_to_disk(shot.request.path.clone()));
-            shot.capturing = Some(0);
-        }
-        Some(k) => {
-            shot.capturing = Some(k + 1);
-            let written = std::fs::metadata(&shot.request.path).is_ok_and(|m| m.len() > 0);
-            if k > 2 && capturing.is_empty() && written {
-                println!(
-                    "{}",
-                    serde_json::json!({
-                        "screenshot": shot.request.path.display().to_string(),
-                        "time": at,
-                        "segment": current.index,
-                        "segment_color": current.srgb(),
-                        "loop": looping.flatten(),
-                        "message": v.message,
-                    })
-                );
-                exit.write(AppExit::Success);
-            }
-        }
     }
 }
