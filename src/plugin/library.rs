@@ -113,8 +113,12 @@ impl MotionLibrary {
     }
 
     /// The row nearest `query` (normalised, `width` values) among the clips `keep` accepts:
-    /// a brute-force search over every row (`None` when no clip is accepted).
+    /// a brute-force search over every row (`None` when no clip is accepted, or when the
+    /// query is not `width` values long).
     pub fn nearest(&self, query: &[f32], keep: impl Fn(&LibraryClip) -> bool) -> Option<Nearest> {
+        if query.len() != self.width {
+            return None;
+        }
         let mut best: Option<Nearest> = None;
         for (k, c) in self.clips.iter().enumerate().filter(|(_, c)| keep(c)) {
             if let Some((r, d)) = nearest_row(&self.features, query, c.rows.clone())
@@ -348,6 +352,7 @@ mod tests {
         let n = lib.nearest(&q, |c| c.kind == Some(0)).unwrap();
         let best = (0..3).min_by(|&a, &b| brute(a).total_cmp(&brute(b))).unwrap();
         assert_eq!(n.time, best as f32 / 10.0);
+        assert_eq!(lib.nearest(&q[1..], |_| true), None, "a query of another width");
         assert_eq!(lib.clips_of_kind(1).map(|(k, _)| k).collect::<Vec<_>>(), vec![1]);
         assert_eq!(lib.kinds(), vec![0, 1]);
     }
