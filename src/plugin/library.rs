@@ -294,7 +294,9 @@ pub fn play_library_clips(
 ) {
     let Some(gltfs) = gltfs else { return };
     for (e, want, playing) in &q {
-        if playing.is_some_and(|p| p.clip == want.clip) {
+        // (a scene that finishes loading spawns its instance again: a new player to start)
+        let still = |p: &PlayingLibraryClip| players.get(p.player).is_ok_and(|pl| pl.animation(p.node).is_some());
+        if playing.is_some_and(|p| p.clip == want.clip && still(p)) {
             continue;
         }
         let Some(lib) = libraries.get(&want.library) else { continue };

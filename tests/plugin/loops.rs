@@ -74,8 +74,14 @@ fn a_library_loop_plays_twice_without_a_jump() {
     let mut app = gltf_app(&dir);
     let library: Handle<MotionLibrary> = app.world().resource::<AssetServer>().load("database.json");
     let scene = app.world().resource::<AssetServer>().load(GltfAssetLabel::Scene(0).from_asset("motions.glb"));
-    let e = app.world_mut().spawn(WorldAssetRoot(scene)).id();
-    update_until(&mut app, |app| app.world().resource::<Assets<MotionLibrary>>().get(&library).is_some());
+    let e = app.world_mut().spawn(WorldAssetRoot(scene.clone())).id();
+    // the library, and the scene with everything it holds (a scene still loading spawns its
+    // instance again when it is done)
+    update_until(&mut app, |app| {
+        let assets = app.world().resource::<AssetServer>();
+        app.world().resource::<Assets<MotionLibrary>>().get(&library).is_some()
+            && assets.is_loaded_with_dependencies(&scene)
+    });
     let (k, duration) = {
         let lib = app.world().resource::<Assets<MotionLibrary>>().get(&library).unwrap();
         let (k, c) = lib.clips.iter().enumerate().find(|(_, c)| c.looping).expect("the walks have loops");
@@ -83,22 +89,50 @@ fn a_library_loop_plays_twice_without_a_jump() {
     };
     app.world_mut().entity_mut(e).insert(PlayLibraryClip { library, clip: k });
     update_until(&mut app, |app| app.world().get::<PlayingLibraryClip>(e).is_some());
-    let playing = *app.world().get::<PlayingLibraryClip>(e).unwrap();
-    let mut q = app.world_mut().query_filtered::<Entity, (With<AnimationTargetId>, Without<AnimationPlayer>)>();
-    let joints: Vec<Entity> = q.iter(app.world()).collect();
-    assert!(joints.len() >= 20, "{} joints", joints.len());
-    let pose = |app: &App| -> Vec<Vec3> {
-        joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
-    };
-    app.update();
-    let (mut poses, mut times) = (vec![pose(&app)], vec![]);
-    for _ in 0..(2.5 * duration as f64 * FPS) as usize {
+    // the scene's instance may be spawned again as its last parts arrive (the clip then starts
+    // again on the new player, `play_library_clips`): a measurement that sees it happen is
+    // made again
+    for attempt in 1.. {
+        assert!(attempt <= 5, "the scene was spawned again and again");
+        // the same player plays the clip for 15 frames
+        let (mut steady, mut playing) = (0, *app.world().get::<PlayingLibraryClip>(e).unwrap());
+        for _ in 0..600 {
+            if steady >= 15 {
+                break;
+            }
+            app.update();
+            let now = *app.world().get::<PlayingLibraryClip>(e).unwrap();
+            let plays = app.world().get::<AnimationPlayer>(now.player).is_some_and(|p| p.animation(now.node).is_some());
+            steady = if now == playing && plays { steady + 1 } else { 0 };
+            playing = now;
+        }
+        assert!(steady >= 15, "the clip never played steadily on one player");
+        let mut q = app.world_mut().query_filtered::<Entity, (With<AnimationTargetId>, Without<AnimationPlayer>)>();
+        let joints: Vec<Entity> = q.iter(app.world()).collect();
+        assert!(joints.len() >= 20, "{} joints", joints.len());
+        let pose = |app: &App| -> Option<Vec<Vec3>> {
+            joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).map(|g| g.translation())).collect()
+        };
+        let time =
+            |app: &App| Some(app.world().get::<AnimationPlayer>(playing.player)?.animation(playing.node)?.seek_time());
         app.update();
-        let player = app.world().get::<AnimationPlayer>(playing.player).unwrap();
-        times.push(player.animation(playing.node).unwrap().seek_time());
-        poses.push(pose(&app));
+        let (mut poses, mut times) = (vec![], vec![]);
+        let mut whole = pose(&app).map(|p| poses.push(p)).is_some();
+        for _ in 0..(2.5 * duration as f64 * FPS) as usize {
+            app.update();
+            match (time(&app), pose(&app)) {
+                (Some(t), Some(p)) if whole => {
+                    times.push(t);
+                    poses.push(p);
+                }
+                _ => whole = false,
+            }
+        }
+        if whole {
+            assert_no_jump_where_it_wraps(&poses, &times);
+            break;
+        }
     }
-    assert_no_jump_where_it_wraps(&poses, &times);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
