@@ -12,7 +12,7 @@
 //! - the hips' (root's) velocity.
 
 use crate::analysis::body_rig;
-use crate::method::body::BodyRig;
+use crate::method::body::{BodyRig, horizontal};
 use crate::method::contacts::{Side, body_height, find_feet};
 use crate::motion::{Clip, gaps};
 
@@ -80,7 +80,7 @@ impl FeatureTrack {
     fn yaw(&self, t: usize) -> f64 {
         let Some((a, b)) = self.rig.across else { return 0.0 };
         let (p, q) = (self.clip.point(t, a), self.clip.point(t, b));
-        let h = horizontal(self.rig.up, [p[0] - q[0], p[1] - q[1], p[2] - q[2]]);
+        let h = horizontal(self.rig.up, &[p[0] - q[0], p[1] - q[1], p[2] - q[2]]);
         if h == [0.0, 0.0] { 0.0 } else { h[1].atan2(h[0]) }
     }
 
@@ -88,7 +88,7 @@ impl FeatureTrack {
     fn local(&self, t: usize, v: [f64; 3]) -> [f64; 3] {
         let yaw = self.yaw(t);
         let (c, s) = (yaw.cos(), yaw.sin());
-        let h = horizontal(self.rig.up, v);
+        let h = horizontal(self.rig.up, &v);
         [(c * h[0] + s * h[1]) / self.height, v[self.rig.up] / self.height, (-s * h[0] + c * h[1]) / self.height]
     }
 
@@ -135,15 +135,6 @@ impl FeatureTrack {
         let len = (end.saturating_sub(start)) as f64 / self.clip.fps;
         let count = ((len * rate).ceil() as usize).max(1);
         (0..count).map(|k| self.row(start + ((k as f64 / rate) * self.clip.fps).round() as usize)).collect()
-    }
-}
-
-/// The two horizontal components of `v` around `up` (as [`crate::method::body`] orders them).
-fn horizontal(up: usize, v: [f64; 3]) -> [f64; 2] {
-    match up {
-        0 => [v[1], v[2]],
-        1 => [v[2], v[0]],
-        _ => [v[0], v[1]],
     }
 }
 

@@ -153,7 +153,7 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 /// The two horizontal components of `v` (right-handed order around `up`).
-fn horizontal(up: usize, v: &[f64; 3]) -> [f64; 2] {
+pub(crate) fn horizontal(up: usize, v: &[f64; 3]) -> [f64; 2] {
     match up {
         0 => [v[1], v[2]],
         1 => [v[2], v[0]],
