@@ -70,6 +70,7 @@ pub mod plot;
 #[cfg_attr(docsrs, doc(cfg(feature = "bevy")))]
 pub mod plugin;
 pub mod segment;
+pub mod serve;
 #[cfg(feature = "viewer")]
 #[cfg_attr(docsrs, doc(cfg(feature = "viewer")))]
 pub mod viewer;

@@ -210,7 +210,7 @@ fn an_hour_of_faulty_stream_gives_the_file_boundaries_in_flat_memory() {
         let live: Vec<u64> = out
             .iter()
             .map(|l| serde_json::from_str::<Value>(l).unwrap())
-            .filter(|v| v["stream"] == c as u64 + 1)
+            .filter(|v| v["connection"] == c as u64 + 1)
             .map(|v| v["frame"].as_u64().unwrap())
             .collect();
         let seg = common::run(&["segment", path.to_str().unwrap(), "--window", &window, "--mode", "online"]);

@@ -14,6 +14,10 @@ use crate::segment::{ParamError, SegmentParams};
 /// stream starts after it instead of interpolating motion across the gap.
 pub const STREAM_GAP_SECONDS: f64 = 1.0;
 
+/// Most points a stream may analyse: each costs its window of frames in memory, and a header
+/// is only a line (a marker set has a few hundred at most).
+pub const MAX_STREAM_POINTS: usize = 1024;
+
 /// Time steps kept to tell the stream's usual step (their median).
 const STEPS: usize = 16;
 
@@ -55,6 +59,9 @@ pub struct LiveStream {
     params: Vec<SegmentParams>,
     source_fps: Option<f64>,
     decoder: StreamDecoder,
+    /// The points of a source that gives them itself ([`skeleton`](LiveStream::skeleton)):
+    /// names and parents; lines are not read then.
+    given: Option<(Vec<String>, Vec<Option<usize>>)>,
     /// Points analysed (all, or those `opts.points` selects), once the header is known.
     selected: Option<Vec<usize>>,
     state: Option<(LiveAnalyzer, Resampler)>,
@@ -100,6 +107,7 @@ impl LiveStream {
             params,
             source_fps,
             decoder: StreamDecoder::new(source_fps),
+            given: None,
             selected: None,
             state: None,
             frame: Vec::new(),
@@ -131,15 +139,24 @@ impl LiveStream {
         self.opts.fps
     }
 
+    /// Every point of the source (the header's or the [`skeleton`](Self::skeleton)'s).
+    fn all_names(&self) -> &[String] {
+        self.given.as_ref().map_or(self.decoder.names(), |g| &g.0)
+    }
+
+    fn all_parents(&self) -> &[Option<usize>] {
+        self.given.as_ref().map_or(self.decoder.parents(), |g| &g.1)
+    }
+
     /// Names of the analysed points (empty before the header).
     pub fn names(&self) -> Vec<String> {
-        let all = self.decoder.names();
+        let all = self.all_names();
         self.selected.as_ref().map_or_else(Vec::new, |s| s.iter().map(|&i| all[i].clone()).collect())
     }
 
     /// Parents of the analysed points, as indices into [`names`](Self::names).
     pub fn parents(&self) -> Vec<Option<usize>> {
-        self.selected.as_ref().map_or_else(Vec::new, |s| selected_parents(self.decoder.parents(), s))
+        self.selected.as_ref().map_or_else(Vec::new, |s| selected_parents(self.all_parents(), s))
     }
 
     /// The analysed points of the last frame taken (`3 * points` values; empty before one).
@@ -167,6 +184,9 @@ impl LiveStream {
     /// [`drain`](Self::drain). `Err` only when the stream cannot go on: its header cannot be
     /// read, or the settings do not fit its points.
     pub fn line(&mut self, line: &str) -> Result<LineOutcome, StreamError> {
+        if self.given.is_some() {
+            return Err(StreamError("this stream's points come from its skeleton, not from lines".into()));
+        }
         let frame = match self.decoder.line(line) {
             Ok(Some(f)) => f,
             Ok(None) => {
@@ -178,25 +198,49 @@ impl LiveStream {
             Err(e) if self.decoder.names().is_empty() => return Err(StreamError(e.to_string())),
             Err(e) => return Ok(self.fault(e.to_string())),
         };
+        self.take(frame.time, &frame.positions)
+    }
+
+    /// Gives the points of a source that is not text (a VMC skeleton): their names and
+    /// parents. Frames then come by [`frame`](Self::frame). `Err` when the settings do not
+    /// fit the points (no point selected).
+    pub fn skeleton(&mut self, names: Vec<String>, parents: Vec<Option<usize>>) -> Result<(), StreamError> {
+        assert_eq!(names.len(), parents.len(), "a parent per point");
+        self.given = Some((names, parents));
+        self.selected = None;
+        self.select()
+    }
+
+    /// Takes one frame of every [`skeleton`](Self::skeleton) point (`3 * points` world
+    /// positions, NaN where missing) at `time` seconds; as [`line`](Self::line) does a row.
+    pub fn frame(&mut self, time: f64, positions: &[f64]) -> Result<LineOutcome, StreamError> {
+        let Some(points) = self.given.as_ref().map(|g| g.0.len()) else {
+            return Err(StreamError("no skeleton yet: its points come first".into()));
+        };
+        if positions.len() != 3 * points {
+            let why = format!("{} values, not 3 per point of the skeleton ({points})", positions.len());
+            return Ok(self.fault(why));
+        }
+        self.take(time, positions)
+    }
+
+    /// A decoded frame of every point: checked, resampled and analysed.
+    fn take(&mut self, time: f64, positions: &[f64]) -> Result<LineOutcome, StreamError> {
         if self.selected.is_none() {
             self.select()?;
         }
         let selected = self.selected.as_ref().expect("selected above");
         self.frame.clear();
         for &i in selected {
-            self.frame.extend_from_slice(&frame.positions[3 * i..3 * i + 3]);
+            self.frame.extend_from_slice(&positions[3 * i..3 * i + 3]);
         }
         if self.frame.iter().any(|v| !v.is_finite()) {
             // its slot is bridged like a dropped frame's, and already reported
             self.bridged += 1;
             return Ok(self.fault("missing or non-finite values, frame skipped (bridged)".into()));
         }
-        if frame.time <= self.last_time {
-            return Ok(self.fault(format!(
-                "time {} is not after {}, frame skipped",
-                secs(frame.time),
-                secs(self.last_time)
-            )));
+        if time.is_nan() || time <= self.last_time {
+            return Ok(self.fault(format!("time {} is not after {}, frame skipped", secs(time), secs(self.last_time))));
         }
         if self.state.is_none() {
             let points = selected.len();
@@ -206,19 +250,19 @@ impl LiveStream {
             self.state = Some((live, Resampler::new(self.opts.fps, 3 * points)));
         }
         let mut outcome = LineOutcome::Frame;
-        if self.last_time.is_finite() && frame.time - self.last_time <= STREAM_GAP_SECONDS {
-            outcome = self.watch_step(frame.time - self.last_time);
+        if self.last_time.is_finite() && time - self.last_time <= STREAM_GAP_SECONDS {
+            outcome = self.watch_step(time - self.last_time);
         } else if self.last_time.is_finite() {
-            let gap = frame.time - self.last_time;
+            let gap = time - self.last_time;
             self.faults += 1;
             self.flush();
             self.stream += 1;
             outcome = LineOutcome::Restarted(format!("{} s without frames: the stream restarts here", secs(gap)));
         }
-        self.last_time = frame.time;
+        self.last_time = time;
         let (live, resampler) = self.state.as_mut().expect("created above");
         let mut confirmed = std::mem::take(&mut self.scratch);
-        resampler.push(frame.time, &self.frame, |tick| confirmed.extend_from_slice(live.push(tick)));
+        resampler.push(time, &self.frame, |tick| confirmed.extend_from_slice(live.push(tick)));
         let fed = resampler.ticks();
         for b in confirmed.drain(..) {
             self.record(b, fed);
@@ -232,6 +276,7 @@ impl LiveStream {
     pub fn finish(&mut self) {
         self.flush();
         self.decoder = StreamDecoder::new(self.source_fps);
+        self.given = None;
         self.selected = None;
         self.state = None;
         self.frame.clear();
@@ -244,11 +289,17 @@ impl LiveStream {
     }
 
     fn select(&mut self) -> Result<(), StreamError> {
-        let names = self.decoder.names();
+        let names = self.all_names();
         let idx = match &self.opts.points {
             Some(list) => select_indices(names, list).map_err(|e| StreamError(e.to_string()))?,
             None => (0..names.len()).collect(),
         };
+        if idx.len() > MAX_STREAM_POINTS {
+            return Err(StreamError(format!(
+                "{} points, more than a stream may have ({MAX_STREAM_POINTS})",
+                idx.len()
+            )));
+        }
         self.selected = Some(idx);
         Ok(())
     }

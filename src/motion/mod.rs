@@ -22,6 +22,7 @@ pub mod select;
 pub mod skeleton;
 pub mod stream;
 pub(crate) mod text;
+pub mod vmc;
 
 pub use format::{FORMATS, Format, FormatSpec};
 pub use read::{Companion, Document, Motion, load};

@@ -7,6 +7,10 @@ use super::ParseError;
 use super::bvh::{self, Bvh};
 use super::markers::parse_csv;
 
+/// Longest BVH hierarchy a stream may send before its MOTION line (bytes): far above any
+/// skeleton's, and a bound on what a peer that never ends its hierarchy costs.
+pub const MAX_HIERARCHY_BYTES: usize = 1 << 20;
+
 /// One decoded frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StreamFrame {
@@ -95,6 +99,9 @@ impl StreamDecoder {
                 Ok(Some(StreamFrame { time, positions: clip.positions }))
             }
             State::BvhHeader(text) => {
+                if text.len() + l.len() > MAX_HIERARCHY_BYTES {
+                    return Err(format!("a BVH hierarchy longer than {MAX_HIERARCHY_BYTES} bytes (the limit)").into());
+                }
                 text.push_str(l);
                 text.push('\n');
                 if l.trim().eq_ignore_ascii_case("MOTION") {

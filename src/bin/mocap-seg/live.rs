@@ -1,24 +1,50 @@
-//! `live`: segment frames as they arrive, from standard input or a TCP connection, and print
-//! one JSON line per boundary as soon as it is confirmed (with `--provisional`, also as soon as
-//! the novelty peaks, then confirmed or withdrawn).
+//! `live`: segment frames as they arrive, from standard input, TCP connections (each a
+//! performer, served at once) or VMC senders over UDP, and print one JSON line per boundary
+//! as soon as it is confirmed (with `--provisional`, also as soon as the novelty peaks, then
+//! confirmed or withdrawn); optionally the same as OSC messages.
 
 use super::SegArgs;
 use anyhow::{Context, Result};
-use bevy_mocap_seg::analysis::stream::{LineOutcome, LiveStream, StreamReport};
+use bevy_mocap_seg::analysis::stream::LiveStream;
+use bevy_mocap_seg::serve::osc::OscOut;
+use bevy_mocap_seg::serve::vmc::VmcServer;
+use bevy_mocap_seg::serve::{End, Event, Limits, Server, Sink, serve_lines};
 use clap::Args;
 use serde_json::json;
-use std::io::{BufRead, Write};
+use std::collections::HashMap;
+use std::io::Write;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::sync::mpsc::{Receiver, sync_channel};
+use std::time::Duration;
 
 /// `mocap-seg live`.
 #[derive(Args, Debug)]
 pub struct LiveCmd {
-    /// Listen on this address (e.g. 127.0.0.1:9000) instead of reading standard input; each
-    /// connection is one stream.
-    #[arg(long, value_name = "ADDR:PORT")]
+    /// Listen on this address (e.g. 127.0.0.1:9000) for TCP connections instead of reading
+    /// standard input: each connection is one performer, all served at once.
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "vmc")]
     pub listen: Option<String>,
-    /// With --listen: stop after the first connection closes.
+    /// Take VMC (OSC over UDP, as VSeeFace, XR Animator or SlimeVR send it) on this address:
+    /// each sender is one performer.
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub vmc: Option<String>,
+    /// With --listen or --vmc: serve one performer and stop when its stream ends.
     #[arg(long)]
     pub once: bool,
+    /// Longest line a connection may send, bytes; a longer one closes it.
+    #[arg(long, value_name = "BYTES", default_value_t = Limits::default().max_line)]
+    pub max_line: usize,
+    /// Seconds of silence after which a connection or VMC sender is ended.
+    #[arg(long, value_name = "SECONDS", default_value_t = Limits::default().idle.as_secs_f64())]
+    pub idle_timeout: f64,
+    /// Performers served at once; more are turned away.
+    #[arg(long, value_name = "N", default_value_t = Limits::default().max_connections)]
+    pub max_connections: usize,
+    /// Also send each boundary as OSC messages to this address (see the README for the
+    /// address space).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub osc_out: Option<String>,
     /// Frames per second of CSV rows without a time column (overrides a BVH Frame Time).
     #[arg(long, value_name = "F")]
     pub source_fps: Option<f64>,
@@ -32,92 +58,132 @@ pub struct LiveCmd {
 
 pub fn live(cmd: &LiveCmd) -> Result<()> {
     let opts = cmd.seg.options(None, false)?;
-    // the settings are checked before anything is read; one analysis serves every
-    // connection in turn (each a new stream, numbered on)
-    let mut live = LiveStream::new(&opts, cmd.source_fps)?;
+    // the settings are checked before anything is read; every performer gets a stream of its own
+    let mut probe = LiveStream::new(&opts, cmd.source_fps)?;
     if cmd.provisional && opts.peaks.is_none() {
         anyhow::bail!("--provisional needs prominent peaks (the paper's rule decides at the peak already)");
     }
-    live.set_provisional(cmd.provisional);
-    match &cmd.listen {
-        None => {
-            let stdin = std::io::stdin();
-            run_stream(&mut live, stdin.lock(), "stdin")
-        }
-        Some(addr) => {
-            let listener = std::net::TcpListener::bind(addr).with_context(|| format!("cannot listen on {addr}"))?;
-            eprintln!("listening on {}", listener.local_addr()?);
-            for conn in listener.incoming() {
-                let conn = conn.context("accepting a connection")?;
-                let peer = conn.peer_addr().map_or("a peer".to_string(), |a| a.to_string());
-                eprintln!("stream {} from {peer}", live.stream());
-                match run_stream(&mut live, std::io::BufReader::new(conn), &peer) {
-                    // a connection whose header cannot be used ends, the server goes on
-                    Err(e) if !cmd.once => eprintln!("warning: {e:#}"),
-                    r => r?,
-                }
-                if cmd.once {
-                    break;
-                }
+    probe.set_provisional(cmd.provisional);
+    if !(cmd.idle_timeout.is_finite() && cmd.idle_timeout > 0.0 && cmd.idle_timeout <= 1e6) {
+        anyhow::bail!("--idle-timeout must be between 0 and 1e6 seconds, not {}", cmd.idle_timeout);
+    }
+    if cmd.max_line == 0 || cmd.max_connections == 0 {
+        anyhow::bail!("--max-line and --max-connections must be at least 1");
+    }
+    let limits = Limits {
+        max_line: cmd.max_line,
+        idle: Duration::from_secs_f64(cmd.idle_timeout),
+        max_connections: cmd.max_connections,
+    };
+    let osc = match &cmd.osc_out {
+        Some(a) => Some(OscOut::new(a).with_context(|| format!("cannot send OSC to {a}"))?),
+        None => None,
+    };
+    let (provisional, source_fps) = (cmd.provisional, cmd.source_fps);
+    let make = move || {
+        let mut l = LiveStream::new(&opts, source_fps).expect("the settings were accepted above");
+        l.set_provisional(provisional);
+        l
+    };
+    let mut printer = Printer { fps: probe.fps(), osc, peers: HashMap::new() };
+    // a bounded queue: a slow reader of the output slows the streams, memory stays bounded
+    let (tx, rx) = sync_channel::<Event>(4096);
+    let stop = Arc::new(AtomicBool::new(false));
+    let strict = cmd.once || (cmd.listen.is_none() && cmd.vmc.is_none());
+    let worker = if let Some(addr) = &cmd.listen {
+        let server = Server::bind(addr, limits).with_context(|| format!("cannot listen on {addr}"))?;
+        eprintln!("listening on {}", server.local_addr()?);
+        let once = cmd.once;
+        std::thread::spawn(move || server.run(make, Arc::new(tx), stop, once))
+    } else if let Some(addr) = &cmd.vmc {
+        let server = VmcServer::bind(addr, limits).with_context(|| format!("cannot take VMC on {addr}"))?;
+        eprintln!("taking VMC on {}", server.local_addr()?);
+        let once = cmd.once;
+        std::thread::spawn(move || {
+            server.run(make, &tx, &stop, once);
+            Ok(())
+        })
+    } else {
+        std::thread::spawn(move || {
+            let tx: Arc<dyn Sink> = Arc::new(tx);
+            if tx.event(Event::Opened { id: 1, peer: "stdin".into() }) {
+                serve_lines(1, std::io::stdin().lock(), &mut make(), &limits, &*tx, &stop);
             }
             Ok(())
-        }
+        })
+    };
+    let failed = printer.run(rx, strict);
+    match worker.join() {
+        Ok(r) => r.context("the server failed")?,
+        Err(_) => anyhow::bail!("the server thread failed"),
     }
+    failed.map_or(Ok(()), Err)
 }
 
-/// One connection (or standard input) to its end, as the next stream of `live`.
-fn run_stream(live: &mut LiveStream, input: impl BufRead, source: &str) -> Result<()> {
-    let out = std::io::stdout();
-    let mut out = out.lock();
-    let fps = live.fps();
-    let faults_before = live.faults();
-    let mut print = |b: StreamReport| -> Result<()> {
-        let line = json!({
-            "stream": b.stream, "level": b.boundary.level, "index": b.index,
-            "frame": b.boundary.frame, "time": b.boundary.time, "novelty": b.boundary.novelty,
-            "strength": b.boundary.strength, "scale": b.boundary.scale, "state": b.boundary.state.name(), "latency_frames": b.latency_frames,
-            "latency_seconds": b.latency_frames as f64 / fps,
-        });
-        match writeln!(out, "{line}").and_then(|_| out.flush()) {
-            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-            r => r.context("cannot write to standard output"),
-        }
-    };
-    let mut io_faults = 0;
-    // a header that cannot be used ends this connection; the next one starts afresh
-    let fail = |live: &mut LiveStream, e: anyhow::Error| {
-        live.finish();
-        live.drain().for_each(drop);
-        Err(e)
-    };
-    for (i, line) in input.lines().enumerate() {
-        let ln = i + 1;
-        let line = match line {
-            Ok(l) => l,
-            Err(e) => {
-                eprintln!("warning: {source}:{ln}: unreadable line ({e}), skipped");
-                io_faults += 1;
-                continue;
+/// Prints the events of every performer as they come.
+struct Printer {
+    fps: f64,
+    osc: Option<OscOut>,
+    peers: HashMap<usize, String>,
+}
+
+impl Printer {
+    /// Until every sender is gone; with `strict`, a stream whose header cannot be used is the
+    /// command's error.
+    fn run(&mut self, rx: Receiver<Event>, strict: bool) -> Option<anyhow::Error> {
+        let out = std::io::stdout();
+        let mut out = out.lock();
+        let mut failed = None;
+        for ev in rx {
+            match ev {
+                Event::Opened { id, peer } => {
+                    if peer != "stdin" {
+                        eprintln!("connection {id} from {peer}");
+                    }
+                    self.peers.insert(id, peer);
+                }
+                Event::Refused { peer, limit } => {
+                    eprintln!("warning: {peer} turned away: {limit} performers are served already (--max-connections)")
+                }
+                Event::Header { .. } => {}
+                Event::Report { id, report: b } => {
+                    let line = json!({
+                        "connection": id, "stream": b.stream, "level": b.boundary.level, "index": b.index,
+                        "frame": b.boundary.frame, "time": b.boundary.time, "novelty": b.boundary.novelty,
+                        "strength": b.boundary.strength, "scale": b.boundary.scale, "state": b.boundary.state.name(),
+                        "latency_frames": b.latency_frames, "latency_seconds": b.latency_frames as f64 / self.fps,
+                    });
+                    if let Some(osc) = &self.osc {
+                        osc.report(id, &b, self.fps);
+                    }
+                    match writeln!(out, "{line}").and_then(|_| out.flush()) {
+                        Ok(()) => {}
+                        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+                        Err(e) => failed = Some(anyhow::Error::new(e).context("cannot write to standard output")),
+                    }
+                }
+                Event::Fault { id, line, message } => eprintln!("warning: {}:{line}: {message}", self.peer(id)),
+                Event::Ended { id, why, frames, faults } => {
+                    let peer = self.peers.remove(&id).unwrap_or_default();
+                    match &why {
+                        End::Header(ln, e) if strict => failed = Some(anyhow::anyhow!("{peer}:{ln}: {e}")),
+                        End::Header(ln, e) => eprintln!("warning: {peer}:{ln}: {e}"),
+                        _ => {}
+                    }
+                    let why = if matches!(why, End::Header(..)) {
+                        "its header cannot be used".into()
+                    } else {
+                        why.to_string()
+                    };
+                    let plural = if frames == 1 { "" } else { "s" };
+                    eprintln!("{peer}: stream ended, {why}: {frames} frame{plural} ({faults} faults reported)");
+                }
             }
-        };
-        let outcome = match live.line(&line) {
-            Ok(o) => o,
-            Err(e) => return fail(live, anyhow::anyhow!("{source}:{ln}: {e}")),
-        };
-        match outcome {
-            LineOutcome::Skipped(why) => eprintln!("warning: {source}:{ln}: {why}"),
-            LineOutcome::Restarted(why) | LineOutcome::Bridged(why) => eprintln!("warning: {source}:{ln}: {why}"),
-            LineOutcome::Header | LineOutcome::Frame => {}
         }
-        for b in live.drain() {
-            print(b)?;
-        }
+        failed
     }
-    // the same stream's last boundaries, then the next connection is a new stream
-    live.finish();
-    for b in live.drain() {
-        print(b)?;
+
+    fn peer(&self, id: usize) -> &str {
+        self.peers.get(&id).map_or("?", String::as_str)
     }
-    eprintln!("{source}: stream ended ({} faults reported)", live.faults() - faults_before + io_faults);
-    Ok(())
 }
