@@ -1,0 +1,144 @@
+//! OSC both ways, against independent tools: python-osc (PyPI) sends VMC made from a BVH take
+//! to `live --vmc`, and its boundaries are those of the same frames read as a file; liblo's
+//! `oscdump` (Debian's liblo-tools) receives `--osc-out`, and its messages are the JSON lines.
+//!
+//! The tools are installed by `.ci/run`; with `MOCAP_SEG_REQUIRE_OSC` set (CI) their absence
+//! fails the tests, otherwise they are skipped with a message.
+
+mod common;
+
+use serde_json::Value;
+use std::io::{BufRead, BufReader, Write};
+use std::process::{Command, Stdio};
+
+fn tools_present(test: &str) -> bool {
+    let py = Command::new("python3").args(["-c", "import pythonosc"]).output().is_ok_and(|o| o.status.success());
+    let dump = Command::new("oscdump").arg("-h").output().is_ok();
+    if py && dump {
+        return true;
+    }
+    assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "{test}: python-osc or oscdump is missing");
+    eprintln!("SKIPPED {test}: python-osc (pip) or oscdump (liblo-tools) is missing");
+    false
+}
+
+fn boundaries(v: &Value) -> Vec<u64> {
+    v["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect()
+}
+
+/// The take sent as VMC by python-osc to `live --vmc` with `args`: the live boundaries, the
+/// BVH of the frames sent, and the server's error lines.
+fn vmc_run(args: &[&str], tag: &str) -> (Vec<u64>, std::path::PathBuf, String) {
+    let dir = std::env::temp_dir().join(format!("mocap-seg-vmc-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["live", "--vmc", "127.0.0.1:0", "--once", "--idle-timeout", "1"])
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    stderr.read_line(&mut first).unwrap();
+    let addr = first.trim().strip_prefix("taking VMC on ").unwrap_or_else(|| panic!("{first}")).to_string();
+    let port = addr.rsplit(':').next().unwrap();
+    let sent = dir.join("sent.bvh");
+    let tool = common::asset("../tests/tools/vmc_send.py");
+    let take = common::asset("test_mocapbank.bvh");
+    // paced a little: UDP drops what a busy receiver has no room for
+    let send = Command::new("python3")
+        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", port, sent.to_str().unwrap()])
+        .args(["--pace", "0.001", "--laps", "3"])
+        .output()
+        .unwrap();
+    assert!(send.status.success(), "{}", String::from_utf8_lossy(&send.stderr));
+    let out = child.wait_with_output().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut err).unwrap();
+    assert!(out.status.success(), "{err}");
+    let live = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["frame"].as_u64().unwrap())
+        .collect();
+    (live, sent, err)
+}
+
+#[test]
+fn vmc_from_python_osc_gives_the_boundaries_of_the_same_frames_as_a_file() {
+    if !tools_present("vmc") {
+        return;
+    }
+    for (tag, args) in [("default", vec![]), ("paper", vec!["--method", "paper"])] {
+        let (live, sent, err) = vmc_run(&args, tag);
+        // every frame arrived and none was bridged, and the stream ended as the sender stopped
+        // (three laps of the take: 44 s, long enough for the automatic window of a file)
+        assert!(
+            err.contains("stream ended, nothing received for 1 s (the idle limit): 1363 frames (0 faults"),
+            "{err}"
+        );
+        let mut seg = vec!["segment", sent.to_str().unwrap(), "--mode", "online"];
+        seg.extend(&args);
+        let file = common::run(&seg);
+        assert!(file.status.success(), "{}", String::from_utf8_lossy(&file.stderr));
+        let want = boundaries(&serde_json::from_slice(&file.stdout).unwrap());
+        assert!(!want.is_empty(), "{tag}");
+        assert_eq!(live, want, "{tag}: live VMC vs the file of the frames sent");
+        std::fs::remove_dir_all(sent.parent().unwrap()).unwrap();
+    }
+}
+
+#[test]
+fn osc_out_sends_what_the_json_lines_say_to_oscdump() {
+    if !tools_present("osc-out") {
+        return;
+    }
+    // a free UDP port for oscdump
+    let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let mut dump = Command::new("oscdump").args(["-L", &port.to_string()]).stdout(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let bvh = std::fs::read(common::asset("test_mocapbank.bvh")).unwrap();
+    let mut live = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["live", "--window", "2", "--provisional", "--osc-out", &format!("127.0.0.1:{port}")])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    live.stdin.take().unwrap().write_all(&bvh).unwrap();
+    let out = live.wait_with_output().unwrap();
+    assert!(out.status.success());
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    dump.kill().unwrap();
+    let dumped = String::from_utf8(dump.wait_with_output().unwrap().stdout).unwrap();
+    let lines: Vec<Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert!(lines.iter().any(|v| v["state"] == "provisional") && lines.iter().any(|v| v["state"] == "confirmed"));
+    // oscdump: "<timetag> <address> <types> <args...>"
+    let msgs: Vec<Vec<&str>> = dumped.lines().map(|l| l.split_whitespace().skip(1).collect()).collect();
+    let bounds: Vec<&Vec<&str>> = msgs.iter().filter(|m| m[0] == "/mocap-seg/boundary").collect();
+    let segs: Vec<&Vec<&str>> = msgs.iter().filter(|m| m[0] == "/mocap-seg/segment").collect();
+    assert_eq!(bounds.len(), lines.len(), "{dumped}");
+    let num = |s: &str| s.parse::<f64>().unwrap();
+    for (m, v) in bounds.iter().zip(&lines) {
+        assert_eq!(m[1], "iiffsii");
+        assert_eq!(num(m[2]), v["connection"].as_f64().unwrap());
+        assert_eq!(num(m[3]), v["index"].as_f64().unwrap());
+        let t = v["frame"].as_f64().unwrap() / 30.0;
+        assert!((num(m[4]) - t).abs() < 2e-6, "{m:?} vs {v}");
+        assert!((num(m[5]) - v["strength"].as_f64().unwrap()).abs() < 2e-6, "{m:?} vs {v}");
+        assert_eq!(m[6].trim_matches('"'), v["state"].as_str().unwrap());
+        assert_eq!(num(m[7]), v["level"].as_f64().unwrap());
+        assert_eq!(num(m[8]), v["frame"].as_f64().unwrap());
+    }
+    // a segment message for each confirmed boundary, numbered as it
+    let confirmed: Vec<&Value> = lines.iter().filter(|v| v["state"] == "confirmed").collect();
+    assert_eq!(segs.len(), confirmed.len());
+    for (m, v) in segs.iter().zip(confirmed) {
+        assert_eq!(m[1], "iiifi");
+        assert_eq!(num(m[4]), v["index"].as_f64().unwrap());
+        assert_eq!(m[6], "-1", "no kinds live");
+    }
+}
