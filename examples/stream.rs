@@ -1,7 +1,7 @@
 //! A skeleton driven by a live stream and segmented as the frames arrive. The example starts
 //! its own sender: a thread that serves the bundled BVH take over TCP in real time (the
 //! hierarchy, then a frame line per frame time), the way a mocap server would; the plugin's
-//! `MotionStream` connects to it, spawns the skeleton and segments it.
+//! `MotionStream` connects to it, spawns a performer with its skeleton and segments it.
 //!
 //! ```text
 //! cargo run --release --example stream
@@ -17,7 +17,7 @@ use std::io::Write;
 use std::net::TcpListener;
 
 #[derive(Resource)]
-struct Avatar(Entity);
+struct Source(Entity);
 
 fn main() -> AppExit {
     let take = format!("{}/assets/test_mocapbank.bvh", env!("CARGO_MANIFEST_DIR"));
@@ -48,7 +48,7 @@ fn main() -> AppExit {
     let mut app = App::new();
     app.add_plugins((DefaultPlugins, EguiPlugin::default(), MocapSegPlugin, screenshot::ScreenshotPlugin));
     let avatar = app.world_mut().spawn((MotionStream::connect(addr.to_string()), Segmenter::window_seconds(4.0))).id();
-    app.insert_resource(Avatar(avatar))
+    app.insert_resource(Source(avatar))
         .add_systems(Startup, |mut commands: Commands| {
             commands.spawn((
                 Camera3d::default(),
@@ -65,14 +65,14 @@ fn main() -> AppExit {
     app.run()
 }
 
-/// The camera frames the skeleton, whatever its units (this take is in centimetres).
+/// The camera frames the performer's skeleton, whatever its units (this take is in
+/// centimetres).
 fn follow(
-    avatar: Res<Avatar>,
-    joints: Query<&bevy_mocap_seg::plugin::SkeletonJoints>,
+    joints: Query<&bevy_mocap_seg::plugin::SkeletonJoints, With<Performer>>,
     globals: Query<&GlobalTransform>,
     mut cams: Query<&mut Transform, With<Camera3d>>,
 ) {
-    let Ok(sk) = joints.get(avatar.0) else { return };
+    let Some(sk) = joints.iter().next() else { return };
     let p: Vec<Vec3> = sk.joints.iter().filter_map(|&j| globals.get(j).ok()).map(|g| g.translation()).collect();
     if p.is_empty() {
         return;
@@ -87,12 +87,13 @@ fn follow(
 
 fn panel(
     mut contexts: EguiContexts,
-    avatar: Res<Avatar>,
-    q: Query<(&StreamStatus, Option<&CurrentSegment>)>,
+    source: Res<Source>,
+    status: Query<&StreamStatus>,
+    performer: Query<&CurrentSegment, With<Performer>>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
-    let Ok((status, current)) = q.get(avatar.0) else { return Ok(()) };
-    let current = current.copied().unwrap_or_default();
+    let Ok(status) = status.get(source.0) else { return Ok(()) };
+    let current = performer.iter().next().copied().unwrap_or_default();
     let [r, g, b] = current.srgb();
     egui::Window::new("stream").default_pos([12.0, 12.0]).resizable(false).show(ctx, |ui| {
         ui.label(if status.connected { "connected" } else { "connecting" });

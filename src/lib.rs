@@ -47,8 +47,8 @@ pub mod prelude {
     #[cfg(feature = "bevy")]
     pub use crate::plugin::{
         ColorBy, CurrentSegment, FinishSegmentation, MocapSegPlugin, MocapSegSettings, MocapSegSystems, MotionAsset,
-        MotionClipRoot, MotionStream, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker, SegmentationPlugin,
-        Segmenter, Segments, StreamInputPlugin, StreamStatus,
+        MotionClipRoot, MotionStream, Performer, PlayOnce, SegmentBoundary, SegmentLive, SegmentMarker,
+        SegmentationPlugin, Segmenter, Segments, StreamInputPlugin, StreamStatus,
     };
     pub use crate::segment::Store;
 }

@@ -576,14 +576,21 @@ fn update_until(app: &mut App, mut done: impl FnMut(&App) -> bool) {
     }
 }
 
+/// The performer entity of `stream` with this id.
+fn performer_of(app: &mut App, stream: Entity, id: usize) -> Option<Entity> {
+    use bevy_mocap_seg::plugin::Performer;
+    let mut q = app.world_mut().query::<(Entity, &Performer, &ChildOf)>();
+    q.iter(app.world()).find(|(_, p, c)| p.id == id && c.parent() == stream).map(|(e, _, _)| e)
+}
+
 #[test]
-fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
-    use bevy_mocap_seg::plugin::{MotionStream, SkeletonJoints, StreamStatus};
+fn a_socket_stream_drives_a_skeleton_per_performer_and_gives_the_files_online_boundaries() {
+    use bevy_mocap_seg::plugin::{MotionStream, Performer, SkeletonJoints, StreamStatus};
     use std::io::Write;
     let (csv, want, names, last) = stream_csv_and_file_boundaries(4.0);
     assert!(want.len() > 3);
     let mut app = headless_app();
-    // placed away from the origin: the joints are its children, in its frame
+    // placed away from the origin: the performers and their joints are its children
     let origin = Vec3::new(2.0, 0.0, -1.0);
     let listen = app
         .world_mut()
@@ -609,42 +616,55 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
             conn.write_all(csv.as_bytes()).unwrap();
         })
     };
-    // two connections in turn to the listening one, each a new stream of the same take
-    for round in 1..=2 {
-        let mut s = std::net::TcpStream::connect(addr).unwrap();
-        // with a garbage line: reported, and the boundaries stay
-        let mut lines: Vec<&str> = csv.lines().collect();
-        lines.insert(30, "not,a,row");
-        s.write_all((lines.join("\n") + "\n").as_bytes()).unwrap();
-        drop(s);
-        update_until(&mut app, |app| status(app, listen).ended == round);
-        let seen = app.world().resource::<Seen>().boundaries.get(&listen).cloned().unwrap_or_default();
-        let frames: Vec<usize> = seen.iter().map(|b| b.frame).collect();
-        assert_eq!(frames.len(), round * want.len(), "round {round}: {frames:?}");
-        assert_eq!(frames[(round - 1) * want.len()..], want[..], "round {round}");
-        assert!(seen[(round - 1) * want.len()..].iter().enumerate().all(|(k, b)| b.index == k + 1));
-        // the live track holds this stream's boundaries only, and the colour follows them
-        let segs = app.world().get::<Segments>(listen).unwrap();
-        assert_eq!(segs.levels[0].boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
-        assert_eq!(app.world().get::<CurrentSegment>(listen).unwrap().index, want.len());
-        let st = status(&app, listen);
-        assert_eq!(st.faults, round, "one garbage line per round: {st:?}");
+    // with a garbage line: reported, and the boundaries stay
+    let mut lines: Vec<&str> = csv.lines().collect();
+    lines.insert(30, "not,a,row");
+    let sent = lines.join("\n") + "\n";
+    // one connection, then another after it, then two at once: each a performer of its own
+    for (round, ids) in [(1, vec![1]), (2, vec![2]), (3, vec![3, 4])] {
+        let socks: Vec<_> = ids.iter().map(|_| std::net::TcpStream::connect(addr).unwrap()).collect();
+        for mut s in socks {
+            s.write_all(sent.as_bytes()).unwrap();
+        }
+        update_until(&mut app, |app| status(app, listen).ended == *ids.last().unwrap());
+        for &id in &ids {
+            let p = performer_of(&mut app, listen, id).unwrap_or_else(|| panic!("performer {id}"));
+            let seen = app.world().resource::<Seen>().boundaries.get(&p).cloned().unwrap_or_default();
+            assert_eq!(seen.iter().map(|b| b.frame).collect::<Vec<_>>(), want, "round {round}, performer {id}");
+            assert!(seen.iter().enumerate().all(|(k, b)| b.index == k + 1));
+            // its live track holds its boundaries, and its colour follows them
+            let segs = app.world().get::<Segments>(p).unwrap();
+            assert_eq!(segs.levels[0].boundaries.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
+            assert_eq!(app.world().get::<CurrentSegment>(p).unwrap().index, want.len());
+            let perf = app.world().get::<Performer>(p).unwrap();
+            assert_eq!((perf.faults, perf.connected), (1, false), "one garbage line each: {perf:?}");
+            assert_eq!(perf.ended.as_deref(), Some("closed by the peer"));
+        }
+        // the performers that had ended made room when the next one came
+        if round > 1 {
+            assert!(performer_of(&mut app, listen, ids[0] - 1).is_none(), "round {round}");
+        }
+        assert_eq!(status(&app, listen).faults, *ids.last().unwrap());
     }
-    // the skeleton: one joint per point, named, at the last frame's positions in the world
+    // each skeleton: one joint per point, named, at the last frame's positions in the world
     app.update();
-    let sk = app.world().get::<SkeletonJoints>(listen).unwrap().clone();
-    assert_eq!(sk.names, names);
-    for (k, &j) in sk.joints.iter().enumerate() {
-        let t = app.world().get::<GlobalTransform>(j).unwrap().translation();
-        let p = origin + Vec3::new(last[3 * k] as f32, last[3 * k + 1] as f32, last[3 * k + 2] as f32);
-        assert!((t - p).length() < 1e-5, "joint {k}: {t} vs {p}");
+    for id in [3, 4] {
+        let p = performer_of(&mut app, listen, id).unwrap();
+        let sk = app.world().get::<SkeletonJoints>(p).unwrap().clone();
+        assert_eq!(sk.names, names);
+        for (k, &j) in sk.joints.iter().enumerate() {
+            let t = app.world().get::<GlobalTransform>(j).unwrap().translation();
+            let want = origin + Vec3::new(last[3 * k] as f32, last[3 * k + 1] as f32, last[3 * k + 2] as f32);
+            assert!((t - want).length() < 1e-5, "performer {id}, joint {k}: {t} vs {want}");
+        }
     }
     // the connecting one got the same boundaries from its server
     sender.join().unwrap();
     update_until(&mut app, |app| status(app, connect).ended == 1);
-    let seen = app.world().resource::<Seen>().boundaries.get(&connect).cloned().unwrap_or_default();
+    let p = performer_of(&mut app, connect, 1).unwrap();
+    let seen = app.world().resource::<Seen>().boundaries.get(&p).cloned().unwrap_or_default();
     assert_eq!(seen.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
-    // despawning the entity stops its thread: the port is free again
+    // despawning the entity stops its threads: the port is free again
     app.world_mut().despawn(listen);
     app.update();
     let start = std::time::Instant::now();
@@ -652,6 +672,53 @@ fn a_socket_stream_drives_a_skeleton_and_gives_the_files_online_boundaries() {
         assert!(start.elapsed().as_secs() < 10, "the stream thread kept its port");
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// VMC from python-osc (the independent sender of tests/osc.rs) drives a performer whose
+/// boundaries are those of the frames it sent, read as a file.
+#[test]
+fn a_vmc_sender_is_a_performer_with_the_boundaries_of_its_frames() {
+    use bevy_mocap_seg::plugin::{MotionStream, Performer, SkeletonJoints, StreamStatus};
+    let py = std::process::Command::new("python3").args(["-c", "import pythonosc"]).output();
+    if !py.is_ok_and(|o| o.status.success()) {
+        assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "python-osc is missing");
+        eprintln!("SKIPPED vmc: python-osc is missing");
+        return;
+    }
+    let mut app = headless_app();
+    let mut ms = MotionStream::vmc("127.0.0.1:0");
+    ms.limits.idle = Duration::from_secs(1);
+    let stream = app.world_mut().spawn((ms, Segmenter::window_seconds(4.0))).id();
+    let status = |app: &App| app.world().get::<StreamStatus>(stream).cloned().unwrap_or_default();
+    update_until(&mut app, |app| status(app).local_addr.is_some());
+    let port = status(&app).local_addr.unwrap().port().to_string();
+    let dir = std::env::temp_dir().join(format!("mocap-seg-plugin-vmc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sent = dir.join("sent.bvh");
+    let tool = common::asset("../tests/tools/vmc_send.py");
+    let take = common::asset("test_mocapbank.bvh");
+    let mut sender = std::process::Command::new("python3")
+        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", &port, sent.to_str().unwrap()])
+        .args(["--pace", "0.001"])
+        .spawn()
+        .unwrap();
+    // the app updates meanwhile, as a game does
+    update_until(&mut app, |app| status(app).ended == 1);
+    assert!(sender.wait().unwrap().success());
+    let p = performer_of(&mut app, stream, 1).unwrap();
+    let perf = app.world().get::<Performer>(p).unwrap().clone();
+    assert_eq!((perf.frames, perf.faults), (455, 0), "{perf:?}");
+    let names = &app.world().get::<SkeletonJoints>(p).unwrap().names;
+    assert_eq!(names.len(), 19);
+    assert!(names.iter().any(|n| n == "LeftUpperLeg"));
+    let file = load(&sent, &LoadOptions::default()).unwrap();
+    let mut opts = AnalysisOptions { mode: Mode::Online, ..AnalysisOptions::default() };
+    opts.levels = vec![SegmentOptions::window_seconds(4.0)];
+    let want: Vec<usize> = analyze(&file, &opts).unwrap().levels[0].boundaries.iter().map(|b| b.frame).collect();
+    let seen = app.world().resource::<Seen>().boundaries.get(&p).cloned().unwrap_or_default();
+    assert!(!want.is_empty());
+    assert_eq!(seen.iter().map(|b| b.frame).collect::<Vec<_>>(), want);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// FBX takes and C3D captures load as motion assets like BVH: every C3D sample as its

@@ -20,7 +20,7 @@
 //!   its `AnimationClip`;
 //! - [`spawn`]: [`MotionClipRoot`] spawns the skeleton and plays it;
 //! - [`live`]: the live segmenter system;
-//! - [`stream`]: [`MotionStream`] drives and segments a skeleton from a socket;
+//! - [`stream`]: [`MotionStream`] drives and segments skeletons from the network, one [`Performer`] per connection or VMC sender;
 //! - [`known`]: the segments of clips known in advance, their [`SegmentMarker`] events and
 //!   the [`SegmentBoundary`] sent at each;
 //! - [`components`]: the plain data types;
@@ -54,7 +54,7 @@ pub use library::{LibraryClip, MotionLibrary, MotionLibraryLoader, PlayLibraryCl
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
 pub use loops::{LoopSearch, PlayLoop, SegmentLoop, SegmentLoops};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
-pub use stream::{MotionStream, StreamSource, StreamStatus};
+pub use stream::{MotionStream, Performer, StreamSource, StreamStatus};
 
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
@@ -170,6 +170,7 @@ impl Plugin for StreamInputPlugin {
     fn build(&self, app: &mut App) {
         app.register_type::<MotionStream>()
             .register_type::<StreamStatus>()
+            .register_type::<Performer>()
             .register_type::<stream::StreamWorker>()
             .add_systems(
                 Update,

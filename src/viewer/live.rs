@@ -1,14 +1,14 @@
-//! The viewer on a live stream (`mocap-seg view --listen ADDR` or `--connect ADDR`): the
-//! plugin's [`MotionStream`] drives a solid skeleton in the colour of its current segment
-//! (paler from a provisional boundary until it is confirmed or withdrawn), with a status
-//! panel. With a screenshot request, the first stream is played to its end,
-//! its last frame rendered to a PNG and a JSON line printed.
+//! The viewer on live streams (`mocap-seg view --listen ADDR`, `--vmc ADDR` or `--connect
+//! ADDR`): the plugin's [`MotionStream`] drives a solid skeleton per performer, each in the
+//! colour of its current segment (paler from a provisional boundary until it is confirmed or
+//! withdrawn), with a status panel. With a screenshot request, the first performer's stream
+//! is played to its end, its last frame rendered to a PNG and a JSON line printed.
 
 use super::scene::{self, OrbitCamera, SolidParts, SolidSkeleton};
 use crate::analysis::AnalysisOptions;
 use crate::plugin::{
-    BoundaryState, CurrentSegment, MocapSegPlugin, SegmentBoundary, Segmenter, Segments, SkeletonJoints, StreamSource,
-    StreamStatus, stream::MotionStream,
+    BoundaryState, CurrentSegment, MocapSegPlugin, Performer, SegmentBoundary, Segmenter, Segments, SkeletonJoints,
+    StreamSource, StreamStatus, stream::MotionStream,
 };
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Capturing, Screenshot, save_to_disk};
@@ -34,8 +34,9 @@ pub struct LiveViewOptions {
 // live streams have no kinds yet (they are grouped once a take is known): colours follow
 // the segment
 
-/// The segment a provisional boundary has started, until the peak rule decides on it.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// The segment a provisional boundary has started, until the peak rule decides on it (one
+/// per performer).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct Provisional {
     /// The provisional boundary's frame and the segment number it starts.
     pub pending: Option<(usize, usize)>,
@@ -67,11 +68,10 @@ impl Provisional {
     }
 }
 
-/// The streamed avatar, and the screenshot's progress.
+/// The stream entity (its performers are the avatars), and the screenshot's progress.
 #[derive(Resource)]
 struct LiveView {
-    avatar: Entity,
-    provisional: Provisional,
+    stream: Entity,
     screenshot: Option<PathBuf>,
     settled: u32,
     waited: u32,
@@ -99,11 +99,20 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
         // a paler colour from the novelty's peak on (the paper's rule decides at the peak)
         provisional: a.peaks.is_some(),
     };
-    let stream = MotionStream { source: opts.source.clone(), source_fps: opts.source_fps };
-    let avatar = app.world_mut().spawn((stream, segmenter, SolidSkeleton { radius: 0.03 })).id();
+    let limits = crate::serve::Limits::default();
+    let stream = MotionStream { source: opts.source.clone(), source_fps: opts.source_fps, limits };
+    let stream = app.world_mut().spawn((stream, segmenter)).id();
+    // every performer gets a solid body, and its parts go when it goes
+    app.add_observer(|add: On<Add, Performer>, mut commands: Commands| {
+        commands.entity(add.entity).insert((SolidSkeleton { radius: 0.03 }, Provisional::default()));
+    })
+    .add_observer(|rm: On<Remove, SolidParts>, parts: Query<&SolidParts>, mut commands: Commands| {
+        for e in parts.get(rm.entity).into_iter().flat_map(SolidParts::entities) {
+            commands.entity(e).try_despawn();
+        }
+    });
     app.insert_resource(LiveView {
-        avatar,
-        provisional: Provisional::default(),
+        stream,
         screenshot: opts.screenshot,
         settled: 0,
         waited: 0,
@@ -127,17 +136,15 @@ pub fn run_live(opts: LiveViewOptions) -> AppExit {
     app.run()
 }
 
-/// The camera looks at the skeleton's centre (at a standing height), the way the file
+/// The camera looks at the performers' centre (at a standing height), the way the file
 /// viewer follows its avatar.
 fn follow_joints(
-    view: Res<LiveView>,
-    joints: Query<&SkeletonJoints>,
+    joints: Query<&SkeletonJoints, With<Performer>>,
     globals: Query<&GlobalTransform>,
     mut cams: Query<&mut OrbitCamera>,
 ) {
-    let Ok(sk) = joints.get(view.avatar) else { return };
     let (mut sum, mut n) = (Vec3::ZERO, 0.0);
-    for g in sk.joints.iter().filter_map(|&j| globals.get(j).ok()) {
+    for g in joints.iter().flat_map(|sk| sk.joints.iter()).filter_map(|&j| globals.get(j).ok()) {
         sum += g.translation();
         n += 1.0;
     }
@@ -153,79 +160,91 @@ fn follow_joints(
     }
 }
 
-/// Follows the stream's provisional boundaries.
-fn follow_provisional(mut view: ResMut<LiveView>, mut boundaries: MessageReader<SegmentBoundary>) {
-    let avatar = view.avatar;
-    for b in boundaries.read().filter(|b| b.entity == avatar) {
-        view.provisional.on_boundary(b.level, b.frame, b.index, b.state);
+/// Follows each performer's provisional boundaries.
+fn follow_provisional(mut q: Query<&mut Provisional>, mut boundaries: MessageReader<SegmentBoundary>) {
+    for b in boundaries.read() {
+        if let Ok(mut p) = q.get_mut(b.entity) {
+            p.on_boundary(b.level, b.frame, b.index, b.state);
+        }
     }
 }
 
-/// Draws the avatar paler while a provisional boundary is pending (after the segment colour
+/// Draws each avatar paler while a provisional boundary is pending (after the segment colour
 /// is applied, so it wins).
 fn tint_provisional(
-    view: Res<LiveView>,
-    q: Query<(&SolidParts, &CurrentSegment)>,
+    q: Query<(&SolidParts, &CurrentSegment, &Provisional)>,
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
-    let Ok((parts, current)) = q.get(view.avatar) else { return };
-    let [r, g, b] = view.provisional.srgb(current);
-    let want = Color::srgb_u8(r, g, b);
-    // (only a real change touches the material, so its change detection stays quiet)
-    if materials.get(&parts.material).is_some_and(|m| m.base_color != want)
-        && let Some(mut m) = materials.get_mut(&parts.material)
-    {
-        m.base_color = want;
+    for (parts, current, provisional) in &q {
+        let [r, g, b] = provisional.srgb(current);
+        let want = Color::srgb_u8(r, g, b);
+        // (only a real change touches the material, so its change detection stays quiet)
+        if materials.get(&parts.material).is_some_and(|m| m.base_color != want)
+            && let Some(mut m) = materials.get_mut(&parts.material)
+        {
+            m.base_color = want;
+        }
     }
 }
 
-/// Where the stream comes from, how it is going, and the segment shown.
+/// The first performer's entity (the one a screenshot shows), if it has come.
+fn first_performer<'a>(performers: impl Iterator<Item = (Entity, &'a Performer)>) -> Option<Entity> {
+    performers.min_by_key(|(_, p)| p.id).map(|(e, _)| e)
+}
+
+/// Where the stream comes from, how it is going, and each performer's segment.
 fn panel(
     mut contexts: EguiContexts,
     view: Res<LiveView>,
-    q: Query<(&StreamStatus, Option<&Segments>, Option<&CurrentSegment>)>,
+    status: Query<&StreamStatus>,
+    performers: Query<(&Performer, Option<&Segments>, &CurrentSegment, &Provisional)>,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
-    let Ok((status, segments, current)) = q.get(view.avatar) else { return Ok(()) };
+    let Ok(status) = status.get(view.stream) else { return Ok(()) };
     egui::Window::new("stream").default_pos([12.0, 12.0]).resizable(false).show(ctx, |ui| {
         match status.local_addr {
             Some(a) => ui.label(format!("listening on {a}")),
             None => ui.label("connecting"),
         };
-        ui.label(if status.connected { "connected" } else { "waiting for a stream" });
-        ui.label(format!("{} frames, {} faults, {} streams ended", status.frames, status.faults, status.ended));
+        ui.label(format!(
+            "{} performers streaming, {} frames, {} faults, {} streams ended",
+            status.performers, status.frames, status.faults, status.ended
+        ));
         if let Some(f) = &status.last_fault {
             ui.label(format!("last fault: {f}"));
         }
-        let found = segments.and_then(|s| s.levels.first()).map_or(0, |l| l.boundaries.len());
-        let index = current.map_or(0, |c| c.index);
-        let [r, g, b] = current.copied().unwrap_or_default().srgb();
-        ui.horizontal(|ui| {
-            ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
-            ui.label(format!("segment {} ({found} boundaries in this stream)", index + 1));
-        });
-        if let Some((_, next)) = view.provisional.pending {
-            let [r, g, b] = current.map_or([200; 3], |c| view.provisional.srgb(c));
+        let mut list: Vec<_> = performers.iter().collect();
+        list.sort_by_key(|(p, ..)| p.id);
+        for (p, segments, current, provisional) in list {
+            let found = segments.and_then(|s| s.levels.first()).map_or(0, |l| l.boundaries.len());
+            let [r, g, b] = provisional.srgb(current);
             ui.horizontal(|ui| {
                 ui.colored_label(egui::Color32::from_rgb(r, g, b), "■");
-                ui.label(format!("segment {} begins? (provisional: the novelty has peaked)", next + 1));
+                let state = if p.connected { "" } else { " (ended)" };
+                ui.label(format!("{} {}: segment {} ({found} boundaries){state}", p.id, p.peer, current.index + 1));
             });
+            if let Some((_, next)) = provisional.pending {
+                ui.label(format!("   segment {} begins? (provisional: the novelty has peaked)", next + 1));
+            }
         }
     });
     Ok(())
 }
 
 /// Prints the listening address once; with a screenshot request, waits for the first
-/// stream's end, renders its last frame and exits.
+/// performer's stream to end, renders its last frame and exits.
+#[allow(clippy::too_many_arguments)]
 fn screenshot_driver(
     mut commands: Commands,
     mut view: ResMut<LiveView>,
-    q: Query<(&StreamStatus, Option<&CurrentSegment>, Option<&Segments>, Option<&SolidParts>)>,
+    status: Query<&StreamStatus>,
+    performers: Query<(Entity, &Performer)>,
+    q: Query<(&Performer, &CurrentSegment, &Segments, Option<&SolidParts>, &Provisional)>,
     capturing: Query<(), With<Capturing>>,
     ready: Res<scene::PipelinesReady>,
     mut exit: MessageWriter<AppExit>,
 ) {
-    let Ok((status, current, segments, parts)) = q.get(view.avatar) else { return };
+    let Ok(status) = status.get(view.stream) else { return };
     if !view.said_addr && status.local_addr.is_some() {
         view.said_addr = true;
         if let Some(a) = status.local_addr {
@@ -233,7 +252,9 @@ fn screenshot_driver(
         }
     }
     let Some(path) = view.screenshot.clone() else { return };
-    if status.ended == 0 || parts.is_none() {
+    let Some(first) = first_performer(performers.iter()) else { return };
+    let Ok((performer, current, segments, parts, provisional)) = q.get(first) else { return };
+    if performer.connected || parts.is_none() {
         return;
     }
     view.waited += 1;
@@ -250,7 +271,7 @@ fn screenshot_driver(
     // a few frames for the pose, the colour and the render to catch up, and the stream's last
     // decisions (a provisional boundary confirmed or withdrawn by its flush) to arrive
     // (bounded: a busy machine renders slowly, but does not stop)
-    if view.settled < 12 || (view.provisional.pending.is_some() && view.settled < 240) {
+    if view.settled < 12 || (provisional.pending.is_some() && view.settled < 240) {
         return;
     }
     match view.capturing {
@@ -262,16 +283,14 @@ fn screenshot_driver(
             view.capturing = Some(k + 1);
             let written = std::fs::metadata(&path).is_ok_and(|m| m.len() > 0);
             if k > 2 && capturing.is_empty() && written {
-                let current = current.copied().unwrap_or_default();
-                let boundaries: Vec<usize> = segments
-                    .and_then(|s| s.levels.first())
-                    .map_or_else(Vec::new, |l| l.boundaries.iter().map(|b| b.frame).collect());
+                let boundaries: Vec<usize> =
+                    segments.levels.first().map_or_else(Vec::new, |l| l.boundaries.iter().map(|b| b.frame).collect());
                 println!(
                     "{}",
                     serde_json::json!({
                         "screenshot": path.display().to_string(),
-                        "frames": status.frames,
-                        "faults": status.faults,
+                        "frames": performer.frames,
+                        "faults": performer.faults,
                         "boundaries": boundaries,
                         "segment": current.index,
                         "segment_color": current.srgb(),

@@ -10,12 +10,16 @@ use std::process::ExitCode;
 #[derive(Args, Debug)]
 pub struct ViewCmd {
     /// Motion file [default: the bundled CMU clip].
-    #[arg(conflicts_with_all = ["listen", "connect"], help = format!("Motion file: {} [default: the bundled CMU clip]", bevy_mocap_seg::motion::format::extension_list()))]
+    #[arg(conflicts_with_all = ["listen", "connect", "vmc"], help = format!("Motion file: {} [default: the bundled CMU clip]", bevy_mocap_seg::motion::format::extension_list()))]
     pub file: Option<PathBuf>,
-    /// A live avatar instead of a file: take streams (CSV rows or a BVH stream, as for
-    /// `mocap-seg live`) from connections to this address (port 0 picks one, printed).
-    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "connect")]
+    /// Live avatars instead of a file: take streams (CSV rows or a BVH stream, as for
+    /// `mocap-seg live`) from connections to this address (port 0 picks one, printed), one
+    /// avatar per connection.
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with_all = ["connect", "vmc"])]
     pub listen: Option<String>,
+    /// Live avatars from VMC senders (OSC over UDP) on this address, one per sender.
+    #[arg(long, value_name = "ADDR:PORT", conflicts_with = "connect")]
+    pub vmc: Option<String>,
     /// A live avatar from a server sending frames at this address (reconnects when it closes).
     #[arg(long, value_name = "ADDR:PORT")]
     pub connect: Option<String>,
@@ -38,7 +42,7 @@ pub struct ViewCmd {
     pub force: bool,
     /// Play the clip for this many seconds, then print its frame times (mean, median, p95,
     /// p99, max in ms) as a JSON line and exit: how smooth the viewer is in this build.
-    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["screenshot", "listen", "connect"])]
+    #[arg(long, value_name = "SECONDS", conflicts_with_all = ["screenshot", "listen", "connect", "vmc"])]
     pub frame_stats: Option<f64>,
     /// What the avatar's and the timeline's colours follow: each segment, or its kind (every
     /// occurrence of an action in one colour); the top bar switches it.
@@ -46,11 +50,11 @@ pub struct ViewCmd {
     pub color_by: String,
     /// Start with the "loop" toggle on: the loop of the segment under the playhead plays over
     /// and over (the screenshot's JSON line names it).
-    #[arg(long = "loop", conflicts_with_all = ["listen", "connect"])]
+    #[arg(long = "loop", conflicts_with_all = ["listen", "connect", "vmc"])]
     pub play_loop: bool,
     /// The `batch` library (RESULTS folder) that holds the take: the top bar gets a tag field
     /// that tags the segment under the playhead, or its kind, in it (as `mocap-seg tag`).
-    #[arg(long, value_name = "RESULTS", conflicts_with_all = ["listen", "connect"])]
+    #[arg(long, value_name = "RESULTS", conflicts_with_all = ["listen", "connect", "vmc"])]
     pub library: Option<PathBuf>,
     /// With --screenshot and --library: tag the library's segment at --at with TAG first (the
     /// JSON line says what was tagged).
@@ -97,9 +101,11 @@ pub fn view(cmd: &ViewCmd) -> Result<ExitCode> {
     for l in analysis.levels.iter().filter(|l| !matches!(l.window, bevy_mocap_seg::segment::Width::Auto(_))) {
         l.resolve(analysis.fps)?;
     }
-    if let Some(source) = match (&cmd.listen, &cmd.connect) {
-        (Some(a), _) => Some(bevy_mocap_seg::plugin::StreamSource::Listen(a.clone())),
-        (_, Some(a)) => Some(bevy_mocap_seg::plugin::StreamSource::Connect(a.clone())),
+    use bevy_mocap_seg::plugin::StreamSource;
+    if let Some(source) = match (&cmd.listen, &cmd.vmc, &cmd.connect) {
+        (Some(a), _, _) => Some(StreamSource::Listen(a.clone())),
+        (_, Some(a), _) => Some(StreamSource::Vmc(a.clone())),
+        (_, _, Some(a)) => Some(StreamSource::Connect(a.clone())),
         _ => None,
     } {
         // the settings are checked before the window opens
