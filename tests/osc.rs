@@ -99,15 +99,22 @@ fn osc_out_sends_what_the_json_lines_say_to_oscdump() {
     let port = std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let mut dump = Command::new("oscdump").args(["-L", &port.to_string()]).stdout(Stdio::piped()).spawn().unwrap();
     std::thread::sleep(std::time::Duration::from_millis(500));
-    let bvh = std::fs::read(common::asset("test_mocapbank.bvh")).unwrap();
+    // the bundled take at exactly 30 fps (its clock is the analysis rate: live and file
+    // interpolate nothing)
+    let dir = std::env::temp_dir().join(format!("mocap-seg-osc-out-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("take.csv");
+    let made = common::run(&["positions", "assets/86_01.amc", "--fps", "30", "-o", csv.to_str().unwrap()]);
+    assert!(made.status.success());
+    let text = std::fs::read(&csv).unwrap();
     let mut live = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["live", "--window", "2", "--provisional", "--osc-out", &format!("127.0.0.1:{port}")])
+        .args(["live", "--window", "4", "--provisional", "--osc-out", &format!("127.0.0.1:{port}"), "--osc-novelty"])
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
-    live.stdin.take().unwrap().write_all(&bvh).unwrap();
+    live.stdin.take().unwrap().write_all(&text).unwrap();
     let out = live.wait_with_output().unwrap();
     assert!(out.status.success());
     std::thread::sleep(std::time::Duration::from_millis(500));
@@ -141,4 +148,22 @@ fn osc_out_sends_what_the_json_lines_say_to_oscdump() {
         assert_eq!(num(m[4]), v["index"].as_f64().unwrap());
         assert_eq!(m[6], "-1", "no kinds live");
     }
+    // the novelty, one message per analysis frame, is the file's smoothed curve
+    let file = common::run(&["segment", csv.to_str().unwrap(), "--window", "4", "--mode", "online", "--curves"]);
+    let doc: Value = serde_json::from_slice(&file.stdout).unwrap();
+    let curve = doc["curves"]["novelty_filtered"].as_array().unwrap();
+    let novelty: Vec<&Vec<&str>> = msgs.iter().filter(|m| m[0] == "/mocap-seg/novelty").collect();
+    // (every frame's, from the curve's first value; the last window's values come with the
+    // stream's end, as its flush, and are not sent)
+    let first = curve.iter().position(|v| v.is_number()).unwrap();
+    assert!(novelty.len() > curve.len() - first - 120, "{} of {}", novelty.len(), curve.len() - first);
+    for (k, m) in novelty.iter().enumerate() {
+        assert_eq!(m[1], "iif");
+        let frame = num(m[3]) as usize;
+        assert_eq!(frame, first + k, "one message per frame, in order");
+        let want = curve[frame].as_f64().unwrap_or_else(|| panic!("frame {frame} has no value in the file"));
+        // (oscdump prints 6 decimals)
+        assert!((num(m[4]) - want).abs() < 6e-7 + 1e-6 * want.abs(), "frame {frame}: {} vs {want}", m[4]);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }

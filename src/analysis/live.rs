@@ -273,6 +273,12 @@ impl LiveAnalyzer {
         &self.params
     }
 
+    /// Level `level`'s newest smoothed novelty value and the frame it belongs to (an
+    /// automatic level: its octave's average; `None` before the first value).
+    pub fn novelty(&self, level: usize) -> Option<(usize, f64)> {
+        self.route.latest.get(level).copied().flatten()
+    }
+
     /// Frames pushed since the stream started.
     pub fn frames(&self) -> usize {
         self.frames

@@ -82,6 +82,8 @@ pub(super) struct Router {
     recent: Vec<Option<Recent>>,
     /// Whether boundaries are announced provisionally before the peak rule decides.
     pub(super) provisional: bool,
+    /// Per level: its newest smoothed novelty value and that value's frame.
+    pub(super) latest: Vec<Option<(usize, f64)>>,
 }
 
 impl Router {
@@ -102,6 +104,7 @@ impl Router {
             fps: opts.fps,
             recent: Vec::new(),
             provisional: false,
+            latest: vec![None; params.len()],
         };
         for (level, p) in params.iter().enumerate() {
             let auto = opts.levels.get(level).filter(|l| matches!(l.window, Width::Auto(_)));
@@ -189,6 +192,7 @@ impl Router {
         self.mixes.iter_mut().flatten().for_each(OctaveMix::reset);
         self.pickers.iter_mut().flatten().for_each(PeakPicker::reset);
         self.recent.iter_mut().flatten().for_each(|r| r.values.clear());
+        self.latest.iter_mut().for_each(|l| *l = None);
         for e in self.early.iter_mut().flatten() {
             e.picker.reset();
             e.announced.clear();
@@ -202,6 +206,7 @@ impl Router {
         for (k, s) in steps {
             let (level, w) = self.slots[k];
             let at = At { level, scale: self.scales[level], fps: self.fps };
+            let latest = &mut self.latest[level];
             match (&mut self.mixes[level], &mut self.pickers[level]) {
                 (Some(mix), Some(p)) if s.frame >= 0 => {
                     let early = self.early[level].as_mut().filter(|_| provisional);
@@ -210,15 +215,25 @@ impl Router {
                             if w == e.width {
                                 announce(e, at, s.smoothed, out);
                             }
-                            mix.push(w, s.smoothed, |_, v| settle(p, e, at, v, out));
+                            mix.push(w, s.smoothed, |f, v| {
+                                *latest = Some((f, v));
+                                settle(p, e, at, v, out)
+                            });
                         }
-                        None => mix.push(w, s.smoothed, |_, v| pick(p, at, v, provisional, out)),
+                        None => mix.push(w, s.smoothed, |f, v| {
+                            *latest = Some((f, v));
+                            pick(p, at, v, provisional, out)
+                        }),
                     }
                 }
-                (None, Some(p)) if s.frame >= 0 => pick(p, at, s.smoothed, provisional, out),
+                (None, Some(p)) if s.frame >= 0 => {
+                    *latest = Some((s.frame as usize, s.smoothed));
+                    pick(p, at, s.smoothed, provisional, out)
+                }
                 (_, Some(_)) => {}
                 (_, None) => {
                     let Some(recent) = self.recent[level].as_mut().filter(|_| s.frame >= 0) else { continue };
+                    *latest = Some((s.frame as usize, s.smoothed));
                     recent.push(s.smoothed);
                     if let Some(b) = s.boundary {
                         let strength = recent.strength(b.frame, b.novelty, s.frame as usize);

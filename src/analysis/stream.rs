@@ -164,6 +164,12 @@ impl LiveStream {
         &self.frame
     }
 
+    /// Each level's newest smoothed novelty value and its frame (see
+    /// [`LiveAnalyzer::novelty`]); `None` before the first.
+    pub fn novelty(&self, level: usize) -> Option<(usize, f64)> {
+        self.state.as_ref().and_then(|(live, _)| live.novelty(level))
+    }
+
     /// Faults reported so far (lines skipped and breaks).
     pub fn faults(&self) -> usize {
         self.faults

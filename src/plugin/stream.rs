@@ -146,11 +146,11 @@ impl Sink for ToApp {
         }
     }
 
-    fn frame(&self, id: usize, positions: &[f64]) {
+    fn frame(&self, id: usize, live: &LiveStream) {
         let mut l = self.latest.lock().unwrap_or_else(|e| e.into_inner());
         let (p, n) = l.entry(id).or_default();
         p.clear();
-        p.extend_from_slice(positions);
+        p.extend_from_slice(live.last_frame());
         *n += 1;
     }
 }

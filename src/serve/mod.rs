@@ -130,8 +130,10 @@ pub enum Event {
 pub trait Sink: Send + Sync {
     /// Takes an event; `false` when nobody listens any more (the connection then stops).
     fn event(&self, event: Event) -> bool;
-    /// The analysed points of a performer's newest frame (for drawing it); by default unused.
-    fn frame(&self, _id: usize, _positions: &[f64]) {}
+    /// A performer's stream has taken a frame: its analysed points are
+    /// [`LiveStream::last_frame`] (for drawing it), its novelty [`LiveStream::novelty`]. By
+    /// default unused.
+    fn frame(&self, _id: usize, _live: &LiveStream) {}
 }
 
 /// A sink sending every event down a channel (a bounded one makes a slow consumer slow the
@@ -191,7 +193,7 @@ pub fn serve_lines(
         }
         if matches!(outcome, LineOutcome::Frame | LineOutcome::Bridged(_) | LineOutcome::Restarted(_)) {
             frames += 1;
-            sink.frame(id, live.last_frame());
+            sink.frame(id, live);
         }
         if let LineOutcome::Skipped(why) | LineOutcome::Bridged(why) | LineOutcome::Restarted(why) = outcome
             && !sink.event(Event::Fault { id, line: ln, message: why })

@@ -137,7 +137,7 @@ fn take(s: &mut Sender, bytes: &[u8], sink: &dyn Sink) -> bool {
         };
         if matches!(outcome, LineOutcome::Frame | LineOutcome::Bridged(_) | LineOutcome::Restarted(_)) {
             s.frames += 1;
-            sink.frame(id, s.live.last_frame());
+            sink.frame(id, &s.live);
         }
         if let LineOutcome::Skipped(why) | LineOutcome::Bridged(why) | LineOutcome::Restarted(why) = outcome
             && !sink.event(Event::Fault { id, line, message: why })

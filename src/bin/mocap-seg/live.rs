@@ -14,8 +14,9 @@ use serde_json::json;
 use std::collections::HashMap;
 use std::io::Write;
 use std::sync::Arc;
+use std::sync::Mutex;
 use std::sync::atomic::AtomicBool;
-use std::sync::mpsc::{Receiver, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::time::Duration;
 
 /// `mocap-seg live`.
@@ -45,6 +46,10 @@ pub struct LiveCmd {
     /// address space).
     #[arg(long, value_name = "HOST:PORT")]
     pub osc_out: Option<String>,
+    /// With --osc-out: also send each performer's novelty as it is computed, one
+    /// `/mocap-seg/novelty` message per analysis frame.
+    #[arg(long, requires = "osc_out")]
+    pub osc_novelty: bool,
     /// Frames per second of CSV rows without a time column (overrides a BVH Frame Time).
     #[arg(long, value_name = "F")]
     pub source_fps: Option<f64>,
@@ -87,7 +92,9 @@ pub fn live(cmd: &LiveCmd) -> Result<()> {
     };
     let mut printer = Printer { fps: probe.fps(), osc, peers: HashMap::new() };
     // a bounded queue: a slow reader of the output slows the streams, memory stays bounded
-    let (tx, rx) = sync_channel::<Event>(4096);
+    let (tx, rx) = sync_channel::<Out>(4096);
+    let levels = probe.params().len();
+    let tx = ToPrinter { tx, novelty: cmd.osc_novelty.then_some(levels), sent: Mutex::default() };
     let stop = Arc::new(AtomicBool::new(false));
     let strict = cmd.once || (cmd.listen.is_none() && cmd.vmc.is_none());
     let worker = if let Some(addr) = &cmd.listen {
@@ -101,6 +108,7 @@ pub fn live(cmd: &LiveCmd) -> Result<()> {
         let once = cmd.once;
         std::thread::spawn(move || {
             server.run(make, &tx, &stop, once);
+            drop(tx);
             Ok(())
         })
     } else {
@@ -120,6 +128,42 @@ pub fn live(cmd: &LiveCmd) -> Result<()> {
     failed.map_or(Ok(()), Err)
 }
 
+/// What the servers' threads hand the printer.
+enum Out {
+    Event(Event),
+    /// A performer's newest novelty: the frame of the first level's value, every level's.
+    Novelty(usize, usize, Vec<f64>),
+}
+
+/// The servers' sink: events, and with `--osc-novelty` each new novelty value.
+struct ToPrinter {
+    tx: SyncSender<Out>,
+    /// Levels, when novelty is sent.
+    novelty: Option<usize>,
+    /// Per performer, the frame of the last novelty sent.
+    sent: Mutex<HashMap<usize, usize>>,
+}
+
+impl Sink for ToPrinter {
+    fn event(&self, event: Event) -> bool {
+        if let Event::Ended { id, .. } = &event {
+            self.sent.lock().unwrap_or_else(|e| e.into_inner()).remove(id);
+        }
+        self.tx.send(Out::Event(event)).is_ok()
+    }
+
+    fn frame(&self, id: usize, live: &LiveStream) {
+        let Some(levels) = self.novelty else { return };
+        let Some((frame, _)) = live.novelty(0) else { return };
+        let mut sent = self.sent.lock().unwrap_or_else(|e| e.into_inner());
+        if sent.insert(id, frame) == Some(frame) {
+            return;
+        }
+        let values = (0..levels).map(|l| live.novelty(l).map_or(f64::NAN, |v| v.1)).collect();
+        let _ = self.tx.send(Out::Novelty(id, frame, values));
+    }
+}
+
 /// Prints the events of every performer as they come.
 struct Printer {
     fps: f64,
@@ -130,11 +174,20 @@ struct Printer {
 impl Printer {
     /// Until every sender is gone; with `strict`, a stream whose header cannot be used is the
     /// command's error.
-    fn run(&mut self, rx: Receiver<Event>, strict: bool) -> Option<anyhow::Error> {
+    fn run(&mut self, rx: Receiver<Out>, strict: bool) -> Option<anyhow::Error> {
         let out = std::io::stdout();
         let mut out = out.lock();
         let mut failed = None;
         for ev in rx {
+            let ev = match ev {
+                Out::Event(e) => e,
+                Out::Novelty(id, frame, values) => {
+                    if let Some(osc) = &self.osc {
+                        osc.novelty(id, frame as u64, &values);
+                    }
+                    continue;
+                }
+            };
             match ev {
                 Event::Opened { id, peer } => {
                     if peer != "stdin" {
