@@ -216,6 +216,8 @@ fn main() {
             "analysis_delay_s_median": pct(&analysis_delay, 0.5),
             "frames_sent": sent_rows, "frames_taken": taken, "frames_lost": sent_rows as i64 - taken as i64,
             "streams_ended": ended.len(),
+            // resident memory every 30 s (MiB)
+            "rss_mib_every_30s": rss.iter().step_by(6).map(|&(_, r)| (r as f64 / 1024.0 * 10.0).round() / 10.0).collect::<Vec<_>>(),
         })
     );
 }

@@ -434,6 +434,34 @@ fn fuzz_stream() {
     });
 }
 
+/// VMC datagrams (OSC bundles) through the decoder and into a live stream: the whole input
+/// as one datagram, then its pieces as datagrams of their own.
+#[test]
+fn fuzz_vmc() {
+    let mut opts = AnalysisOptions::default();
+    opts.levels[0].window = Width::Seconds(1.0);
+    fuzz("vmc", &seeds(&[".osc"]), |b| {
+        let mut decoder = bevy_mocap_seg::motion::vmc::VmcDecoder::new();
+        let Ok(mut live) = LiveStream::new(&opts, None) else { panic!("default settings refused") };
+        let mut skeleton = false;
+        let cut = 1 + b.len() % 61;
+        for datagram in std::iter::once(b).chain(b.chunks(cut)) {
+            let Ok(out) = decoder.packet(datagram) else { continue };
+            for (k, f) in out.frames.iter().enumerate() {
+                if !skeleton {
+                    skeleton = live.skeleton(decoder.names(), decoder.parents().to_vec()).is_ok();
+                }
+                if skeleton {
+                    let _ = live.frame(f.time.unwrap_or(k as f64 / 30.0), &f.positions);
+                }
+                live.drain().for_each(drop);
+            }
+        }
+        live.finish();
+        let _ = live.drain().count();
+    });
+}
+
 /// Arbitrary parameters and frames through the whole pipeline and the cut planner.
 #[test]
 fn fuzz_segmenter_and_cut() {

@@ -8,7 +8,7 @@
 mod common;
 
 use serde_json::Value;
-use std::io::{BufRead, BufReader, Write};
+use std::io::Write;
 use std::process::{Command, Stdio};
 
 fn tools_present(test: &str) -> bool {
@@ -31,18 +31,8 @@ fn boundaries(v: &Value) -> Vec<u64> {
 fn vmc_run(args: &[&str], tag: &str) -> (Vec<u64>, std::path::PathBuf, String) {
     let dir = std::env::temp_dir().join(format!("mocap-seg-vmc-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["live", "--vmc", "127.0.0.1:0", "--once", "--idle-timeout", "1"])
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut first = String::new();
-    stderr.read_line(&mut first).unwrap();
-    let addr = first.trim().strip_prefix("taking VMC on ").unwrap_or_else(|| panic!("{first}")).to_string();
+    let (child, addr, mut stderr) =
+        common::start_live(&[&["--vmc", "127.0.0.1:0", "--once", "--idle-timeout", "1"][..], args].concat());
     let port = addr.rsplit(':').next().unwrap();
     let sent = dir.join("sent.bvh");
     let tool = common::asset("../tests/tools/vmc_send.py");

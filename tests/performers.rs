@@ -8,7 +8,7 @@ mod common;
 use serde_json::Value;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
@@ -21,18 +21,7 @@ struct Live {
 }
 
 fn start(args: &[&str]) -> Live {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_mocap-seg"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .arg("live")
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut stderr = BufReader::new(child.stderr.take().unwrap());
-    let mut first = String::new();
-    stderr.read_line(&mut first).unwrap();
-    let addr = first.trim().rsplit(' ').next().unwrap().to_string();
+    let (mut child, addr, stderr) = common::start_live(args);
     let (out_tx, out) = channel();
     let stdout = child.stdout.take().unwrap();
     std::thread::spawn(move || {

@@ -60,3 +60,26 @@ pub fn labelled_takes(data: &std::path::Path) -> Vec<(PathBuf, bevy_mocap_seg::e
         (cmu.join("mocap6/14_14.amc"), blocks("14_14")),
     ]
 }
+
+/// Starts `mocap-seg live` with `args` (a server: `--listen` or `--vmc`), its output piped:
+/// the child, the address its first stderr line names (that line's last word), and the rest
+/// of its stderr.
+pub fn start_live(args: &[&str]) -> (std::process::Child, String, std::io::BufReader<std::process::ChildStderr>) {
+    use std::io::BufRead;
+    let Some(bin) = option_env!("CARGO_BIN_EXE_mocap-seg") else {
+        panic!("mocap-seg is built with the cli feature only")
+    };
+    let mut child = std::process::Command::new(bin)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("live")
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    stderr.read_line(&mut first).unwrap();
+    let addr = first.trim().rsplit(' ').next().unwrap_or_else(|| panic!("{first}")).to_string();
+    (child, addr, stderr)
+}
