@@ -129,6 +129,72 @@ fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
     }
 }
 
+/// The live viewer on VMC: python-osc (tests/tools/vmc_send.py) sends a BVH take to `view
+/// --vmc`; the performer's avatar is drawn in its segment's colour, with the boundaries of the
+/// frames sent read as a file.
+#[test]
+fn the_live_viewer_draws_a_vmc_performer_with_its_frames_boundaries() {
+    use std::io::{BufRead, Read};
+    if !xvfb_or_skip("vmc viewer") {
+        return;
+    }
+    let py = Command::new("python3").args(["-c", "import pythonosc"]).output();
+    if !py.is_ok_and(|o| o.status.success()) {
+        assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "python-osc is missing");
+        eprintln!("SKIPPED vmc viewer: python-osc is missing");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-vmc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("vmc.png");
+    let mut viewer = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .arg(env!("CARGO_BIN_EXE_mocap-seg"))
+        .args(["view", "--vmc", "127.0.0.1:0", "--window", "4", "--size", "1280x720", "--screenshot"])
+        .arg(&png)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(viewer.stderr.take().unwrap());
+    let addr = loop {
+        let mut l = String::new();
+        assert!(err.read_line(&mut l).unwrap() > 0, "the viewer ended before listening");
+        if let Some(a) = l.trim().strip_prefix("listening on ") {
+            break a.to_string();
+        }
+    };
+    let port = addr.rsplit(':').next().unwrap();
+    let sent = dir.join("sent.bvh");
+    let tool = common::asset("../tests/tools/vmc_send.py");
+    let take = common::asset("test_mocapbank.bvh");
+    let send = Command::new("python3")
+        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", port, sent.to_str().unwrap()])
+        .args(["--pace", "0.002"])
+        .output()
+        .unwrap();
+    assert!(send.status.success(), "{}", String::from_utf8_lossy(&send.stderr));
+    // the performer's stream ends at the idle limit (10 s), then the screenshot
+    let mut rest = String::new();
+    let out = viewer.wait_with_output().unwrap();
+    err.read_to_string(&mut rest).unwrap();
+    assert!(out.status.success(), "viewer failed: {rest}");
+    let v: Value = serde_json::from_str(String::from_utf8(out.stdout).unwrap().trim()).unwrap();
+    assert_eq!((v["frames"].as_u64(), v["faults"].as_u64()), (Some(455), Some(0)), "{v}");
+    let file = common::run(&["segment", sent.to_str().unwrap(), "--window", "4", "--mode", "online"]);
+    let doc: Value = serde_json::from_slice(&file.stdout).unwrap();
+    let want: Vec<u64> = doc["boundaries"].as_array().unwrap().iter().map(|b| b["frame"].as_u64().unwrap()).collect();
+    let got: Vec<u64> = v["boundaries"].as_array().unwrap().iter().map(|b| b.as_u64().unwrap()).collect();
+    assert!(!want.is_empty());
+    assert_eq!(got, want);
+    let c = v["segment_color"].as_array().unwrap();
+    let c = [0, 1, 2].map(|i| c[i].as_u64().unwrap() as u8);
+    let (_, _, px) = read_png(&png);
+    let body = px.iter().filter(|p| **p == c).count();
+    assert!(body > 1000, "only {body} pixels of the segment colour {c:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The live viewer: a stream sent to `view --listen` moves the solid avatar; at the end of
 /// the stream its last frame is drawn in the colour of its segment, and the boundaries are
 /// those of `mocap-seg live` on the same stream.
