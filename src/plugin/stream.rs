@@ -158,8 +158,9 @@ impl Sink for ToApp {
 /// A performer as the app side follows it.
 struct Followed {
     entity: Entity,
+    /// The stream number its live track holds (a break starts the next).
     stream: usize,
-    found: Vec<usize>,
+    /// Frames placed and counted so far.
     seen: u64,
 }
 
@@ -344,7 +345,6 @@ fn take(world: &mut World, stream: Entity, msg: Msg) {
                 let w = world.get::<StreamWorker>(stream).expect("a worker");
                 (w.fps, w.params.clone())
             };
-            let levels = params.len();
             let performer = Performer { id, peer, connected: true, ..default() };
             let entity = world
                 .spawn((
@@ -356,7 +356,7 @@ fn take(world: &mut World, stream: Entity, msg: Msg) {
                     ChildOf(stream),
                 ))
                 .id();
-            let followed = Followed { entity, stream: 0, found: vec![0; levels], seen: 0 };
+            let followed = Followed { entity, stream: 0, seen: 0 };
             world.get_mut::<StreamWorker>(stream).expect("a worker").performers.insert(id, followed);
             status(world, stream, |s| {
                 s.performers += 1;
@@ -379,17 +379,9 @@ fn take(world: &mut World, stream: Entity, msg: Msg) {
             let Some(e) = performer(world, stream, id) else { return };
             let mut w = world.get_mut::<StreamWorker>(stream).expect("a worker");
             let f = w.performers.get_mut(&id).expect("followed");
+            // a new stream after a break: its boundaries do not continue the old one's
             let restart = b.stream != f.stream;
-            if restart {
-                // a new stream after a break: its boundaries do not continue the old one's
-                f.stream = b.stream;
-                f.found.iter_mut().for_each(|c| *c = 0);
-            }
-            if b.boundary.state == crate::analysis::BoundaryState::Confirmed
-                && let Some(c) = f.found.get_mut(b.boundary.level)
-            {
-                *c = b.index;
-            }
+            f.stream = b.stream;
             let Some(mut segments) = world.get_mut::<Segments>(e) else { return };
             if restart {
                 segments.levels.iter_mut().for_each(|t| {

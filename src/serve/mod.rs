@@ -156,7 +156,7 @@ pub fn serve_lines(
 ) -> End {
     let mut reader = BoundedLines::new(input, limits.max_line);
     let faults_before = live.faults();
-    let (mut ln, mut frames, mut io_faults) = (0usize, 0u64, 0usize);
+    let (mut ln, mut frames) = (0usize, 0u64);
     let mut last_data = Instant::now();
     let mut header_sent = false;
     let why = loop {
@@ -173,10 +173,6 @@ pub fn serve_lines(
             }
             Next::End => break End::Closed,
             Next::TooLong => break End::LineTooLong(limits.max_line),
-            Next::Failed(e) if e.kind() == ErrorKind::InvalidData => {
-                io_faults += 1;
-                continue;
-            }
             Next::Failed(e) => break End::Failed(e.to_string()),
         };
         last_data = Instant::now();
@@ -191,25 +187,42 @@ pub fn serve_lines(
                 break End::Stopped;
             }
         }
-        if matches!(outcome, LineOutcome::Frame | LineOutcome::Bridged(_) | LineOutcome::Restarted(_)) {
-            frames += 1;
-            sink.frame(id, live);
-        }
-        if let LineOutcome::Skipped(why) | LineOutcome::Bridged(why) | LineOutcome::Restarted(why) = outcome
-            && !sink.event(Event::Fault { id, line: ln, message: why })
-        {
-            break End::Stopped;
-        }
-        if !send_reports(id, live, sink) {
+        if !forward(id, ln, outcome, live, sink, &mut frames) {
             break End::Stopped;
         }
     };
-    // the stream's last boundaries, then its end
+    let faults = live.faults() - faults_before;
+    end_stream(id, live, why.clone(), frames, faults, sink);
+    why
+}
+
+/// What follows a stream's line or frame: a frame counted and handed to the sink, a fault
+/// reported, the boundaries it confirmed sent. `false` when nobody listens any more.
+fn forward(
+    id: usize,
+    line: usize,
+    outcome: LineOutcome,
+    live: &mut LiveStream,
+    sink: &dyn Sink,
+    frames: &mut u64,
+) -> bool {
+    if matches!(outcome, LineOutcome::Frame | LineOutcome::Bridged(_) | LineOutcome::Restarted(_)) {
+        *frames += 1;
+        sink.frame(id, live);
+    }
+    if let LineOutcome::Skipped(why) | LineOutcome::Bridged(why) | LineOutcome::Restarted(why) = outcome
+        && !sink.event(Event::Fault { id, line, message: why })
+    {
+        return false;
+    }
+    send_reports(id, live, sink)
+}
+
+/// A stream's end: its last boundaries, then why (with its frames and faults).
+fn end_stream(id: usize, live: &mut LiveStream, why: End, frames: u64, faults: usize, sink: &dyn Sink) {
     live.finish();
     send_reports(id, live, sink);
-    let faults = live.faults() - faults_before + io_faults;
-    sink.event(Event::Ended { id, why: why.clone(), frames, faults });
-    why
+    sink.event(Event::Ended { id, why, frames, faults });
 }
 
 fn send_reports(id: usize, live: &mut LiveStream, sink: &dyn Sink) -> bool {

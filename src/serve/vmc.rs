@@ -3,8 +3,8 @@
 //! away (said once each). One thread receives and analyses every sender: a datagram is a
 //! frame's work, so a sender cannot hold up the others by sending slowly.
 
-use super::{End, Event, Limits, POLL, Sink};
-use crate::analysis::stream::{LineOutcome, LiveStream};
+use super::{End, Event, Limits, POLL, Sink, end_stream, forward};
+use crate::analysis::stream::LiveStream;
 use crate::motion::vmc::VmcDecoder;
 use std::collections::HashMap;
 use std::net::{SocketAddr, UdpSocket};
@@ -135,16 +135,7 @@ fn take(s: &mut Sender, bytes: &[u8], sink: &dyn Sink) -> bool {
             Ok(o) => o,
             Err(e) => return fault(s, e.to_string()),
         };
-        if matches!(outcome, LineOutcome::Frame | LineOutcome::Bridged(_) | LineOutcome::Restarted(_)) {
-            s.frames += 1;
-            sink.frame(id, &s.live);
-        }
-        if let LineOutcome::Skipped(why) | LineOutcome::Bridged(why) | LineOutcome::Restarted(why) = outcome
-            && !sink.event(Event::Fault { id, line, message: why })
-        {
-            return false;
-        }
-        if !s.live.drain().all(|report| sink.event(Event::Report { id, report })) {
+        if !forward(id, line, outcome, &mut s.live, sink, &mut s.frames) {
             return false;
         }
     }
@@ -153,11 +144,6 @@ fn take(s: &mut Sender, bytes: &[u8], sink: &dyn Sink) -> bool {
 
 /// A sender's stream ends: its last boundaries, then why.
 fn end(mut s: Sender, why: End, sink: &dyn Sink) {
-    s.live.finish();
-    let id = s.id;
-    for report in s.live.drain() {
-        sink.event(Event::Report { id, report });
-    }
     let faults = s.faults + s.live.faults();
-    sink.event(Event::Ended { id, why, frames: s.frames, faults });
+    end_stream(s.id, &mut s.live, why, s.frames, faults, sink);
 }

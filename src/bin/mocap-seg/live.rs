@@ -93,8 +93,7 @@ pub fn live(cmd: &LiveCmd) -> Result<()> {
     let mut printer = Printer { fps: probe.fps(), osc, peers: HashMap::new() };
     // a bounded queue: a slow reader of the output slows the streams, memory stays bounded
     let (tx, rx) = sync_channel::<Out>(4096);
-    let levels = probe.params().len();
-    let tx = ToPrinter { tx, novelty: cmd.osc_novelty.then_some(levels), sent: Mutex::default() };
+    let tx = ToPrinter { tx, novelty: cmd.osc_novelty, sent: Mutex::default() };
     let stop = Arc::new(AtomicBool::new(false));
     let strict = cmd.once || (cmd.listen.is_none() && cmd.vmc.is_none());
     let worker = if let Some(addr) = &cmd.listen {
@@ -138,8 +137,8 @@ enum Out {
 /// The servers' sink: events, and with `--osc-novelty` each new novelty value.
 struct ToPrinter {
     tx: SyncSender<Out>,
-    /// Levels, when novelty is sent.
-    novelty: Option<usize>,
+    /// Whether novelty is sent.
+    novelty: bool,
     /// Per performer, the frame of the last novelty sent.
     sent: Mutex<HashMap<usize, usize>>,
 }
@@ -153,13 +152,15 @@ impl Sink for ToPrinter {
     }
 
     fn frame(&self, id: usize, live: &LiveStream) {
-        let Some(levels) = self.novelty else { return };
+        if !self.novelty {
+            return;
+        }
         let Some((frame, _)) = live.novelty(0) else { return };
         let mut sent = self.sent.lock().unwrap_or_else(|e| e.into_inner());
         if sent.insert(id, frame) == Some(frame) {
             return;
         }
-        let values = (0..levels).map(|l| live.novelty(l).map_or(f64::NAN, |v| v.1)).collect();
+        let values = (0..live.params().len()).map(|l| live.novelty(l).map_or(f64::NAN, |v| v.1)).collect();
         let _ = self.tx.send(Out::Novelty(id, frame, values));
     }
 }
