@@ -12,13 +12,14 @@ use std::io::Write;
 use std::process::{Command, Stdio};
 
 fn tools_present(test: &str) -> bool {
-    let py = Command::new("python3").args(["-c", "import pythonosc"]).output().is_ok_and(|o| o.status.success());
-    let dump = Command::new("oscdump").arg("-h").output().is_ok();
-    if py && dump {
+    if !common::python_osc_or_skip(test) {
+        return false;
+    }
+    if Command::new("oscdump").arg("-h").output().is_ok() {
         return true;
     }
-    assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "{test}: python-osc or oscdump is missing");
-    eprintln!("SKIPPED {test}: python-osc (pip) or oscdump (liblo-tools) is missing");
+    assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "{test}: oscdump is missing");
+    eprintln!("SKIPPED {test}: oscdump (liblo-tools) is missing");
     false
 }
 
@@ -35,14 +36,8 @@ fn vmc_run(args: &[&str], tag: &str) -> (Vec<u64>, std::path::PathBuf, String) {
         common::start_live(&[&["--vmc", "127.0.0.1:0", "--once", "--idle-timeout", "1"][..], args].concat());
     let port = addr.rsplit(':').next().unwrap();
     let sent = dir.join("sent.bvh");
-    let tool = common::asset("../tests/tools/vmc_send.py");
-    let take = common::asset("test_mocapbank.bvh");
     // paced a little: UDP drops what a busy receiver has no room for
-    let send = Command::new("python3")
-        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", port, sent.to_str().unwrap()])
-        .args(["--pace", "0.001", "--laps", "3"])
-        .output()
-        .unwrap();
+    let send = common::vmc_sender(port, &sent, &["--pace", "0.001", "--laps", "3"]).output().unwrap();
     assert!(send.status.success(), "{}", String::from_utf8_lossy(&send.stderr));
     let out = child.wait_with_output().unwrap();
     let mut err = String::new();

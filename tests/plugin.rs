@@ -679,10 +679,7 @@ fn a_socket_stream_drives_a_skeleton_per_performer_and_gives_the_files_online_bo
 #[test]
 fn a_vmc_sender_is_a_performer_with_the_boundaries_of_its_frames() {
     use bevy_mocap_seg::plugin::{MotionStream, Performer, SkeletonJoints, StreamStatus};
-    let py = std::process::Command::new("python3").args(["-c", "import pythonosc"]).output();
-    if !py.is_ok_and(|o| o.status.success()) {
-        assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "python-osc is missing");
-        eprintln!("SKIPPED vmc: python-osc is missing");
+    if !common::python_osc_or_skip("plugin vmc") {
         return;
     }
     let mut app = headless_app();
@@ -695,13 +692,7 @@ fn a_vmc_sender_is_a_performer_with_the_boundaries_of_its_frames() {
     let dir = std::env::temp_dir().join(format!("mocap-seg-plugin-vmc-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let sent = dir.join("sent.bvh");
-    let tool = common::asset("../tests/tools/vmc_send.py");
-    let take = common::asset("test_mocapbank.bvh");
-    let mut sender = std::process::Command::new("python3")
-        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", &port, sent.to_str().unwrap()])
-        .args(["--pace", "0.001"])
-        .spawn()
-        .unwrap();
+    let mut sender = common::vmc_sender(&port, &sent, &["--pace", "0.001"]).spawn().unwrap();
     // the app updates meanwhile, as a game does
     update_until(&mut app, |app| status(app).ended == 1);
     assert!(sender.wait().unwrap().success());

@@ -129,29 +129,19 @@ fn screenshots_show_the_avatar_in_its_segment_colour_and_the_timeline() {
     }
 }
 
-/// The live viewer on VMC: python-osc (tests/tools/vmc_send.py) sends a BVH take to `view
-/// --vmc`; the performer's avatar is drawn in its segment's colour, with the boundaries of the
-/// frames sent read as a file.
-#[test]
-fn the_live_viewer_draws_a_vmc_performer_with_its_frames_boundaries() {
-    use std::io::{BufRead, Read};
-    if !xvfb_or_skip("vmc viewer") {
-        return;
-    }
-    let py = Command::new("python3").args(["-c", "import pythonosc"]).output();
-    if !py.is_ok_and(|o| o.status.success()) {
-        assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "python-osc is missing");
-        eprintln!("SKIPPED vmc viewer: python-osc is missing");
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("mocap-seg-view-vmc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let png = dir.join("vmc.png");
+/// The live viewer under Xvfb on a live `source` (`--listen` or `--vmc`) at a free port, a
+/// 4 s window, its screenshot to `png`: the viewer, the address it prints, the rest of its
+/// stderr.
+fn live_viewer(
+    source: &str,
+    png: &Path,
+) -> (std::process::Child, String, std::io::BufReader<std::process::ChildStderr>) {
+    use std::io::BufRead;
     let mut viewer = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x720x24"])
         .arg(env!("CARGO_BIN_EXE_mocap-seg"))
-        .args(["view", "--vmc", "127.0.0.1:0", "--window", "4", "--size", "1280x720", "--screenshot"])
-        .arg(&png)
+        .args(["view", source, "127.0.0.1:0", "--window", "4", "--size", "1280x720", "--screenshot"])
+        .arg(png)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -164,15 +154,28 @@ fn the_live_viewer_draws_a_vmc_performer_with_its_frames_boundaries() {
             break a.to_string();
         }
     };
+    (viewer, addr, err)
+}
+
+/// The live viewer on VMC: python-osc (tests/tools/vmc_send.py) sends a BVH take to `view
+/// --vmc`; the performer's avatar is drawn in its segment's colour, with the boundaries of the
+/// frames sent read as a file.
+#[test]
+fn the_live_viewer_draws_a_vmc_performer_with_its_frames_boundaries() {
+    use std::io::Read;
+    if !xvfb_or_skip("vmc viewer") {
+        return;
+    }
+    if !common::python_osc_or_skip("vmc viewer") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("mocap-seg-view-vmc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("vmc.png");
+    let (viewer, addr, mut err) = live_viewer("--vmc", &png);
     let port = addr.rsplit(':').next().unwrap();
     let sent = dir.join("sent.bvh");
-    let tool = common::asset("../tests/tools/vmc_send.py");
-    let take = common::asset("test_mocapbank.bvh");
-    let send = Command::new("python3")
-        .args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", port, sent.to_str().unwrap()])
-        .args(["--pace", "0.002"])
-        .output()
-        .unwrap();
+    let send = common::vmc_sender(port, &sent, &["--pace", "0.002"]).output().unwrap();
     assert!(send.status.success(), "{}", String::from_utf8_lossy(&send.stderr));
     // the performer's stream ends at the idle limit (10 s), then the screenshot
     let mut rest = String::new();
@@ -200,7 +203,7 @@ fn the_live_viewer_draws_a_vmc_performer_with_its_frames_boundaries() {
 /// those of `mocap-seg live` on the same stream.
 #[test]
 fn the_live_viewer_shows_a_streamed_avatar_in_its_segment_colour() {
-    use std::io::{BufRead, Read, Write};
+    use std::io::{Read, Write};
     if !xvfb_or_skip("live viewer") {
         return;
     }
@@ -226,23 +229,7 @@ fn the_live_viewer_shows_a_streamed_avatar_in_its_segment_colour() {
     assert!(want.len() > 3);
 
     let png = dir.join("live.png");
-    let mut viewer = Command::new("xvfb-run")
-        .args(["-a", "-s", "-screen 0 1280x720x24"])
-        .arg(env!("CARGO_BIN_EXE_mocap-seg"))
-        .args(["view", "--listen", "127.0.0.1:0", "--window", "4", "--size", "1280x720", "--screenshot"])
-        .arg(&png)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = std::io::BufReader::new(viewer.stderr.take().unwrap());
-    let addr = loop {
-        let mut l = String::new();
-        assert!(err.read_line(&mut l).unwrap() > 0, "the viewer ended before listening");
-        if let Some(a) = l.trim().strip_prefix("listening on ") {
-            break a.to_string();
-        }
-    };
+    let (viewer, addr, mut err) = live_viewer("--listen", &png);
     let mut s = std::net::TcpStream::connect(&addr).unwrap();
     s.write_all(&text).unwrap();
     drop(s);

@@ -83,3 +83,26 @@ pub fn start_live(args: &[&str]) -> (std::process::Child, String, std::io::BufRe
     let addr = first.trim().rsplit(' ').next().unwrap_or_else(|| panic!("{first}")).to_string();
     (child, addr, stderr)
 }
+
+/// Whether python-osc can be imported by `python3`; when not, a failure with
+/// `MOCAP_SEG_REQUIRE_OSC` set (CI), otherwise a skip message.
+pub fn python_osc_or_skip(test: &str) -> bool {
+    let py = std::process::Command::new("python3").args(["-c", "import pythonosc"]).output();
+    if py.is_ok_and(|o| o.status.success()) {
+        return true;
+    }
+    assert!(std::env::var_os("MOCAP_SEG_REQUIRE_OSC").is_none(), "{test}: python-osc is missing");
+    eprintln!("SKIPPED {test}: python-osc (pip) is missing");
+    false
+}
+
+/// The independent VMC sender (`tests/tools/vmc_send.py`, python-osc): the bundled mocapbank
+/// take to 127.0.0.1:`port`, the frames it sends written to `sent` as BVH; `extra` are its
+/// options (`--pace`, `--laps`).
+pub fn vmc_sender(port: &str, sent: &std::path::Path, extra: &[&str]) -> std::process::Command {
+    let tool = asset("../tests/tools/vmc_send.py");
+    let take = asset("test_mocapbank.bvh");
+    let mut c = std::process::Command::new("python3");
+    c.args([tool.to_str().unwrap(), take.to_str().unwrap(), "127.0.0.1", port, sent.to_str().unwrap()]).args(extra);
+    c
+}
