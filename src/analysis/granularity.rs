@@ -48,7 +48,7 @@ pub const MIN_SEGMENT_FRACTION: f64 = 1.0 / 3.0;
 
 /// Granularity presets relative to the central window.
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Granularity {
     /// Twice the central window: whole activities.

@@ -10,6 +10,7 @@ pub mod mix;
 mod route;
 mod rule;
 pub mod scales;
+pub mod settings;
 pub mod stream;
 
 use crate::kinds::KindOptions;

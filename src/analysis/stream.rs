@@ -53,6 +53,23 @@ pub struct StreamReport {
     pub stream: usize,
 }
 
+impl StreamReport {
+    /// The report as `mocap-seg live` prints it (after its `connection`), at analysis rate
+    /// `fps`: the fields the Python package's `LiveSegmenter` returns too.
+    pub fn json_fields(&self, fps: f64) -> serde_json::Map<String, serde_json::Value> {
+        let b = &self.boundary;
+        let serde_json::Value::Object(map) = serde_json::json!({
+            "stream": self.stream, "level": b.level, "index": self.index,
+            "frame": b.frame, "time": b.time, "novelty": b.novelty,
+            "strength": b.strength, "scale": b.scale, "state": b.state.name(),
+            "latency_frames": self.latency_frames, "latency_seconds": self.latency_frames as f64 / fps,
+        }) else {
+            unreachable!("an object")
+        };
+        map
+    }
+}
+
 /// A line-by-line live segmentation of CSV rows or a BVH stream.
 pub struct LiveStream {
     opts: AnalysisOptions,

@@ -177,14 +177,17 @@ pub struct SegmentsDocument {
 impl SegmentsDocument {
     /// The document of analysis `a` of the file at `path`.
     pub fn of(path: &std::path::Path, format: Format, a: &Analysis) -> Self {
+        Self::of_source(SourceInfo::of_file(path, format, a.source_frames, a.source_fps), a)
+    }
+
+    /// The document of analysis `a` of motion from `source` (a file, or an array the Python
+    /// package was given); its point count is the analysis'.
+    pub fn of_source(source: SourceInfo, a: &Analysis) -> Self {
         SegmentsDocument {
             format: DOCUMENT_FORMAT.into(),
             version: DOCUMENT_VERSION,
             conventions: Conventions::default(),
-            source: Some(SourceInfo {
-                points: Some(a.points),
-                ..SourceInfo::of_file(path, format, a.source_frames, a.source_fps)
-            }),
+            source: Some(SourceInfo { points: Some(a.points), ..source }),
             analysis: Some(AnalysisInfo { fps: a.fps, frames: a.frames }),
             levels: a.levels.iter().map(|l| Level::of(a, l)).collect(),
             timing: Some(a.timing),

@@ -137,6 +137,30 @@ impl Library {
         self.kinds.is_some()
     }
 
+    /// One segment as the `kinds` and `find` documents name it: its file, number and times.
+    pub fn item_json(&self, (t, s): (usize, usize)) -> serde_json::Value {
+        let e = &self.takes[t].segments[s];
+        serde_json::json!({ "file": self.takes[t].file, "segment": e.segment, "start_time": e.start_time, "end_time": e.end_time })
+    }
+
+    /// The kinds document (`mocap-seg kinds --json`, the Python package's `kinds`): the
+    /// threshold, and per kind its representative and its segments. `None` before
+    /// [`group`](Self::group) succeeded.
+    pub fn kinds_json(&self) -> Option<serde_json::Value> {
+        let k = self.kinds.as_ref()?;
+        let items: Vec<(usize, usize)> = self.items().collect();
+        let members =
+            |c: usize| items.iter().zip(&k.kind).filter(move |(_, x)| **x == c).map(|(i, _)| self.item_json(*i));
+        Some(serde_json::json!({
+            "threshold": k.threshold,
+            "kinds": (0..k.representative.len()).map(|c| serde_json::json!({
+                "kind": c,
+                "representative": self.item_json(items[k.representative[c]]),
+                "segments": members(c).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        }))
+    }
+
     /// The `top` segments nearest `query`, nearest first, skipping those `skip` refuses
     /// (take, segment) and those whose descriptor has another width.
     pub fn nearest(&self, query: &[f32], top: usize, skip: &dyn Fn(usize, usize) -> bool) -> Vec<Hit> {

@@ -2,10 +2,11 @@
 
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::granularity::Granularity;
-use bevy_mocap_seg::analysis::{AnalysisOptions, DEFAULT_FPS, PeakRule};
-use bevy_mocap_seg::method::body::{BodyOptions, FeatureKind};
+use bevy_mocap_seg::analysis::settings::{Method, Peaks, Settings};
+use bevy_mocap_seg::analysis::{AnalysisOptions, DEFAULT_FPS};
+use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::motion::{self, AnimationChoice, Clip, LoadOptions, Motion};
-use bevy_mocap_seg::segment::{Distance, Mode, SegmentOptions, Width};
+use bevy_mocap_seg::segment::{Distance, Mode};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
@@ -120,7 +121,7 @@ pub struct SegArgs {
     /// Preset: `default` (body-centric features, prominent peaks) or `paper` (the author's
     /// method exactly: world velocities, every peak above theta). Options below override it.
     #[arg(long, value_enum, default_value = "default")]
-    pub method: MethodArg,
+    pub method: Method,
     /// Feature frames: `body` (pose, energy and root groups in the body's frame) or `world`
     /// (plain differences of world positions, at --derivative).
     #[arg(long, value_enum)]
@@ -140,7 +141,7 @@ pub struct SegArgs {
     /// Peak selection: `prominent` (by prominence, scale-free) or `all` (every local maximum
     /// at or above theta, the paper's rule).
     #[arg(long, value_enum)]
-    pub peaks: Option<PeaksArg>,
+    pub peaks: Option<Peaks>,
     /// Minimum segment length, seconds (prominent peaks).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub min_segment: Option<f64>,
@@ -155,98 +156,66 @@ pub struct SegArgs {
     pub peak_horizon: Option<f64>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    Default,
-    Paper,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PeaksArg {
-    Prominent,
-    All,
-}
-
 impl SegArgs {
-    pub fn options(&self, points: Option<String>, curves: bool) -> Result<AnalysisOptions> {
-        let filter = match (self.filter, self.n_filt) {
-            (Some(s), _) => Some(Width::Seconds(s)),
-            (None, Some(n)) => Some(Width::Frames(n)),
-            (None, None) => None,
-        };
-        let distance = self.distance;
-        let level = |window: Width| SegmentOptions {
-            window,
-            filter,
-            theta: self.theta,
-            alpha_nov: self.alpha_nov,
-            alpha_filt: self.alpha_filt,
-            distance,
-        };
-        let levels = match (&self.levels, self.window, self.n_nov) {
-            (Some(list), _, _) => {
+    /// The settings these options state (the library's [`Settings`], which the Python
+    /// package fills from keyword arguments), with `points` and `curves` from the command.
+    pub fn settings(&self, points: Option<String>, curves: bool) -> Result<Settings> {
+        let levels = match &self.levels {
+            Some(list) => {
                 let mut v = Vec::new();
                 for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
                     let s: f64 =
                         item.parse().with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
-                    v.push(level(Width::Seconds(s)));
+                    v.push(s);
                 }
                 if v.is_empty() {
                     bail!("--levels: no window lengths given");
                 }
-                v
+                Some(v)
             }
-            (None, Some(s), _) => vec![level(Width::Seconds(s))],
-            (None, None, Some(n)) => vec![level(Width::Frames(n))],
-            (None, None, None) => match (self.granularity, self.method) {
-                (Some(g), _) => vec![level(g.width())],
-                (None, MethodArg::Default) => vec![level(Width::Auto(1.0))],
-                (None, MethodArg::Paper) => vec![level(SegmentOptions::default().window)],
-            },
+            None => None,
         };
-        let base = match self.method {
-            MethodArg::Default => AnalysisOptions::default(),
-            MethodArg::Paper => AnalysisOptions::paper(),
-        };
-        let features = self.features.unwrap_or(base.features);
-        let b = base.body;
-        let body = BodyOptions {
-            pose: self.pose_weight.unwrap_or(b.pose),
-            energy: self.energy_weight.unwrap_or(b.energy),
-            root: self.root_weight.unwrap_or(b.root),
-            window: self.feature_window.unwrap_or(b.window),
-        };
-        let peak_flags = self.min_segment.is_some()
-            || self.min_prominence.is_some()
-            || self.min_strength.is_some()
-            || self.peak_horizon.is_some();
-        let peaks = match (self.peaks, base.peaks) {
-            (Some(PeaksArg::All), _) => None,
-            (Some(PeaksArg::Prominent), _) | (None, Some(_)) => Some(base.peaks.unwrap_or_default()),
-            (None, None) if peak_flags => Some(PeakRule::default()),
-            (None, None) => None,
-        };
-        if peaks.is_none() && peak_flags {
+        if self.peaks == Some(Peaks::All)
+            && (self.min_segment.is_some()
+                || self.min_prominence.is_some()
+                || self.min_strength.is_some()
+                || self.peak_horizon.is_some())
+        {
             bail!("--min-segment, --min-prominence, --min-strength and --peak-horizon need --peaks prominent");
         }
-        let peaks = peaks.map(|r| PeakRule {
-            min_length: self.min_segment.or(r.min_length),
-            min_prominence: self.min_prominence.unwrap_or(r.min_prominence),
-            min_strength: self.min_strength.unwrap_or(r.min_strength),
-            horizon: self.peak_horizon.unwrap_or(r.horizon),
-        });
-        Ok(AnalysisOptions {
-            features,
-            body,
-            peaks,
-            fps: self.fps,
-            derivative: self.derivative,
-            mode: self.mode,
+        Ok(Settings {
+            method: self.method,
+            fps: Some(self.fps),
+            window: self.window,
+            granularity: self.granularity,
+            n_nov: self.n_nov,
             levels,
+            filter: self.filter,
+            n_filt: self.n_filt,
+            theta: Some(self.theta),
+            mode: Some(self.mode),
+            derivative: Some(self.derivative),
+            distance: Some(self.distance),
+            alpha_nov: Some(self.alpha_nov),
+            alpha_filt: Some(self.alpha_filt),
+            features: self.features,
+            pose_weight: self.pose_weight,
+            energy_weight: self.energy_weight,
+            root_weight: self.root_weight,
+            feature_window: self.feature_window,
+            peaks: self.peaks,
+            min_segment: self.min_segment,
+            min_prominence: self.min_prominence,
+            min_strength: self.min_strength,
+            peak_horizon: self.peak_horizon,
             points,
             curves,
-            kinds: bevy_mocap_seg::kinds::KindOptions::default(),
         })
+    }
+
+    /// The analysis these options ask for.
+    pub fn options(&self, points: Option<String>, curves: bool) -> Result<AnalysisOptions> {
+        Ok(self.settings(points, curves)?.options()?)
     }
 }
 

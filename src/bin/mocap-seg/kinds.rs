@@ -43,26 +43,18 @@ pub fn kinds(cmd: &KindsCmd) -> Result<()> {
         bail!("the takes' skeletons differ in their number of points: their segments cannot be compared");
     }
     let k = lib.kinds.as_ref().expect("grouped");
+    if cmd.json {
+        println!("{}", serde_json::to_string_pretty(&lib.kinds_json().expect("grouped"))?);
+        return Ok(());
+    }
     let items: Vec<(usize, usize)> = lib.items().collect();
     let kinds = k.representative.len();
     let members = |c: usize| items.iter().zip(&k.kind).filter(move |(_, x)| **x == c).map(|(i, _)| *i);
-    if cmd.json {
-        let doc = json!({
-            "threshold": k.threshold,
-            "kinds": (0..kinds).map(|c| json!({
-                "kind": c,
-                "representative": item_json(&lib, items[k.representative[c]]),
-                "segments": members(c).map(|i| item_json(&lib, i)).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
-        });
-        println!("{}", serde_json::to_string_pretty(&doc)?);
-    } else {
-        println!("{} segments of {} files in {kinds} kinds", items.len(), lib.takes.len());
-        for c in 0..kinds {
-            println!("kind {c}: {} segments, e.g. {}", members(c).count(), describe(&lib, items[k.representative[c]]));
-            for m in members(c) {
-                println!("    {}", describe(&lib, m));
-            }
+    println!("{} segments of {} files in {kinds} kinds", items.len(), lib.takes.len());
+    for c in 0..kinds {
+        println!("kind {c}: {} segments, e.g. {}", members(c).count(), describe(&lib, items[k.representative[c]]));
+        for m in members(c) {
+            println!("    {}", describe(&lib, m));
         }
     }
     Ok(())
@@ -191,7 +183,7 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
     let hits = lib.nearest(&query, cmd.top, &overlaps);
     let searched = started.elapsed().as_secs_f64();
     let hit_json = |h: &library::Hit| {
-        let mut v = item_json(&lib, (h.take, h.segment));
+        let mut v = lib.item_json((h.take, h.segment));
         v["distance"] = json!(h.distance);
         v
     };
@@ -222,11 +214,6 @@ fn same_file(a: &Path, b: &Path) -> bool {
 fn describe(lib: &Library, (t, s): (usize, usize)) -> String {
     let e = &lib.takes[t].segments[s];
     format!("{} segment {} ({:.2}-{:.2} s)", lib.takes[t].file, e.segment, e.start_time, e.end_time)
-}
-
-fn item_json(lib: &Library, (t, s): (usize, usize)) -> serde_json::Value {
-    let e = &lib.takes[t].segments[s];
-    json!({ "file": lib.takes[t].file, "segment": e.segment, "start_time": e.start_time, "end_time": e.end_time })
 }
 
 /// `mocap-seg bench --library N`: a synthetic library of `n` segments (CMU skeleton width,

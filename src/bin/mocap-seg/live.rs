@@ -201,12 +201,10 @@ impl Printer {
                 }
                 Event::Header { .. } => {}
                 Event::Report { id, report: b } => {
-                    let line = json!({
-                        "connection": id, "stream": b.stream, "level": b.boundary.level, "index": b.index,
-                        "frame": b.boundary.frame, "time": b.boundary.time, "novelty": b.boundary.novelty,
-                        "strength": b.boundary.strength, "scale": b.boundary.scale, "state": b.boundary.state.name(),
-                        "latency_frames": b.latency_frames, "latency_seconds": b.latency_frames as f64 / self.fps,
-                    });
+                    let mut line = serde_json::Map::new();
+                    line.insert("connection".into(), json!(id));
+                    line.extend(b.json_fields(self.fps));
+                    let line = serde_json::Value::Object(line);
                     if let Some(osc) = &self.osc {
                         osc.report(id, &b, self.fps);
                     }
