@@ -17,8 +17,9 @@ import sys
 import bpy
 
 here = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(here))
-import mocap_seg  # noqa: E402
+sys.path[:0] = [here, os.path.dirname(here)]
+import blender_take  # noqa: E402
+import mocap_seg_blender as mocap_seg  # noqa: E402  (the add-on; the wheel is `mocap_seg`)
 
 args = sys.argv[sys.argv.index("--") + 1:]
 take, seg_path, out, contacts_path = args[:4]
@@ -37,14 +38,7 @@ def fresh():
 
 
 def import_take(path=take):
-    # Debian's Blender 3.4 runs on Python 3.11, where the BVH importer's open(path, 'rU')
-    # fails: give that module an open() that drops the 'U' (Blender 3.5+ fixed the importer)
-    import io_anim_bvh.import_bvh as importer
-    importer.open = lambda p, mode="r", *a, **k: open(p, mode.replace("U", ""), *a, **k)
-    bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=True, update_scene_duration=True)
-    arm = bpy.context.active_object
-    assert arm is not None and arm.type == "ARMATURE", "the BVH import gives an armature"
-    return arm
+    return blender_take.import_bvh(path)
 
 
 fresh()
@@ -95,7 +89,7 @@ assert len(takes) == len(segs) + 1, f"{len(takes)} takes for {len(segs)} segment
 # the add-on running mocap-seg itself: the same markers
 fresh()
 arm = import_take()
-made = mocap_seg.segment_file(bpy.context, take, armature=arm, actions=False)
+made = mocap_seg.segment_file(bpy.context, take, armature=arm, actions=False, in_process=False)
 assert [f for f, _ in markers] == [f for _, f in made["markers"]], (markers, made["markers"])
 report["segment_file_markers"] = made["markers"]
 

@@ -4,9 +4,13 @@ armature, so that Blender's FBX exporter ("All Actions") writes one take per seg
 
 File > Import > mocap-seg segments (.json), or from Python:
 
-    import mocap_seg
-    mocap_seg.import_segments(bpy.context, "take.segments.json", armature=obj, actions=True)
-    mocap_seg.segment_file(bpy.context, "take.bvh", armature=obj)   # runs mocap-seg itself
+    import mocap_seg_blender as msb
+    msb.import_segments(bpy.context, "take.segments.json", armature=obj, actions=True)
+    msb.segment_file(bpy.context, "take.bvh", armature=obj)   # segments the take itself
+    msb.segment_armature(bpy.context, obj)                    # the armature's own animation
+
+Segmenting runs in Blender's own process when the `mocap_seg` Python package (the wheel) can be
+imported, and otherwise runs the `mocap-seg` binary found on PATH.
 
 Installs as a Blender 4.2+ extension (blender_manifest.toml) and as a legacy add-on in
 Blender 3.x (bl_info)."""
@@ -37,6 +41,15 @@ class SegmentsError(Exception):
     """A segments file this add-on cannot use (the message says why)."""
 
 
+def native():
+    """The `mocap_seg` package (the wheel) when it can be imported, else None."""
+    try:
+        import mocap_seg
+    except ImportError:
+        return None
+    return mocap_seg if hasattr(mocap_seg, "segment_positions") else None
+
+
 def read_segments(path):
     """The boundaries (seconds from the take's first frame), the segments as (start, end)
     seconds, and the take's name, from any of mocap-seg's JSON documents."""
@@ -45,6 +58,11 @@ def read_segments(path):
             doc = json.load(f)
         except json.JSONDecodeError as e:
             raise SegmentsError(f"{path}: not valid JSON ({e})")
+    return read_document(doc, path)
+
+
+def read_document(doc, path):
+    """As read_segments, for a document already parsed (`path` names it in messages)."""
     if not isinstance(doc, dict):
         raise SegmentsError(f"{path}: not a mocap-seg segments document")
     if doc.get("format", "mocap-seg segments") != "mocap-seg segments":
@@ -88,12 +106,13 @@ def piece_name(take, index, count, start, end):
     return f"{take}_{index:0{width}d}_{start}-{end - 1}"
 
 
-def import_segments(context, path, armature=None, markers=True, actions=True, nla=False):
-    """Imports a segments file onto `armature` (or the scene only): markers at the
-    boundaries, and per segment an Action (a copy of the armature's, its frame range the
-    segment's) and, if asked, an NLA strip. Returns what was made, for scripts and tests."""
+def import_segments(context, path, armature=None, markers=True, actions=True, nla=False, doc=None):
+    """Imports a segments file (or `doc`, a document already in memory) onto `armature` (or
+    the scene only): markers at the boundaries, and per segment an Action (a copy of the
+    armature's, its frame range the segment's) and, if asked, an NLA strip. Returns what was
+    made, for scripts and tests."""
     scene = context.scene
-    take, bounds, segs, source = read_segments(path)
+    take, bounds, segs, source = read_segments(path) if doc is None else read_document(doc, path)
     fps = _scene_fps(scene)
     first = _start_frame(scene, armature)
     frame = lambda t: first + t * fps  # noqa: E731
@@ -128,17 +147,94 @@ def import_segments(context, path, armature=None, markers=True, actions=True, nl
     return made
 
 
-def segment_file(context, take_path, armature=None, binary="mocap-seg", extra_args=(), **kw):
-    """Runs `mocap-seg segment` on a take (the binary on PATH) and imports the result."""
+def _flags(options):
+    """Keyword options as `mocap-seg segment` flags (analysis_fps is its --fps)."""
+    out = []
+    for k, v in (options or {}).items():
+        flag = "--" + ("fps" if k == "analysis_fps" else k.replace("_", "-"))
+        if v is True:
+            out.append(flag)
+        elif v not in (False, None):
+            out += [flag, ",".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v)]
+    return out
+
+
+def segment_file(context, take_path, armature=None, binary="mocap-seg", extra_args=(), options=None,
+                 in_process=None, **kw):
+    """Segments a take file and imports the result. In Blender's process through the
+    `mocap_seg` package when it imports (`in_process=None`: when it can; True: it must), else
+    by running `mocap-seg segment` (the binary on PATH) with `options` as flags and
+    `extra_args`."""
+    module = native() if in_process is not False and not extra_args else None
+    if in_process and module is None:
+        raise SegmentsError("the mocap_seg package cannot be imported (pip install it into Blender's Python)")
+    if module is not None:
+        try:
+            doc = module.segment(take_path, **(options or {}))
+        except module.Error as e:
+            raise SegmentsError(str(e))
+        return import_segments(context, take_path, armature=armature, doc=doc, **kw)
     exe = shutil.which(binary)
     if exe is None:
-        raise SegmentsError(f"{binary} is not on PATH")
+        raise SegmentsError(f"{binary} is not on PATH (and the mocap_seg package cannot be imported)")
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "segments.json")
-        r = subprocess.run([exe, "segment", take_path, "-o", out, *extra_args], capture_output=True, text=True)
+        args = [exe, "segment", take_path, "-o", out, *_flags(options), *extra_args]
+        r = subprocess.run(args, capture_output=True, text=True)
         if r.returncode != 0:
             raise SegmentsError(r.stderr.strip() or f"mocap-seg exited with {r.returncode}")
         return import_segments(context, out, armature=armature, **kw)
+
+
+def sample_armature(context, armature):
+    """The world positions of the armature's bones (their heads) at every frame of its
+    action's range, in mocap-seg's Y-up axes (Blender's Z-up turned as the glTF and BVH
+    importers turn it): (positions as nested lists frames x bones x 3, bone names, parent
+    indices, frames per second, first frame)."""
+    ad = armature.animation_data
+    if not ad or not ad.action:
+        raise SegmentsError(f"{armature.name} has no action to segment")
+    scene = context.scene
+    bones = list(armature.pose.bones)
+    index = {b.name: k for k, b in enumerate(bones)}
+    parents = [index[b.parent.name] if b.parent else None for b in bones]
+    start, end = (int(round(f)) for f in ad.action.frame_range)
+    world = armature.matrix_world
+    keep = scene.frame_current
+    frames = []
+    try:
+        for f in range(start, end + 1):
+            scene.frame_set(f)
+            row = []
+            for b in bones:
+                x, y, z = world @ b.head
+                row.append((x, z, -y))
+            frames.append(row)
+    finally:
+        scene.frame_set(keep)
+    # a rate within 0.01 % of a whole number is that number, as mocap-seg's loaders read a
+    # printed frame time (Blender's BVH import sets 30.0003 fps for "Frame Time: 0.033333")
+    fps = _scene_fps(scene)
+    whole = round(fps)
+    if whole > 0 and abs(fps - whole) < 1e-4 * whole:
+        fps = float(whole)
+    return frames, [b.name for b in bones], parents, fps, start
+
+
+def segment_armature(context, armature, options=None, **kw):
+    """Segments the armature's own animation in Blender's process (the `mocap_seg` package):
+    its bones' world positions over its action's frame range, with no export to a file. Then
+    imports the result as import_segments does (markers, actions, NLA strips as asked)."""
+    module = native()
+    if module is None:
+        raise SegmentsError("the mocap_seg package cannot be imported (pip install it into Blender's Python)")
+    positions, names, parents, fps, _ = sample_armature(context, armature)
+    try:
+        doc = module.segment_positions(positions, fps, names=names, parents=parents, name=armature.name,
+                                       **(options or {}))
+    except module.Error as e:
+        raise SegmentsError(f"{armature.name}: {e}")
+    return import_segments(context, armature.name, armature=armature, doc=doc, **kw)
 
 
 CONTACT_MARKERS = {("left", "Foot Strike"): "L strike", ("left", "Foot Off"): "L off",
@@ -269,7 +365,7 @@ class IMPORT_OT_mocap_seg_segments(bpy.types.Operator, ImportHelper):
 
 
 class MOCAPSEG_OT_segment_file(bpy.types.Operator, ImportHelper):
-    """Run mocap-seg (on PATH) on a take file and import its segments"""
+    """Segment a take file with mocap-seg (the mocap_seg package, else the binary on PATH) and import its segments"""
 
     bl_idname = "mocap_seg.segment_file"
     bl_label = "Segment a take with mocap-seg"
@@ -286,12 +382,35 @@ class MOCAPSEG_OT_segment_file(bpy.types.Operator, ImportHelper):
         return {"FINISHED"}
 
 
+class MOCAPSEG_OT_segment_armature(bpy.types.Operator):
+    """Segment the active armature's animation in Blender (the mocap_seg package) and import its segments"""
+
+    bl_idname = "mocap_seg.segment_armature"
+    bl_label = "Segment the active armature"
+    bl_options = {"REGISTER", "UNDO"}
+    actions: BoolProperty(name="Actions", description="An action per segment", default=True)
+
+    @classmethod
+    def poll(cls, context):
+        return _armature(context) is not None and native() is not None
+
+    def execute(self, context):
+        try:
+            made = segment_armature(context, _armature(context), actions=self.actions)
+        except SegmentsError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"{len(made['markers'])} markers, {len(made['actions'])} actions")
+        return {"FINISHED"}
+
+
 def _menu(self, context):
     self.layout.operator(IMPORT_OT_mocap_seg_segments.bl_idname, text="mocap-seg segments (.json)")
     self.layout.operator(MOCAPSEG_OT_segment_file.bl_idname, text="Segment a take with mocap-seg")
+    self.layout.operator(MOCAPSEG_OT_segment_armature.bl_idname, text="Segment the active armature (mocap-seg)")
 
 
-_classes = (IMPORT_OT_mocap_seg_segments, MOCAPSEG_OT_segment_file)
+_classes = (IMPORT_OT_mocap_seg_segments, MOCAPSEG_OT_segment_file, MOCAPSEG_OT_segment_armature)
 
 
 def register():

@@ -1,0 +1,150 @@
+"""Cut motion capture into segments (J. I. Mendoza's online novelty algorithm).
+
+The segmenter of bevy_mocap_seg as a native module: the same loaders, settings, documents and
+live rule as the `mocap-seg` command, so a result here is the command's result as Python
+objects. The GIL is released while a take is read and analysed.
+
+Settings (``**options``) are the command line's segmentation options with ``_`` for ``-``:
+``method`` ("default" or "paper"), ``window`` (seconds), ``granularity`` ("coarse", "medium",
+"fine"), ``n_nov``, ``levels`` (list of seconds), ``filter``, ``n_filt``, ``theta``, ``mode``
+("offline" or "online"), ``derivative``, ``distance`` ("euclidean", "cityblock", "cosine"),
+``alpha_nov``, ``alpha_filt``, ``features`` ("body" or "world"), ``pose_weight``,
+``energy_weight``, ``root_weight``, ``feature_window``, ``peaks`` ("prominent" or "all"),
+``min_segment``, ``min_prominence``, ``min_strength``, ``peak_horizon``, ``points`` (names or
+globs, comma-separated), ``curves`` (keep the smoothed novelty), and ``analysis_fps`` (the
+command's ``--fps``, the analysis rate; 30). Reading a file: ``skeleton`` (an AMC's ASF),
+``animation`` (glTF/FBX name or index), ``source_fps``, ``end_sites``.
+"""
+
+import os
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+FORMATS: str
+"""The file formats this build reads, as the command lists them."""
+
+PathLike = Union[str, "os.PathLike[str]"]
+Document = Dict[str, Any]
+"""A segments document: the JSON `mocap-seg segment` writes, as dicts and lists."""
+
+class Error(ValueError):
+    """Input or settings mocap-seg cannot use; the message is the command's one-line error."""
+
+class Clip:
+    """A loaded take."""
+
+    @property
+    def positions(self) -> npt.NDArray[np.float64]:
+        """World positions, shape (frames, points, 3); NaN where a marker is missing."""
+    @property
+    def names(self) -> List[str]:
+        """Point names (joints or markers)."""
+    @property
+    def parents(self) -> List[Optional[int]]:
+        """Each point's parent index; None for roots and markers."""
+    @property
+    def fps(self) -> float:
+        """Frames per second."""
+    @property
+    def frames(self) -> int:
+        """Number of frames."""
+    @property
+    def format(self) -> str:
+        """The format's name ("bvh", "c3d", ...)."""
+    @property
+    def path(self) -> str:
+        """The file it was read from."""
+    def __len__(self) -> int: ...
+
+def load(
+    path: PathLike,
+    *,
+    skeleton: Optional[PathLike] = None,
+    animation: Union[str, int, None] = None,
+    source_fps: Optional[float] = None,
+    end_sites: bool = False,
+) -> Clip:
+    """Reads a motion file (any format of FORMATS)."""
+
+def segment(
+    source: Union[PathLike, Clip, npt.ArrayLike],
+    fps: Optional[float] = None,
+    *,
+    names: Optional[Sequence[str]] = None,
+    parents: Optional[Sequence[Optional[int]]] = None,
+    name: Optional[str] = None,
+    **options: Any,
+) -> Document:
+    """Segments a motion file, a loaded Clip, or an array of positions (then ``fps`` is its
+    frame rate, as in segment_positions). For a file, ``fps`` overrides its source rate.
+    Returns the document `mocap-seg segment` writes."""
+
+def segment_positions(
+    positions: npt.ArrayLike,
+    fps: float,
+    *,
+    names: Optional[Sequence[str]] = None,
+    parents: Optional[Sequence[Optional[int]]] = None,
+    name: Optional[str] = None,
+    **options: Any,
+) -> Document:
+    """Segments positions already in memory (from ezc3d, a Blender armature, ...): shape
+    (frames, points, 3) or (frames, 3 * points) at ``fps``. With ``parents`` (a parent index
+    per point, None for a root) it is a skeleton, else a marker set. ``name`` is the
+    document's source path ("array")."""
+
+def eval(
+    result: Union[Document, PathLike, Sequence[float]],
+    labels: Union[PathLike, Sequence[float]],
+    *,
+    tolerances: Sequence[float] = (0.5, 1.0),
+    duration: Optional[float] = None,
+    take: Optional[str] = None,
+    label_rate: Optional[float] = None,
+) -> Dict[str, Any]:
+    """Scores boundaries against human labels as `mocap-seg eval` does (docs/EVALUATION.md):
+    ``{"take", "duration", "scores": {"matches": [{tolerance, tp, precision, recall, f1,
+    median_offset}], "covering", ...}}``. ``labels`` is a label file (Zhou/HACA, per-frame
+    or per-block, a list of times; ``take`` picks a take of a file holding many) or a list
+    of times."""
+
+def kinds(paths: Sequence[PathLike], *, factor: Optional[float] = None, **options: Any) -> Dict[str, Any]:
+    """Groups the segments of motion files into kinds across all of them: the document
+    `mocap-seg kinds --json` prints (``threshold``, ``kinds``: representative and segments)."""
+
+class LiveSegmenter:
+    """Segments frames as they arrive, with the rule of `mocap-seg live`: the boundaries of
+    a take pushed frame by frame, then finished, are `segment --mode online`'s."""
+
+    def __init__(
+        self,
+        names: Sequence[str],
+        parents: Optional[Sequence[Optional[int]]] = None,
+        *,
+        provisional: bool = False,
+        **options: Any,
+    ) -> None: ...
+    def push(self, time: float, positions: npt.ArrayLike) -> List[Dict[str, Any]]:
+        """Takes the frame at ``time`` seconds (points x 3 world positions); returns the
+        boundaries it confirmed: dicts with a `mocap-seg live` line's fields (stream, level,
+        index, frame, time, novelty, strength, scale, state, latency_frames,
+        latency_seconds)."""
+    def push_frames(self, times: Sequence[float], positions: npt.ArrayLike) -> List[Dict[str, Any]]:
+        """Takes many frames (times: n; positions: n x points x 3), the GIL released."""
+    def finish(self) -> List[Dict[str, Any]]:
+        """Ends the take and returns its last boundaries; the next push starts a new stream."""
+    @property
+    def faults(self) -> int:
+        """Frames skipped or bridged, and breaks in the clock, so far."""
+    @property
+    def last_fault(self) -> Optional[str]:
+        """Why the last fault happened."""
+    @property
+    def fps(self) -> float:
+        """The analysis rate."""
+    @property
+    def stream(self) -> int:
+        """The current stream's number (1 first)."""
