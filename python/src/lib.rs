@@ -1,5 +1,5 @@
 //! `mocap_seg`: the segmenter as a Python module. Every function is a thin layer over the
-//! library the `mocap-seg` command runs (the same loaders, [`Settings`] rules, documents and
+//! library the `mocap-seg` command runs (the same loaders, settings rules, documents and
 //! live stream), so a result here is the command's result as Python objects. The GIL is
 //! released while a take is read and analysed.
 

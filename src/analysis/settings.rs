@@ -39,9 +39,9 @@ pub enum Peaks {
 pub struct Settings {
     /// The preset.
     pub method: Method,
-    /// Analysis frame rate [30].
+    /// Analysis frame rate (default: 30).
     pub fps: Option<f64>,
-    /// Novelty kernel width, seconds [the default method: automatic; paper: 8].
+    /// Novelty kernel width, seconds (default: automatic; with the paper's method 8).
     pub window: Option<f64>,
     /// Granularity of the automatic window.
     pub granularity: Option<Granularity>,
@@ -49,21 +49,21 @@ pub struct Settings {
     pub n_nov: Option<usize>,
     /// Several levels in one pass: window lengths, seconds.
     pub levels: Option<Vec<f64>>,
-    /// Smoothing filter width, seconds [window / 4]; 0 for none.
+    /// Smoothing filter width, seconds (default: window / 4); 0 for none.
     pub filter: Option<f64>,
     /// Smoothing filter width, analysis frames (odd; 0 or 1 for none).
     pub n_filt: Option<usize>,
-    /// Peak threshold theta [0].
+    /// Peak threshold theta (default: 0).
     pub theta: Option<f64>,
-    /// Offline or online [offline].
+    /// Offline or online (default: offline).
     pub mode: Option<Mode>,
-    /// Feature derivative order [1].
+    /// Feature derivative order (default: 1).
     pub derivative: Option<u8>,
-    /// Distance between feature frames [euclidean].
+    /// Distance between feature frames (default: euclidean).
     pub distance: Option<Distance>,
-    /// Gaussian taper of the novelty kernel [2.5].
+    /// Gaussian taper of the novelty kernel (default: 2.5).
     pub alpha_nov: Option<f64>,
-    /// Gaussian shape of the smoothing filter [2.5].
+    /// Gaussian shape of the smoothing filter (default: 2.5).
     pub alpha_filt: Option<f64>,
     /// Feature frames.
     pub features: Option<FeatureKind>,
@@ -85,7 +85,7 @@ pub struct Settings {
     pub min_strength: Option<f64>,
     /// How far a peak's prominence is measured, windows (prominent peaks).
     pub peak_horizon: Option<f64>,
-    /// Points to use: comma-separated names or glob patterns [all].
+    /// Points to use: comma-separated names or glob patterns (default: all).
     pub points: Option<String>,
     /// Keep the smoothed novelty curve per analysis frame.
     pub curves: bool,
