@@ -38,7 +38,8 @@ class Clip:
 
     @property
     def positions(self) -> npt.NDArray[np.float64]:
-        """World positions, shape (frames, points, 3); NaN where a marker is missing."""
+        """World positions, shape (frames, points, 3), read-only (the same array at every
+        access; copy it to change it); NaN where a marker is missing."""
     @property
     def names(self) -> List[str]:
         """Point names (joints or markers)."""

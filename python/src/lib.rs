@@ -15,9 +15,10 @@ use bevy_mocap_seg::eval::labels::{
 use bevy_mocap_seg::library::{Library, Take};
 use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::motion::{self, Format};
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{IntoPyDict, PyDict};
 use std::path::{Path, PathBuf};
 
 pyo3::create_exception!(
@@ -46,16 +47,30 @@ fn all_cores() {
 pub struct Clip {
     clip: motion::Clip,
     path: String,
+    /// The positions as numpy holds them, made at the first access and read-only, so every
+    /// access is the same array and the clip cannot change under a later `segment(clip)`.
+    array: PyOnceLock<Py<PyArray3<f64>>>,
+}
+
+impl Clip {
+    fn new(clip: motion::Clip, path: String) -> Self {
+        Clip { clip, path, array: PyOnceLock::new() }
+    }
 }
 
 #[pymethods]
 impl Clip {
-    /// World positions, a float64 array of shape (frames, points, 3); NaN where a marker is
-    /// missing.
+    /// World positions, a read-only float64 array of shape (frames, points, 3); NaN where a
+    /// marker is missing.
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
-        let c = &self.clip;
-        PyArray1::from_slice(py, &c.positions).reshape([c.frames, c.points(), 3])
+    fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let array = self.array.get_or_try_init(py, || {
+            let c = &self.clip;
+            let a = PyArray1::from_slice(py, &c.positions).reshape([c.frames, c.points(), 3])?;
+            a.call_method("setflags", (), Some(&[("write", false)].into_py_dict(py)?))?;
+            Ok::<_, PyErr>(a.unbind())
+        })?;
+        Ok(array.bind(py).clone())
     }
     /// Point names (joints or markers).
     #[getter]
@@ -109,7 +124,7 @@ fn load(
 ) -> PyResult<Clip> {
     let opts = args::load_options(skeleton, animation, source_fps, end_sites)?;
     let clip = py.detach(|| motion::load(&path, &opts)).map_err(error)?;
-    Ok(Clip { clip, path: path.display().to_string() })
+    Ok(Clip::new(clip, path.display().to_string()))
 }
 
 /// The segments document of `analysis`, as Python objects.

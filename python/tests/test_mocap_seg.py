@@ -70,6 +70,7 @@ FILES = [
     ASSETS / "86_01.amc",
     "mendoza/man_heaven_six.tsv",
     "c3d/gait-pig.c3d",
+    "c3d/vicon_trial.c3d",
     "fbx/samba_dancing.fbx",
     "gltf/CesiumMan.glb",
 ]
@@ -97,6 +98,10 @@ def test_positions_round_trip_and_segment_as_the_file():
         clip = mocap_seg.load(path)
         pos = clip.positions
         assert pos.shape == (clip.frames, len(clip.names), 3) and pos.dtype == np.float64
+        # one read-only array: the clip cannot change under a later segment(clip)
+        assert clip.positions is pos and not pos.flags.writeable
+        with pytest.raises(ValueError):
+            pos[0, 0, 0] = 1.0
         # the command's positions CSV holds the same numbers
         rows = cli("positions", path).stdout.splitlines()
         header = rows[0].split(",")
@@ -174,6 +179,27 @@ def test_live_segmenter_is_segment_online(path, settings):
     # all frames at once: the same, as a second stream
     again = live.push_frames(times, pos) + live.finish()
     assert [(e["frame"], e["stream"]) for e in again] == [(b["frame"], 2) for b in want]
+
+
+@pytest.mark.parametrize("flags,kw", [([], {}), (["--provisional"], {"provisional": True}),
+                                      (["--method", "paper"], {"method": "paper"})],
+                         ids=["defaults", "provisional", "paper"])
+def test_live_segmenter_events_are_the_live_commands_lines(flags, kw):
+    # the bundled BVH streamed into `mocap-seg live`, and its frames pushed at the file's
+    # frame times: every field of every line, latency and provisional ones included
+    take = ASSETS / "test_mocapbank.bvh"
+    text = take.read_text()
+    frame_time = float(text.split("Frame Time:")[1].split()[0])
+    r = subprocess.run([BIN, "live", *flags], input=text, capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    lines = [json.loads(line) for line in r.stdout.splitlines()]
+    assert lines and all(line.pop("connection") == 1 for line in lines)
+    clip = mocap_seg.load(take)
+    live = mocap_seg.LiveSegmenter(clip.names, clip.parents, **kw)
+    events = live.push_frames([k * frame_time for k in range(clip.frames)], clip.positions) + live.finish()
+    assert events == lines
+    if kw.get("provisional"):
+        assert {e["state"] for e in events} >= {"provisional", "confirmed"}
 
 
 def test_live_segmenter_reports_faults_and_refuses_bad_frames():
