@@ -297,9 +297,7 @@ fn kinds<'py>(
                 lib.takes.push(take.ok_or_else(|| format!("{}: no descriptors", path.display()))?);
             }
             if !lib.group(factor) {
-                return Err(
-                    "the takes' skeletons differ in their number of points: their segments cannot be compared".into()
-                );
+                return Err(bevy_mocap_seg::library::MIXED_SKELETONS.to_string());
             }
             Ok::<_, String>(lib.kinds_json().expect("grouped"))
         })

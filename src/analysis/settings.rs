@@ -148,7 +148,7 @@ impl Settings {
         };
         if rule.is_none() && peak_flags {
             return Err(ParamError::unusable(
-                "min-segment, min-prominence, min-strength and peak-horizon need the prominent peak rule",
+                "min-segment, min-prominence, min-strength and peak-horizon need the prominent peak rule (peaks prominent)",
             ));
         }
         let peaks = rule.map(|r| PeakRule {

@@ -100,6 +100,10 @@ impl Take {
     }
 }
 
+/// Why [`Library::group`] failed, as `kinds` says it.
+pub const MIXED_SKELETONS: &str =
+    "the takes' skeletons differ in their number of points: their segments cannot be compared";
+
 impl Library {
     /// An empty library of takes under `root` made with `settings`.
     pub fn new(root: PathBuf, settings: String) -> Self {

@@ -158,7 +158,8 @@ pub struct SegArgs {
 
 impl SegArgs {
     /// The settings these options state (the library's [`Settings`], which the Python
-    /// package fills from keyword arguments), with `points` and `curves` from the command.
+    /// package fills from keyword arguments), with `points` and `curves` from the command;
+    /// `Settings::options` checks them, for both.
     pub fn settings(&self, points: Option<String>, curves: bool) -> Result<Settings> {
         let levels = match &self.levels {
             Some(list) => {
@@ -168,21 +169,10 @@ impl SegArgs {
                         item.parse().with_context(|| format!("--levels: '{item}' is not a number of seconds"))?;
                     v.push(s);
                 }
-                if v.is_empty() {
-                    bail!("--levels: no window lengths given");
-                }
                 Some(v)
             }
             None => None,
         };
-        if self.peaks == Some(Peaks::All)
-            && (self.min_segment.is_some()
-                || self.min_prominence.is_some()
-                || self.min_strength.is_some()
-                || self.peak_horizon.is_some())
-        {
-            bail!("--min-segment, --min-prominence, --min-strength and --peak-horizon need --peaks prominent");
-        }
         Ok(Settings {
             method: self.method,
             fps: Some(self.fps),

@@ -40,7 +40,7 @@ pub fn kinds(cmd: &KindsCmd) -> Result<()> {
     }
     let mut lib = pool(&cmd.paths, &cmd.seg, &cmd.read)?;
     if !lib.group(cmd.factor) {
-        bail!("the takes' skeletons differ in their number of points: their segments cannot be compared");
+        bail!(library::MIXED_SKELETONS);
     }
     let k = lib.kinds.as_ref().expect("grouped");
     if cmd.json {
