@@ -305,7 +305,9 @@ fn kinds<'py>(
     pythonize::pythonize(py, &doc).map_err(|e| error(e.to_string()))
 }
 
-/// The Python module.
+/// Cut motion capture into segments (J. I. Mendoza's online novelty algorithm): the
+/// segmenter of bevy_mocap_seg, its loaders, kinds and evaluation, numpy arrays in and the
+/// documents of the `mocap-seg` command out.
 #[pymodule]
 fn mocap_seg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
