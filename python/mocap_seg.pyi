@@ -113,8 +113,10 @@ def eval(
     of times."""
 
 def kinds(paths: Sequence[PathLike], *, factor: Optional[float] = None, **options: Any) -> Dict[str, Any]:
-    """Groups the segments of motion files into kinds across all of them: the document
-    `mocap-seg kinds --json` prints (``threshold``, ``kinds``: representative and segments)."""
+    """Groups the segments of takes into kinds across all of them: motion files, folders
+    (every motion file below) and library folders written by `mocap-seg batch`. Returns the
+    document `mocap-seg kinds --json` prints (``threshold``, ``kinds``: representative and
+    segments)."""
 
 class LiveSegmenter:
     """Segments frames as they arrive, with the rule of `mocap-seg live`: the boundaries of

@@ -12,7 +12,7 @@ use bevy_mocap_seg::document::{SegmentsDocument, SourceInfo};
 use bevy_mocap_seg::eval::labels::{
     DEFAULT_BLOCK_RATE, LabelFormat, Truth, parse_segments_json, read_labels, take_name,
 };
-use bevy_mocap_seg::library::{Library, Take};
+use bevy_mocap_seg::library;
 use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::motion::{self, Format};
 use numpy::{PyArray1, PyArray3, PyArrayMethods};
@@ -269,7 +269,8 @@ fn eval<'py>(
     pythonize::pythonize(py, &out).map_err(|e| error(e.to_string()))
 }
 
-/// Groups the segments of motion files into kinds across all of them: the document
+/// Groups the segments of takes into kinds across all of them: motion files, folders (every
+/// motion file below) and library folders written by `mocap-seg batch`. Returns the document
 /// `mocap-seg kinds --json` prints.
 #[pyfunction]
 #[pyo3(signature = (paths, *, factor=None, **options))]
@@ -290,14 +291,10 @@ fn kinds<'py>(
             if opts.features != FeatureKind::Body {
                 return Err("kinds compare body-centric features: not with method='paper' or features='world'".into());
             }
-            let mut lib = Library::new(PathBuf::new(), format!("{opts:?}"));
-            for path in &paths {
-                let (_, a) = segment_file(path, &call)?;
-                let take = Take::from_analysis(path.display().to_string(), &a);
-                lib.takes.push(take.ok_or_else(|| format!("{}: no descriptors", path.display()))?);
-            }
+            all_cores();
+            let mut lib = library::pool(&paths, &call.load, &opts)?;
             if !lib.group(factor) {
-                return Err(bevy_mocap_seg::library::MIXED_SKELETONS.to_string());
+                return Err(library::MIXED_SKELETONS.to_string());
             }
             Ok::<_, String>(lib.kinds_json().expect("grouped"))
         })

@@ -252,6 +252,22 @@ def test_kinds_is_the_commands():
         mocap_seg.kinds(files, method="paper")
 
 
+def test_kinds_of_folders_and_libraries_is_the_commands(tmp_path):
+    # a folder of takes, and the library `batch` writes of it: the command's documents
+    takes = tmp_path / "takes"
+    takes.mkdir()
+    for f in [ASSETS / "86_01.amc", ASSETS / "86.asf", shared("cmu/86_09.amc")]:
+        (takes / f.name).write_bytes(f.read_bytes())
+    want = json.loads(cli("kinds", takes, "--json").stdout)
+    assert mocap_seg.kinds([takes]) == want and len(want["kinds"]) >= 2
+    out = tmp_path / "results"
+    cli("batch", takes, "--out", out)
+    want = json.loads(cli("kinds", out, "--json").stdout)
+    assert mocap_seg.kinds([out]) == want
+    # the library names the takes it was made from
+    assert {s["file"] for k in want["kinds"] for s in k["segments"]} == {str(takes / "86_01.amc"), str(takes / "86_09.amc")}
+
+
 def test_the_gil_is_released_during_analysis():
     # 20 minutes of a moving marker set: long enough that a held GIL would stall this thread
     t = np.arange(20 * 60 * 30) / 30.0

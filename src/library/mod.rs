@@ -100,6 +100,52 @@ impl Take {
     }
 }
 
+/// Every take of `paths` in one library, ready to [`group`](Library::group): library folders
+/// (written by `batch`) read, their files joined to their root; motion files, and every
+/// motion file below a folder, read with `load` and segmented with `opts`. What `mocap-seg
+/// kinds` and `find` search, and the Python package's `kinds`. `Err` is a one-line message
+/// naming the file.
+pub fn pool(
+    paths: &[PathBuf],
+    load: &crate::motion::LoadOptions,
+    opts: &crate::analysis::AnalysisOptions,
+) -> Result<Library, String> {
+    let mut lib = Library::new(PathBuf::new(), format!("{opts:?}"));
+    let mut files = Vec::new();
+    for p in paths {
+        if let Some(dir) = library_dir(p) {
+            let stored = Library::read(dir).map_err(|e| e.to_string())?;
+            let stored = stored.ok_or_else(|| format!("{}: no library", dir.display()))?;
+            lib.takes.extend(stored.takes.into_iter().map(|mut t| {
+                t.file = stored.root.join(&t.file).display().to_string();
+                t
+            }));
+        } else if p.is_dir() {
+            files.extend(crate::motion::walk::walk_files(p, None, &crate::motion::format::is_motion_file));
+        } else {
+            files.push(p.clone());
+        }
+    }
+    for file in &files {
+        let clip = crate::motion::load(file, load).map_err(|e| e.to_string())?;
+        let a = crate::analysis::analyze(&clip, opts).map_err(|e| format!("{}: {e}", file.display()))?;
+        let take = Take::from_analysis(file.display().to_string(), &a);
+        lib.takes.push(take.ok_or_else(|| format!("{}: no descriptors", file.display()))?);
+    }
+    Ok(lib)
+}
+
+/// The library folder `p` names (a folder holding [`INDEX`], or that file).
+pub fn library_dir(p: &Path) -> Option<&Path> {
+    if p.is_dir() && p.join(INDEX).is_file() {
+        Some(p)
+    } else if p.file_name().is_some_and(|n| n == INDEX) && p.is_file() {
+        p.parent()
+    } else {
+        None
+    }
+}
+
 /// Why [`Library::group`] failed, as `kinds` says it.
 pub const MIXED_SKELETONS: &str =
     "the takes' skeletons differ in their number of points: their segments cannot be compared";

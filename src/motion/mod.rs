@@ -23,6 +23,7 @@ pub mod skeleton;
 pub mod stream;
 pub(crate) mod text;
 pub mod vmc;
+pub mod walk;
 
 pub use format::{FORMATS, Format, FormatSpec};
 pub use read::{Companion, Document, Motion, load};

@@ -73,7 +73,7 @@ pub fn batch(cmd: &BatchCmd) -> Result<ExitCode> {
         l.resolve(opts.fps)?;
     }
     std::fs::create_dir_all(&cmd.out).with_context(|| format!("cannot create {}", cmd.out.display()))?;
-    let files = super::walk::walk_files(&cmd.dir, Some(&cmd.out), &motion::format::is_motion_file);
+    let files = bevy_mocap_seg::motion::walk::walk_files(&cmd.dir, Some(&cmd.out), &motion::format::is_motion_file);
     if files.is_empty() {
         bail!("{}: no motion files found", cmd.dir.display());
     }

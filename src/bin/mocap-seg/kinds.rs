@@ -7,7 +7,7 @@ use super::{ReadArgs, SegArgs};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, prepare};
 use bevy_mocap_seg::kinds::{KindOptions, descriptor};
-use bevy_mocap_seg::library::{self, Library, Take};
+use bevy_mocap_seg::library::{self, Library};
 use bevy_mocap_seg::method::body::FeatureKind;
 use bevy_mocap_seg::motion;
 use clap::Args;
@@ -60,17 +60,6 @@ pub fn kinds(cmd: &KindsCmd) -> Result<()> {
     Ok(())
 }
 
-/// The library folder `p` names (a folder holding `library.json`, or that file).
-pub fn library_dir(p: &Path) -> Option<&Path> {
-    if p.is_dir() && p.join(library::INDEX).is_file() {
-        Some(p)
-    } else if p.file_name().is_some_and(|n| n == library::INDEX) && p.is_file() {
-        p.parent()
-    } else {
-        None
-    }
-}
-
 /// Every take of `paths`: libraries read, motion files (folders walked) segmented and
 /// described. File names are as the user would open them (a library's joined to its root).
 fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
@@ -78,27 +67,7 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
     if opts.features != FeatureKind::Body {
         bail!("kinds compare body-centric features: drop --method paper / --features world");
     }
-    let mut lib = Library::new(PathBuf::new(), format!("{opts:?}"));
-    let mut files = Vec::new();
-    for p in paths {
-        if let Some(dir) = library_dir(p) {
-            let stored = Library::read(dir)?.context("no library")?;
-            lib.takes.extend(stored.takes.into_iter().map(|mut t| {
-                t.file = stored.root.join(&t.file).display().to_string();
-                t
-            }));
-        } else if p.is_dir() {
-            files.extend(super::walk::walk_files(p, None, &motion::format::is_motion_file));
-        } else {
-            files.push(p.clone());
-        }
-    }
-    for file in &files {
-        let clip = motion::load(file, &read.load_options())?;
-        let a = analysis::analyze(&clip, &opts).with_context(|| file.display().to_string())?;
-        lib.takes.push(Take::from_analysis(file.display().to_string(), &a).context("no descriptors")?);
-    }
-    Ok(lib)
+    library::pool(paths, &read.load_options(), &opts).map_err(anyhow::Error::msg)
 }
 
 /// `mocap-seg find`.

@@ -66,7 +66,7 @@ pub struct TagCmd {
 /// `mocap-seg tag`: adds or removes tags on a segment or on every segment of a kind.
 pub fn tag(cmd: &TagCmd) -> Result<()> {
     use bevy_mocap_seg::library::tags::Target;
-    let Some(dir) = crate::kinds::library_dir(&cmd.results) else {
+    let Some(dir) = bevy_mocap_seg::library::library_dir(&cmd.results) else {
         bail!(
             "{}: not a library folder (no library.json; `mocap-seg batch DIR --out RESULTS` makes one)",
             cmd.results.display()
@@ -101,7 +101,7 @@ pub fn library(cmd: &LibraryCmd) -> Result<()> {
 }
 
 fn export_cmd(cmd: &ExportCmd) -> Result<()> {
-    let Some(dir) = crate::kinds::library_dir(&cmd.results) else {
+    let Some(dir) = bevy_mocap_seg::library::library_dir(&cmd.results) else {
         bail!(
             "{}: not a library folder (no library.json; `mocap-seg batch DIR --out RESULTS` makes one)",
             cmd.results.display()

@@ -13,7 +13,6 @@ mod library;
 mod live;
 #[cfg(feature = "viewer")]
 mod view;
-mod walk;
 
 use anyhow::{Context, Result, bail};
 pub use args::{InputArgs, OutFormat, ReadArgs, SegArgs};

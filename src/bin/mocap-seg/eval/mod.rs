@@ -4,13 +4,13 @@
 mod report;
 mod sweep;
 
-use super::walk::walk_files;
 use super::{ReadArgs, SegArgs, write_output};
 use anyhow::{Context, Result, bail};
 use bevy_mocap_seg::analysis::{self, AnalysisOptions};
 use bevy_mocap_seg::eval::crops::{CropSpec, crop_spans, crop_truth};
 use bevy_mocap_seg::eval::labels::{DEFAULT_BLOCK_RATE, LabelFormat, Truth, ZHOU_RATE, read_labels, take_name};
 use bevy_mocap_seg::eval::{self, Scores};
+use bevy_mocap_seg::motion::walk::walk_files;
 use bevy_mocap_seg::motion::{self, Format};
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;

@@ -1,4 +1,5 @@
-//! Finding files under a folder, for the commands that take one (`batch`, `eval`).
+//! Finding files under a folder, for the commands that take one (`batch`, `eval`, `kinds`)
+//! and the Python package.
 
 use std::path::{Path, PathBuf};
 
