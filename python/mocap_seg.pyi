@@ -93,9 +93,10 @@ def segment_positions(
     **options: Any,
 ) -> Document:
     """Segments positions already in memory (from ezc3d, a Blender armature, ...): shape
-    (frames, points, 3) or (frames, 3 * points) at ``fps``. With ``parents`` (a parent index
-    per point, None for a root) it is a skeleton, else a marker set. ``name`` is the
-    document's source path ("array")."""
+    (frames, points, 3) or (frames, 3 * points) at ``fps``, in any units. With ``parents``
+    (a parent index per point, None for a root) it is a skeleton, to be given Y up as the
+    loaders give one; else a marker set, whose up axis is found from the data. ``name`` is
+    the document's source path ("array")."""
 
 def eval(
     result: Union[Document, PathLike, Sequence[float]],
