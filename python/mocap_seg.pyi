@@ -17,22 +17,25 @@ command's ``--fps``, the analysis rate; 30). Reading a file: ``skeleton`` (an AM
 """
 
 import os
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Union, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = ["Clip", "Error", "FORMATS", "LiveSegmenter", "__version__", "eval", "kinds", "load", "segment", "segment_positions"]
 
 __version__: str
 FORMATS: str
 """The file formats this build reads, as the command lists them."""
 
-PathLike = Union[str, "os.PathLike[str]"]
-Document = Dict[str, Any]
+_PathLike = Union[str, "os.PathLike[str]"]
+_Document = Dict[str, Any]
 """A segments document: the JSON `mocap-seg segment` writes, as dicts and lists."""
 
 class Error(ValueError):
     """Input or settings mocap-seg cannot use; the message is the command's one-line error."""
 
+@final
 class Clip:
     """A loaded take."""
 
@@ -61,9 +64,9 @@ class Clip:
     def __len__(self) -> int: ...
 
 def load(
-    path: PathLike,
+    path: _PathLike,
     *,
-    skeleton: Optional[PathLike] = None,
+    skeleton: Optional[_PathLike] = None,
     animation: Union[str, int, None] = None,
     source_fps: Optional[float] = None,
     end_sites: bool = False,
@@ -71,14 +74,14 @@ def load(
     """Reads a motion file (any format of FORMATS)."""
 
 def segment(
-    source: Union[PathLike, Clip, npt.ArrayLike],
+    source: Union[_PathLike, Clip, npt.ArrayLike],
     fps: Optional[float] = None,
     *,
     names: Optional[Sequence[str]] = None,
     parents: Optional[Sequence[Optional[int]]] = None,
     name: Optional[str] = None,
     **options: Any,
-) -> Document:
+) -> _Document:
     """Segments a motion file, a loaded Clip, or an array of positions (then ``fps`` is its
     frame rate, as in segment_positions). For a file, ``fps`` overrides its source rate.
     Returns the document `mocap-seg segment` writes."""
@@ -91,7 +94,7 @@ def segment_positions(
     parents: Optional[Sequence[Optional[int]]] = None,
     name: Optional[str] = None,
     **options: Any,
-) -> Document:
+) -> _Document:
     """Segments positions already in memory (from ezc3d, a Blender armature, ...): shape
     (frames, points, 3) or (frames, 3 * points) at ``fps``, in any units. With ``parents``
     (a parent index per point, None for a root) it is a skeleton, to be given Y up as the
@@ -99,38 +102,40 @@ def segment_positions(
     the document's source path ("array")."""
 
 def eval(
-    result: Union[Document, PathLike, Sequence[float]],
-    labels: Union[PathLike, Sequence[float]],
+    result: Union[_Document, _PathLike, Sequence[float]],
+    labels: Union[_PathLike, Sequence[float]],
     *,
-    tolerances: Sequence[float] = (0.5, 1.0),
+    tolerances: Sequence[float] = ...,
     duration: Optional[float] = None,
     take: Optional[str] = None,
     label_rate: Optional[float] = None,
 ) -> Dict[str, Any]:
-    """Scores boundaries against human labels as `mocap-seg eval` does (docs/EVALUATION.md):
+    """Scores boundaries against human labels as `mocap-seg eval` does (docs/EVALUATION.md),
+    at ``tolerances`` seconds (0.5 and 1 unless given):
     ``{"take", "duration", "scores": {"matches": [{tolerance, tp, precision, recall, f1,
     median_offset}], "covering", ...}}``. ``labels`` is a label file (Zhou/HACA, per-frame
     or per-block, a list of times; ``take`` picks a take of a file holding many) or a list
     of times."""
 
-def kinds(paths: Sequence[PathLike], *, factor: Optional[float] = None, **options: Any) -> Dict[str, Any]:
+def kinds(paths: Sequence[_PathLike], *, factor: Optional[float] = None, **options: Any) -> Dict[str, Any]:
     """Groups the segments of takes into kinds across all of them: motion files, folders
     (every motion file below) and library folders written by `mocap-seg batch`. Returns the
     document `mocap-seg kinds --json` prints (``threshold``, ``kinds``: representative and
     segments)."""
 
+@final
 class LiveSegmenter:
     """Segments frames as they arrive, with the rule of `mocap-seg live`: the boundaries of
     a take pushed frame by frame, then finished, are `segment --mode online`'s."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         names: Sequence[str],
         parents: Optional[Sequence[Optional[int]]] = None,
         *,
         provisional: bool = False,
         **options: Any,
-    ) -> None: ...
+    ) -> "LiveSegmenter": ...
     def push(self, time: float, positions: npt.ArrayLike) -> List[Dict[str, Any]]:
         """Takes the frame at ``time`` seconds (points x 3 world positions); returns the
         boundaries it confirmed: dicts with a `mocap-seg live` line's fields (stream, level,
