@@ -42,7 +42,9 @@ class Clip:
     @property
     def positions(self) -> npt.NDArray[np.float64]:
         """World positions, shape (frames, points, 3), read-only (the same array at every
-        access; copy it to change it); NaN where a marker is missing."""
+        access; copy it to change it). Gaps are as the file has them: NaN, or 0 in a QTM TSV
+        export (``segment(clip)`` fills them as the file's format says; an array's gaps are
+        NaN)."""
     @property
     def names(self) -> List[str]:
         """Point names (joints or markers)."""
@@ -82,9 +84,9 @@ def segment(
     name: Optional[str] = None,
     **options: Any,
 ) -> _Document:
-    """Segments a motion file, a loaded Clip, or an array of positions (then ``fps`` is its
-    frame rate, as in segment_positions). For a file, ``fps`` overrides its source rate.
-    Returns the document `mocap-seg segment` writes."""
+    """Segments a motion file, a loaded Clip (as its file: the same document), or an array
+    of positions (then ``fps`` is its frame rate, as in segment_positions). For a file,
+    ``fps`` overrides its source rate. Returns the document `mocap-seg segment` writes."""
 
 def segment_positions(
     positions: npt.ArrayLike,
@@ -103,7 +105,7 @@ def segment_positions(
 
 def eval(
     result: Union[_Document, _PathLike, Sequence[float]],
-    labels: Union[_PathLike, Sequence[float]],
+    labels: Union[_PathLike, _Document, Sequence[float]],
     *,
     tolerances: Sequence[float] = ...,
     duration: Optional[float] = None,

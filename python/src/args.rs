@@ -22,8 +22,8 @@ pub struct Call {
 impl Call {
     /// Splits `options` into load options and [`Settings`] (by the command line's option
     /// names with `_`; `analysis_fps` is its `--fps`). `fps` is a file's source rate when
-    /// the caller gave one.
-    pub fn parse(py: Python<'_>, options: Option<&Bound<'_, PyDict>>, fps: Option<f64>) -> PyResult<Call> {
+    /// the caller gave one. Without a `file` to read, load options are an error, not ignored.
+    pub fn parse(py: Python<'_>, options: Option<&Bound<'_, PyDict>>, fps: Option<f64>, file: bool) -> PyResult<Call> {
         // the keys that say how a file is read come out; all others are settings
         let rest = match options {
             Some(d) => d.copy()?,
@@ -41,6 +41,15 @@ impl Call {
         let source_fps = take("source_fps")?.map(|v| v.extract::<f64>()).transpose()?;
         let end_sites = take("end_sites")?.map(|v| v.is_truthy()).transpose()?.unwrap_or(false);
         let analysis_fps = take("analysis_fps")?.map(|v| v.extract::<f64>()).transpose()?;
+        if rest.contains("fps")? {
+            // `fps` is the data's own rate in this package; the command's `--fps` is this one
+            return Err(error("fps is a take's own rate here: give the analysis rate as analysis_fps"));
+        }
+        if !file && (skeleton.is_some() || animation.is_some() || source_fps.is_some() || end_sites) {
+            return Err(error(
+                "skeleton, animation, source_fps and end_sites say how a file is read: not for this input",
+            ));
+        }
         if fps.is_some() && source_fps.is_some() {
             return Err(error("give fps or source_fps, not both"));
         }
@@ -84,7 +93,7 @@ pub fn path_of(obj: &Bound<'_, PyAny>) -> Option<PathBuf> {
 /// row-major order.
 pub fn float_array(obj: &Bound<'_, PyAny>) -> PyResult<(Vec<usize>, Vec<f64>)> {
     let a: PyArrayLikeDyn<'_, f64, AllowTypeChange> =
-        obj.extract().map_err(|_| error("positions: not an array of numbers"))?;
+        obj.extract().map_err(|e| error(format!("positions: not an array of numbers ({e})")))?;
     let shape = a.shape().to_vec();
     let values = a.as_array().iter().copied().collect();
     Ok((shape, values))
@@ -120,12 +129,20 @@ pub fn clip_of(
     if let Some(n) = names.iter().find(|n| !seen.insert(n.as_str())) {
         return Err(error(format!("names: '{n}' is given twice")));
     }
+    let parents = hierarchy(parents, points)?;
+    let format = if parents.iter().any(Option::is_some) { Format::Bvh } else { Format::Csv };
+    Ok(motion::Clip { names, parents, fps, frames, positions, format })
+}
+
+/// `parents` (one per point, `None` for a root; all `None` when not given) checked to be a
+/// hierarchy of `points` points: each chain of parents reaches a root.
+pub fn hierarchy(parents: Option<Vec<Option<usize>>>, points: usize) -> PyResult<Vec<Option<usize>>> {
     let parents = parents.unwrap_or_else(|| vec![None; points]);
     if parents.len() != points {
         return Err(error(format!("parents: {} parents for {points} points", parents.len())));
     }
     for (i, p) in parents.iter().enumerate() {
-        // a hierarchy: every chain of parents reaches a root within `points` steps
+        // within `points` steps, or it is a cycle
         let (mut at, mut steps) = (Some(i), 0);
         while let Some(j) = at {
             match parents.get(j) {
@@ -134,6 +151,5 @@ pub fn clip_of(
             }
         }
     }
-    let format = if parents.iter().any(Option::is_some) { Format::Bvh } else { Format::Csv };
-    Ok(motion::Clip { names, parents, fps, frames, positions, format })
+    Ok(parents)
 }

@@ -155,17 +155,29 @@ fn segment<'py>(
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     if let Ok(c) = source.cast::<Clip>() {
+        // the clip as loaded, its format included (which gaps it fills: a QTM TSV's zeros),
+        // so the document is the file's
+        if fps.is_some() || names.is_some() || parents.is_some() || name.is_some() {
+            return Err(error(
+                "a Clip carries its rate, names and parents: give fps, names, parents or name with an array",
+            ));
+        }
         let c = c.get();
-        let names = names.or_else(|| Some(c.clip.names.clone()));
-        let parents = parents.or_else(|| Some(c.clip.parents.clone()));
-        let positions = c.positions(py)?;
-        let fps = fps.unwrap_or(c.clip.fps);
-        let name = name.or_else(|| Some(c.path.clone()));
-        return segment_positions(py, positions.as_any(), fps, names, parents, name, options);
+        let call = Call::parse(py, options, None, false)?;
+        let path = PathBuf::from(&c.path);
+        let doc = py
+            .detach(|| {
+                let opts = call.settings.options().map_err(|e| e.to_string())?;
+                all_cores();
+                let a = analysis::analyze(&c.clip, &opts).map_err(|e| format!("{}: {e}", c.path))?;
+                Ok::<_, String>(SegmentsDocument::of(&path, c.clip.format, &a))
+            })
+            .map_err(error)?;
+        return document(py, &doc);
     }
     match path_of(source) {
         Some(path) => {
-            let call = Call::parse(py, options, fps)?;
+            let call = Call::parse(py, options, fps, true)?;
             let doc = py
                 .detach(|| segment_file(&path, &call).map(|(f, a)| SegmentsDocument::of(&path, f, &a)))
                 .map_err(error)?;
@@ -191,7 +203,7 @@ fn segment_positions<'py>(
     name: Option<String>,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let call = Call::parse(py, options, None)?;
+    let call = Call::parse(py, options, None, false)?;
     let clip = args::clip_of(float_array(positions)?, fps, names, parents)?;
     let name = name.unwrap_or_else(|| "array".into());
     let doc = py
@@ -245,6 +257,11 @@ fn eval<'py>(
     if tolerances.is_empty() || tolerances.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
         return Err(error("tolerances: every tolerance must be a number of seconds >= 0"));
     }
+    if let Some(r) = label_rate
+        && !(r.is_finite() && r > 0.0)
+    {
+        return Err(error(format!("label_rate must be positive, got {r}")));
+    }
     let predicted = boundaries_of(result)?;
     let take = take.unwrap_or_else(|| predicted.take.clone());
     let truth = match path_of(labels) {
@@ -280,7 +297,10 @@ fn kinds<'py>(
     factor: Option<f64>,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let call = Call::parse(py, options, None)?;
+    if paths.is_empty() {
+        return Err(error("kinds: no takes given"));
+    }
+    let call = Call::parse(py, options, None, true)?;
     let factor = factor.unwrap_or(bevy_mocap_seg::kinds::KindOptions::default().factor);
     if !(factor.is_finite() && factor >= 0.0) {
         return Err(error(format!("factor must be a number >= 0, got {factor}")));

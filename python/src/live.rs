@@ -57,14 +57,11 @@ impl LiveSegmenter {
         provisional: bool,
         options: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
-        let call = Call::parse(py, options, None)?;
+        let call = Call::parse(py, options, None, false)?;
         let opts = call.settings.options().map_err(error)?;
         let mut live = LiveStream::new(&opts, None).map_err(error)?;
         live.set_provisional(provisional);
-        let parents = parents.unwrap_or_else(|| vec![None; names.len()]);
-        if parents.len() != names.len() {
-            return Err(error(format!("parents: {} parents for {} points", parents.len(), names.len())));
-        }
+        let parents = crate::args::hierarchy(parents, names.len())?;
         live.skeleton(names.clone(), parents.clone()).map_err(|e| error(e.0))?;
         Ok(LiveSegmenter { live, names, parents, last_fault: None })
     }

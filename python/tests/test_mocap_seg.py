@@ -90,7 +90,8 @@ def test_segment_is_the_commands_document(file, settings):
         return
     ours = mocap_seg.segment(str(path), **settings)
     assert_same_document(ours, json.loads(r.stdout))
-    assert ours["boundaries" if "boundaries" in ours else "levels"]  # something was found
+    levels = ours.get("levels", [ours])
+    assert any(lv["boundaries"] for lv in levels), "something was found"
 
 
 def test_positions_round_trip_and_segment_as_the_file():
@@ -117,7 +118,18 @@ def test_positions_round_trip_and_segment_as_the_file():
         flat = mocap_seg.segment(pos.reshape(clip.frames, -1), clip.fps, **kw)
         assert flat["boundaries"] == want and flat["source"]["format"] == "array"
         f32 = mocap_seg.segment_positions(pos.astype(np.float32).tolist(), clip.fps, **kw)
-        assert [b["frame"] for b in f32["boundaries"]] == [b["frame"] for b in want] or len(want) == 0
+        assert want and [b["frame"] for b in f32["boundaries"]] == [b["frame"] for b in want]
+
+
+def test_a_clip_segments_as_its_file():
+    # a QTM TSV marks gaps with zeros: segment(clip) fills them as the file's format says
+    path = shared("mendoza/man_heaven_six.tsv")
+    clip = mocap_seg.load(path)
+    assert (clip.positions == 0).any(), "the take has zero gaps"
+    assert_same_document(mocap_seg.segment(clip), mocap_seg.segment(path))
+    assert_same_document(mocap_seg.segment(clip, method="paper"), json.loads(cli("segment", path, "--method", "paper").stdout))
+    with pytest.raises(mocap_seg.Error, match="carries its rate"):
+        mocap_seg.segment(clip, 60.0)
 
 
 def test_bad_input_raises_the_commands_message(tmp_path):
@@ -151,6 +163,9 @@ def test_bad_input_raises_the_commands_message(tmp_path):
             mocap_seg.segment_positions(ok, **kw)
     with pytest.raises(mocap_seg.Error, match="frame rate"):
         mocap_seg.segment(ok)
+    # how a file is read means nothing for an array: an error, not ignored
+    with pytest.raises(mocap_seg.Error, match="how a file is read"):
+        mocap_seg.segment_positions(ok, 30.0, source_fps=60)
 
 
 def frames_of(clip):
@@ -214,8 +229,11 @@ def test_live_segmenter_reports_faults_and_refuses_bad_frames():
     assert live.faults == 2 and "non-finite" in live.last_fault
     live.push(2 / 30, clip.positions[2][:5])  # too few values: a fault, not a crash
     assert live.faults == 3
-    with pytest.raises(mocap_seg.Error):
-        mocap_seg.LiveSegmenter(["a", "b"], [None])
+    for parents in ([None], [None, 7], [1, 0]):  # too few, not a point, a cycle
+        with pytest.raises(mocap_seg.Error, match="parents"):
+            mocap_seg.LiveSegmenter(["a", "b"], parents)
+    with pytest.raises(mocap_seg.Error, match="analysis_fps"):
+        mocap_seg.LiveSegmenter(clip.names, clip.parents, fps=120)
     with pytest.raises(mocap_seg.Error):
         mocap_seg.LiveSegmenter(clip.names, clip.parents, window=-1)
 
@@ -241,6 +259,8 @@ def test_eval_is_the_commands(tmp_path):
         mocap_seg.eval([1.0], [1.3])
     with pytest.raises(mocap_seg.Error, match="no labels for take"):
         mocap_seg.eval(doc, labels, take="99_99")
+    with pytest.raises(mocap_seg.Error, match="label_rate"):
+        mocap_seg.eval(doc, labels, label_rate=0)
 
 
 def test_kinds_is_the_commands():
@@ -250,6 +270,10 @@ def test_kinds_is_the_commands():
     assert got == want and len(got["kinds"]) >= 2
     with pytest.raises(mocap_seg.Error, match="body-centric"):
         mocap_seg.kinds(files, method="paper")
+    with pytest.raises(mocap_seg.Error, match="analysis_fps"):
+        mocap_seg.kinds(files, fps=120)
+    with pytest.raises(mocap_seg.Error, match="no takes"):
+        mocap_seg.kinds([])
 
 
 def test_kinds_of_folders_and_libraries_is_the_commands(tmp_path):

@@ -154,7 +154,7 @@ def _flags(options):
         flag = "--" + ("fps" if k == "analysis_fps" else k.replace("_", "-"))
         if v is True:
             out.append(flag)
-        elif v not in (False, None):
+        elif v is not False and v is not None:  # (0 is a value: 0 == False in Python)
             out += [flag, ",".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v)]
     return out
 
@@ -198,20 +198,22 @@ def sample_armature(context, armature):
     bones = list(armature.pose.bones)
     index = {b.name: k for k, b in enumerate(bones)}
     parents = [index[b.parent.name] if b.parent else None for b in bones]
-    start, end = (int(round(f)) for f in ad.action.frame_range)
+    # from the action's first frame, as the markers are placed (it may be a fraction)
+    start, end = ad.action.frame_range
     world = armature.matrix_world
-    keep = scene.frame_current
+    keep = scene.frame_current, scene.frame_subframe
     frames = []
     try:
-        for f in range(start, end + 1):
-            scene.frame_set(f)
+        for k in range(int(round(end - start)) + 1):
+            t = start + k
+            scene.frame_set(int(math.floor(t)), subframe=t - math.floor(t))
             row = []
             for b in bones:
                 x, y, z = world @ b.head
                 row.append((x, z, -y))
             frames.append(row)
     finally:
-        scene.frame_set(keep)
+        scene.frame_set(keep[0], subframe=keep[1])
     # a rate within 0.01 % of a whole number is that number, as mocap-seg's loaders read a
     # printed frame time (Blender's BVH import sets 30.0003 fps for "Frame Time: 0.033333")
     fps = _scene_fps(scene)

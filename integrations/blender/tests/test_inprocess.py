@@ -33,7 +33,9 @@ def fresh_take():
     return blender_take.import_bvh(take)
 
 
-for label, options in [("defaults", {}), ("paper", {"method": "paper"})]:
+# (a zero is an option too: the subprocess path must pass it as a flag)
+for label, options in [("defaults", {}), ("paper", {"method": "paper"}),
+                       ("window 4, no filter", {"window": 4, "filter": 0})]:
     arm = fresh_take()
     sub = msb.segment_file(bpy.context, take, armature=arm, actions=False, options=options, in_process=False)
     arm = fresh_take()
@@ -41,7 +43,9 @@ for label, options in [("defaults", {}), ("paper", {"method": "paper"})]:
     assert inp["markers"] == sub["markers"], (label, inp["markers"], sub["markers"])
     arm = fresh_take()
     frames, names, parents, fps, first = msb.sample_armature(bpy.context, arm)
-    assert len(names) == len(arm.pose.bones) and len(frames) == int(arm.animation_data.action.frame_range[1] - first) + 1
+    # every frame of the take, every bone: as many as the BVH file declares
+    declared = int(open(take).read().split("Frames:")[1].split()[0])
+    assert len(names) == len(arm.pose.bones) and len(frames) == declared, (len(frames), declared)
     made = msb.segment_armature(bpy.context, arm, options=options, actions=True)
     assert made["markers"] == sub["markers"], (label, made["markers"], sub["markers"])
     assert len(made["actions"]) == len(made["markers"]) + 1, made["actions"]
