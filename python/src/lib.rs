@@ -7,7 +7,7 @@ mod args;
 mod live;
 
 use args::{Call, float_array, path_of};
-use bevy_mocap_seg::analysis::{self, Analysis};
+use bevy_mocap_seg::analysis::{self, Analysis, AnalysisOptions};
 use bevy_mocap_seg::document::{SegmentsDocument, SourceInfo};
 use bevy_mocap_seg::eval::labels::{
     DEFAULT_BLOCK_RATE, LabelFormat, Truth, parse_segments_json, read_labels, take_name,
@@ -132,12 +132,19 @@ fn document<'py>(py: Python<'py>, doc: &SegmentsDocument) -> PyResult<Bound<'py,
     pythonize::pythonize(py, doc).map_err(|e| error(format!("cannot convert the document: {e}")))
 }
 
-/// Analyses a file as `mocap-seg segment` does: its errors, word for word.
+/// Analyses `clip` with `opts` on every core, an error naming the take `name` as
+/// `mocap-seg segment` names its file.
+fn analyze_named(clip: &motion::Clip, opts: &AnalysisOptions, name: &str) -> Result<Analysis, String> {
+    all_cores();
+    analysis::analyze(clip, opts).map_err(|e| format!("{name}: {e}"))
+}
+
+/// Analyses a file as `mocap-seg segment` does: its errors, word for word (the settings are
+/// checked before the file is read, as there).
 fn segment_file(path: &Path, call: &Call) -> Result<(Format, Analysis), String> {
     let opts = call.settings.options().map_err(|e| e.to_string())?;
     let clip = motion::load(path, &call.load).map_err(|e| e.to_string())?;
-    all_cores();
-    let a = analysis::analyze(&clip, &opts).map_err(|e| format!("{}: {e}", path.display()))?;
+    let a = analyze_named(&clip, &opts, &path.display().to_string())?;
     Ok((clip.format, a))
 }
 
@@ -168,8 +175,7 @@ fn segment<'py>(
         let doc = py
             .detach(|| {
                 let opts = call.settings.options().map_err(|e| e.to_string())?;
-                all_cores();
-                let a = analysis::analyze(&c.clip, &opts).map_err(|e| format!("{}: {e}", c.path))?;
+                let a = analyze_named(&c.clip, &opts, &c.path)?;
                 Ok::<_, String>(SegmentsDocument::of(&path, c.clip.format, &a))
             })
             .map_err(error)?;
@@ -209,8 +215,7 @@ fn segment_positions<'py>(
     let doc = py
         .detach(|| {
             let opts = call.settings.options().map_err(|e| e.to_string())?;
-            all_cores();
-            let a = analysis::analyze(&clip, &opts).map_err(|e| format!("{name}: {e}"))?;
+            let a = analyze_named(&clip, &opts, &name)?;
             let source = SourceInfo {
                 path: name.clone(),
                 format: "array".into(),
