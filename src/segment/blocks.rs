@@ -59,6 +59,9 @@ struct Clip<'a> {
     /// Whether the frames outside the clip are zero frames (the online run's start and
     /// flush) or make no pairs at all (the offline variant's in-clip sum).
     zero_frames: bool,
+    /// How many frames at each end of the clip have their row sums gathered ([`Edges`]; 0:
+    /// none).
+    edge: usize,
 }
 
 impl Clip<'_> {
@@ -133,7 +136,7 @@ pub(crate) fn warm() {
     let (dim, kmax) = (WARM_DIM, WARM_WIDTH - 1);
     let frames = vec![0.0; (kmax + PANEL) * dim];
     let norms = vec![0.0; kmax + PANEL];
-    gram::panel_distances(&frames, dim, &norms, kmax, kmax, PANEL, &mut s.products, &mut s.dist);
+    gram::panel_distances(&frames, dim, &norms, kmax, kmax, PANEL, 0, &mut s.products, &mut s.dist);
     s.put_back();
 }
 
@@ -145,7 +148,7 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
     let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
     let rows = steps.iter().copied().max().unwrap_or(0);
     let centre = centre_for(features, dim, levels);
-    novelty_steps(features, dim, levels, steps, rows, true, centre)
+    novelty_steps(features, dim, levels, steps, rows, true, centre, 0).0
 }
 
 /// The frame the Euclidean distances' product form centres on: the clip's mean (empty for
@@ -160,20 +163,61 @@ pub(crate) fn centre_for(features: &[f64], dim: usize, levels: &[SegmentParams])
 /// The sums over the pairs of clip frames alone (`frames * dim` values, at least `n_nov`
 /// frames) for each level: step `t` (of `frames + n_nov / 2`) sums `K(i, j) d(a_i, a_j)` over
 /// its window of frames `t - n_nov + 1 ..= t`, pairs with a frame outside the clip left out.
-/// The offline variant adds those pairs (its padded corners) in closed form.
-/// `centre` is [`centre_for`] the clip.
+/// The offline variant adds those pairs (its padded corners) in closed form, from the row
+/// sums of the `edge` frames at each end of the clip ([`Edges`], `edge` under the widest
+/// `n_nov`), gathered from the same distances. `centre` is [`centre_for`] the clip.
 pub(crate) fn clip_pairs_novelty(
     features: &[f64],
     dim: usize,
     levels: &[SegmentParams],
     centre: Vec<f64>,
-) -> Vec<Vec<f64>> {
+    edge: usize,
+) -> (Vec<Vec<f64>>, Edges) {
     let frames = features.len() / dim.max(1);
     let steps = levels.iter().map(|p| frames + p.n_nov / 2).collect();
-    novelty_steps(features, dim, levels, steps, frames, false, centre)
+    novelty_steps(features, dim, levels, steps, frames, false, centre, edge.min(frames))
 }
 
-/// The novelty of `steps[l]` steps of each level, the first `rows` of them bringing a frame.
+/// The distances of the frames at a clip's two ends among themselves, as row sums: what the
+/// offline variant's corner blocks need ([`clip_pairs_novelty`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Edges {
+    /// `head[b]`: the sum of `d(b, x)` over the frames `x < b` (`b < edge`).
+    pub(crate) head: Vec<f64>,
+    /// `tail[i]`: the sum of `d(x, z)` over the frames `z > x`, for frame `x = frames - edge + i`.
+    pub(crate) tail: Vec<f64>,
+}
+
+impl Edges {
+    fn new(edge: usize) -> Self {
+        Edges { head: vec![0.0; edge], tail: vec![0.0; edge] }
+    }
+
+    /// Gathers the pairs of step `t`'s new frame (clip frame `t`, of `frames`) with the
+    /// `kmax` frames before it: `dist(k)` is its distance to the `k`-th before it.
+    fn gather(&mut self, t: usize, frames: usize, kmax: usize, dist: impl Fn(usize) -> f64) {
+        let edge = self.head.len();
+        if t < edge {
+            self.head[t] += (1..=t.min(kmax)).map(&dist).sum::<f64>();
+        }
+        // the earlier frame x = t - k in the last `edge` frames
+        let first = frames - edge;
+        if edge > 0 && t > first {
+            for k in 1..=(t - first).min(kmax) {
+                self.tail[t - k - first] += dist(k);
+            }
+        }
+    }
+
+    fn add(&mut self, other: &Edges) {
+        self.head.iter_mut().zip(&other.head).for_each(|(a, b)| *a += b);
+        self.tail.iter_mut().zip(&other.tail).for_each(|(a, b)| *a += b);
+    }
+}
+
+/// The novelty of `steps[l]` steps of each level, the first `rows` of them bringing a frame,
+/// and the row sums of the `edge` frames at each end (without zero frames only).
+#[allow(clippy::too_many_arguments)]
 fn novelty_steps(
     features: &[f64],
     dim: usize,
@@ -182,9 +226,11 @@ fn novelty_steps(
     rows: usize,
     zero_frames: bool,
     centre: Vec<f64>,
-) -> Vec<Vec<f64>> {
+    edge: usize,
+) -> (Vec<Vec<f64>>, Edges) {
     let frames = features.len() / dim.max(1);
-    let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return Vec::new() };
+    let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return (Vec::new(), Edges::default()) };
+    debug_assert!(edge < width && !(zero_frames && edge > 0), "edges are an offline run's, inside the window");
     let kind = levels[0].distance;
     debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
     let clip = Clip {
@@ -200,6 +246,7 @@ fn novelty_steps(
         steps,
         rows,
         zero_frames,
+        edge,
     };
     let total = clip.rows;
     let chunks = total.div_ceil(chunk(clip.kmax));
@@ -249,15 +296,19 @@ fn novelty_steps(
 }
 
 /// What one block of steps adds: `parts[l][i]` to step `t0 + i` of level `l`, from the pairs
-/// whose newer frame is in the block.
+/// whose newer frame is in the block, and those pairs' share of the edges' row sums.
 struct BlockOut {
     parts: Vec<Vec<f64>>,
+    edges: Edges,
 }
 
-/// The novelty of every level: its blocks' parts added in block order.
-fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
+/// The novelty of every level and the edges' row sums: the blocks' parts added in block
+/// order.
+fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> (Vec<Vec<f64>>, Edges) {
     let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
+    let mut edges = Edges::new(clip.edge);
     for (c, out) in done {
+        edges.add(&out.edges);
         let t0 = c * chunk(clip.kmax);
         for ((nov, part), &steps) in novelty.iter_mut().zip(&out.parts).zip(&clip.steps) {
             let end = (t0 + part.len()).min(steps);
@@ -268,7 +319,7 @@ fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> Vec<Vec<f64>> {
             }
         }
     }
-    novelty
+    (novelty, edges)
 }
 
 /// The novelty contributions of the block of steps from `t0` (see [`BlockOut`]).
@@ -313,11 +364,15 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
     // they add there is this block's too: so blocks need nothing from each other
     let mut parts: Vec<Vec<f64>> = clip.kernels.iter().map(|k| vec![0.0; cols + k.width() / 2 + k.width()]).collect();
     let mut sums: Vec<Diagonals> = clip.kernels.iter().map(|k| Diagonals::new(k.width())).collect();
+    let mut edges = Edges::new(clip.edge);
     // a panel of steps at a time: its distances are still in cache when the sums meet them
     for c0 in (0..padded).step_by(PANEL) {
         let width = PANEL.min(padded - c0);
         if kind == Distance::Euclidean {
-            gram::panel_distances(block, dim, norms, kmax + c0, kmax, width, products, dist);
+            // without zero frames, the frames before the clip make no pairs: their products
+            // are not needed (the first blocks' oldest lags)
+            let before = if clip.zero_frames { 0 } else { kmax.saturating_sub(t0 + c0) };
+            gram::panel_distances(block, dim, norms, kmax + c0, kmax, width, before, products, dist);
         } else {
             band_distances(kind, &block[c0..], block_len, dim, kmax, width, &norms[c0..], dist, PANEL);
         }
@@ -328,6 +383,9 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
                 let t = t0 + c0 + c;
                 for k in t + 1..=kmax {
                     dist[(kmax - k) * PANEL + c] = 0.0;
+                }
+                if clip.edge > 0 {
+                    edges.gather(t, clip.frames, kmax, |k| dist[(kmax - k) * PANEL + c]);
                 }
             }
         }
@@ -341,7 +399,7 @@ fn block_novelty(clip: &Clip, t0: usize, scratch: &mut Scratch) -> BlockOut {
             kernel.advance_panel(state, None, PANEL, kmax, PANEL.min(tail - c0), &mut part[cols + c0..]);
         }
     }
-    BlockOut { parts }
+    BlockOut { parts, edges }
 }
 
 /// Floating-point operations an online run of `frames` frames of `dim` values at these

@@ -23,7 +23,9 @@ pub(crate) const DIRECT_BELOW: f64 = 1.0 / 1024.0;
 /// each, laid out lag by lag as the diagonal form reads them: `out[q * PANEL_STEPS + c]` is
 /// the distance of frame `new + c` to frame `new + c - kmax + q` (`q < kmax`, `c < cols`).
 /// `frames` holds centred frames of `dim` values, row by row, from `new - kmax` on;
-/// `norms[j]` is frame `j`'s squared norm. `products` is the caller's buffer.
+/// `norms[j]` is frame `j`'s squared norm. The products with the `before` oldest frames
+/// (from `new - kmax` on) are not computed, and the distances to them are not to be read
+/// (frames that make no pairs). `products` is the caller's buffer.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn panel_distances(
     frames: &[f64],
@@ -32,11 +34,13 @@ pub(crate) fn panel_distances(
     new: usize,
     kmax: usize,
     cols: usize,
+    before: usize,
     products: &mut Vec<f64>,
     out: &mut [f64],
 ) {
     const P: usize = PANEL_STEPS;
     assert!(cols <= P && new >= kmax && out.len() >= kmax.saturating_sub(1) * P + cols, "bad panel shape");
+    assert!(before <= kmax, "more frames left out than the panel reads");
     let first = new - kmax;
     let span = kmax + cols;
     // the product of new frame c and frame first + j lands on row j - c (offset by P - 1,
@@ -45,10 +49,10 @@ pub(crate) fn panel_distances(
     products.resize((span + P) * P, 0.0);
     let (d, p) = (dim as isize, P as isize);
     gemm(
-        [cols, dim, span],
+        [cols, dim, span - before],
         View::new(frames, new * dim, d, 1),
-        View::new(frames, first * dim, 1, d),
-        View::new_mut(products, (P - 1) * P, 1 - p, p),
+        View::new(frames, (first + before) * dim, 1, d),
+        View::new_mut(products, (P - 1 + before) * P, 1 - p, p),
     );
     let close = to_distances(&products[(P - 1) * P..], &norms[new..new + cols], &norms[first..], kmax, cols, out);
     if close {
@@ -98,41 +102,6 @@ fn to_distances_body(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize
     close
 }
 
-/// For `a = 0..=count`, the sum of the distances over the ordered pairs of frames `0..a`
-/// (`frames` centred, row by row; `norms` their squared norms).
-pub(crate) fn prefix_pair_sums(
-    frames: &[f64],
-    dim: usize,
-    norms: &[f64],
-    count: usize,
-    products: &mut Vec<f64>,
-) -> Vec<f64> {
-    const P: usize = PANEL_STEPS;
-    let mut sums = vec![0.0; count + 1];
-    for r0 in (0..count).step_by(P) {
-        let rows = P.min(count - r0);
-        let cols = r0 + rows;
-        products.clear();
-        products.resize(rows * cols, 0.0);
-        let (d, c) = (dim as isize, cols as isize);
-        gemm(
-            [rows, dim, cols],
-            View::new(frames, r0 * dim, d, 1),
-            View::new(frames, 0, 1, d),
-            View::new_mut(products, 0, c, 1),
-        );
-        for r in 0..rows {
-            let a = r0 + r;
-            let mut row = 0.0;
-            for b in 0..a {
-                row += pair_distance(frames, dim, norms, a, b, products[r * cols + b]);
-            }
-            sums[a + 1] = sums[a] + 2.0 * row;
-        }
-    }
-    sums
-}
-
 /// `|a|^2`, in four running sums (vector lanes; the product form needs no particular order).
 pub(crate) fn squared_norm(a: &[f64]) -> f64 {
     let mut s = [0.0; 4];
@@ -180,7 +149,7 @@ mod tests {
     use super::*;
 
     /// Far from the origin, close together, identical: every distance to 1e-11 of the direct
-    /// one, and identical frames exactly 0 apart; the prefix sums add them up.
+    /// one, and identical frames exactly 0 apart.
     #[test]
     fn product_distances_equal_direct_ones() {
         let dim = 7;
@@ -199,22 +168,23 @@ mod tests {
         let want = |a: usize, b: usize| direct(&raw[a * dim..(a + 1) * dim], &raw[b * dim..(b + 1) * dim]);
         let (kmax, new, cols) = (70, 78, 50);
         let mut products = Vec::new();
-        let mut out = vec![f64::NAN; kmax * PANEL_STEPS];
-        panel_distances(&frames, dim, &norms, new, kmax, cols, &mut products, &mut out);
-        for q in 0..kmax {
-            for c in 0..cols {
-                let (a, b) = (new + c, new + c - kmax + q);
-                let (got, want) = (out[q * PANEL_STEPS + c], want(a, b));
-                assert!((got - want).abs() <= 1e-11 * want, "{a} {b}: {got} vs {want}");
-                if (80..85).contains(&a) && (80..85).contains(&b) {
-                    assert_eq!(got, 0.0);
+        // with the oldest 20 frames left out, the rest are the same
+        for before in [0, 20] {
+            let mut out = vec![f64::NAN; kmax * PANEL_STEPS];
+            panel_distances(&frames, dim, &norms, new, kmax, cols, before, &mut products, &mut out);
+            for q in 0..kmax {
+                for c in 0..cols {
+                    let (a, b) = (new + c, new + c - kmax + q);
+                    if b < new - kmax + before {
+                        continue;
+                    }
+                    let (got, want) = (out[q * PANEL_STEPS + c], want(a, b));
+                    assert!((got - want).abs() <= 1e-11 * want, "{a} {b}: {got} vs {want}");
+                    if (80..85).contains(&a) && (80..85).contains(&b) {
+                        assert_eq!(got, 0.0);
+                    }
                 }
             }
-        }
-        let sums = prefix_pair_sums(&frames, dim, &norms, 100, &mut products);
-        for a in [0, 1, 2, 63, 64, 65, 100] {
-            let want: f64 = (0..a).flat_map(|x| (0..a).map(move |y| (x, y))).map(|(x, y)| want(x, y)).sum();
-            assert!((sums[a] - want).abs() <= 1e-11 * want.max(1e-300), "{a}: {} vs {want}", sums[a]);
         }
     }
 }

@@ -97,12 +97,12 @@ pub(crate) fn segment_offline_levels(
 ) -> Vec<LevelResult> {
     let m = features.len() / dim.max(1);
     let centre = super::blocks::centre_for(features, dim, levels);
-    // the corner blocks of every level lie in the widest level's: their sums, once
+    // the corner blocks of every level lie in the widest level's: their sums, once, from
+    // the row sums of the frames at the clip's ends
     let widest = levels.iter().map(|p| p.n_nov / 2).max().unwrap_or(0);
-    let kind = levels.first().map_or(Distance::Euclidean, |p| p.distance);
-    let first = block_sums(features, dim, kind, &centre, widest, |a| a);
-    let last = block_sums(features, dim, kind, &centre, widest + 1, |a| m - 1 - a);
-    let inner = super::blocks::clip_pairs_novelty(features, dim, levels, centre);
+    let (inner, edges) = super::blocks::clip_pairs_novelty(features, dim, levels, centre, widest + 1);
+    let first = square_sums_from(edges.head.iter());
+    let last = square_sums_from(edges.tail.iter().rev());
     levels
         .iter()
         .zip(inner)
@@ -119,31 +119,14 @@ pub(crate) fn segment_offline_levels(
         .collect()
 }
 
-/// `sums[a]` = the sum of `d(x, y)` over the ordered pairs of the first `a` frames taken in
-/// the order `frame(0), frame(1), ...` (`a = 0..=count`): the sums of the square blocks at a
-/// clip's start (or, taken from the end, at its end) for every width at once.
-/// `centre` is the Euclidean distance's (`blocks::centre_for`).
-fn block_sums(
-    features: &[f64],
-    dim: usize,
-    kind: Distance,
-    centre: &[f64],
-    count: usize,
-    frame: impl Fn(usize) -> usize,
-) -> Vec<f64> {
-    let at = |a: usize| &features[frame(a) * dim..(frame(a) + 1) * dim];
-    if kind == Distance::Euclidean {
-        // centred, frame by frame: the distances come from dot products (gram.rs)
-        let frames: Vec<f64> = (0..count).flat_map(|a| at(a).iter().zip(centre).map(|(x, c)| x - c)).collect();
-        let norms: Vec<f64> = frames.chunks_exact(dim.max(1)).map(super::gram::squared_norm).collect();
-        return super::gram::prefix_pair_sums(&frames, dim, &norms, count, &mut Vec::new());
-    }
-    let (rows, norms) = by_coordinate(count, dim, at);
-    let mut sums = vec![0.0; count + 1];
-    let mut row = vec![0.0; count];
-    for a in 0..count {
-        distances_to(kind, at(a), norms[a], &rows, count, &norms, &mut row[..a]);
-        sums[a + 1] = sums[a] + 2.0 * row[..a].iter().sum::<f64>();
+/// `sums[a]` = the sum of `d(x, y)` over the ordered pairs of the first `a` frames of a run
+/// of frames, from each frame's `rows` sum over the frames before it in the run: the sums of
+/// the square blocks at a clip's start (or, the run taken from the end, at its end) for
+/// every width at once.
+fn square_sums_from<'a>(rows: impl Iterator<Item = &'a f64>) -> Vec<f64> {
+    let mut sums = vec![0.0];
+    for row in rows {
+        sums.push(sums[sums.len() - 1] + 2.0 * row);
     }
     sums
 }
