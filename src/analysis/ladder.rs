@@ -132,12 +132,17 @@ pub(super) fn run_rates(plans: &[Plan], features: &[f64], dim: usize, mode: Mode
             }
         }
     }
-    for run in &mut runs {
-        run.results = if run.rate == 1 {
-            segment::segment_levels(features, dim, &run.kernels, mode, true)?
-        } else {
-            segment::segment_levels(&decimated(features, dim, run.rate), dim, &run.kernels, mode, true)?
-        };
+    // every rate in one pass: the decimated run's few blocks fill the threads' gaps
+    let decimated: Vec<Option<Vec<f64>>> =
+        runs.iter().map(|r| (r.rate != 1).then(|| decimated(features, dim, r.rate))).collect();
+    let inputs: Vec<(&[f64], usize, &[SegmentParams])> = runs
+        .iter()
+        .zip(&decimated)
+        .map(|(r, d)| (d.as_deref().unwrap_or(features), dim, r.kernels.as_slice()))
+        .collect();
+    let results = segment::segment_levels_each(&inputs, mode, true)?;
+    for (run, results) in runs.iter_mut().zip(results) {
+        run.results = results;
     }
     Ok(runs)
 }

@@ -263,6 +263,46 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
             }
         }
     }
+    // the kinds are part of the computation: timed after them
+    let levels: Vec<LevelAnalysis> = picked
+        .into_iter()
+        .enumerate()
+        .map(|(level, (mut r, marks, peaks, nested))| {
+            if !opts.curves {
+                r.curve = Vec::new();
+            }
+            let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
+            l.peaks = peaks;
+            for (b, (strength, scale, scale_strength)) in l.boundaries.iter_mut().zip(marks) {
+                (b.level, b.strength, b.scale, b.scale_strength) = (level, strength, scale, scale_strength);
+            }
+            l.nested = match nested {
+                Some(nested) => nested
+                    .into_iter()
+                    .map(|(n, scale)| Boundary {
+                        level,
+                        strength: n.at.strength,
+                        scale,
+                        scale_strength: n.scale_strength,
+                        ..boundary_info(n.at.frame, n.at.novelty, opts.fps, p.source_fps, p.source_frames)
+                    })
+                    .collect(),
+                None => l.boundaries.clone(),
+            };
+            if opts.features == FeatureKind::Body {
+                // kinds compare body-centric descriptors; world features depend on
+                // where the body is, so they get none
+                let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
+                let o = opts.kinds;
+                let described = crate::kinds::Described::new(&features, dim, &spans, o.trim);
+                if let Some(k) = described.group(o.factor) {
+                    l.segments.iter_mut().zip(k.kind).for_each(|(s, k)| s.kind = Some(k));
+                }
+                l.described = Some(described);
+            }
+            l
+        })
+        .collect();
     let compute_seconds = start.elapsed().as_secs_f64();
     let data_seconds = p.source_frames as f64 / p.source_fps;
     Ok(Analysis {
@@ -277,45 +317,7 @@ pub fn analyze_prepared(p: &Prepared, opts: &AnalysisOptions) -> Result<Analysis
         features: opts.features,
         body: opts.body,
         peaks: opts.peaks,
-        levels: picked
-            .into_iter()
-            .enumerate()
-            .map(|(level, (mut r, marks, peaks, nested))| {
-                if !opts.curves {
-                    r.curve = Vec::new();
-                }
-                let mut l = level_analysis(r, clip.frames, opts.fps, p.source_fps, p.source_frames);
-                l.peaks = peaks;
-                for (b, (strength, scale, scale_strength)) in l.boundaries.iter_mut().zip(marks) {
-                    (b.level, b.strength, b.scale, b.scale_strength) = (level, strength, scale, scale_strength);
-                }
-                l.nested = match nested {
-                    Some(nested) => nested
-                        .into_iter()
-                        .map(|(n, scale)| Boundary {
-                            level,
-                            strength: n.at.strength,
-                            scale,
-                            scale_strength: n.scale_strength,
-                            ..boundary_info(n.at.frame, n.at.novelty, opts.fps, p.source_fps, p.source_frames)
-                        })
-                        .collect(),
-                    None => l.boundaries.clone(),
-                };
-                if opts.features == FeatureKind::Body {
-                    // kinds compare body-centric descriptors; world features depend on
-                    // where the body is, so they get none
-                    let spans: Vec<(usize, usize)> = l.segments.iter().map(|s| (s.start_frame, s.end_frame)).collect();
-                    let o = opts.kinds;
-                    let described = crate::kinds::Described::new(&features, dim, &spans, o.trim);
-                    if let Some(k) = described.group(o.factor) {
-                        l.segments.iter_mut().zip(k.kind).for_each(|(s, k)| s.kind = Some(k));
-                    }
-                    l.described = Some(described);
-                }
-                l
-            })
-            .collect(),
+        levels,
         timing: Timing {
             data_seconds,
             compute_seconds,

@@ -10,6 +10,7 @@
 pub mod blocks;
 mod cpu;
 mod diagonal;
+mod edges;
 pub mod features;
 pub mod gemm;
 mod gram;
@@ -78,36 +79,60 @@ pub fn segment_levels(
     mode: Mode,
     want_curve: bool,
 ) -> Result<Vec<LevelResult>, ParamError> {
-    if levels.is_empty() {
-        return Err(ParamError::unusable("at least one level is needed"));
-    }
-    for p in levels {
-        p.validate()?;
-    }
-    match mode {
-        Mode::Online if levels.len() == 1 => Ok(vec![segment_online(features, dim, levels[0], want_curve)?]),
-        Mode::Online => segment_online_multi(features, dim, levels, want_curve),
-        Mode::Offline => {
-            let m = features.len() / dim.max(1);
-            if let Some(p) = levels.iter().find(|p| p.n_nov > m) {
-                return Err(online::clip_too_short(p, m));
-            }
-            // levels with one distance share their distances (they normally all do)
-            let mut out: Vec<Option<LevelResult>> = vec![None; levels.len()];
-            for i in 0..levels.len() {
-                if out[i].is_some() {
-                    continue;
-                }
-                // this level and the later ones with its distance, in one pass
-                let same: Vec<usize> =
-                    (i..levels.len()).filter(|&j| levels[j].distance == levels[i].distance).collect();
-                let group: Vec<SegmentParams> = same.iter().map(|&j| levels[j]).collect();
-                for (j, r) in same.into_iter().zip(offline::segment_offline_levels(features, dim, &group, want_curve)) {
-                    out[j] = Some(r);
-                }
-            }
-            let out = out.into_iter().map(|r| r.expect("every level segmented")).collect();
-            Ok(out)
+    Ok(segment_levels_each(&[(features, dim, levels)], mode, want_curve)?.remove(0))
+}
+
+/// [`segment_levels`] of several feature sets (`(features, dim, levels)`: an analysis's
+/// rates, say) at once: offline, their blocks share the threads in one pass.
+pub fn segment_levels_each(
+    clips: &[(&[f64], usize, &[SegmentParams])],
+    mode: Mode,
+    want_curve: bool,
+) -> Result<Vec<Vec<LevelResult>>, ParamError> {
+    for &(features, dim, levels) in clips {
+        if levels.is_empty() {
+            return Err(ParamError::unusable("at least one level is needed"));
+        }
+        for p in levels {
+            p.validate()?;
+        }
+        let m = features.len() / dim.max(1);
+        if mode == Mode::Offline
+            && let Some(p) = levels.iter().find(|p| p.n_nov > m)
+        {
+            return Err(online::clip_too_short(p, m));
         }
     }
+    if mode == Mode::Online {
+        return clips
+            .iter()
+            .map(|&(features, dim, levels)| match levels {
+                [one] => Ok(vec![segment_online(features, dim, *one, want_curve)?]),
+                _ => segment_online_multi(features, dim, levels, want_curve),
+            })
+            .collect();
+    }
+    // the levels of one clip with one distance share their distances (they normally all
+    // do): one group each, every group's blocks in one pass
+    let mut groups: Vec<(usize, Vec<usize>, Vec<SegmentParams>)> = Vec::new();
+    for (c, &(_, _, levels)) in clips.iter().enumerate() {
+        for (i, p) in levels.iter().enumerate() {
+            match groups.iter_mut().find(|(gc, _, g)| *gc == c && g[0].distance == p.distance) {
+                Some((_, at, g)) => {
+                    at.push(i);
+                    g.push(*p);
+                }
+                None => groups.push((c, vec![i], vec![*p])),
+            }
+        }
+    }
+    let inputs: Vec<(&[f64], usize, &[SegmentParams])> =
+        groups.iter().map(|(c, _, g)| (clips[*c].0, clips[*c].1, g.as_slice())).collect();
+    let mut out: Vec<Vec<Option<LevelResult>>> = clips.iter().map(|c| vec![None; c.2.len()]).collect();
+    for ((c, at, _), results) in groups.iter().zip(offline::segment_offline_each(&inputs, want_curve)) {
+        for (&i, r) in at.iter().zip(results) {
+            out[*c][i] = Some(r);
+        }
+    }
+    Ok(out.into_iter().map(|l| l.into_iter().map(|r| r.expect("every level segmented")).collect()).collect())
 }

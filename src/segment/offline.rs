@@ -9,6 +9,7 @@
 //! result up to rounding, for callers that have a band, and a second implementation for the
 //! tests.
 
+use super::blocks::{Job, clip_pairs_novelty};
 use super::gemm::{View, gemm};
 use super::kernel::{Checkerboard, filter_kernel, novelty_kernel};
 use super::lanes::{distances_to, squared_norm};
@@ -95,26 +96,42 @@ pub(crate) fn segment_offline_levels(
     levels: &[SegmentParams],
     want_curve: bool,
 ) -> Vec<LevelResult> {
-    let m = features.len() / dim.max(1);
-    let centre = super::blocks::centre_for(features, dim, levels);
+    segment_offline_each(&[(features, dim, levels)], want_curve).remove(0)
+}
+
+/// [`segment_offline_levels`] of several clips (`(features, dim, levels)`) in one pass over
+/// the threads.
+pub(crate) fn segment_offline_each(
+    clips: &[(&[f64], usize, &[SegmentParams])],
+    want_curve: bool,
+) -> Vec<Vec<LevelResult>> {
     // the corner blocks of every level lie in the widest level's: their sums, once, from
     // the row sums of the frames at the clip's ends
-    let widest = levels.iter().map(|p| p.n_nov / 2).max().unwrap_or(0);
-    let (inner, edges) = super::blocks::clip_pairs_novelty(features, dim, levels, centre, widest + 1);
-    let first = square_sums_from(edges.head.iter());
-    let last = square_sums_from(edges.tail.iter().rev());
-    levels
+    let widest = |levels: &[SegmentParams]| levels.iter().map(|p| p.n_nov / 2).max().unwrap_or(0);
+    let jobs: Vec<Job> =
+        clips.iter().map(|&(features, dim, levels)| Job { features, dim, levels, edge: widest(levels) + 1 }).collect();
+    let inner = clip_pairs_novelty(&jobs);
+    clips
         .iter()
         .zip(inner)
-        .map(|(&params, inner)| {
-            let (n, h) = (params.n_nov, params.n_nov / 2);
-            // window w of the padded matrix holds clip frames w - h .. w - h + n: the
-            // window of step w + h - 1
-            let mut nov = vec![0.0; m + 2];
-            nov[..=m].copy_from_slice(&inner[h - 1..h + m]);
-            let (mean_first, mean_last) = (first[h] / (h * h) as f64, last[h + 1] / ((h + 1) * (h + 1)) as f64);
-            add_corners(&mut nov, m, n, params.alpha_nov, mean_first, mean_last);
-            finish(nov, params, m, want_curve)
+        .map(|(&(features, dim, levels), (inner, edges))| {
+            let m = features.len() / dim.max(1);
+            let first = square_sums_from(edges.head.iter());
+            let last = square_sums_from(edges.tail.iter().rev());
+            levels
+                .iter()
+                .zip(inner)
+                .map(|(&params, inner)| {
+                    let (n, h) = (params.n_nov, params.n_nov / 2);
+                    // window w of the padded matrix holds clip frames w - h .. w - h + n: the
+                    // window of step w + h - 1
+                    let mut nov = vec![0.0; m + 2];
+                    nov[..=m].copy_from_slice(&inner[h - 1..h + m]);
+                    let (mean_first, mean_last) = (first[h] / (h * h) as f64, last[h + 1] / ((h + 1) * (h + 1)) as f64);
+                    add_corners(&mut nov, m, n, params.alpha_nov, mean_first, mean_last);
+                    finish(nov, params, m, want_curve)
+                })
+                .collect()
         })
         .collect()
 }

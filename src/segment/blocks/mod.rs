@@ -16,6 +16,7 @@
 //! first lags.
 
 use super::diagonal::{DiagonalKernel, Diagonals, PANEL_STEPS};
+pub(crate) use super::edges::Edges;
 use super::gram;
 use super::lanes::squared_norm;
 use super::params::{Distance, SegmentParams};
@@ -147,116 +148,115 @@ pub(crate) fn online_novelty(features: &[f64], dim: usize, levels: &[SegmentPara
     let frames = features.len() / dim.max(1);
     let steps: Vec<usize> = levels.iter().map(|p| frames + p.flush_len()).collect();
     let rows = steps.iter().copied().max().unwrap_or(0);
-    let centre = centre_for(features, dim, levels);
-    novelty_steps(features, dim, levels, steps, rows, true, centre, 0).0
+    match Clip::new(features, dim, levels, steps, rows, true, 0) {
+        Some(clip) => novelty_steps(&[clip]).remove(0).0,
+        None => Vec::new(),
+    }
 }
 
 /// The frame the Euclidean distances' product form centres on: the clip's mean (empty for
 /// the other distances, which take no product form).
-pub(crate) fn centre_for(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<f64> {
+fn centre_for(features: &[f64], dim: usize, levels: &[SegmentParams]) -> Vec<f64> {
     match levels.first() {
         Some(p) if p.distance == Distance::Euclidean => gram::mean(features, dim),
         _ => Vec::new(),
     }
 }
 
-/// The sums over the pairs of clip frames alone (`frames * dim` values, at least `n_nov`
-/// frames) for each level: step `t` (of `frames + n_nov / 2`) sums `K(i, j) d(a_i, a_j)` over
-/// its window of frames `t - n_nov + 1 ..= t`, pairs with a frame outside the clip left out.
-/// The offline variant adds those pairs (its padded corners) in closed form, from the row
-/// sums of the `edge` frames at each end of the clip ([`Edges`], `edge` under the widest
-/// `n_nov`), gathered from the same distances. `centre` is [`centre_for`] the clip.
-pub(crate) fn clip_pairs_novelty(
-    features: &[f64],
-    dim: usize,
-    levels: &[SegmentParams],
-    centre: Vec<f64>,
-    edge: usize,
-) -> (Vec<Vec<f64>>, Edges) {
-    let frames = features.len() / dim.max(1);
-    let steps = levels.iter().map(|p| frames + p.n_nov / 2).collect();
-    novelty_steps(features, dim, levels, steps, frames, false, centre, edge.min(frames))
+/// One clip's levels for [`clip_pairs_novelty`]: `frames * dim` feature values, at least the
+/// widest `n_nov` frames, and the levels (one distance).
+pub(crate) struct Job<'a> {
+    pub(crate) features: &'a [f64],
+    pub(crate) dim: usize,
+    pub(crate) levels: &'a [SegmentParams],
+    /// How many frames at each end have their row sums gathered ([`Edges`]; under the
+    /// widest `n_nov`).
+    pub(crate) edge: usize,
 }
 
-/// The distances of the frames at a clip's two ends among themselves, as row sums: what the
-/// offline variant's corner blocks need ([`clip_pairs_novelty`]).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub(crate) struct Edges {
-    /// `head[b]`: the sum of `d(b, x)` over the frames `x < b` (`b < edge`).
-    pub(crate) head: Vec<f64>,
-    /// `tail[i]`: the sum of `d(x, z)` over the frames `z > x`, for frame `x = frames - edge + i`.
-    pub(crate) tail: Vec<f64>,
+/// The sums over the pairs of clip frames alone, for each level of each job: step `t` (of
+/// `frames + n_nov / 2`) sums `K(i, j) d(a_i, a_j)` over its window of frames
+/// `t - n_nov + 1 ..= t`, pairs with a frame outside the clip left out. The offline variant
+/// adds those pairs (its padded corners) in closed form, from the row sums of the frames at
+/// each end of the clip ([`Edges`]), gathered from the same distances. The jobs' blocks share
+/// the threads, the largest first, so a job's few blocks do not leave a thread idle.
+pub(crate) fn clip_pairs_novelty(jobs: &[Job]) -> Vec<(Vec<Vec<f64>>, Edges)> {
+    let clips: Vec<Clip> = jobs
+        .iter()
+        .filter_map(|j| {
+            let frames = j.features.len() / j.dim.max(1);
+            let steps = j.levels.iter().map(|p| frames + p.n_nov / 2).collect();
+            Clip::new(j.features, j.dim, j.levels, steps, frames, false, j.edge.min(frames))
+        })
+        .collect();
+    assert_eq!(clips.len(), jobs.len(), "every job has a level");
+    novelty_steps(&clips)
 }
 
-impl Edges {
-    fn new(edge: usize) -> Self {
-        Edges { head: vec![0.0; edge], tail: vec![0.0; edge] }
+impl<'a> Clip<'a> {
+    /// `steps[l]` steps of each level, the first `rows` of them bringing a frame, and the row
+    /// sums of the `edge` frames at each end (without zero frames only); `None` without
+    /// levels.
+    fn new(
+        features: &'a [f64],
+        dim: usize,
+        levels: &[SegmentParams],
+        steps: Vec<usize>,
+        rows: usize,
+        zero_frames: bool,
+        edge: usize,
+    ) -> Option<Self> {
+        let width = levels.iter().map(|p| p.n_nov).max()?;
+        debug_assert!(edge < width && !(zero_frames && edge > 0), "edges are an offline run's, inside the window");
+        let kind = levels[0].distance;
+        debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
+        Some(Clip {
+            features,
+            dim,
+            frames: features.len() / dim.max(1),
+            // step t's new frame is frame t - kmax of the clip: the stream starts on kmax zeros
+            kmax: width - 1,
+            kind,
+            zeros: vec![0.0; dim],
+            centre: centre_for(features, dim, levels),
+            kernels: levels.iter().map(|p| DiagonalKernel::shared(p.n_nov, p.alpha_nov)).collect(),
+            steps,
+            rows,
+            zero_frames,
+            edge,
+        })
     }
 
-    /// Gathers the pairs of step `t`'s new frame (clip frame `t`, of `frames`) with the
-    /// `kmax` frames before it: `dist(k)` is its distance to the `k`-th before it.
-    fn gather(&mut self, t: usize, frames: usize, kmax: usize, dist: impl Fn(usize) -> f64) {
-        let edge = self.head.len();
-        if t < edge {
-            self.head[t] += (1..=t.min(kmax)).map(&dist).sum::<f64>();
-        }
-        // the earlier frame x = t - k in the last `edge` frames
-        let first = frames - edge;
-        if edge > 0 && t > first {
-            for k in 1..=(t - first).min(kmax) {
-                self.tail[t - k - first] += dist(k);
-            }
-        }
+    /// Its blocks' first steps.
+    fn blocks(&self) -> impl Iterator<Item = usize> + use<> {
+        (0..self.rows).step_by(chunk(self.kmax))
     }
 
-    fn add(&mut self, other: &Edges) {
-        self.head.iter_mut().zip(&other.head).for_each(|(a, b)| *a += b);
-        self.tail.iter_mut().zip(&other.tail).for_each(|(a, b)| *a += b);
+    /// About what block `t0` costs: a multiply-add per coordinate of each distance, and the
+    /// running sums' few per lag of each level.
+    fn block_cost(&self, t0: usize) -> usize {
+        let cols = chunk(self.kmax).min(self.rows - t0);
+        cols * (self.kmax * self.dim + 8 * self.kernels.iter().map(|k| k.width()).sum::<usize>())
     }
 }
 
-/// The novelty of `steps[l]` steps of each level, the first `rows` of them bringing a frame,
-/// and the row sums of the `edge` frames at each end (without zero frames only).
-#[allow(clippy::too_many_arguments)]
-fn novelty_steps(
-    features: &[f64],
-    dim: usize,
-    levels: &[SegmentParams],
-    steps: Vec<usize>,
-    rows: usize,
-    zero_frames: bool,
-    centre: Vec<f64>,
-    edge: usize,
-) -> (Vec<Vec<f64>>, Edges) {
-    let frames = features.len() / dim.max(1);
-    let Some(width) = levels.iter().map(|p| p.n_nov).max() else { return (Vec::new(), Edges::default()) };
-    debug_assert!(edge < width && !(zero_frames && edge > 0), "edges are an offline run's, inside the window");
-    let kind = levels[0].distance;
-    debug_assert!(levels.iter().all(|p| p.distance == kind), "levels share one distance");
-    let clip = Clip {
-        features,
-        dim,
-        frames,
-        // step t's new frame is frame t - kmax of the clip: the stream starts on kmax zeros
-        kmax: width - 1,
-        kind,
-        zeros: vec![0.0; dim],
-        centre,
-        kernels: levels.iter().map(|p| DiagonalKernel::shared(p.n_nov, p.alpha_nov)).collect(),
-        steps,
-        rows,
-        zero_frames,
-        edge,
-    };
-    let total = clip.rows;
-    let chunks = total.div_ceil(chunk(clip.kmax));
+/// The novelty of every level of every clip, and each clip's edges.
+fn novelty_steps(clips: &[Clip]) -> Vec<(Vec<Vec<f64>>, Edges)> {
+    // every clip's blocks, the costliest first (whichever clip they belong to), so the last
+    // to start are the shortest
+    let mut tasks: Vec<(usize, usize)> =
+        clips.iter().enumerate().flat_map(|(i, clip)| clip.blocks().map(move |t0| (i, t0))).collect();
+    tasks.sort_by_key(|&(i, t0)| std::cmp::Reverse(clips[i].block_cost(t0)));
+    let dim = clips.iter().map(|c| c.dim).max().unwrap_or(0);
+    let kmax = clips.iter().map(|c| c.kmax).max().unwrap_or(0);
+    let run = |&(i, t0): &(usize, usize), scratch: &mut Scratch| (i, t0, block_novelty(&clips[i], t0, scratch));
     // the threads kept awake for this clip take its blocks
     let pool = pool::begin_clip();
-    let workers = pool::threads().min(chunks).max(1);
-    let mut done: Vec<(usize, BlockOut)> = match pool.filter(|_| workers > 1) {
+    let workers = pool::threads().min(tasks.len()).max(1);
+    let mut done: Vec<(usize, usize, BlockOut)> = match pool.filter(|_| workers > 1) {
         None => {
-            let mut scratch = Scratch::take(dim, clip.kmax);
-            let done = (0..chunks).map(|c| (c, block_novelty(&clip, c * chunk(clip.kmax), &mut scratch))).collect();
+            let mut scratch = Scratch::take(dim, kmax);
+            let done = tasks.iter().map(|t| run(t, &mut scratch)).collect();
             scratch.put_back();
             done
         }
@@ -265,15 +265,15 @@ fn novelty_steps(
             // them, so the work starts at once and the pool's threads join in as they wake
             let next = AtomicUsize::new(0);
             let work = || {
-                let mut scratch = Scratch::take(dim, clip.kmax);
+                let mut scratch = Scratch::take(dim, kmax);
                 let mut mine = Vec::new();
                 loop {
                     let c = next.fetch_add(1, Ordering::Relaxed);
-                    if c >= chunks {
+                    let Some(task) = tasks.get(c) else {
                         scratch.put_back();
                         break mine;
-                    }
-                    mine.push((c, block_novelty(&clip, c * chunk(clip.kmax), &mut scratch)));
+                    };
+                    mine.push(run(task, &mut scratch));
                 }
             };
             let helped = Mutex::new(Vec::new());
@@ -290,9 +290,13 @@ fn novelty_steps(
             done
         }
     };
-    // the blocks in block order, whichever thread computed each
-    done.sort_by_key(|(c, _)| *c);
-    merge_blocks(&clip, &done)
+    // each clip's blocks in block order, whichever thread computed each
+    done.sort_by_key(|&(i, t0, _)| (i, t0));
+    clips
+        .iter()
+        .enumerate()
+        .map(|(i, clip)| merge_blocks(clip, done.iter().filter(|d| d.0 == i).map(|(_, t0, out)| (*t0, out))))
+        .collect()
 }
 
 /// What one block of steps adds: `parts[l][i]` to step `t0 + i` of level `l`, from the pairs
@@ -304,12 +308,11 @@ struct BlockOut {
 
 /// The novelty of every level and the edges' row sums: the blocks' parts added in block
 /// order.
-fn merge_blocks(clip: &Clip, done: &[(usize, BlockOut)]) -> (Vec<Vec<f64>>, Edges) {
+fn merge_blocks<'b>(clip: &Clip, done: impl Iterator<Item = (usize, &'b BlockOut)>) -> (Vec<Vec<f64>>, Edges) {
     let mut novelty: Vec<Vec<f64>> = clip.steps.iter().map(|&s| vec![0.0; s]).collect();
     let mut edges = Edges::new(clip.edge);
-    for (c, out) in done {
+    for (t0, out) in done {
         edges.add(&out.edges);
-        let t0 = c * chunk(clip.kmax);
         for ((nov, part), &steps) in novelty.iter_mut().zip(&out.parts).zip(&clip.steps) {
             let end = (t0 + part.len()).min(steps);
             if end > t0 {
@@ -427,87 +430,4 @@ pub fn online_flops(frames: usize, dim: usize, levels: &[SegmentParams]) -> f64 
 }
 
 #[cfg(test)]
-mod tests {
-    use super::super::online::{Level, Window};
-    use super::*;
-
-    /// The batched novelty equals the frame-by-frame one at every step (to rounding), for
-    /// every distance, several levels, clips shorter and longer than a chunk.
-    #[test]
-    fn batched_novelty_equals_the_streaming_segmenter() {
-        let dim = 3;
-        // the third clip holds each frame three times, far from the origin (positions in
-        // millimetres): dot products cancel there, and the direct distances take over
-        for (frames, widths, far) in
-            // (the last: a window wider than the usual block, so its blocks are wider too)
-            [
-                (40usize, vec![16usize], false),
-                (300, vec![24, 10, 6], false),
-                (150, vec![140], true),
-                (700, vec![300, 4], false),
-            ]
-        {
-            let f: Vec<f64> = (0..frames * dim)
-                .map(|i| {
-                    if far {
-                        let (t, e) = (i / dim / 3, i % dim);
-                        1000.0 * (e + 1) as f64 + (t as f64 * 0.1).sin() * 1e-3
-                    } else {
-                        ((i as f64 * 0.37).sin() * 3.0 + (i / 50) as f64).round() * 0.5 + (i % 7) as f64 * 0.01
-                    }
-                })
-                .collect();
-            for kind in [Distance::Euclidean, Distance::Cityblock, Distance::Cosine] {
-                let levels: Vec<SegmentParams> = widths
-                    .iter()
-                    .map(|&n| SegmentParams { distance: kind, ..SegmentParams::new(n, 0, 0.0).unwrap() })
-                    .collect();
-                let batched = online_novelty(&f, dim, &levels);
-                let width = widths.iter().copied().max().unwrap();
-                let mut window = Window::new(width, dim, kind, crate::segment::Store::F64);
-                let mut row = vec![f64::NAN; width];
-                let mut streaming: Vec<Level> = levels.iter().copied().map(Level::new).collect();
-                let zeros = vec![0.0; dim];
-                let total = batched.iter().map(Vec::len).max().unwrap();
-                for t in 0..total {
-                    window.push(if t < frames { &f[t * dim..(t + 1) * dim] } else { &zeros }, &mut row);
-                    for (l, (level, nov)) in streaming.iter_mut().zip(&batched).enumerate() {
-                        let direct = level.novelty(&row);
-                        if t < nov.len() {
-                            let scale = 1.0 + direct.abs();
-                            assert!(
-                                (nov[t] - direct).abs() < 1e-12 * scale,
-                                "{kind:?} level {l} step {t}: {} vs {direct}",
-                                nov[t]
-                            );
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    /// The result does not depend on the number of threads, bit for bit.
-    #[test]
-    fn threads_do_not_change_the_novelty() {
-        let dim = 3;
-        let f: Vec<f64> = (0..2000 * dim).map(|i| (i as f64 * 0.37).sin() * 3.0 + (i / 600) as f64).collect();
-        let levels = [SegmentParams::new(40, 9, 0.0).unwrap(), SegmentParams::new(16, 5, 0.0).unwrap()];
-        let one = online_novelty(&f, dim, &levels);
-        crate::segment::set_threads(3);
-        let three = online_novelty(&f, dim, &levels);
-        crate::segment::set_threads(1);
-        assert_eq!(one, three);
-    }
-
-    #[test]
-    fn flop_count_by_hand() {
-        // n = 4, 10 frames, no filter: flush 4/2 + 0 + 1 = 3, so 13 steps in one block;
-        // Euclidean distances 13 * 3 * 2 * 2 = 156 (cityblock 13 * 3 * 3 * 2 = 234); sums
-        // (13 + 2) steps * (8 * 3 + 5 * 0) = 360
-        let p = SegmentParams::new(4, 0, 0.0).unwrap();
-        assert_eq!(online_flops(10, 2, &[p]), 156.0 + 360.0);
-        let city = SegmentParams { distance: Distance::Cityblock, ..p };
-        assert_eq!(online_flops(10, 2, &[city]), 234.0 + 360.0);
-    }
-}
+mod tests;
