@@ -24,8 +24,8 @@ pub(crate) const DIRECT_BELOW: f64 = 1.0 / 1024.0;
 /// the distance of frame `new + c` to frame `new + c - kmax + q` (`q < kmax`, `c < cols`).
 /// `frames` holds centred frames of `dim` values, row by row, from `new - kmax` on;
 /// `norms[j]` is frame `j`'s squared norm. The products with the `before` oldest frames
-/// (from `new - kmax` on) are not computed, and the distances to them are not to be read
-/// (frames that make no pairs). `products` is the caller's buffer.
+/// (from `new - kmax` on) are not computed, and the distances to them are 0 (frames that
+/// make no pairs). `products` is the caller's buffer.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn panel_distances(
     frames: &[f64],
@@ -45,8 +45,11 @@ pub(crate) fn panel_distances(
     let span = kmax + cols;
     // the product of new frame c and frame first + j lands on row j - c (offset by P - 1,
     // so rows start at 0) of column c: row P - 1 + q is lag row q, contiguous over the panel
-    products.clear();
-    products.resize((span + P) * P, 0.0);
+    // every product read below is written by the product first (those with the `before`
+    // frames are not read): the buffer is only grown, never cleared
+    if products.len() < (span + P) * P {
+        products.resize((span + P) * P, 0.0);
+    }
     let (d, p) = (dim as isize, P as isize);
     gemm(
         [cols, dim, span - before],
@@ -54,11 +57,12 @@ pub(crate) fn panel_distances(
         View::new(frames, (first + before) * dim, 1, d),
         View::new_mut(products, (P - 1 + before) * P, 1 - p, p),
     );
-    let close = to_distances(&products[(P - 1) * P..], &norms[new..new + cols], &norms[first..], kmax, cols, out);
+    let close =
+        to_distances(&products[(P - 1) * P..], &norms[new..new + cols], &norms[first..], kmax, cols, before, out);
     if close {
         // the few pairs the product form cannot give to full precision
         for q in 0..kmax {
-            for c in 0..cols {
+            for c in before.saturating_sub(q)..cols {
                 let (a, b) = (new + c, first + q + c);
                 out[q * P + c] = pair_distance(frames, dim, norms, a, b, products[(P - 1 + q) * P + c]);
             }
@@ -68,32 +72,51 @@ pub(crate) fn panel_distances(
 
 /// `out[q * P + c]` = the distance whose dot product is `g[q * P + c]` and whose frames'
 /// squared norms are `na[c]` and `nb[q + c]` (`P` = [`PANEL_STEPS`]); whether any pair was
-/// closer than [`DIRECT_BELOW`] (its value is then to be computed directly).
-fn to_distances(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
+/// closer than [`DIRECT_BELOW`] (its value is then to be computed directly). The pairs with
+/// the `before` oldest frames (`q + c < before`) have no product: their distance is 0.
+fn to_distances(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, before: usize, out: &mut [f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if super::cpu::avx() {
         // SAFETY: the CPU has AVX (checked just above).
-        return unsafe { to_distances_avx(g, na, nb, kmax, cols, out) };
+        return unsafe { to_distances_avx(g, na, nb, kmax, cols, before, out) };
     }
-    to_distances_body(g, na, nb, kmax, cols, out)
+    to_distances_body(g, na, nb, kmax, cols, before, out)
 }
 
 /// [`to_distances`] compiled with AVX (the same values: a square root is exact).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn to_distances_avx(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
-    to_distances_body(g, na, nb, kmax, cols, out)
+fn to_distances_avx(
+    g: &[f64],
+    na: &[f64],
+    nb: &[f64],
+    kmax: usize,
+    cols: usize,
+    before: usize,
+    out: &mut [f64],
+) -> bool {
+    to_distances_body(g, na, nb, kmax, cols, before, out)
 }
 
 #[inline(always)]
-fn to_distances_body(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, out: &mut [f64]) -> bool {
+fn to_distances_body(
+    g: &[f64],
+    na: &[f64],
+    nb: &[f64],
+    kmax: usize,
+    cols: usize,
+    before: usize,
+    out: &mut [f64],
+) -> bool {
     const P: usize = PANEL_STEPS;
     let mut close = false;
     for q in 0..kmax {
-        let g = &g[q * P..q * P + cols];
-        let nb = &nb[q..q + cols];
-        let row = &mut out[q * P..q * P + cols];
-        for (((o, &g), &a), &b) in row.iter_mut().zip(g).zip(&na[..cols]).zip(nb) {
+        let skip = before.saturating_sub(q).min(cols);
+        out[q * P..q * P + skip].fill(0.0);
+        let g = &g[q * P + skip..q * P + cols];
+        let nb = &nb[q + skip..q + cols];
+        let row = &mut out[q * P + skip..q * P + cols];
+        for (((o, &g), &a), &b) in row.iter_mut().zip(g).zip(&na[skip..cols]).zip(nb) {
             let sq = a + b - 2.0 * g;
             close |= sq < DIRECT_BELOW * (a + b);
             *o = sq.max(0.0).sqrt();
@@ -176,6 +199,8 @@ mod tests {
                 for c in 0..cols {
                     let (a, b) = (new + c, new + c - kmax + q);
                     if b < new - kmax + before {
+                        // (the products buffer holds the last panel's: none is read)
+                        assert_eq!(out[q * PANEL_STEPS + c], 0.0, "{a} {b}");
                         continue;
                     }
                     let (got, want) = (out[q * PANEL_STEPS + c], want(a, b));
