@@ -245,3 +245,39 @@ fn help_and_readme_name_every_registered_format() {
         }
     }
 }
+
+/// `bench --take` times the bundled BVH take with both methods, every figure a time and the
+/// real-time factor it implies (the take's 15.13 s over that time); a missing file is one
+/// line naming it.
+#[test]
+fn bench_take_times_both_methods_on_a_real_take() {
+    let out = run(&["bench", "--take", "assets/test_mocapbank.bvh", "--repeat", "2"]);
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with("assets/test_mocapbank.bvh: 455 frames at 30 fps (15.1 s), 19 points"), "{text}");
+    for method in ["default", "paper"] {
+        let line = text.lines().find(|l| l.starts_with(method)).unwrap_or_else(|| panic!("no {method} row: {text}"));
+        // three cells "ms (Nx)", the live one followed by microseconds a frame
+        let cells: Vec<(f64, f64)> = line
+            .split(')')
+            .filter_map(|c| {
+                let (ms, x) = c.rsplit_once(" (")?;
+                Some((ms.split_whitespace().last()?.parse().ok()?, x.trim_end_matches('x').parse().ok()?))
+            })
+            .collect();
+        assert_eq!(cells.len(), 3, "{line}");
+        for (ms, factor) in &cells {
+            assert!(*ms > 0.0, "{line}");
+            let want = 455.0 / 30.0 / (ms / 1000.0);
+            // both printed rounded: the factor to a whole number, the time to 0.01 ms
+            assert!((factor - want).abs() <= 0.5 + want * 0.01 / ms, "{line}: {factor} vs {want}");
+        }
+        let per_frame: f64 = line.split_whitespace().last().unwrap().parse().unwrap();
+        assert!((per_frame - cells[2].0 * 1000.0 / 455.0).abs() <= 0.05 + per_frame * 0.01, "{line}");
+    }
+    let out = run(&["bench", "--take", "no_such_take.bvh"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("no_such_take.bvh"), "{stderr}");
+}

@@ -5,6 +5,7 @@
 
 mod args;
 mod batch;
+mod bench_take;
 mod clips;
 mod contacts;
 mod eval;
@@ -129,6 +130,13 @@ struct BenchCmd {
     /// writing, reading, `find`), e.g. 100000.
     #[arg(long, value_name = "SEGMENTS")]
     library: Option<usize>,
+    /// Instead: time a real take with the defaults and the paper's method (the file on
+    /// every core and on one, and streamed live), loading left out.
+    #[arg(long, value_name = "FILE", conflicts_with = "library")]
+    take: Option<PathBuf>,
+    /// Runs per figure of --take (each figure is their median).
+    #[arg(long, default_value_t = 30, requires = "take")]
+    repeat: usize,
 }
 
 /// The bundled clip `mocap-seg` segments when run without a command.
@@ -301,6 +309,9 @@ fn positions(cmd: &PositionsCmd) -> Result<()> {
 fn bench(cmd: &BenchCmd) -> Result<()> {
     if let Some(n) = cmd.library {
         return kinds::bench_library(n);
+    }
+    if let Some(take) = &cmd.take {
+        return bench_take::bench_take(take, cmd.repeat);
     }
     if !(cmd.seconds.is_finite() && cmd.seconds >= 60.0) {
         bail!("--seconds must be at least 60 (the widest kernel is 18 s)");
