@@ -57,8 +57,9 @@ pub(crate) fn panel_distances(
         View::new(frames, (first + before) * dim, 1, d),
         View::new_mut(products, (P - 1 + before) * P, 1 - p, p),
     );
-    let close =
-        to_distances(&products[(P - 1) * P..], &norms[new..new + cols], &norms[first..], kmax, cols, before, out);
+    let pairs =
+        Products { g: &products[(P - 1) * P..], na: &norms[new..new + cols], nb: &norms[first..], kmax, cols, before };
+    let close = to_distances(&pairs, out);
     if close {
         // the few pairs the product form cannot give to full precision
         for q in 0..kmax {
@@ -70,44 +71,41 @@ pub(crate) fn panel_distances(
     }
 }
 
-/// `out[q * P + c]` = the distance whose dot product is `g[q * P + c]` and whose frames'
-/// squared norms are `na[c]` and `nb[q + c]` (`P` = [`PANEL_STEPS`]); whether any pair was
-/// closer than [`DIRECT_BELOW`] (its value is then to be computed directly). The pairs with
-/// the `before` oldest frames (`q + c < before`) have no product: their distance is 0.
-fn to_distances(g: &[f64], na: &[f64], nb: &[f64], kmax: usize, cols: usize, before: usize, out: &mut [f64]) -> bool {
+/// A panel's dot products as [`to_distances`] reads them: `g[q * P + c]` (`P` =
+/// [`PANEL_STEPS`]) is the product of new frame `c` (squared norm `na[c]`) and the frame of
+/// lag row `q` (`nb[q + c]`), for `q < kmax` and `c < cols`; the pairs with `q + c < before`
+/// have none.
+struct Products<'a> {
+    g: &'a [f64],
+    na: &'a [f64],
+    nb: &'a [f64],
+    kmax: usize,
+    cols: usize,
+    before: usize,
+}
+
+/// `out[q * P + c]` = the distance of each pair of `p` (0 for a pair without a product);
+/// whether any pair was closer than [`DIRECT_BELOW`] (its value is then to be computed
+/// directly).
+fn to_distances(p: &Products, out: &mut [f64]) -> bool {
     #[cfg(target_arch = "x86_64")]
     if super::cpu::avx() {
         // SAFETY: the CPU has AVX (checked just above).
-        return unsafe { to_distances_avx(g, na, nb, kmax, cols, before, out) };
+        return unsafe { to_distances_avx(p, out) };
     }
-    to_distances_body(g, na, nb, kmax, cols, before, out)
+    to_distances_body(p, out)
 }
 
 /// [`to_distances`] compiled with AVX (the same values: a square root is exact).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn to_distances_avx(
-    g: &[f64],
-    na: &[f64],
-    nb: &[f64],
-    kmax: usize,
-    cols: usize,
-    before: usize,
-    out: &mut [f64],
-) -> bool {
-    to_distances_body(g, na, nb, kmax, cols, before, out)
+fn to_distances_avx(p: &Products, out: &mut [f64]) -> bool {
+    to_distances_body(p, out)
 }
 
 #[inline(always)]
-fn to_distances_body(
-    g: &[f64],
-    na: &[f64],
-    nb: &[f64],
-    kmax: usize,
-    cols: usize,
-    before: usize,
-    out: &mut [f64],
-) -> bool {
+fn to_distances_body(p: &Products, out: &mut [f64]) -> bool {
+    let Products { g, na, nb, kmax, cols, before } = *p;
     const P: usize = PANEL_STEPS;
     let mut close = false;
     for q in 0..kmax {
