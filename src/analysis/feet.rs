@@ -68,8 +68,7 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
             "no foot points found (names like LHEE, LTOE, LeftFoot, lfoot): choose them with --feet",
         ));
     }
-    let mut filled = clip.clone();
-    gaps::fill_clip_gaps(&mut filled);
+    let (filled, _) = gaps::filled(clip);
     let up = super::body_rig(&filled).up;
     let found_contacts = contacts(&filled.positions, filled.points(), filled.fps, up, &found, opts);
     let events = foot_events(&found_contacts, filled.frames, filled.fps);

@@ -108,15 +108,18 @@ pub fn prepare(clip: &Clip, points: Option<&str>, fps: f64) -> Result<Prepared, 
     if clip.frames == 0 || clip.points() == 0 {
         return Err(ParamError::unusable("the clip has no frames or no points"));
     }
-    let mut selected = match points {
-        Some(list) => clip.with_points(
-            &crate::motion::select::select_indices(&clip.names, list)
-                .map_err(|e| ParamError::unusable(e.to_string()))?,
+    let selected = match points {
+        Some(list) => std::borrow::Cow::Owned(
+            clip.with_points(
+                &crate::motion::select::select_indices(&clip.names, list)
+                    .map_err(|e| ParamError::unusable(e.to_string()))?,
+            ),
         ),
-        None => clip.clone(),
+        None => std::borrow::Cow::Borrowed(clip),
     };
-    let gaps_filled = gaps::fill_clip_gaps(&mut selected);
-    let clip_at_fps = selected.try_resampled(fps).map_err(|e| ParamError::unusable(e.to_string()))?;
+    // (the frames are copied to fill gaps only when there are some)
+    let (filled, gaps_filled) = gaps::filled(&selected);
+    let clip_at_fps = filled.try_resampled(fps).map_err(|e| ParamError::unusable(e.to_string()))?;
     Ok(Prepared { clip: clip_at_fps, source_fps: clip.fps, source_frames: clip.frames, gaps_filled })
 }
 

@@ -72,8 +72,7 @@ impl LoopSource {
     pub fn of(m: &Motion) -> Result<LoopSource, LoadError> {
         Ok(match &m.document {
             Document::Markers(c) => {
-                let mut filled = c.clone();
-                gaps::fill_clip_gaps(&mut filled);
+                let (filled, _) = gaps::filled(c);
                 let up = crate::analysis::body_rig(&filled).up;
                 let root = (0..filled.frames).map(|t| crate::analysis::loops::centroid(&filled, t)).collect();
                 LoopSource::Markers { clip: c.clone(), root, up }

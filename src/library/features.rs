@@ -59,8 +59,7 @@ pub struct FeatureTrack {
 impl FeatureTrack {
     /// The track of a clip (its feet found by name, as `mocap-seg contacts` finds them).
     pub fn new(clip: &Clip) -> FeatureTrack {
-        let mut filled = clip.clone();
-        gaps::fill_clip_gaps(&mut filled);
+        let filled = gaps::filled(clip).0.into_owned();
         let rig = body_rig(&filled);
         let found = find_feet(&filled.names);
         let first = |side: Side| found.iter().find(|f| f.side == side).and_then(|f| f.points.first().copied());

@@ -20,10 +20,32 @@ pub fn fill_gaps(data: &mut [f64], cols: usize) -> usize {
 /// exact zeros, a joint at the origin say, are data.
 pub fn fill_clip_gaps(clip: &mut super::Clip) -> usize {
     let dim = clip.dim();
-    match clip.format {
-        super::Format::Tsv => fill_gaps(&mut clip.positions, dim),
-        super::Format::Csv | super::Format::C3d => fill_gaps_where(&mut clip.positions, dim, f64::is_nan),
-        _ => 0,
+    match gap_rule(clip.format) {
+        Some(gap) => fill_gaps_where(&mut clip.positions, dim, gap),
+        None => 0,
+    }
+}
+
+/// `clip` with its gaps filled ([`fill_clip_gaps`]) and how many values were: the clip
+/// itself when it has none (a skeleton's format never has), so the frames are copied only
+/// when something is to be filled.
+pub fn filled(clip: &super::Clip) -> (std::borrow::Cow<'_, super::Clip>, usize) {
+    match gap_rule(clip.format) {
+        Some(gap) if clip.positions.iter().any(|&v| gap(v)) => {
+            let mut owned = clip.clone();
+            let count = fill_clip_gaps(&mut owned);
+            (std::borrow::Cow::Owned(owned), count)
+        }
+        _ => (std::borrow::Cow::Borrowed(clip), 0),
+    }
+}
+
+/// What a gap is in `format`'s files (`None`: it has none).
+fn gap_rule(format: super::Format) -> Option<fn(f64) -> bool> {
+    match format {
+        super::Format::Tsv => Some(is_gap),
+        super::Format::Csv | super::Format::C3d => Some(f64::is_nan),
+        _ => None,
     }
 }
 
@@ -211,5 +233,14 @@ mod tests {
         nan.positions[4] = f64::NAN;
         assert_eq!(fill_clip_gaps(&mut nan), 1);
         assert_eq!(nan.positions[4], 2.0);
+        // filled() copies only a clip with gaps, and fills it the same way
+        let (same, count) = filled(&csv);
+        assert!(matches!(same, std::borrow::Cow::Borrowed(_)) && count == 0);
+        let gappy = clip(super::super::Format::Tsv);
+        let (f, count) = filled(&gappy);
+        assert_eq!((f.positions[3..6].to_vec(), count), (vec![2.0, 2.0, 2.0], 3));
+        let mut bvh = clip(super::super::Format::Bvh);
+        bvh.positions[4] = f64::NAN;
+        assert!(matches!(filled(&bvh), (std::borrow::Cow::Borrowed(_), 0)));
     }
 }

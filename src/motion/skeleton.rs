@@ -33,8 +33,7 @@ impl PosedSkeleton {
     /// Markers (or any point clip) as a skeleton of parentless points that do not turn: an
     /// engine can then play them like joints. Gaps are filled first, as the pipeline does.
     pub fn from_markers(clip: &Clip) -> PosedSkeleton {
-        let mut clip = clip.clone();
-        super::gaps::fill_clip_gaps(&mut clip);
+        let (clip, _) = super::gaps::filled(clip);
         let positions: Vec<DVec3> = clip
             .positions
             .chunks_exact(3)
