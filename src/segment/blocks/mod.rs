@@ -65,17 +65,6 @@ struct Clip<'a> {
     edge: usize,
 }
 
-impl Clip<'_> {
-    /// Padded frame `j` (`j >= kmax` is step `j - kmax`'s new frame): `kmax` zero frames,
-    /// the clip, zero frames.
-    fn frame(&self, j: usize) -> &[f64] {
-        match j.checked_sub(self.kmax) {
-            Some(i) if i < self.frames => &self.features[i * self.dim..(i + 1) * self.dim],
-            _ => &self.zeros,
-        }
-    }
-}
-
 /// One worker's buffers.
 #[derive(Default)]
 struct Scratch {
@@ -183,13 +172,13 @@ pub(crate) struct Job<'a> {
 pub(crate) fn clip_pairs_novelty(jobs: &[Job]) -> Vec<(Vec<Vec<f64>>, Edges)> {
     let clips: Vec<Clip> = jobs
         .iter()
-        .filter_map(|j| {
+        .map(|j| {
             let frames = j.features.len() / j.dim.max(1);
             let steps = j.levels.iter().map(|p| frames + p.n_nov / 2).collect();
             Clip::new(j.features, j.dim, j.levels, steps, frames, false, j.edge.min(frames))
+                .expect("every job has a level")
         })
         .collect();
-    assert_eq!(clips.len(), jobs.len(), "every job has a level");
     novelty_steps(&clips)
 }
 
@@ -225,6 +214,15 @@ impl<'a> Clip<'a> {
             zero_frames,
             edge,
         })
+    }
+
+    /// Padded frame `j` (`j >= kmax` is step `j - kmax`'s new frame): `kmax` zero frames,
+    /// the clip, zero frames.
+    fn frame(&self, j: usize) -> &[f64] {
+        match j.checked_sub(self.kmax) {
+            Some(i) if i < self.frames => &self.features[i * self.dim..(i + 1) * self.dim],
+            _ => &self.zeros,
+        }
     }
 
     /// Its blocks' first steps.
