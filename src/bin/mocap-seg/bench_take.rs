@@ -15,6 +15,9 @@ use std::time::Instant;
 /// Times `take` with the defaults and with the paper's method, `repeat` runs each.
 pub fn bench_take(take: &Path, repeat: usize) -> Result<()> {
     let clip = load(take, &LoadOptions::default()).map_err(anyhow::Error::msg)?;
+    if cfg!(debug_assertions) {
+        eprintln!("note: this is a debug build; run `cargo run --release -- bench --take FILE` for real figures");
+    }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let repeat = repeat.max(1);
     println!(
