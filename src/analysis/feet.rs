@@ -1,8 +1,10 @@
 //! Foot contacts of a loaded clip (issue 25): the feet found by name or chosen, the marker
 //! gaps filled, then [`method::contacts`](crate::method::contacts) at the clip's own rate.
 
+use crate::method::body::valid;
 use crate::method::contacts::{
-    Contact, FootEvent, FootOptions, Side, contacts, feet_of, find_feet, foot_events, gait_phase,
+    Contact, Foot, FootEvent, FootOptions, Side, Take, contacts, feet_of, find_feet, find_pelvis, foot_events,
+    gait_phase,
 };
 use crate::motion::{Clip, gaps, select};
 use crate::segment::ParamError;
@@ -48,13 +50,10 @@ pub struct FootPoints {
 /// The foot contacts of `clip`: feet from `feet` (comma-separated names or glob patterns,
 /// each on the side its name gives) or, without it, every point named like a foot's.
 pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Result<FootContacts, ParamError> {
-    for (name, v) in [("the contact speed", opts.speed), ("the contact height", opts.height)] {
+    for (name, v) in [("the filter's stride harmonics", opts.harmonics), ("the smallest step", opts.min_step)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(ParamError::range(name, "positive", v));
         }
-    }
-    if !(opts.min_seconds.is_finite() && opts.min_seconds >= 0.0) {
-        return Err(ParamError::range("the shortest contact", "zero or positive", opts.min_seconds));
     }
     let found = match feet {
         Some(list) => {
@@ -69,8 +68,30 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
         ));
     }
     let (filled, _) = gaps::filled(clip);
-    let up = super::body_rig(&filled).up;
-    let found_contacts = contacts(&filled.positions, filled.points(), filled.fps, up, &found, opts);
+    let rig = super::body_rig(&filled);
+    // the pelvis by name; else the body's root; else every point's mean
+    let mut pelvis = find_pelvis(&clip.names);
+    if pelvis.is_empty() {
+        pelvis = rig.root.map_or_else(|| (0..clip.points()).collect(), |r| vec![r]);
+    }
+    // a point never measured (a marker the lab labelled but did not capture) is no foot point
+    let measured = |p: usize| (0..clip.frames).any(|t| valid(&clip.positions[3 * (t * clip.points() + p)..][..3]));
+    let parts: Vec<(Side, Vec<usize>, Vec<usize>)> = found
+        .iter()
+        .filter_map(|f| {
+            let kept = Foot { side: f.side, points: f.points.iter().copied().filter(|&p| measured(p)).collect() };
+            let (heel, toe) = kept.heel_and_toe(&clip.names);
+            (!heel.is_empty()).then_some((f.side, heel, toe))
+        })
+        .collect();
+    let take = Take {
+        positions: &filled.positions,
+        measured: &clip.positions,
+        points: filled.points(),
+        fps: filled.fps,
+        up: rig.up,
+    };
+    let found_contacts = contacts(&take, &parts, &pelvis, opts);
     let events = foot_events(&found_contacts, filled.frames, filled.fps);
     Ok(FootContacts {
         fps: filled.fps,

@@ -6,6 +6,7 @@
 //! files, plain lists of boundary times).
 
 pub mod crops;
+pub mod feet;
 pub mod kinds;
 pub mod labels;
 

@@ -1,34 +1,34 @@
-//! Foot contacts (issue 25): when each foot is on the ground, from its points' speed and
-//! height, and the Foot Strike and Foot Off events gait labs annotate.
+//! Foot contacts (issues 25, 38): when each foot is on the ground, and the Foot Strike and
+//! Foot Off events gait labs annotate.
 //!
-//! A foot is the points named like one (`LHEE`, `LTOE`, `LANK`, `LeftToeBase`, `lfoot`,
-//! `foot_l`, ...) or chosen by the caller. At each frame its speed is that of its slowest
-//! point (central differences; points in a gap skipped) and its height that of its lowest
-//! point above that point's own lowest position in the take. It is on the ground while it is
-//! both slow and low. Both thresholds are fractions of the body's height per second and of
-//! the body's height, so they do not depend on units or frame rate; runs shorter than
-//! [`FootOptions::min_seconds`] are dropped (a contact) or bridged (a lift). A contact that
-//! starts with the take or ends with it has no strike or no off: the foot was already down,
-//! or still is.
+//! A foot is the points named like one (`LHEE`, `LTOE`, `LANK`, `LP1MT`, `LeftToeBase`,
+//! `lfoot`, `foot_l`, ...) or chosen by the caller; its heel is its heel points (or, without
+//! any, its ankle or foot joint), its toe its toe and metatarsal points (or the heel). The
+//! events come from [`super::gait`] (Zeni's extremes relative to the pelvis, placed by the
+//! foot's velocity and acceleration); a contact runs from a strike to the same foot's next
+//! off. A foot already down when the take starts has a contact with no strike, one still
+//! down at its end one with no off.
 
 use super::body::valid;
+use super::gait::{FootTrack, step_events};
 use serde::{Deserialize, Serialize};
 
-/// Thresholds of the contact test.
+/// The detector's two constants (both dimensionless; see [`super::gait`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FootOptions {
-    /// Fastest a foot on the ground moves, body heights per second (0.7: about 1.2 m/s for
-    /// a person of 1.75 m; a foot in swing moves at about twice the walking speed).
-    pub speed: f64,
-    /// Highest a foot on the ground is above its lowest position, body heights (0.15).
-    pub height: f64,
-    /// Shortest contact or lift kept, seconds (0.05).
-    pub min_seconds: f64,
+    /// The low-pass cutoff in multiples of the take's stride frequency (10: about 9 Hz for a
+    /// walk at 1.1 s a stride, the band gait labs filter markers for events with, and 22 Hz
+    /// for a sprint at 0.45 s).
+    pub harmonics: f64,
+    /// Smallest swing of a foot relative to the pelvis, peak to trough along the progression,
+    /// that makes a step, in body heights (0.05: a shuffle of 9 cm for a person of 1.75 m; a
+    /// walk's is 0.3-0.5).
+    pub min_step: f64,
 }
 
 impl Default for FootOptions {
     fn default() -> Self {
-        FootOptions { speed: 0.7, height: 0.15, min_seconds: 0.05 }
+        FootOptions { harmonics: 10.0, min_step: 0.05 }
     }
 }
 
@@ -62,31 +62,86 @@ pub struct Foot {
     pub points: Vec<usize>,
 }
 
-/// The name parts that make a point a foot's (after its side is taken off).
-const FOOT_PARTS: [&str; 11] = ["hee", "heel", "toe", "toes", "toebase", "ank", "ankle", "foot", "mt1", "mt2", "mt5"];
+/// What a foot point is, by its name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FootRole {
+    /// The back of the foot (`HEE`, `HEEL`, `CALC`).
+    Heel,
+    /// The ankle (`ANK`, `LMAL`, a skeleton's `Foot` joint).
+    Ankle,
+    /// The front of the foot (`TOE`, `P1MT`, `DMT23`, `ToeBase`).
+    Toe,
+}
 
-/// The side and foot part of a point name, if it names a foot's point: a subject prefix
-/// (`A22:`) is ignored, the side is a prefix (`L`, `Left`, `l_`) or a suffix (`_l`, `.L`,
-/// `-L`).
-pub fn foot_part(name: &str) -> Option<Side> {
+/// The role of a foot point (once its side is taken off), if it has one.
+pub fn role(part: &str) -> Option<FootRole> {
+    match part {
+        "hee" | "heel" | "calc" => Some(FootRole::Heel),
+        "ank" | "ankle" | "foot" | "mal" | "lmal" | "mmal" => Some(FootRole::Ankle),
+        "toe" | "toes" | "toebase" | "mt1" | "mt2" | "mt5" | "p1mt" | "p5mt" | "dmt23" | "mth1" | "mth5" | "ball" => {
+            Some(FootRole::Toe)
+        }
+        _ => None,
+    }
+}
+
+impl Foot {
+    /// Its heel points (its ankle points where it has no heel, all its points where neither)
+    /// and its toe points (its heel where it has none), by their names.
+    pub fn heel_and_toe(&self, names: &[String]) -> (Vec<usize>, Vec<usize>) {
+        let of = |r: FootRole| -> Vec<usize> {
+            self.points.iter().copied().filter(|&i| part_of(&names[i]).and_then(|p| role(&p)) == Some(r)).collect()
+        };
+        let (heel, ankle, toe) = (of(FootRole::Heel), of(FootRole::Ankle), of(FootRole::Toe));
+        let back = [heel, ankle, self.points.clone()].into_iter().find(|v| !v.is_empty()).unwrap_or_default();
+        let front = if toe.is_empty() { back.clone() } else { toe };
+        (back, front)
+    }
+}
+
+/// The foot part of a point name with its side taken off (`LHEE` -> `hee`,
+/// `mixamorig:RightToeBase` -> `toebase`, `foot_l` -> `foot`), if it names a foot's point.
+fn part_of(name: &str) -> Option<String> {
+    side_and_part(name).map(|(_, p)| p)
+}
+
+/// The side and foot part of a point name: a subject prefix (`A22:`) is ignored, the side is
+/// a prefix (`L`, `Left`, `l_`) or a suffix (`_l`, `.L`, `-L`).
+fn side_and_part(name: &str) -> Option<(Side, String)> {
     let base = name.rsplit(':').next().unwrap_or(name).to_ascii_lowercase();
     let sides = [(Side::Left, "left"), (Side::Right, "right"), (Side::Left, "l"), (Side::Right, "r")];
     for (side, s) in sides {
         let rest = base.strip_prefix(s).map(|r| r.trim_start_matches(['_', '.', '-', ' ']));
-        if rest.is_some_and(|r| FOOT_PARTS.contains(&r)) {
-            return Some(side);
+        if let Some(r) = rest.filter(|r| role(r).is_some()) {
+            return Some((side, r.to_string()));
         }
     }
     for (side, s) in [(Side::Left, "l"), (Side::Right, "r"), (Side::Left, "left"), (Side::Right, "right")] {
         for sep in ['_', '.', '-', ' '] {
             if let Some(rest) = base.strip_suffix(s).and_then(|r| r.strip_suffix(sep))
-                && FOOT_PARTS.contains(&rest)
+                && role(rest).is_some()
             {
-                return Some(side);
+                return Some((side, rest.to_string()));
             }
         }
     }
     None
+}
+
+/// The side of a point name if it names a foot's point (see [`side_and_part`]).
+pub fn foot_part(name: &str) -> Option<Side> {
+    side_and_part(name).map(|(s, _)| s)
+}
+
+/// The point names that make a pelvis: the iliac spines and sacrum of gait marker sets, a
+/// skeleton's pelvis, hips or root joint.
+const PELVIS: [&str; 9] = ["lasi", "rasi", "lpsi", "rpsi", "sacr", "sacrum", "pelvis", "hips", "root"];
+
+/// The pelvis points among `names` (a subject prefix ignored).
+pub fn find_pelvis(names: &[String]) -> Vec<usize> {
+    (0..names.len())
+        .filter(|&i| PELVIS.contains(&names[i].rsplit(':').next().unwrap_or(&names[i]).to_ascii_lowercase().as_str()))
+        .collect()
 }
 
 /// The feet of a set of point names (those of [`foot_part`]), left first; a side with no
@@ -189,87 +244,105 @@ pub fn body_height(positions: &[f64], points: usize, up: usize) -> f64 {
     *spans.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
-/// The contacts of each foot in `positions` (`frames * points * 3`) at `fps`, `up` the
-/// vertical axis, in order of start frame (left before right on a tie).
+/// A take's positions as the detector reads them.
+#[derive(Clone, Copy, Debug)]
+pub struct Take<'a> {
+    /// Gap-filled positions, `frames * points * 3`.
+    pub positions: &'a [f64],
+    /// The positions as recorded (gaps as the format marks them): events are reported only
+    /// where the points that place them were measured.
+    pub measured: &'a [f64],
+    /// Points per frame.
+    pub points: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// The vertical axis (0, 1 or 2).
+    pub up: usize,
+}
+
+impl Take<'_> {
+    fn frames(&self) -> usize {
+        self.positions.len() / (3 * self.points).max(1)
+    }
+
+    /// The mean of the valid points of `set` at each frame, and whether any was measured.
+    fn mean(&self, set: &[usize]) -> (Vec<[f64; 3]>, Vec<bool>) {
+        let dim = 3 * self.points;
+        (0..self.frames())
+            .map(|t| {
+                let (mut sum, mut n, mut seen) = ([0.0; 3], 0usize, false);
+                for &p in set {
+                    let q = &self.positions[t * dim + 3 * p..t * dim + 3 * p + 3];
+                    if valid(q) {
+                        (0..3).for_each(|k| sum[k] += q[k]);
+                        n += 1;
+                    }
+                    seen |= valid(&self.measured[t * dim + 3 * p..t * dim + 3 * p + 3]);
+                }
+                (sum.map(|v| v / n.max(1) as f64), seen)
+            })
+            .unzip()
+    }
+}
+
+/// The contacts of each foot of `take` (each foot's heel and toe points from
+/// [`Foot::heel_and_toe`]), with `pelvis` the pelvis (or root) points, in order of start frame
+/// (left before right on a tie). A foot with no steps has one contact over the whole take if
+/// it stays low (its heel rises less than a step), none otherwise.
 pub fn contacts(
-    positions: &[f64],
-    points: usize,
-    fps: f64,
-    up: usize,
-    feet: &[Foot],
+    take: &Take,
+    feet: &[(Side, Vec<usize>, Vec<usize>)],
+    pelvis: &[usize],
     opts: &FootOptions,
 ) -> Vec<Contact> {
-    let dim = 3 * points;
-    let frames = positions.len() / dim.max(1);
-    let size = body_height(positions, points, up);
-    if frames < 3 || size <= 0.0 || !(fps > 0.0) {
+    let frames = take.frames();
+    let height = body_height(take.positions, take.points, take.up);
+    if frames < 5 || !(height > 0.0) || !(take.fps > 0.0) || take.up > 2 {
         return Vec::new();
     }
-    let at = |t: usize, p: usize| &positions[t * dim + 3 * p..t * dim + 3 * p + 3];
-    let min_run = (opts.min_seconds * fps).round().max(1.0) as usize;
+    let tracks: Vec<FootTrack> = feet
+        .iter()
+        .map(|(_, heel, toe)| {
+            let (heel, heel_seen) = take.mean(heel);
+            let (toe, toe_seen) = take.mean(toe);
+            FootTrack { heel, toe, heel_seen, toe_seen }
+        })
+        .collect();
+    let (pelvis, _) = take.mean(pelvis);
+    let events = step_events(&tracks, &pelvis, take.up, take.fps, height, opts);
     let mut out = Vec::new();
-    for foot in feet {
-        // each point's lowest position in the take: its floor
-        let floor: Vec<f64> = foot
-            .points
-            .iter()
-            .map(|&p| (0..frames).filter(|&t| valid(at(t, p))).map(|t| at(t, p)[up]).fold(f64::INFINITY, f64::min))
-            .collect();
-        let down: Vec<bool> = (0..frames)
-            .map(|t| {
-                let (a, b) = (t.saturating_sub(1), (t + 1).min(frames - 1));
-                let dt = (b - a) as f64 / fps;
-                let mut speed = f64::INFINITY;
-                let mut height = f64::INFINITY;
-                for (&p, &fl) in foot.points.iter().zip(&floor) {
-                    let (pa, pb, pt) = (at(a, p), at(b, p), at(t, p));
-                    if valid(pt) {
-                        height = height.min(pt[up] - fl);
-                    }
-                    if valid(pa) && valid(pb) {
-                        let d = ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2) + (pb[2] - pa[2]).powi(2)).sqrt();
-                        speed = speed.min(d / dt);
-                    }
+    let contact = |side, start: usize, end: usize| Contact {
+        side,
+        start_frame: start,
+        end_frame: end,
+        start_time: start as f64 / take.fps,
+        end_time: end as f64 / take.fps,
+    };
+    for (((side, ..), steps), track) in feet.iter().zip(&events).zip(&tracks) {
+        if steps.is_empty() {
+            let z: Vec<f64> = track.heel.iter().map(|p| p[take.up]).collect();
+            let (lo, hi) = z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+            if hi - lo < opts.min_step * height {
+                out.push(contact(*side, 0, frames));
+            }
+            continue;
+        }
+        let mut start = (!steps[0].strike).then_some(0);
+        for e in steps {
+            match (e.strike, start) {
+                (true, _) => start = Some(e.frame),
+                (false, Some(s)) if e.frame > s => {
+                    out.push(contact(*side, s, e.frame));
+                    start = None;
                 }
-                speed < opts.speed * size && height < opts.height * size
-            })
-            .collect();
-        for (start, end) in runs(&down, min_run) {
-            out.push(Contact {
-                side: foot.side,
-                start_frame: start,
-                end_frame: end,
-                start_time: start as f64 / fps,
-                end_time: end as f64 / fps,
-            });
+                _ => start = None,
+            }
+        }
+        if let Some(s) = start {
+            out.push(contact(*side, s, frames));
         }
     }
     out.sort_by_key(|c| (c.start_frame, c.side == Side::Right));
-    out
-}
-
-/// The runs of `true` in `down` (start, end exclusive): runs shorter than `min` dropped,
-/// then lifts shorter than `min` between two runs bridged.
-fn runs(down: &[bool], min: usize) -> Vec<(usize, usize)> {
-    let mut raw = Vec::new();
-    let mut start = None;
-    for (t, &d) in down.iter().chain(std::iter::once(&false)).enumerate() {
-        match (d, start) {
-            (true, None) => start = Some(t),
-            (false, Some(s)) => {
-                raw.push((s, t));
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    let mut out: Vec<(usize, usize)> = Vec::new();
-    for (s, e) in raw.into_iter().filter(|(s, e)| e - s >= min) {
-        match out.last_mut() {
-            Some(last) if s - last.1 < min => last.1 = e,
-            _ => out.push((s, e)),
-        }
-    }
     out
 }
 
@@ -334,28 +407,34 @@ mod tests {
         );
     }
 
-    /// One foot point walking by hand: down for 10 frames, 5 frames up and forward, down
-    /// again, and so on; a head point 1.7 above keeps the body's height.
     #[test]
-    fn contacts_and_events_by_hand() {
-        let fps = 100.0;
-        let mut positions = Vec::new();
-        let mut x = 0.0;
-        for t in 0..45 {
-            let swing = (10..15).contains(&t) || (30..35).contains(&t);
-            if swing {
-                x += 0.2; // 20 body heights a second
-            }
-            let y = if swing { 0.1 } else { 0.0 };
-            positions.extend_from_slice(&[x, y + 1e-3, 0.0, x, 1.7, 0.0]);
-        }
-        let feet = [Foot { side: Side::Left, points: vec![0] }];
-        let c = contacts(&positions, 2, fps, 1, &feet, &FootOptions::default());
-        // central differences: the frame before a swing (its next frame moved) and the one
-        // after it (its previous frame was up) move too
-        let spans: Vec<(usize, usize)> = c.iter().map(|c| (c.start_frame, c.end_frame)).collect();
-        assert_eq!(spans, vec![(0, 9), (16, 29), (36, 45)]);
-        let e = foot_events(&c, 45, fps);
+    fn heel_and_toe_by_role() {
+        let names: Vec<String> = ["LHEE", "LTOE", "LANK", "RANK", "RLMAL", "RP1MT", "RP5MT", "lfoot", "ltoes"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let feet = find_feet(&names);
+        assert_eq!(feet[0].heel_and_toe(&names), (vec![0], vec![1, 8]));
+        // no heel: the ankle points; toe from the metatarsals
+        assert_eq!(feet[1].heel_and_toe(&names), (vec![3, 4], vec![5, 6]));
+        // a skeleton: the foot joint and the toes
+        let skel: Vec<String> = ["lfoot", "ltoes", "rfoot"].iter().map(|s| s.to_string()).collect();
+        let f = find_feet(&skel);
+        assert_eq!(f[0].heel_and_toe(&skel), (vec![0], vec![1]));
+        assert_eq!(f[1].heel_and_toe(&skel), (vec![2], vec![2]));
+        let pel: Vec<String> =
+            ["A:LASI", "RASI", "SACR", "mixamorig:Hips", "LHIP"].iter().map(|s| s.to_string()).collect();
+        assert_eq!(find_pelvis(&pel), vec![0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn events_and_phase_by_hand() {
+        let c = [
+            Contact { side: Side::Left, start_frame: 0, end_frame: 9, start_time: 0.0, end_time: 0.09 },
+            Contact { side: Side::Left, start_frame: 16, end_frame: 29, start_time: 0.16, end_time: 0.29 },
+            Contact { side: Side::Left, start_frame: 36, end_frame: 45, start_time: 0.36, end_time: 0.45 },
+        ];
+        let e = foot_events(&c, 45, 100.0);
         let got: Vec<(FootEventKind, usize)> = e.iter().map(|e| (e.kind, e.frame)).collect();
         use FootEventKind::*;
         assert_eq!(got, vec![(Off, 9), (Strike, 16), (Off, 29), (Strike, 36)]);
@@ -365,13 +444,5 @@ mod tests {
         assert_eq!((phase[15], phase[16], phase[26], phase[36]), (None, Some(0.0), Some(0.5), None));
         assert!((phase[35].unwrap() - 0.95).abs() < 1e-12);
         assert!(gait_phase(&e, Side::Right, 45).iter().all(Option::is_none));
-    }
-
-    #[test]
-    fn short_runs_are_dropped_and_short_lifts_bridged() {
-        let d = |s: &str| s.chars().map(|c| c == '#').collect::<Vec<bool>>();
-        assert_eq!(runs(&d("##.###..#...####"), 2), vec![(0, 6), (12, 16)]);
-        assert_eq!(runs(&d("#"), 1), vec![(0, 1)]);
-        assert!(runs(&d("...."), 1).is_empty());
     }
 }

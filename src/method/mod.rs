@@ -5,5 +5,7 @@
 
 pub mod body;
 pub mod contacts;
+pub mod gait;
 pub mod loops;
 pub mod peaks;
+pub mod signal;

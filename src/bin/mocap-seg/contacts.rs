@@ -20,15 +20,12 @@ pub struct ContactsCmd {
     /// ankle, foot, with L/R or Left/Right]
     #[arg(long, value_name = "LIST")]
     feet: Option<String>,
-    /// Fastest a foot on the ground moves, body heights per second.
-    #[arg(long, default_value_t = FootOptions::default().speed)]
-    contact_speed: f64,
-    /// Highest a foot on the ground is above its lowest position, body heights.
-    #[arg(long, default_value_t = FootOptions::default().height)]
-    contact_height: f64,
-    /// Shortest contact or lift kept, seconds.
-    #[arg(long, default_value_t = FootOptions::default().min_seconds)]
-    min_contact: f64,
+    /// The markers' low-pass cutoff, in multiples of the take's stride frequency.
+    #[arg(long, value_name = "N", default_value_t = FootOptions::default().harmonics)]
+    harmonics: f64,
+    /// Smallest swing of a foot relative to the pelvis that makes a step, body heights.
+    #[arg(long, value_name = "BH", default_value_t = FootOptions::default().min_step)]
+    min_step: f64,
     /// Write to this file instead of standard output (never overwrites without --force).
     #[arg(long, short = 'o', value_name = "FILE")]
     output: Option<PathBuf>,
@@ -39,7 +36,7 @@ pub struct ContactsCmd {
 
 pub fn contacts(cmd: &ContactsCmd) -> Result<()> {
     let clip = cmd.input.load()?;
-    let opts = FootOptions { speed: cmd.contact_speed, height: cmd.contact_height, min_seconds: cmd.min_contact };
+    let opts = FootOptions { harmonics: cmd.harmonics, min_step: cmd.min_step };
     let found = foot_contacts(&clip, cmd.feet.as_deref(), &opts)
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;

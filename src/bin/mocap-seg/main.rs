@@ -9,6 +9,7 @@ mod bench_take;
 mod clips;
 mod contacts;
 mod eval;
+mod gait;
 mod kinds;
 mod library;
 mod live;
@@ -46,6 +47,8 @@ enum Command {
     Positions(PositionsCmd),
     /// Find when each foot is on the ground (contacts, Foot Strike and Foot Off), as JSON.
     Contacts(contacts::ContactsCmd),
+    /// Score the foot events of gait trials (C3D) against the events their lab annotated.
+    ContactsEval(gait::ContactsEvalCmd),
     /// Find the loop of each segment that repeats (in and out frames, seam errors), as JSON.
     Loops(contacts::LoopsCmd),
     /// Cut a take into one clip per segment, in its own format where it can be written (else BVH), plus segments.json.
@@ -162,6 +165,7 @@ fn main() -> ExitCode {
         }
         Some(Command::Positions(cmd)) => ok(positions(&cmd)),
         Some(Command::Contacts(cmd)) => ok(contacts::contacts(&cmd)),
+        Some(Command::ContactsEval(cmd)) => ok(gait::contacts_eval(&cmd)),
         Some(Command::Loops(cmd)) => ok(contacts::loops(&cmd)),
         Some(Command::Library(cmd)) => ok(library::library(&cmd)),
         Some(Command::Tag(cmd)) => ok(library::tag(&cmd)),

@@ -1,0 +1,229 @@
+//! Foot Strike and Foot Off from marker or joint positions (issue 38), the same for any lab's
+//! marker set, a skeleton's feet, overground or on a treadmill.
+//!
+//! Two published kinematic methods, one to find each event and one to place it:
+//! - **Zeni et al. 2008** finds them: in the direction of progression, a foot strike is where
+//!   the heel is farthest ahead of the pelvis, a foot off where the toe is farthest behind it.
+//!   These are positions *relative to the pelvis*, so a treadmill belt (which moves every
+//!   point by the same velocity) changes nothing, and they need no threshold.
+//! - The event is then placed within a fraction of a stride of Zeni's frame by the foot's own
+//!   motion: the mean of **O'Connor et al. 2007**'s foot-velocity algorithm (strike at the
+//!   foot centre's fastest descent, off at its fastest rise) and **Hreljac & Marshall
+//!   2000**'s accelerations (strike at the heel's largest upward acceleration, off at the
+//!   toe's largest forward acceleration). Accelerations and vertical velocities are the
+//!   same on a belt too.
+//!
+//! Nothing is fitted to trials: the time scale is the take's own stride period (the
+//! autocorrelation of the heel's height), the filter cutoff [`FootOptions::harmonics`] of its
+//! stride frequency, and the direction of progression, at each frame, the axis along which
+//! the feet swing relative to the pelvis over a stride around it, signed so the foot moves
+//! forward while it is up (walking forward, backward or turning alike). A local extremum
+//! counts as a step only where the foot swings by more than [`FootOptions::min_step`] body
+//! heights relative to the pelvis.
+
+use super::contacts::FootOptions;
+use super::signal::{derivative, extremum, lowpass, period};
+
+/// One foot's signals: per frame the mean position of its heel points, of its toe points,
+/// and whether the raw data had any of them there (not a filled gap).
+pub struct FootTrack {
+    /// Heel (or ankle) position per frame.
+    pub heel: Vec<[f64; 3]>,
+    /// Toe (or forefoot) position per frame.
+    pub toe: Vec<[f64; 3]>,
+    /// The heel was measured at this frame.
+    pub heel_seen: Vec<bool>,
+    /// The toe was measured at this frame.
+    pub toe_seen: Vec<bool>,
+}
+
+/// A detected event of one foot: `strike` (else off) at `frame`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepEvent {
+    /// Foot Strike (else Foot Off).
+    pub strike: bool,
+    /// Its frame.
+    pub frame: usize,
+}
+
+/// The take's stride period in seconds (the median over feet of each heel height's
+/// autocorrelation period), or `None` if no foot repeats.
+pub fn stride_seconds(feet: &[FootTrack], up: usize, fps: f64) -> Option<f64> {
+    let mut periods: Vec<f64> = feet
+        .iter()
+        .filter_map(|f| period(&f.heel.iter().map(|p| p[up]).collect::<Vec<_>>(), fps))
+        .filter(|&(_, r)| r > 0.0)
+        .map(|(p, _)| p)
+        .collect();
+    periods.sort_by(f64::total_cmp);
+    (!periods.is_empty()).then(|| periods[periods.len() / 2])
+}
+
+/// Low-passes each coordinate of a series of points.
+fn smooth(x: &[[f64; 3]], cutoff: f64, fps: f64) -> Vec<[f64; 3]> {
+    let axes: Vec<Vec<f64>> =
+        (0..3).map(|k| lowpass(&x.iter().map(|p| p[k]).collect::<Vec<_>>(), cutoff, fps)).collect();
+    (0..x.len()).map(|t| [axes[0][t], axes[1][t], axes[2][t]]).collect()
+}
+
+/// The two horizontal axes for `up`.
+pub fn horizontal_axes(up: usize) -> (usize, usize) {
+    match up {
+        0 => (1, 2),
+        1 => (2, 0),
+        _ => (0, 1),
+    }
+}
+
+/// Per frame the unit horizontal direction of progression (`[a, b]` along
+/// [`horizontal_axes`]): the principal axis of the feet's horizontal positions relative to the
+/// pelvis over `half` frames each side, pointing where the feet move while they are high.
+fn progression(feet: &[FootTrack], pelvis: &[[f64; 3]], up: usize, fps: f64, half: usize) -> Vec<[f64; 2]> {
+    let n = pelvis.len();
+    let (h0, h1) = horizontal_axes(up);
+    // prefix sums of the moments the window needs: d, d d^T, v h, v, h (d the foot's offset
+    // from the pelvis, v its velocity relative to the pelvis, h its height)
+    let mut sums = vec![[0.0f64; 11]; n + 1];
+    for (t, s) in (0..n).zip(1..) {
+        let mut row = sums[s - 1];
+        for f in feet {
+            let mid = |u: usize| 0.5 * (f.heel[u][h0] + f.toe[u][h0]) - pelvis[u][h0];
+            let mid1 = |u: usize| 0.5 * (f.heel[u][h1] + f.toe[u][h1]) - pelvis[u][h1];
+            let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
+            let dt = (b - a).max(1) as f64 / fps;
+            let (dx, dy) = (mid(t), mid1(t));
+            let (vx, vy) = ((mid(b) - mid(a)) / dt, (mid1(b) - mid1(a)) / dt);
+            let h = 0.5 * (f.heel[t][up] + f.toe[t][up]);
+            let add = [1.0, dx, dy, dx * dx, dx * dy, dy * dy, vx * h, vy * h, vx, vy, h];
+            for (r, v) in row.iter_mut().zip(add) {
+                *r += v;
+            }
+        }
+        sums[s] = row;
+    }
+    (0..n)
+        .map(|t| {
+            let (a, b) = (t.saturating_sub(half), (t + half + 1).min(n));
+            let m: Vec<f64> = (0..11).map(|k| sums[b][k] - sums[a][k]).collect();
+            let c = m[0].max(1.0);
+            let (mx, my) = (m[1] / c, m[2] / c);
+            let (sxx, sxy, syy) = (m[3] / c - mx * mx, m[4] / c - mx * my, m[5] / c - my * my);
+            // the larger eigenvector of [[sxx, sxy], [sxy, syy]]
+            let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+            let (ux, uy) = (angle.cos(), angle.sin());
+            // covariance of the velocity along the axis with the height: forward while up
+            let (vh, v, h) = (ux * m[6] + uy * m[7], ux * m[8] + uy * m[9], m[10]);
+            let sign = if vh / c - (v / c) * (h / c) >= 0.0 { 1.0 } else { -1.0 };
+            [sign * ux, sign * uy]
+        })
+        .collect()
+}
+
+/// The Foot Strikes and Foot Offs of each foot in `feet` (in order of frame, strikes and
+/// offs alternating), with `pelvis` the pelvis (or root) position per frame, `up` the
+/// vertical axis, `height` the body's height, at `fps`.
+pub fn step_events(
+    feet: &[FootTrack],
+    pelvis: &[[f64; 3]],
+    up: usize,
+    fps: f64,
+    height: f64,
+    opts: &FootOptions,
+) -> Vec<Vec<StepEvent>> {
+    let n = pelvis.len();
+    let empty = || feet.iter().map(|_| Vec::new()).collect();
+    let Some(stride) = stride_seconds(feet, up, fps) else { return empty() };
+    if n < 5 || !(height > 0.0) {
+        return empty();
+    }
+    let cutoff = (opts.harmonics / stride).min(0.4 * fps);
+    let stride_frames = stride * fps;
+    let pelvis_s = smooth(pelvis, cutoff, fps);
+    let tracks: Vec<FootTrack> = feet
+        .iter()
+        .map(|f| FootTrack {
+            heel: smooth(&f.heel, cutoff, fps),
+            toe: smooth(&f.toe, cutoff, fps),
+            heel_seen: f.heel_seen.clone(),
+            toe_seen: f.toe_seen.clone(),
+        })
+        .collect();
+    let axis = progression(&tracks, &pelvis_s, up, fps, stride_frames.round() as usize);
+    let (h0, h1) = horizontal_axes(up);
+    let along = |p: &[f64; 3], t: usize| p[h0] * axis[t][0] + p[h1] * axis[t][1];
+    let quarter = (0.25 * stride_frames).round() as isize;
+    let window = (0.15 * stride_frames).round().max(1.0) as isize;
+    tracks
+        .iter()
+        .map(|f| {
+            let rel =
+                |x: &[[f64; 3]]| -> Vec<f64> { (0..n).map(|t| along(&x[t], t) - along(&pelvis_s[t], t)).collect() };
+            let (heel_ahead, toe_ahead) = (rel(&f.heel), rel(&f.toe));
+            let centre_vz = derivative(&(0..n).map(|t| 0.5 * (f.heel[t][up] + f.toe[t][up])).collect::<Vec<_>>(), fps);
+            let heel_az = derivative(&derivative(&f.heel.iter().map(|p| p[up]).collect::<Vec<_>>(), fps), fps);
+            let toe_az = derivative(&derivative(&f.toe.iter().map(|p| p[up]).collect::<Vec<_>>(), fps), fps);
+            let toe_ax = {
+                let acc = |k: usize| derivative(&derivative(&f.toe.iter().map(|p| p[k]).collect::<Vec<_>>(), fps), fps);
+                let (a0, a1) = (acc(h0), acc(h1));
+                (0..n).map(|t| a0[t] * axis[t][0] + a1[t] * axis[t][1]).collect::<Vec<_>>()
+            };
+            let mut out: Vec<(StepEvent, f64)> = Vec::new();
+            for (strike, zeni, sign) in [(true, &heel_ahead, 1.0), (false, &toe_ahead, -1.0)] {
+                for i in 2..n.saturating_sub(2) {
+                    let (lo, hi) = ((i as isize - quarter).max(0) as usize, (i + quarter as usize + 1).min(n));
+                    // the extreme of its quarter-stride neighbourhood, after a real swing
+                    if (lo..hi).any(|j| sign * zeni[j] > sign * zeni[i])
+                        || (i > lo && sign * zeni[i - 1] == sign * zeni[i])
+                    {
+                        continue;
+                    }
+                    let (wlo, whi) =
+                        ((i as isize - 2 * quarter).max(0) as usize, (i + 2 * quarter as usize + 1).min(n));
+                    let swing = (wlo..whi).map(|j| sign * (zeni[i] - zeni[j])).fold(0.0, f64::max);
+                    if swing < opts.min_step * height {
+                        continue;
+                    }
+                    let at = i as isize;
+                    let (a, b) = if strike {
+                        let descent = extremum(&centre_vz, at - window / 3, at + window, -1.0);
+                        (descent, extremum(&heel_az, at - window / 3, at + window, 1.0))
+                    } else {
+                        (
+                            extremum(&toe_ax, at - window, at + window, 1.0),
+                            extremum(&toe_az, at - window, at + window, 1.0),
+                        )
+                    };
+                    let frame = match (a, b) {
+                        (Some(a), Some(b)) => (a + b + 1) / 2,
+                        (Some(x), None) | (None, Some(x)) => x,
+                        (None, None) => i,
+                    };
+                    let seen = if strike { &f.heel_seen } else { &f.toe_seen };
+                    if seen[frame] && seen[i] {
+                        out.push((StepEvent { strike, frame }, sign * zeni[i]));
+                    }
+                }
+            }
+            alternate(out)
+        })
+        .collect()
+}
+
+/// Events in order of frame with strikes and offs alternating: of two strikes (or offs) in a
+/// row, the one of the more extreme Zeni position is kept.
+fn alternate(mut events: Vec<(StepEvent, f64)>) -> Vec<StepEvent> {
+    events.sort_by_key(|(e, _)| (e.frame, !e.strike));
+    let mut out: Vec<(StepEvent, f64)> = Vec::new();
+    for (e, score) in events {
+        match out.last_mut() {
+            Some(last) if last.0.strike == e.strike => {
+                if score > last.1 {
+                    *last = (e, score);
+                }
+            }
+            Some(last) if last.0.frame == e.frame => {}
+            _ => out.push((e, score)),
+        }
+    }
+    out.into_iter().map(|(e, _)| e).collect()
+}
