@@ -3,9 +3,11 @@
 
 use crate::method::body::valid;
 use crate::method::contacts::{
-    Contact, Foot, FootEvent, FootOptions, Side, Take, contacts, feet_of, find_feet, find_pelvis, foot_events,
-    gait_phase,
+    Contact, Foot, FootEvent, FootOptions, Side, Take, body_height, contacts, feet_of, find_feet, find_pelvis,
+    foot_events, gait_phase,
 };
+use crate::method::cycles::{GaitCycles, Ground, gait_cycles};
+use crate::method::gait::horizontal_axes;
 use crate::motion::{Clip, gaps, select};
 use crate::segment::ParamError;
 use serde::Serialize;
@@ -25,6 +27,12 @@ pub struct FootContacts {
     pub contacts: Vec<Contact>,
     /// Their Foot Strike and Foot Off events, in order of frame.
     pub events: Vec<FootEvent>,
+    /// The points the pelvis (the progression's origin and the walking speed's) was taken
+    /// from: the iliac spines and sacrum, a pelvis or hips joint, else the body's root, else
+    /// every point.
+    pub pelvis: Vec<String>,
+    /// The strides, stance and swing, cadence and walking speed of these events.
+    pub cycles: GaitCycles,
     /// Each foot's gait phase per frame ([`gait_phase`]: 0 at a strike, to 1 at the next).
     pub phase: Vec<FootPhase>,
 }
@@ -38,6 +46,9 @@ pub struct FootPhase {
     pub values: Vec<Option<f64>>,
 }
 
+/// One foot's horizontal heel and toe positions per frame, and where either was measured.
+type HorizontalFoot = (Side, [Vec<[f64; 2]>; 2], Vec<bool>);
+
 /// The points of one foot.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct FootPoints {
@@ -45,6 +56,10 @@ pub struct FootPoints {
     pub side: Side,
     /// Its points' names.
     pub points: Vec<String>,
+    /// Those that place its strikes (heel; else ankle), measured somewhere in the take.
+    pub heel: Vec<String>,
+    /// Those that place its offs (toe and metatarsals; else the heel's).
+    pub toe: Vec<String>,
 }
 
 /// The foot contacts of `clip`: feet from `feet` (comma-separated names or glob patterns,
@@ -84,6 +99,13 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
             (!heel.is_empty()).then_some((f.side, heel, toe))
         })
         .collect();
+    if parts.is_empty() {
+        let looked: Vec<&str> = found.iter().flat_map(|f| f.points.iter().map(|&i| clip.names[i].as_str())).collect();
+        return Err(ParamError::unusable(format!(
+            "the foot points ({}) hold no measured position in any frame: choose others with --feet",
+            looked.join(", ")
+        )));
+    }
     let take = Take {
         positions: &filled.positions,
         measured: &clip.positions,
@@ -93,14 +115,49 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
     };
     let found_contacts = contacts(&take, &parts, &pelvis, opts);
     let events = foot_events(&found_contacts, filled.frames, filled.fps);
+    let (h0, h1) = horizontal_axes(rig.up);
+    let flat = |v: Vec<[f64; 3]>| -> Vec<[f64; 2]> { v.into_iter().map(|p| [p[h0], p[h1]]).collect() };
+    let (pelvis_at, pelvis_seen) = take.mean(&pelvis);
+    let pelvis_track = flat(pelvis_at);
+    // each foot's heel and toe, and where either was measured
+    let foot_tracks: Vec<HorizontalFoot> = parts
+        .iter()
+        .map(|(side, heel, toe)| {
+            let ((h, hs), (t, ts)) = (take.mean(heel), take.mean(toe));
+            (*side, [flat(h), flat(t)], hs.iter().zip(&ts).map(|(a, b)| *a || *b).collect())
+        })
+        .collect();
+    let track = |side: Side| foot_tracks.iter().find(|(s, ..)| *s == side);
+    let foot_at = |side: Side, t: usize, toe: bool| track(side).map_or([0.0; 2], |(_, v, _)| v[usize::from(toe)][t]);
+    let foot_seen = |side: Side, t: usize| track(side).is_some_and(|(.., v)| v[t]);
+    let ground = Ground {
+        pelvis: &pelvis_track,
+        foot: &foot_at,
+        seen: &foot_seen,
+        pelvis_seen: &pelvis_seen,
+        height: body_height(take.positions, take.points, take.up),
+        metres_per_unit: clip.format.spec().metres_per_unit,
+    };
+    let cycles = gait_cycles(&found_contacts, &events, filled.frames, filled.fps, &ground);
+    let names = |v: &[usize]| -> Vec<String> { v.iter().map(|&i| clip.names[i].clone()).collect() };
     Ok(FootContacts {
         fps: filled.fps,
         frames: filled.frames,
         feet: found
             .iter()
-            .map(|f| FootPoints { side: f.side, points: f.points.iter().map(|&i| clip.names[i].clone()).collect() })
+            .map(|f| {
+                let used = parts.iter().find(|(s, ..)| *s == f.side);
+                FootPoints {
+                    side: f.side,
+                    points: names(&f.points),
+                    heel: used.map_or_else(Vec::new, |(_, h, _)| names(h)),
+                    toe: used.map_or_else(Vec::new, |(_, _, t)| names(t)),
+                }
+            })
             .collect(),
         options: *opts,
+        pelvis: names(&pelvis),
+        cycles,
         phase: found
             .iter()
             .map(|f| FootPhase { side: f.side, values: gait_phase(&events, f.side, filled.frames) })

@@ -261,27 +261,71 @@ pub struct Take<'a> {
 }
 
 impl Take<'_> {
-    fn frames(&self) -> usize {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
         self.positions.len() / (3 * self.points).max(1)
     }
 
-    /// The mean of the valid points of `set` at each frame, and whether any was measured.
-    fn mean(&self, set: &[usize]) -> (Vec<[f64; 3]>, Vec<bool>) {
+    /// The mean position of `set` at each frame, and whether any of it was measured there.
+    /// Where some points are missing, the others stand in for them, each moved by its mean
+    /// offset from the set's mean over the frames where all were measured (a marker that
+    /// drops out neither makes the mean jump nor holds it back while the body moves); where
+    /// none is measured, the gap-filled positions.
+    pub fn mean(&self, set: &[usize]) -> (Vec<[f64; 3]>, Vec<bool>) {
         let dim = 3 * self.points;
-        (0..self.frames())
+        let at = |v: &[f64], t: usize, p: usize| -> [f64; 3] {
+            let q = &v[t * dim + 3 * p..t * dim + 3 * p + 3];
+            [q[0], q[1], q[2]]
+        };
+        let frames = self.frames();
+        // each point's mean offset from the set's mean where all are measured
+        let mut offset = vec![[0.0f64; 3]; set.len()];
+        let mut full = 0usize;
+        for t in 0..frames {
+            let q: Vec<[f64; 3]> = set.iter().map(|&p| at(self.measured, t, p)).collect();
+            if q.iter().all(|x| valid(x)) {
+                let m = [0, 1, 2].map(|k| q.iter().map(|x| x[k]).sum::<f64>() / q.len() as f64);
+                for (o, x) in offset.iter_mut().zip(&q) {
+                    (0..3).for_each(|k| o[k] += x[k] - m[k]);
+                }
+                full += 1;
+            }
+        }
+        offset.iter_mut().for_each(|o| *o = o.map(|v| v / full.max(1) as f64));
+        let (mut mean, seen): (Vec<Option<[f64; 3]>>, Vec<bool>) = (0..frames)
             .map(|t| {
-                let (mut sum, mut n, mut seen) = ([0.0; 3], 0usize, false);
+                let (mut sum, mut n) = ([0.0; 3], 0usize);
+                for (&p, o) in set.iter().zip(&offset) {
+                    let q = at(self.measured, t, p);
+                    if valid(&q) {
+                        (0..3).for_each(|k| sum[k] += q[k] - o[k]);
+                        n += 1;
+                    }
+                }
+                if n > 0 {
+                    return (Some(sum.map(|v| v / n as f64)), true);
+                }
                 for &p in set {
-                    let q = &self.positions[t * dim + 3 * p..t * dim + 3 * p + 3];
-                    if valid(q) {
+                    let q = at(self.positions, t, p);
+                    if valid(&q) {
                         (0..3).for_each(|k| sum[k] += q[k]);
                         n += 1;
                     }
-                    seen |= valid(&self.measured[t * dim + 3 * p..t * dim + 3 * p + 3]);
                 }
-                (sum.map(|v| v / n.max(1) as f64), seen)
+                ((n > 0).then(|| sum.map(|v| v / n as f64)), false)
             })
-            .unzip()
+            .unzip();
+        // before the first and after the last value (gaps at the ends, which the filler
+        // leaves empty): the nearest value held
+        let first = mean.iter().flatten().next().copied().unwrap_or([0.0; 3]);
+        let mut last = first;
+        for m in mean.iter_mut() {
+            match m {
+                Some(v) => last = *v,
+                None => *m = Some(last),
+            }
+        }
+        (mean.into_iter().map(|m| m.unwrap_or(first)).collect(), seen)
     }
 }
 
@@ -308,8 +352,8 @@ pub fn contacts(
             FootTrack { heel, toe, heel_seen, toe_seen }
         })
         .collect();
-    let (pelvis, _) = take.mean(pelvis);
-    let events = step_events(&tracks, &pelvis, take.up, take.fps, height, opts);
+    let (pelvis, pelvis_seen) = take.mean(pelvis);
+    let events = step_events(&tracks, &pelvis, &pelvis_seen, take.up, take.fps, height, opts);
     let mut out = Vec::new();
     let contact = |side, start: usize, end: usize| Contact {
         side,

@@ -22,7 +22,7 @@
 //! heights relative to the pelvis.
 
 use super::contacts::FootOptions;
-use super::signal::{derivative, extremum, lowpass, period};
+use super::signal::{derivative, extremum, lowpass, period, refined};
 
 /// One foot's signals: per frame the mean position of its heel points, of its toe points,
 /// and whether the raw data had any of them there (not a filled gap).
@@ -46,17 +46,13 @@ pub struct StepEvent {
     pub frame: usize,
 }
 
-/// The take's stride period in seconds (the median over feet of each heel height's
-/// autocorrelation period), or `None` if no foot repeats.
+/// The take's stride period in seconds: the period of the heels' heights (pooled over the
+/// feet, over the frames each was measured), or `None` if they do not repeat.
 pub fn stride_seconds(feet: &[FootTrack], up: usize, fps: f64) -> Option<f64> {
-    let mut periods: Vec<f64> = feet
-        .iter()
-        .filter_map(|f| period(&f.heel.iter().map(|p| p[up]).collect::<Vec<_>>(), fps))
-        .filter(|&(_, r)| r > 0.0)
-        .map(|(p, _)| p)
-        .collect();
-    periods.sort_by(f64::total_cmp);
-    (!periods.is_empty()).then(|| periods[periods.len() / 2])
+    let heights: Vec<Vec<f64>> = feet.iter().map(|f| f.heel.iter().map(|p| p[up]).collect()).collect();
+    let signals: Vec<(&[f64], &[bool])> =
+        heights.iter().zip(feet).map(|(h, f)| (h.as_slice(), f.heel_seen.as_slice())).collect();
+    period(&signals, fps).filter(|&(_, r)| r > 0.0).map(|(p, _)| p)
 }
 
 /// Low-passes each coordinate of a series of points.
@@ -78,53 +74,77 @@ pub fn horizontal_axes(up: usize) -> (usize, usize) {
 /// Per frame the unit horizontal direction of progression (`[a, b]` along
 /// [`horizontal_axes`]): the principal axis of the feet's horizontal positions relative to the
 /// pelvis over `half` frames each side, pointing where the feet move while they are high.
-fn progression(feet: &[FootTrack], pelvis: &[[f64; 3]], up: usize, fps: f64, half: usize) -> Vec<[f64; 2]> {
+/// Each foot's moments are taken about its own mean (the feet's sideways separation is no
+/// swing) over the frames where it and the pelvis were measured.
+fn progression(
+    feet: &[FootTrack],
+    pelvis: &[[f64; 3]],
+    seen: &[bool],
+    up: usize,
+    fps: f64,
+    half: usize,
+) -> Vec<[f64; 2]> {
     let n = pelvis.len();
     let (h0, h1) = horizontal_axes(up);
-    // prefix sums of the moments the window needs: d, d d^T, v h, v, h (d the foot's offset
-    // from the pelvis, v its velocity relative to the pelvis, h its height)
-    let mut sums = vec![[0.0f64; 11]; n + 1];
-    for (t, s) in (0..n).zip(1..) {
-        let mut row = sums[s - 1];
-        for f in feet {
-            let mid = |u: usize| 0.5 * (f.heel[u][h0] + f.toe[u][h0]) - pelvis[u][h0];
-            let mid1 = |u: usize| 0.5 * (f.heel[u][h1] + f.toe[u][h1]) - pelvis[u][h1];
-            let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
-            let dt = (b - a).max(1) as f64 / fps;
-            let (dx, dy) = (mid(t), mid1(t));
-            let (vx, vy) = ((mid(b) - mid(a)) / dt, (mid1(b) - mid1(a)) / dt);
-            let h = 0.5 * (f.heel[t][up] + f.toe[t][up]);
-            let add = [1.0, dx, dy, dx * dx, dx * dy, dy * dy, vx * h, vy * h, vx, vy, h];
-            for (r, v) in row.iter_mut().zip(add) {
-                *r += v;
+    // per foot, prefix sums of the moments the window needs: d, d d^T, v h, v, h (d the
+    // foot's offset from the pelvis, v its velocity relative to the pelvis, h its height)
+    let sums: Vec<Vec<[f64; 11]>> = feet
+        .iter()
+        .map(|f| {
+            let mid = |u: usize, k: usize| 0.5 * (f.heel[u][k] + f.toe[u][k]) - pelvis[u][k];
+            let mut out = vec![[0.0f64; 11]; n + 1];
+            for t in 0..n {
+                let mut row = out[t];
+                if seen[t] && (f.heel_seen[t] || f.toe_seen[t]) {
+                    let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
+                    let dt = (b - a).max(1) as f64 / fps;
+                    let (dx, dy) = (mid(t, h0), mid(t, h1));
+                    let (vx, vy) = ((mid(b, h0) - mid(a, h0)) / dt, (mid(b, h1) - mid(a, h1)) / dt);
+                    let h = 0.5 * (f.heel[t][up] + f.toe[t][up]);
+                    let add = [1.0, dx, dy, dx * dx, dx * dy, dy * dy, vx * h, vy * h, vx, vy, h];
+                    row.iter_mut().zip(add).for_each(|(r, v)| *r += v);
+                }
+                out[t + 1] = row;
             }
-        }
-        sums[s] = row;
-    }
+            out
+        })
+        .collect();
     (0..n)
         .map(|t| {
             let (a, b) = (t.saturating_sub(half), (t + half + 1).min(n));
-            let m: Vec<f64> = (0..11).map(|k| sums[b][k] - sums[a][k]).collect();
-            let c = m[0].max(1.0);
-            let (mx, my) = (m[1] / c, m[2] / c);
-            let (sxx, sxy, syy) = (m[3] / c - mx * mx, m[4] / c - mx * my, m[5] / c - my * my);
+            // the feet's within-foot covariances, summed
+            let (mut sxx, mut sxy, mut syy, mut cvx, mut cvy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for foot in &sums {
+                let m: Vec<f64> = (0..11).map(|k| foot[b][k] - foot[a][k]).collect();
+                if m[0] < 2.0 {
+                    continue;
+                }
+                let c = m[0];
+                let (mx, my, mh) = (m[1] / c, m[2] / c, m[10] / c);
+                sxx += m[3] - c * mx * mx;
+                sxy += m[4] - c * mx * my;
+                syy += m[5] - c * my * my;
+                cvx += m[6] - c * (m[8] / c) * mh;
+                cvy += m[7] - c * (m[9] / c) * mh;
+            }
             // the larger eigenvector of [[sxx, sxy], [sxy, syy]]
             let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
             let (ux, uy) = (angle.cos(), angle.sin());
             // covariance of the velocity along the axis with the height: forward while up
-            let (vh, v, h) = (ux * m[6] + uy * m[7], ux * m[8] + uy * m[9], m[10]);
-            let sign = if vh / c - (v / c) * (h / c) >= 0.0 { 1.0 } else { -1.0 };
+            let sign = if ux * cvx + uy * cvy >= 0.0 { 1.0 } else { -1.0 };
             [sign * ux, sign * uy]
         })
         .collect()
 }
 
 /// The Foot Strikes and Foot Offs of each foot in `feet` (in order of frame, strikes and
-/// offs alternating), with `pelvis` the pelvis (or root) position per frame, `up` the
+/// offs alternating), with `pelvis` the pelvis (or root) position per frame (`pelvis_seen`
+/// where it was measured), `up` the
 /// vertical axis, `height` the body's height, at `fps`.
 pub fn step_events(
     feet: &[FootTrack],
     pelvis: &[[f64; 3]],
+    pelvis_seen: &[bool],
     up: usize,
     fps: f64,
     height: f64,
@@ -148,11 +168,11 @@ pub fn step_events(
             toe_seen: f.toe_seen.clone(),
         })
         .collect();
-    let axis = progression(&tracks, &pelvis_s, up, fps, stride_frames.round() as usize);
+    let axis = progression(&tracks, &pelvis_s, pelvis_seen, up, fps, stride_frames.round() as usize);
     let (h0, h1) = horizontal_axes(up);
     let along = |p: &[f64; 3], t: usize| p[h0] * axis[t][0] + p[h1] * axis[t][1];
     let quarter = (0.25 * stride_frames).round() as isize;
-    let window = (0.15 * stride_frames).round().max(1.0) as isize;
+    let window = (0.15 * stride_frames).max(1.0);
     tracks
         .iter()
         .map(|f| {
@@ -183,23 +203,25 @@ pub fn step_events(
                     if swing < opts.min_step * height {
                         continue;
                     }
-                    let at = i as isize;
-                    let (a, b) = if strike {
-                        let descent = extremum(&centre_vz, at - window / 3, at + window, -1.0);
-                        (descent, extremum(&heel_az, at - window / 3, at + window, 1.0))
-                    } else {
-                        (
-                            extremum(&toe_ax, at - window, at + window, 1.0),
-                            extremum(&toe_az, at - window, at + window, 1.0),
-                        )
-                    };
-                    let frame = match (a, b) {
-                        (Some(a), Some(b)) => (a + b + 1) / 2,
-                        (Some(x), None) | (None, Some(x)) => x,
-                        (None, None) => i,
-                    };
+                    // strikes follow Zeni's frame, offs fall about it; each of the two signals'
+                    // extremes counts by how near it is to the middle of the window, so a peak at
+                    // the window's edge fades out rather than switching off at one frame rate
+                    let (centre, half) =
+                        if strike { (i as f64 + window / 3.0, 2.0 * window / 3.0) } else { (i as f64, window) };
+                    let (first, second) =
+                        if strike { ((&centre_vz, -1.0), (&heel_az, 1.0)) } else { ((&toe_ax, 1.0), (&toe_az, 1.0)) };
+                    let (mut sum, mut weight) = (0.0, 0.0);
+                    for (signal, sign) in [first, second] {
+                        if let Some(x) = extremum(signal, centre, half, sign).map(|x| refined(signal, x)) {
+                            let w = (1.0 - ((x - centre) / half).powi(2)).max(1e-6);
+                            sum += w * x;
+                            weight += w;
+                        }
+                    }
+                    let frame = if weight > 0.0 { ((sum / weight).round() as usize).min(n - 1) } else { i };
+                    // where the foot or the pelvis was not measured there is no event
                     let seen = if strike { &f.heel_seen } else { &f.toe_seen };
-                    if seen[frame] && seen[i] {
+                    if seen[frame] && seen[i] && pelvis_seen[i] && pelvis_seen[frame] {
                         out.push((StepEvent { strike, frame }, sign * zeni[i]));
                     }
                 }

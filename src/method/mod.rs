@@ -5,6 +5,7 @@
 
 pub mod body;
 pub mod contacts;
+pub mod cycles;
 pub mod gait;
 pub mod loops;
 pub mod peaks;

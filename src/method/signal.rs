@@ -42,7 +42,10 @@ pub fn lowpass(x: &[f64], cutoff: f64, fps: f64) -> Vec<f64> {
     y[pad..pad + n].to_vec()
 }
 
-/// The derivative of `x` per second: central differences inside, one-sided at the ends.
+/// The derivative of `x` per second: the five-point central difference inside (exact for a
+/// quartic, so its response stays that of a true derivative up to a quarter of the frame rate
+/// and the same motion differentiates alike at any rate), three points next to the ends, one
+/// side at them.
 pub fn derivative(x: &[f64], fps: f64) -> Vec<f64> {
     let n = x.len();
     (0..n)
@@ -50,7 +53,8 @@ pub fn derivative(x: &[f64], fps: f64) -> Vec<f64> {
             0 | 1 => 0.0,
             _ if t == 0 => (x[1] - x[0]) * fps,
             _ if t == n - 1 => (x[n - 1] - x[n - 2]) * fps,
-            _ => (x[t + 1] - x[t - 1]) * 0.5 * fps,
+            _ if t == 1 || t == n - 2 => (x[t + 1] - x[t - 1]) * 0.5 * fps,
+            _ => (x[t - 2] - 8.0 * x[t - 1] + 8.0 * x[t + 1] - x[t + 2]) * fps / 12.0,
         })
         .collect()
 }
@@ -59,29 +63,50 @@ pub fn derivative(x: &[f64], fps: f64) -> Vec<f64> {
 /// to a very slow walk (a stride a cadence of 40 steps a minute takes: 3 s).
 pub const STRIDE_SECONDS: (f64, f64) = (0.3, 3.0);
 
-/// The period of `x` (sampled at `fps`) in seconds, from its autocorrelation: the lag in
-/// [`STRIDE_SECONDS`] where the mean-removed signal best matches itself, with the
-/// correlation there (-1 to 1; near 0 for a signal that does not repeat). `None` when the
-/// signal is shorter than two of the shortest periods or flat.
-pub fn period(x: &[f64], fps: f64) -> Option<(f64, f64)> {
-    let n = x.len();
+/// The common period of `signals` (each values and which of them were seen, sampled at
+/// `fps`) in seconds, from their pooled autocorrelation over the frames seen (a filled gap is
+/// no evidence of a period): the lag in [`STRIDE_SECONDS`] where the mean-removed signals best
+/// match themselves, with the correlation there (at most 1, less the longer the lag; near 0
+/// for signals that do not repeat). `None` when fewer than two of the shortest periods are seen or they are flat.
+pub fn period(signals: &[(&[f64], &[bool])], fps: f64) -> Option<(f64, f64)> {
     let lo = (STRIDE_SECONDS.0 * fps).round().max(2.0) as usize;
-    let hi = ((STRIDE_SECONDS.1 * fps).round() as usize).min(n / 2);
+    let longest = signals.iter().map(|(x, s)| x.len().min(s.len())).max().unwrap_or(0);
+    let hi = ((STRIDE_SECONDS.1 * fps).round() as usize).min(longest / 2);
     if hi <= lo {
         return None;
     }
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let c: Vec<f64> = x.iter().map(|v| v - mean).collect();
-    let energy = c.iter().map(|v| v * v).sum::<f64>() / n as f64;
-    if !(energy > 0.0) {
+    // each signal mean-removed over its seen frames (0 elsewhere), and its energy
+    let centred: Vec<(Vec<f64>, usize, f64)> = signals
+        .iter()
+        .filter_map(|&(x, seen)| {
+            let n = x.len().min(seen.len());
+            let count = seen[..n].iter().filter(|&&s| s).count();
+            if count == 0 {
+                return None;
+            }
+            let mean = (0..n).filter(|&t| seen[t]).map(|t| x[t]).sum::<f64>() / count as f64;
+            let c: Vec<f64> = (0..n).map(|t| if seen[t] { x[t] - mean } else { 0.0 }).collect();
+            let energy = c.iter().map(|v| v * v).sum::<f64>() / count as f64;
+            (energy > 0.0).then_some((c, count, energy))
+        })
+        .collect();
+    if centred.is_empty() {
         return None;
     }
-    // the normalised (unbiased) correlation at each lag; the first peak that comes within
-    // 90 % of the best is the period (a multiple of the period correlates as well)
+    // the correlation at each lag, over all the frames seen (the biased estimate: a long lag
+    // has fewer pairs and counts less, so noise at few pairs makes no peak); the first peak
+    // that comes within 90 % of the best is the period (a multiple correlates as well)
+    let total: f64 = centred.iter().map(|(_, count, _)| *count as f64).sum();
     let r: Vec<f64> = (lo..=hi)
         .map(|lag| {
-            let m = n - lag;
-            c[..m].iter().zip(&c[lag..]).map(|(a, b)| a * b).sum::<f64>() / m as f64 / energy
+            let sum: f64 = centred
+                .iter()
+                .filter(|(c, ..)| lag < c.len())
+                .map(|(c, _, energy)| {
+                    c[..c.len() - lag].iter().zip(&c[lag..]).map(|(a, b)| a * b).sum::<f64>() / energy
+                })
+                .sum();
+            sum / total
         })
         .collect();
     let best = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -93,17 +118,36 @@ pub fn period(x: &[f64], fps: f64) -> Option<(f64, f64)> {
     Some(((lo + peak) as f64 / fps, r[peak]))
 }
 
-/// The frame in `lo..=hi` (clamped to `s`'s inner frames) of `s`'s largest local maximum
-/// (`sign` 1) or smallest local minimum (`sign` -1), if it has one there.
-pub fn extremum(s: &[f64], lo: isize, hi: isize, sign: f64) -> Option<usize> {
-    if s.len() < 3 {
+/// The local maximum (`sign` 1) or minimum (`sign` -1) of `s` that best marks an event
+/// expected at frame `centre` give or take `half` frames: each extreme inside the window
+/// scores its height above the window's lowest value times `1 - (d / half)^2`, `d` its
+/// distance from `centre`, so a peak fades out towards the window's edges instead of
+/// dropping out at a frame (the same peak wins at any frame rate). `None` without one.
+pub fn extremum(s: &[f64], centre: f64, half: f64, sign: f64) -> Option<usize> {
+    if s.len() < 3 || !(half > 0.0) {
         return None;
     }
-    let lo = lo.max(1) as usize;
-    let hi = (hi.max(0) as usize).min(s.len() - 2);
+    let lo = ((centre - half).ceil().max(1.0)) as usize;
+    let hi = ((centre + half).floor().max(0.0) as usize).min(s.len() - 2);
+    if hi < lo {
+        return None;
+    }
+    let floor = (lo..=hi).map(|i| sign * s[i]).fold(f64::INFINITY, f64::min);
+    let score = |i: usize| (sign * s[i] - floor) * (1.0 - ((i as f64 - centre) / half).powi(2));
     (lo..=hi)
         .filter(|&i| sign * s[i] >= sign * s[i - 1] && sign * s[i] >= sign * s[i + 1])
-        .max_by(|&a, &b| (sign * s[a]).total_cmp(&(sign * s[b])))
+        .max_by(|&a, &b| score(a).total_cmp(&score(b)))
+}
+
+/// Where between frames the extreme at frame `i` of `s` lies: the vertex of the parabola
+/// through `i - 1`, `i` and `i + 1` (`i` itself at the ends or on a flat top).
+pub fn refined(s: &[f64], i: usize) -> f64 {
+    if i == 0 || i + 1 >= s.len() {
+        return i as f64;
+    }
+    let (a, b, c) = (s[i - 1], s[i], s[i + 1]);
+    let curve = a - 2.0 * b + c;
+    if curve == 0.0 { i as f64 } else { i as f64 + (0.5 * (a - c) / curve).clamp(-0.5, 0.5) }
 }
 
 #[cfg(test)]
@@ -132,20 +176,38 @@ mod tests {
     fn the_period_of_a_repeating_signal_and_of_none() {
         let fps = 120.0;
         let x: Vec<f64> = (0..1200).map(|t| (2.0 * std::f64::consts::PI * t as f64 / fps / 1.1).sin()).collect();
-        let (p, r) = period(&x, fps).unwrap();
+        let all = vec![true; 1200];
+        let (p, r) = period(&[(&x, &all)], fps).unwrap();
         assert!((p - 1.1).abs() < 1.5 / fps && r > 0.95, "{p} {r}");
-        assert!(period(&vec![2.0; 1200], fps).is_none());
-        assert!(period(&x[..50], fps).is_none());
+        // a gap held at one value changes nothing once it is marked unseen
+        let mut held = x.clone();
+        let mut seen = all.clone();
+        for t in 300..600 {
+            (held[t], seen[t]) = (x[299], false);
+        }
+        let (q, _) = period(&[(&held, &seen)], fps).unwrap();
+        assert!((q - 1.1).abs() < 1.5 / fps, "{q}");
+        assert!(period(&[(&vec![2.0; 1200], &all)], fps).is_none());
+        assert!(period(&[(&x[..50], &all)], fps).is_none());
     }
 
     #[test]
     fn derivatives_and_extrema_by_hand() {
         assert_eq!(derivative(&[0.0, 1.0, 4.0, 9.0], 2.0), vec![2.0, 4.0, 8.0, 10.0]);
+        // t^3 at frames 0..6, 1 fps: the five-point rule is exact (3 t^2) inside
+        let cube: Vec<f64> = (0..7).map(|t| (t as f64).powi(3)).collect();
+        assert_eq!(derivative(&cube, 1.0)[2..5], [12.0, 27.0, 48.0]);
         let s = [0.0, 3.0, 1.0, 5.0, 2.0, 2.0, -1.0, 0.0];
-        assert_eq!(extremum(&s, 0, 7, 1.0), Some(3));
-        assert_eq!(extremum(&s, 0, 2, 1.0), Some(1));
-        assert_eq!(extremum(&s, 0, 7, -1.0), Some(6));
-        assert_eq!(extremum(&s, 3, 3, -1.0), None);
-        assert_eq!(extremum(&s, 1, 2, -1.0), Some(2));
+        // maxima at 1 (3) and 3 (5) over a floor of -1: from 3.5 give or take 10, 3 scores
+        // 6 * 0.9975, 1 scores 4 * 0.9375
+        assert_eq!(extremum(&s, 3.5, 10.0, 1.0), Some(3));
+        // from 0.5 give or take 3: 1 scores (3 - 1) * (1 - 1/9), 3 scores (5 - 1) * (1 - 25/36)
+        assert_eq!(extremum(&s, 0.5, 3.0, 1.0), Some(1));
+        assert_eq!(extremum(&s, 3.5, 4.0, -1.0), Some(6));
+        assert_eq!(extremum(&s, 3.0, 0.5, -1.0), None);
+        assert_eq!(extremum(&s, 1.5, 0.6, -1.0), Some(2));
+        // a parabola sampled off its vertex: (t - 2.3)^2 at 1, 2, 3 has its vertex at 2.3
+        let p: Vec<f64> = (0..5).map(|t| (t as f64 - 2.3).powi(2)).collect();
+        assert!((refined(&p, 2) - 2.3).abs() < 1e-12 && refined(&p, 0) == 0.0);
     }
 }

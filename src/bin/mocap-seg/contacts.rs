@@ -3,10 +3,10 @@
 
 use crate::args::InputArgs;
 use anyhow::{Context, Result};
-use bevy_mocap_seg::analysis::feet::foot_contacts;
+use bevy_mocap_seg::analysis::feet::{FootContacts, foot_contacts};
 use bevy_mocap_seg::analysis::loops::find_loops;
 use bevy_mocap_seg::cut::loops::{LoopClipOptions, LoopSource, loop_name, write_loops};
-use bevy_mocap_seg::method::contacts::FootOptions;
+use bevy_mocap_seg::method::contacts::{FootEventKind, FootOptions, Side};
 use bevy_mocap_seg::method::loops::LoopOptions;
 use clap::Args;
 use std::path::PathBuf;
@@ -26,6 +26,10 @@ pub struct ContactsCmd {
     /// Smallest swing of a foot relative to the pelvis that makes a step, body heights.
     #[arg(long, value_name = "BH", default_value_t = FootOptions::default().min_step)]
     min_step: f64,
+    /// Print the gait cycles as a table (per side: strides, stride time, stance, swing;
+    /// cadence and walking speed) instead of the JSON.
+    #[arg(long)]
+    report: bool,
     /// Write to this file instead of standard output (never overwrites without --force).
     #[arg(long, short = 'o', value_name = "FILE")]
     output: Option<PathBuf>,
@@ -34,14 +38,53 @@ pub struct ContactsCmd {
     force: bool,
 }
 
+/// The `--report` table of a take's cycles.
+fn report(file: &std::path::Path, found: &FootContacts) -> String {
+    use std::fmt::Write as _;
+    let c = &found.cycles;
+    let opt = |v: Option<f64>, unit: &str, digits: usize| {
+        v.map_or_else(|| "-".to_string(), |v| format!("{v:.digits$} {unit}"))
+    };
+    let mut t = format!("{}: {} frames at {} Hz\n", file.display(), found.frames, found.fps);
+    t.push_str("side\tstrides\tstride time\tstance\tswing\tstance %\n");
+    for s in &c.sides {
+        let side = if s.side == Side::Left { "left" } else { "right" };
+        let _ = writeln!(
+            t,
+            "{side}\t{}\t{:.3} s\t{:.3} s\t{:.3} s\t{:.1}",
+            s.strides, s.stride_time, s.stance, s.swing, s.stance_percent
+        );
+    }
+    if c.sides.is_empty() {
+        t.push_str("(no complete stride: a strike, an off and the next strike of one foot)\n");
+    }
+    let _ = writeln!(t, "cadence\t{}", opt(c.cadence, "steps/min", 1));
+    let _ = writeln!(t, "walking speed\t{}\t{}", opt(c.speed, "m/s", 2), opt(c.speed_bh, "body heights/s", 2));
+    let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{:.1} %", 100.0 * v));
+    let _ = writeln!(t, "double support\t{}\tflight\t{}", pct(c.double_support), pct(c.flight));
+    let _ = writeln!(
+        t,
+        "events\t{} (Foot Strike {}, Foot Off {})",
+        found.events.len(),
+        found.events.iter().filter(|e| e.kind == FootEventKind::Strike).count(),
+        found.events.iter().filter(|e| e.kind == FootEventKind::Off).count()
+    );
+    t
+}
+
 pub fn contacts(cmd: &ContactsCmd) -> Result<()> {
     let clip = cmd.input.load()?;
     let opts = FootOptions { harmonics: cmd.harmonics, min_step: cmd.min_step };
     let found = foot_contacts(&clip, cmd.feet.as_deref(), &opts)
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;
-    let mut text = serde_json::to_string_pretty(&found)?;
-    text.push('\n');
+    let text = if cmd.report {
+        report(&cmd.input.file, &found)
+    } else {
+        let mut text = serde_json::to_string_pretty(&found)?;
+        text.push('\n');
+        text
+    };
     crate::write_output(cmd.output.as_deref(), cmd.force, &text)
 }
 
