@@ -178,7 +178,8 @@ mod tests {
         let x: Vec<f64> = (0..1200).map(|t| (2.0 * std::f64::consts::PI * t as f64 / fps / 1.1).sin()).collect();
         let all = vec![true; 1200];
         let (p, r) = period(&[(&x, &all)], fps).unwrap();
-        assert!((p - 1.1).abs() < 1.5 / fps && r > 0.95, "{p} {r}");
+        // the biased estimate: (1200 - 132) / 1200 of a perfect match at the 132-frame lag
+        assert!((p - 1.1).abs() < 1.5 / fps && (r - 1068.0 / 1200.0).abs() < 0.01, "{p} {r}");
         // a gap held at one value changes nothing once it is marked unseen
         let mut held = x.clone();
         let mut seen = all.clone();
