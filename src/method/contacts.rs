@@ -128,7 +128,9 @@ fn side_and_part(name: &str) -> Option<(Side, String)> {
     None
 }
 
-/// The side of a point name if it names a foot's point (see [`side_and_part`]).
+/// The side of a point name if it names a foot's point: a subject prefix (`A22:`) is
+/// ignored, the side is a prefix (`L`, `Left`, `l_`) or a suffix (`_l`, `.L`, `-L`), the rest a
+/// foot part ([`role`]).
 pub fn foot_part(name: &str) -> Option<Side> {
     side_and_part(name).map(|(s, _)| s)
 }
