@@ -76,11 +76,10 @@ pub enum FootRole {
 /// The role of a foot point (once its side is taken off), if it has one.
 pub fn role(part: &str) -> Option<FootRole> {
     match part {
-        "hee" | "heel" | "calc" => Some(FootRole::Heel),
-        "ank" | "ankle" | "foot" | "mal" | "lmal" | "mmal" => Some(FootRole::Ankle),
-        "toe" | "toes" | "toebase" | "mt1" | "mt2" | "mt5" | "p1mt" | "p5mt" | "dmt23" | "mth1" | "mth5" | "ball" => {
-            Some(FootRole::Toe)
-        }
+        "hee" | "heel" | "calc" | "cal" => Some(FootRole::Heel),
+        "ank" | "ankle" | "foot" | "mal" | "lmal" | "mmal" | "lma" | "mma" => Some(FootRole::Ankle),
+        "toe" | "toes" | "toebase" | "mt1" | "mt2" | "mt5" | "1mt" | "2mt" | "5mt" | "p1mt" | "p5mt" | "dmt23"
+        | "mth1" | "mth5" | "fm1" | "fm2" | "fm5" | "hlx" | "hallux" | "ball" => Some(FootRole::Toe),
         _ => None,
     }
 }
@@ -135,15 +134,26 @@ pub fn foot_part(name: &str) -> Option<Side> {
     side_and_part(name).map(|(s, _)| s)
 }
 
-/// The point names that make a pelvis: the iliac spines and sacrum of gait marker sets, a
+/// The point names that make a pelvis (lower case, separators taken out): the iliac spines
+/// and sacrum of gait marker sets (`LASI`, `R_ASIS`, `L.PSIS`, `RIAS`, `SACR`, `V_Sacral`), a
 /// skeleton's pelvis, hips or root joint.
-const PELVIS: [&str; 9] = ["lasi", "rasi", "lpsi", "rpsi", "sacr", "sacrum", "pelvis", "hips", "root"];
+const PELVIS: [&str; 18] = [
+    "lasi", "rasi", "lpsi", "rpsi", "lasis", "rasis", "lpsis", "rpsis", "lias", "rias", "lips", "rips", "sacr",
+    "sacrum", "vsacral", "pelvis", "hips", "root",
+];
 
 /// The pelvis points among `names` (a subject prefix ignored).
 pub fn find_pelvis(names: &[String]) -> Vec<usize> {
-    (0..names.len())
-        .filter(|&i| PELVIS.contains(&names[i].rsplit(':').next().unwrap_or(&names[i]).to_ascii_lowercase().as_str()))
-        .collect()
+    let key = |n: &str| -> String {
+        n.rsplit(':')
+            .next()
+            .unwrap_or(n)
+            .chars()
+            .filter(|c| !"_-. ".contains(*c))
+            .collect::<String>()
+            .to_ascii_lowercase()
+    };
+    (0..names.len()).filter(|&i| PELVIS.contains(&key(&names[i]).as_str())).collect()
 }
 
 /// The feet of a set of point names (those of [`foot_part`]), left first; a side with no
@@ -469,8 +479,17 @@ mod tests {
         assert_eq!(f[0].heel_and_toe(&skel), (vec![0], vec![1]));
         assert_eq!(f[1].heel_and_toe(&skel), (vec![2], vec![2]));
         let pel: Vec<String> =
-            ["A:LASI", "RASI", "SACR", "mixamorig:Hips", "LHIP"].iter().map(|s| s.to_string()).collect();
-        assert_eq!(find_pelvis(&pel), vec![0, 1, 2, 3]);
+            ["A:LASI", "RASI", "SACR", "mixamorig:Hips", "LHIP", "R_ASIS", "L.PSIS", "V_Sacral", "joint_Root"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        assert_eq!(find_pelvis(&pel), vec![0, 1, 2, 3, 5, 6, 7]);
+        // other labs' foot names
+        let other: Vec<String> =
+            ["R_HEEL", "RHeel", "L5MT", "LHLX", "R.MT1", "LLMA", "LCAL"].iter().map(|s| s.to_string()).collect();
+        let sides: Vec<Option<Side>> = other.iter().map(|n| foot_part(n)).collect();
+        use Side::*;
+        assert_eq!(sides, vec![Some(Right), Some(Right), Some(Left), Some(Left), Some(Right), Some(Left), Some(Left)]);
     }
 
     #[test]
