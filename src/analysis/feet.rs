@@ -3,11 +3,10 @@
 
 use crate::method::body::valid;
 use crate::method::contacts::{
-    Contact, Foot, FootEvent, FootOptions, Side, Take, body_height, contacts, feet_of, find_feet, find_pelvis,
-    foot_events, gait_phase,
+    Contact, Foot, FootEvent, FootOptions, Side, contacts, feet_of, find_feet, find_pelvis, foot_events, gait_phase,
 };
-use crate::method::cycles::{GaitCycles, Ground, gait_cycles};
-use crate::method::gait::horizontal_axes;
+use crate::method::cycles::{GaitCycles, gait_cycles};
+use crate::method::gait::Take;
 use crate::motion::{Clip, gaps, select};
 use crate::segment::ParamError;
 use serde::Serialize;
@@ -45,9 +44,6 @@ pub struct FootPhase {
     /// Per frame, `null` outside its first and last strikes.
     pub values: Vec<Option<f64>>,
 }
-
-/// One foot's horizontal heel and toe positions per frame, and where either was measured.
-type HorizontalFoot = (Side, [Vec<[f64; 2]>; 2], Vec<bool>);
 
 /// The points of one foot.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -113,32 +109,10 @@ pub fn foot_contacts(clip: &Clip, feet: Option<&str>, opts: &FootOptions) -> Res
         fps: filled.fps,
         up: rig.up,
     };
-    let found_contacts = contacts(&take, &parts, &pelvis, opts);
+    let tracks = take.tracks(&parts, &pelvis);
+    let found_contacts = contacts(&take, &tracks, opts);
     let events = foot_events(&found_contacts, filled.frames, filled.fps);
-    let (h0, h1) = horizontal_axes(rig.up);
-    let flat = |v: Vec<[f64; 3]>| -> Vec<[f64; 2]> { v.into_iter().map(|p| [p[h0], p[h1]]).collect() };
-    let (pelvis_at, pelvis_seen) = take.mean(&pelvis);
-    let pelvis_track = flat(pelvis_at);
-    // each foot's heel and toe, and where either was measured
-    let foot_tracks: Vec<HorizontalFoot> = parts
-        .iter()
-        .map(|(side, heel, toe)| {
-            let ((h, hs), (t, ts)) = (take.mean(heel), take.mean(toe));
-            (*side, [flat(h), flat(t)], hs.iter().zip(&ts).map(|(a, b)| *a || *b).collect())
-        })
-        .collect();
-    let track = |side: Side| foot_tracks.iter().find(|(s, ..)| *s == side);
-    let foot_at = |side: Side, t: usize, toe: bool| track(side).map_or([0.0; 2], |(_, v, _)| v[usize::from(toe)][t]);
-    let foot_seen = |side: Side, t: usize| track(side).is_some_and(|(.., v)| v[t]);
-    let ground = Ground {
-        pelvis: &pelvis_track,
-        foot: &foot_at,
-        seen: &foot_seen,
-        pelvis_seen: &pelvis_seen,
-        height: body_height(take.positions, take.points, take.up),
-        metres_per_unit: clip.format.spec().metres_per_unit,
-    };
-    let cycles = gait_cycles(&found_contacts, &events, filled.frames, filled.fps, &ground);
+    let cycles = gait_cycles(&found_contacts, &events, &tracks, rig.up, filled.fps, clip.format.spec().metres_per_unit);
     let names = |v: &[usize]| -> Vec<String> { v.iter().map(|&i| clip.names[i].clone()).collect() };
     Ok(FootContacts {
         fps: filled.fps,

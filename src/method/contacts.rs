@@ -10,7 +10,7 @@
 //! down at its end one with no off.
 
 use super::body::valid;
-use super::gait::{FootTrack, step_events};
+use super::gait::{Take, Tracks, step_events};
 use serde::{Deserialize, Serialize};
 
 /// The detector's two constants (both dimensionless; see [`super::gait`]).
@@ -256,116 +256,16 @@ pub fn body_height(positions: &[f64], points: usize, up: usize) -> f64 {
     *spans.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
-/// A take's positions as the detector reads them.
-#[derive(Clone, Copy, Debug)]
-pub struct Take<'a> {
-    /// Gap-filled positions, `frames * points * 3`.
-    pub positions: &'a [f64],
-    /// The positions as recorded (gaps as the format marks them): events are reported only
-    /// where the points that place them were measured.
-    pub measured: &'a [f64],
-    /// Points per frame.
-    pub points: usize,
-    /// Frames per second.
-    pub fps: f64,
-    /// The vertical axis (0, 1 or 2).
-    pub up: usize,
-}
-
-impl Take<'_> {
-    /// Number of frames.
-    pub fn frames(&self) -> usize {
-        self.positions.len() / (3 * self.points).max(1)
-    }
-
-    /// The mean position of `set` at each frame, and whether any of it was measured there.
-    /// Where some points are missing, the others stand in for them, each moved by its mean
-    /// offset from the set's mean over the frames where all were measured (a marker that
-    /// drops out neither makes the mean jump nor holds it back while the body moves); where
-    /// none is measured, the gap-filled positions.
-    pub fn mean(&self, set: &[usize]) -> (Vec<[f64; 3]>, Vec<bool>) {
-        let dim = 3 * self.points;
-        let at = |v: &[f64], t: usize, p: usize| -> [f64; 3] {
-            let q = &v[t * dim + 3 * p..t * dim + 3 * p + 3];
-            [q[0], q[1], q[2]]
-        };
-        let frames = self.frames();
-        // each point's mean offset from the set's mean where all are measured
-        let mut offset = vec![[0.0f64; 3]; set.len()];
-        let mut full = 0usize;
-        for t in 0..frames {
-            let q: Vec<[f64; 3]> = set.iter().map(|&p| at(self.measured, t, p)).collect();
-            if q.iter().all(|x| valid(x)) {
-                let m = [0, 1, 2].map(|k| q.iter().map(|x| x[k]).sum::<f64>() / q.len() as f64);
-                for (o, x) in offset.iter_mut().zip(&q) {
-                    (0..3).for_each(|k| o[k] += x[k] - m[k]);
-                }
-                full += 1;
-            }
-        }
-        offset.iter_mut().for_each(|o| *o = o.map(|v| v / full.max(1) as f64));
-        let (mut mean, seen): (Vec<Option<[f64; 3]>>, Vec<bool>) = (0..frames)
-            .map(|t| {
-                let (mut sum, mut n) = ([0.0; 3], 0usize);
-                for (&p, o) in set.iter().zip(&offset) {
-                    let q = at(self.measured, t, p);
-                    if valid(&q) {
-                        (0..3).for_each(|k| sum[k] += q[k] - o[k]);
-                        n += 1;
-                    }
-                }
-                if n > 0 {
-                    return (Some(sum.map(|v| v / n as f64)), true);
-                }
-                for &p in set {
-                    let q = at(self.positions, t, p);
-                    if valid(&q) {
-                        (0..3).for_each(|k| sum[k] += q[k]);
-                        n += 1;
-                    }
-                }
-                ((n > 0).then(|| sum.map(|v| v / n as f64)), false)
-            })
-            .unzip();
-        // before the first and after the last value (gaps at the ends, which the filler
-        // leaves empty): the nearest value held
-        let first = mean.iter().flatten().next().copied().unwrap_or([0.0; 3]);
-        let mut last = first;
-        for m in mean.iter_mut() {
-            match m {
-                Some(v) => last = *v,
-                None => *m = Some(last),
-            }
-        }
-        (mean.into_iter().map(|m| m.unwrap_or(first)).collect(), seen)
-    }
-}
-
-/// The contacts of each foot of `take` (each foot's heel and toe points from
-/// [`Foot::heel_and_toe`]), with `pelvis` the pelvis (or root) points, in order of start frame
-/// (left before right on a tie). A foot with no steps has one contact over the whole take if
-/// it stays low (its heel rises less than a step), none otherwise.
-pub fn contacts(
-    take: &Take,
-    feet: &[(Side, Vec<usize>, Vec<usize>)],
-    pelvis: &[usize],
-    opts: &FootOptions,
-) -> Vec<Contact> {
+/// The contacts of each foot of `tracks` (of `take`), in order of start frame (left before
+/// right on a tie). A foot with no steps has one contact over the whole take if it stays low
+/// (its heel rises less than a step), none otherwise.
+pub fn contacts(take: &Take, tracks: &Tracks, opts: &FootOptions) -> Vec<Contact> {
     let frames = take.frames();
-    let height = body_height(take.positions, take.points, take.up);
+    let height = tracks.height;
     if frames < 5 || !(height > 0.0) || !(take.fps > 0.0) || take.up > 2 {
         return Vec::new();
     }
-    let tracks: Vec<FootTrack> = feet
-        .iter()
-        .map(|(_, heel, toe)| {
-            let (heel, heel_seen) = take.mean(heel);
-            let (toe, toe_seen) = take.mean(toe);
-            FootTrack { heel, toe, heel_seen, toe_seen }
-        })
-        .collect();
-    let (pelvis, pelvis_seen) = take.mean(pelvis);
-    let events = step_events(&tracks, &pelvis, &pelvis_seen, take.up, take.fps, height, opts);
+    let events = step_events(&tracks.feet, &tracks.pelvis, &tracks.pelvis_seen, take.up, take.fps, height, opts);
     let mut out = Vec::new();
     let contact = |side, start: usize, end: usize| Contact {
         side,
@@ -374,7 +274,7 @@ pub fn contacts(
         start_time: start as f64 / take.fps,
         end_time: end as f64 / take.fps,
     };
-    for (((side, ..), steps), track) in feet.iter().zip(&events).zip(&tracks) {
+    for ((side, steps), track) in tracks.sides.iter().zip(&events).zip(&tracks.feet) {
         if steps.is_empty() {
             let z: Vec<f64> = track.heel.iter().map(|p| p[take.up]).collect();
             let (lo, hi) = z.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));

@@ -4,11 +4,12 @@
 //!
 //! The walking speed is how fast the pelvis passes over the feet on the ground: over each
 //! run of frames with the same feet down (and measured), the pelvis's horizontal
-//! displacement relative to them, summed and divided by the time a foot was down. On a treadmill the feet move back
-//! with the belt while the pelvis stays, overground they stay while the pelvis moves: the
-//! same figure.
+//! displacement relative to them, summed and divided by the time a foot was down. On a
+//! treadmill the feet move back with the belt while the pelvis stays, overground they stay
+//! while the pelvis moves: the same figure.
 
 use super::contacts::{Contact, FootEvent, FootEventKind, Side};
+use super::gait::{Tracks, horizontal_axes};
 use serde::{Deserialize, Serialize};
 
 /// One stride of one foot.
@@ -98,26 +99,19 @@ pub fn strides(events: &[FootEvent], fps: f64) -> Vec<Stride> {
     out
 }
 
-/// The take's horizontal positions the speed needs: per frame the pelvis, and each contact's
-/// foot (indexed like `contacts`), both already projected on the horizontal plane.
-pub struct Ground<'a> {
-    /// The pelvis's horizontal position per frame.
-    pub pelvis: &'a [[f64; 2]],
-    /// The horizontal position at a frame of the heel (`false`) or the toe (`true`) of the
-    /// foot of `side`.
-    pub foot: &'a dyn Fn(Side, usize, bool) -> [f64; 2],
-    /// Whether the foot of `side` was measured at a frame.
-    pub seen: &'a dyn Fn(Side, usize) -> bool,
-    /// Whether the pelvis was measured at each frame.
-    pub pelvis_seen: &'a [bool],
-    /// The body's height, in the take's units.
-    pub height: f64,
-    /// Metres per unit, where known.
-    pub metres_per_unit: Option<f64>,
-}
-
-/// The gait cycles of a take's `contacts` and `events` of `frames` frames at `fps`.
-pub fn gait_cycles(contacts: &[Contact], events: &[FootEvent], frames: usize, fps: f64, ground: &Ground) -> GaitCycles {
+/// The gait cycles of a take's `contacts` and `events`, with its `tracks` (their frames the
+/// take's, `up` its vertical axis) at `fps`; the speed in metres where `metres_per_unit` is
+/// known.
+pub fn gait_cycles(
+    contacts: &[Contact],
+    events: &[FootEvent],
+    tracks: &Tracks,
+    up: usize,
+    fps: f64,
+    metres_per_unit: Option<f64>,
+) -> GaitCycles {
+    let frames = tracks.pelvis.len();
+    let (h0, h1) = horizontal_axes(up);
     let strides = strides(events, fps);
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     let sides: Vec<SideCycles> = [Side::Left, Side::Right]
@@ -141,29 +135,42 @@ pub fn gait_cycles(contacts: &[Contact], events: &[FootEvent], frames: usize, fp
     // the length of the pelvis's displacement relative to them (their mean); a foot is its
     // heel over the first half of its contact and its toe over the second (the heel rises
     // before the foot lifts, the toe stays down to the end)
-    let state = |side: Side, t: usize| -> u8 {
-        let c = contacts.iter().find(|c| c.side == side && c.start_frame <= t && t < c.end_frame);
-        match c {
-            Some(c) if (ground.seen)(side, t) && ground.pelvis_seen[t] => {
+    let track = |side: Side| tracks.sides.iter().position(|&s| s == side).map(|i| &tracks.feet[i]);
+    // per side and frame: the contact covering it, if any (a side's contacts do not overlap)
+    let covering = |side: Side| -> Vec<Option<&Contact>> {
+        let mut out = vec![None; frames];
+        for c in contacts.iter().filter(|c| c.side == side) {
+            for slot in &mut out[c.start_frame.min(frames)..c.end_frame.min(frames)] {
+                slot.get_or_insert(c);
+            }
+        }
+        out
+    };
+    let cover = [covering(Side::Left), covering(Side::Right)];
+    let state = |i: usize, side: Side, t: usize| -> u8 {
+        let seen = track(side).is_some_and(|f| f.heel_seen[t] || f.toe_seen[t]);
+        match cover[i][t] {
+            Some(c) if seen && tracks.pelvis_seen[t] => {
                 1 + u8::from(2 * (t - c.start_frame) >= c.end_frame - c.start_frame)
             }
             _ => 0,
         }
     };
-    let support = |t: usize| [state(Side::Left, t), state(Side::Right, t)];
+    let support = |t: usize| [state(0, Side::Left, t), state(1, Side::Right, t)];
     let rel = |t: usize, feet: [u8; 2]| -> [f64; 2] {
         let down: Vec<[f64; 2]> = [Side::Left, Side::Right]
             .into_iter()
             .zip(feet)
             .filter(|(_, d)| *d > 0)
-            .map(|(s, d)| (ground.foot)(s, t, d == 2))
+            .filter_map(|(s, d)| track(s).map(|f| if d == 2 { f.toe[t] } else { f.heel[t] }))
+            .map(|p| [p[h0], p[h1]])
             .collect();
         let k = down.len() as f64;
         let f = down.iter().fold([0.0; 2], |a, p| [a[0] + p[0] / k, a[1] + p[1] / k]);
-        [ground.pelvis[t][0] - f[0], ground.pelvis[t][1] - f[1]]
+        [tracks.pelvis[t][h0] - f[0], tracks.pelvis[t][h1] - f[1]]
     };
     let (mut travel, mut time, mut t) = (0.0, 0.0, 0usize);
-    while t + 1 < frames.min(ground.pelvis.len()) {
+    while t + 1 < frames {
         let feet = support(t);
         let mut end = t + 1;
         while end + 1 < frames && support(end) == feet {
@@ -179,13 +186,19 @@ pub fn gait_cycles(contacts: &[Contact], events: &[FootEvent], frames: usize, fp
     let speed_units = (time > 0.0).then(|| travel / time);
     // both down and neither down, over the frames inside a stride of each foot (where both
     // feet's states are known: a missed event leaves its foot's stride out)
-    let inside = |side: Side, t: usize| strides.iter().any(|s| s.side == side && s.start_frame <= t && t < s.end_frame);
-    let down = |side: Side, t: usize| contacts.iter().any(|c| c.side == side && c.start_frame <= t && t < c.end_frame);
+    let within = |side: Side| -> Vec<bool> {
+        let mut out = vec![false; frames];
+        for s in strides.iter().filter(|s| s.side == side) {
+            out[s.start_frame.min(frames)..s.end_frame.min(frames)].fill(true);
+        }
+        out
+    };
+    let inside = [within(Side::Left), within(Side::Right)];
     let (mut span, mut both, mut none) = (0usize, 0usize, 0usize);
     for t in 0..frames {
-        if inside(Side::Left, t) && inside(Side::Right, t) {
+        if inside[0][t] && inside[1][t] {
             span += 1;
-            match (down(Side::Left, t), down(Side::Right, t)) {
+            match (cover[0][t].is_some(), cover[1][t].is_some()) {
                 (true, true) => both += 1,
                 (false, false) => none += 1,
                 _ => {}
@@ -198,8 +211,8 @@ pub fn gait_cycles(contacts: &[Contact], events: &[FootEvent], frames: usize, fp
         strides,
         sides,
         cadence,
-        speed: speed_units.and_then(|s| ground.metres_per_unit.map(|m| s * m)),
-        speed_bh: speed_units.filter(|_| ground.height > 0.0).map(|s| s / ground.height),
+        speed: speed_units.and_then(|s| metres_per_unit.map(|m| s * m)),
+        speed_bh: speed_units.filter(|_| tracks.height > 0.0).map(|s| s / tracks.height),
         double_support,
         flight,
     }
@@ -208,6 +221,7 @@ pub fn gait_cycles(contacts: &[Contact], events: &[FootEvent], frames: usize, fp
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::method::gait::FootTrack;
 
     #[test]
     fn strides_and_shares_by_hand() {
@@ -244,18 +258,20 @@ mod tests {
             c(Left, 210, 300),
         ];
         // the pelvis moves 1 unit a second along x; the feet stay where they are put
-        let pelvis: Vec<[f64; 2]> = (0..300).map(|t| [t as f64 / fps, 0.0]).collect();
-        let foot = |_: Side, _: usize, _: bool| [0.5, 0.1];
-        let seen = |_: Side, _: usize| true;
-        let g = Ground {
-            pelvis: &pelvis,
-            foot: &foot,
-            seen: &seen,
-            pelvis_seen: &[true; 300],
-            height: 2.0,
-            metres_per_unit: Some(0.001),
+        let foot = || FootTrack {
+            heel: vec![[0.5, 0.1, 0.0]; 300],
+            toe: vec![[0.5, 0.1, 0.0]; 300],
+            heel_seen: vec![true; 300],
+            toe_seen: vec![true; 300],
         };
-        let cy = gait_cycles(&contacts, &events, 300, fps, &g);
+        let tracks = Tracks {
+            sides: vec![Left, Right],
+            feet: vec![foot(), foot()],
+            pelvis: (0..300).map(|t| [t as f64 / fps, 0.0, 1.0]).collect(),
+            pelvis_seen: vec![true; 300],
+            height: 2.0,
+        };
+        let cy = gait_cycles(&contacts, &events, &tracks, 2, fps, Some(0.001));
         let got: Vec<(Side, usize, usize, usize)> =
             cy.strides.iter().map(|s| (s.side, s.start_frame, s.off_frame, s.end_frame)).collect();
         assert_eq!(got, vec![(Left, 10, 70, 110), (Right, 60, 120, 160), (Left, 110, 170, 210)]);

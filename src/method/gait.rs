@@ -7,21 +7,22 @@
 //!   These are positions *relative to the pelvis*, so a treadmill belt (which moves every
 //!   point by the same velocity) changes nothing, and they need no threshold.
 //! - The event is then placed within a fraction of a stride of Zeni's frame by the foot's own
-//!   motion: the mean of **O'Connor et al. 2007**'s foot-velocity algorithm (strike at the
-//!   foot centre's fastest descent, off at its fastest rise) and **Hreljac & Marshall
-//!   2000**'s accelerations (strike at the heel's largest upward acceleration, off at the
-//!   toe's largest forward acceleration). Accelerations and vertical velocities are the
-//!   same on a belt too.
+//!   motion: a strike at the weighted mean of **O'Connor et al. 2007**'s foot-velocity
+//!   algorithm (the foot centre's fastest descent) and **Hreljac & Marshall 2000**'s heel
+//!   acceleration (its largest upward one); an off at the weighted mean of the toe's largest
+//!   forward and largest upward accelerations (Hreljac & Marshall's toe signal and its
+//!   vertical twin). Accelerations and vertical velocities are the same on a belt too.
 //!
 //! Nothing is fitted to trials: the time scale is the take's own stride period (the
-//! autocorrelation of the heel's height), the filter cutoff [`FootOptions::harmonics`] of its
+//! autocorrelation of the heels' heights, pooled over the feet), the filter cutoff [`FootOptions::harmonics`] of its
 //! stride frequency, and the direction of progression, at each frame, the axis along which
 //! the feet swing relative to the pelvis over a stride around it, signed so the foot moves
 //! forward while it is up (walking forward, backward or turning alike). A local extremum
 //! counts as a step only where the foot swings by more than [`FootOptions::min_step`] body
 //! heights relative to the pelvis.
 
-use super::contacts::FootOptions;
+use super::body::valid;
+use super::contacts::{FootOptions, Side, body_height};
 use super::signal::{derivative, extremum, lowpass, period, refined};
 
 /// One foot's signals: per frame the mean position of its heel points, of its toe points,
@@ -35,6 +36,127 @@ pub struct FootTrack {
     pub heel_seen: Vec<bool>,
     /// The toe was measured at this frame.
     pub toe_seen: Vec<bool>,
+}
+
+/// A take's positions as the detector reads them.
+#[derive(Clone, Copy, Debug)]
+pub struct Take<'a> {
+    /// Gap-filled positions, `frames * points * 3`.
+    pub positions: &'a [f64],
+    /// The positions as recorded (gaps as the format marks them): events are reported only
+    /// where the points that place them were measured.
+    pub measured: &'a [f64],
+    /// Points per frame.
+    pub points: usize,
+    /// Frames per second.
+    pub fps: f64,
+    /// The vertical axis (0, 1 or 2).
+    pub up: usize,
+}
+
+impl Take<'_> {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        self.positions.len() / (3 * self.points).max(1)
+    }
+
+    /// The mean position of `set` at each frame, and whether any of it was measured there.
+    /// Where some points are missing, the others stand in for them, each moved by its mean
+    /// offset from the set's mean over the frames where all were measured (a marker that
+    /// drops out neither makes the mean jump nor holds it back while the body moves); where
+    /// none is measured, the gap-filled positions.
+    pub fn mean(&self, set: &[usize]) -> (Vec<[f64; 3]>, Vec<bool>) {
+        let dim = 3 * self.points;
+        let at = |v: &[f64], t: usize, p: usize| -> [f64; 3] {
+            let q = &v[t * dim + 3 * p..t * dim + 3 * p + 3];
+            [q[0], q[1], q[2]]
+        };
+        let frames = self.frames();
+        // each point's mean offset from the set's mean where all are measured
+        let mut offset = vec![[0.0f64; 3]; set.len()];
+        let mut full = 0usize;
+        for t in 0..frames {
+            let q: Vec<[f64; 3]> = set.iter().map(|&p| at(self.measured, t, p)).collect();
+            if q.iter().all(|x| valid(x)) {
+                let m = [0, 1, 2].map(|k| q.iter().map(|x| x[k]).sum::<f64>() / q.len() as f64);
+                for (o, x) in offset.iter_mut().zip(&q) {
+                    (0..3).for_each(|k| o[k] += x[k] - m[k]);
+                }
+                full += 1;
+            }
+        }
+        offset.iter_mut().for_each(|o| *o = o.map(|v| v / full.max(1) as f64));
+        let (mut mean, seen): (Vec<Option<[f64; 3]>>, Vec<bool>) = (0..frames)
+            .map(|t| {
+                let (mut sum, mut n) = ([0.0; 3], 0usize);
+                for (&p, o) in set.iter().zip(&offset) {
+                    let q = at(self.measured, t, p);
+                    if valid(&q) {
+                        (0..3).for_each(|k| sum[k] += q[k] - o[k]);
+                        n += 1;
+                    }
+                }
+                if n > 0 {
+                    return (Some(sum.map(|v| v / n as f64)), true);
+                }
+                for &p in set {
+                    let q = at(self.positions, t, p);
+                    if valid(&q) {
+                        (0..3).for_each(|k| sum[k] += q[k]);
+                        n += 1;
+                    }
+                }
+                ((n > 0).then(|| sum.map(|v| v / n as f64)), false)
+            })
+            .unzip();
+        // before the first and after the last value (gaps at the ends, which the filler
+        // leaves empty): the nearest value held
+        let first = mean.iter().flatten().next().copied().unwrap_or([0.0; 3]);
+        let mut last = first;
+        for m in mean.iter_mut() {
+            match m {
+                Some(v) => last = *v,
+                None => *m = Some(last),
+            }
+        }
+        (mean.into_iter().map(|m| m.unwrap_or(first)).collect(), seen)
+    }
+}
+
+/// A take's signals as the detector and the gait cycles read them, each taken once.
+pub struct Tracks {
+    /// Each foot's side, in the order of `feet`.
+    pub sides: Vec<Side>,
+    /// Each foot's heel and toe per frame ([`Take::mean`] of its points).
+    pub feet: Vec<FootTrack>,
+    /// The pelvis (or root) per frame.
+    pub pelvis: Vec<[f64; 3]>,
+    /// Where the pelvis was measured.
+    pub pelvis_seen: Vec<bool>,
+    /// The body's height ([`body_height`]), in the take's units.
+    pub height: f64,
+}
+
+impl Take<'_> {
+    /// The tracks of `feet` (each a side with its heel and toe points, from
+    /// [`Foot::heel_and_toe`](super::contacts::Foot::heel_and_toe)) and of the `pelvis` (or root) points.
+    pub fn tracks(&self, feet: &[(Side, Vec<usize>, Vec<usize>)], pelvis: &[usize]) -> Tracks {
+        let (pelvis, pelvis_seen) = self.mean(pelvis);
+        Tracks {
+            sides: feet.iter().map(|(side, ..)| *side).collect(),
+            feet: feet
+                .iter()
+                .map(|(_, heel, toe)| {
+                    let (heel, heel_seen) = self.mean(heel);
+                    let (toe, toe_seen) = self.mean(toe);
+                    FootTrack { heel, toe, heel_seen, toe_seen }
+                })
+                .collect(),
+            pelvis,
+            pelvis_seen,
+            height: body_height(self.positions, self.points, self.up),
+        }
+    }
 }
 
 /// A detected event of one foot: `strike` (else off) at `frame`.
