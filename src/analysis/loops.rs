@@ -55,14 +55,34 @@ fn check(loop_opts: &LoopOptions) -> Result<(), ParamError> {
 }
 
 /// The loops of the segments of `a`, an analysis of `clip` already made.
+///
+/// A motion cut into segments each shorter than its cycle (a short run cut every half
+/// second) has no loop in any one of them: where consecutive segments are of one kind and
+/// none of them has a loop, their span together is searched (the loop is listed under the
+/// first of them).
 pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
     let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * clip.fps).round() as usize;
-    let spans: Vec<(usize, usize, usize)> = a.levels[0]
-        .segments
+    let segments = &a.levels[0].segments;
+    let spans: Vec<(usize, usize, usize)> = segments
         .iter()
         .map(|s| (s.index, to_source(s.start_frame), to_source(s.end_frame).min(clip.frames)))
         .collect();
-    loops_in(clip, &spans, loop_opts)
+    let mut found = loops_in(clip, &spans, loop_opts)?;
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < segments.len() {
+        let mut j = i + 1;
+        while j < segments.len() && segments[j].kind.is_some() && segments[j].kind == segments[i].kind {
+            j += 1;
+        }
+        if j - i > 1 && !found.iter().any(|l| (spans[i].0..=spans[j - 1].0).contains(&l.segment)) {
+            runs.push((spans[i].0, spans[i].1, spans[j - 1].2));
+        }
+        i = j;
+    }
+    found.extend(loops_in(clip, &runs, loop_opts)?);
+    found.sort_by_key(|l| l.start_frame);
+    Ok(found)
 }
 
 /// The loops of spans `(segment, start_frame, end_frame)` of `clip` (its own frames, end
@@ -81,9 +101,14 @@ pub fn loops_in(
     let pose_only = BodyOptions { pose: 1.0, energy: 0.0, root: 0.0, window: 0.0 };
     let features = body_features(&filled.positions, &rig, pose_only, filled.fps)?;
     let width = BodyFeatures::dim_for(n);
-    let scale = (n as f64).sqrt();
-    let poses: Vec<f64> =
-        features.chunks_exact(width).flat_map(|f| f[..3 * n].iter().map(move |v| v * scale)).collect();
+    // the body's points only (not a reference node above its root), back in body sizes
+    let body: Vec<usize> = (0..n).filter(|p| !rig.outside.contains(p)).collect();
+    let scale = (body.len() as f64).sqrt();
+    let poses: Vec<f64> = features
+        .chunks_exact(width)
+        .flat_map(|f| body.iter().flat_map(move |&p| f[3 * p..3 * p + 3].iter().map(move |v| v * scale)))
+        .collect();
+    let n = body.len();
     let min_len = (loop_opts.min_seconds * filled.fps).round() as usize;
     let max_len = (loop_opts.max_seconds * filled.fps).round() as usize;
     // the features' body size, in centimetres where the file's units are known
@@ -92,7 +117,7 @@ pub fn loops_in(
         None => centroid(&filled, 0),
     };
     let size_cm =
-        filled.format.spec().metres_per_unit.zip(body_size(filled.frame(0), n, root0)).map(|(m, s)| 100.0 * m * s);
+        filled.format.spec().metres_per_unit.zip(body_size(filled.frame(0), filled.points(), root0, &rig.outside)).map(|(m, s)| 100.0 * m * s);
     let mut out = Vec::new();
     for &(segment, from, to) in spans {
         let to = to.min(filled.frames);

@@ -1,385 +1,380 @@
-//! Loop clips (issue 25): one file per loop that [`find_loops`](crate::analysis::loops::find_loops)
-//! found, BVH for skeletons (any skeleton format, converted as `cut` converts FBX) and CSV for
-//! marker captures (`mocap-seg positions`' columns, which every loader here reads back).
+//! Loop clips (issues 25 and 39): the frames of each loop that
+//! [`find_loops`](crate::analysis::loops::find_loops) found, made to be played over and over,
+//! written one file per loop: BVH for skeletons (any skeleton format, converted as `cut`
+//! converts FBX) and CSV for marker captures (`mocap-seg positions`' columns).
 //!
-//! By default a clip's frames are the take's own, `start..end`. Two options change them:
-//! - **in place**: the root's horizontal travel over the loop is taken out at a constant rate
-//!   (what is left is the sway within a cycle; its height and every rotation stay), so the
-//!   clip ends where it began and an engine can loop it without root motion;
-//! - **a seam blend over N frames**: the loop's last N frames are eased into the N frames
-//!   that lead into its first one in the take (shifted by the loop's travel), so the step from
-//!   the last frame to the first is one the take itself made. When the take has fewer than N
-//!   frames before the loop, its first N frames are eased out of the frames after its end
-//!   instead. Angles are eased along the shorter way round.
+//! By default a clip is **seamless**: in place (the loop's travel and its turn taken out at a
+//! constant rate, [`align`](super::align), the root motion reported apart), and its seam
+//! eased: its last frames are eased into the aligned frames that lead into its first one, so
+//! the step from the last frame to the first is one the take itself made. How many frames are
+//! eased follows from the seam: at least 0.1 s, and enough that the ease adds no more than the
+//! clip's median step per frame (at most half the loop). A clip is then checked as a player
+//! shows it ([`super::playable`]). [`LoopClipOptions::raw`] keeps the take's own frames.
+//!
+//! One source of loop frames for every user: `mocap-seg loops --out`, the library export's
+//! `_loop` clips, the plugin's `SegmentLoops` and (through `mocap-seg loops`) the Blender
+//! add-on's cyclic actions.
 
 use super::CutError;
-use crate::analysis::loops::Loop;
-use crate::motion::bvh::{Bvh, Channel};
+use super::align::{Alignment, Planar, angle_between, euler_near, euler_order, plane};
+use crate::method::body::BodyRig;
+use crate::method::contacts::{Side, side_of};
+use crate::motion::bvh::{Bvh, Channel, local_transform};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{Clip, Document, LoadError, Motion, gaps};
-use std::path::{Path, PathBuf};
+use glam::{DQuat, DVec3};
 
-/// How loop clips are written.
+/// The shortest seam ease, seconds: a tenth of a second, about the shortest blend a game
+/// engine's animation transitions use.
+pub const MIN_BLEND_SECONDS: f64 = 0.1;
+
+/// How loop clips are made.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LoopClipOptions {
-    /// Take the root's horizontal travel out (in place).
-    pub in_place: bool,
-    /// Frames of the seam blend (0: off, the frames are the take's own).
-    pub blend: usize,
+    /// Keep the take's own frames: no alignment, no ease, no check (`--raw`).
+    pub raw: bool,
+    /// Frames of the seam ease, instead of the automatic choice (`--blend`; 0: none).
+    pub blend: Option<usize>,
 }
 
-/// How long a seam is eased in clips made to be played over and over (the plugin's loops,
-/// `library export`), seconds: the pose does not jump where the loop starts again.
-pub const PLAYBACK_BLEND_SECONDS: f64 = 0.1;
-
-impl LoopClipOptions {
-    /// The options of a loop of `frames` frames at `fps` eased over `blend_seconds` (at most
-    /// half the loop).
-    pub fn eased(in_place: bool, blend_seconds: f64, fps: f64, frames: usize) -> LoopClipOptions {
-        let blend = (blend_seconds.max(0.0) * fps).round() as usize;
-        LoopClipOptions { in_place, blend: blend.min(frames / 2) }
-    }
-}
-
-/// What a value of a frame is, for moving and easing it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Value {
-    /// An angle in degrees.
-    Angle,
-    /// A coordinate along `axis`; `travels` if it moves with the root (a root joint's
-    /// position, any marker).
-    Position { axis: usize, travels: bool },
-}
-
-/// A take ready to have its loops written.
-pub enum LoopSource {
+/// What a take is, for writing its frames.
+#[derive(Clone, Debug)]
+enum Frames {
     /// A skeleton, as BVH channels.
     Skeleton(Bvh),
-    /// A marker capture as read (gaps stay gaps), with its root's track (the centroid of
-    /// the gap-filled markers) and its vertical axis.
-    Markers {
-        /// The markers.
-        clip: Clip,
-        /// The centroid of each frame.
-        root: Vec<[f64; 3]>,
-        /// Index of the vertical axis.
-        up: usize,
-    },
+    /// A marker capture as read (gaps stay gaps).
+    Markers(Clip),
+}
+
+/// A take ready to have its loops made: its frames, and the body's track (the root's place
+/// and which way is left) that the alignment follows.
+#[derive(Clone, Debug)]
+pub struct LoopSource {
+    frames: Frames,
+    /// World positions of the points (joints, or gap-filled markers), `frames * points`.
+    pub(crate) positions: Vec<[f64; 3]>,
+    points: usize,
+    /// The body's root joint (`None`: the markers' centroid).
+    root_point: Option<usize>,
+    /// Points that are not the body's (joints above its root), left out of the checks.
+    pub(crate) outside: Vec<usize>,
+    /// The joint that carries the travel and turn taken out: the body's root when every
+    /// joint above it stays still (with their constant world transform), else the top joint.
+    carrier: (usize, Option<(DVec3, DQuat)>),
+    /// The body's left, horizontal ([`plane`] axes), per frame (`None`: no hips to tell).
+    left: Vec<Option<[f64; 2]>>,
+    /// The vertical axis.
+    pub(crate) up: usize,
+    /// Frames per second.
+    pub fps: f64,
 }
 
 impl LoopSource {
     /// The source of a file read (its frames are the clip's the loops were found on).
     pub fn of(m: &Motion) -> Result<LoopSource, LoadError> {
         Ok(match &m.document {
-            Document::Markers(c) => {
-                let (filled, _) = gaps::filled(c);
-                let up = crate::analysis::body_rig(&filled).up;
-                let root = (0..filled.frames).map(|t| crate::analysis::loops::centroid(&filled, t)).collect();
-                LoopSource::Markers { clip: c.clone(), root, up }
-            }
-            _ => LoopSource::Skeleton(m.to_bvh()?),
+            Document::Markers(c) => LoopSource::markers(c.clone()),
+            _ => LoopSource::skeleton(m.to_bvh()?),
         })
+    }
+
+    /// The source of a skeleton's BVH channels (Y up, as the loaders give skeletons).
+    pub fn skeleton(bvh: Bvh) -> LoopSource {
+        let posed = bvh.posed(false);
+        let points = posed.points();
+        let positions: Vec<[f64; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
+        let first: Vec<f64> = positions.iter().take(points).flatten().copied().collect();
+        let rig = BodyRig::skeleton(&posed.parents, &first);
+        // the hips across the body, turned to point left where their names tell the sides
+        let left = (0..posed.frames)
+            .map(|t| {
+                let (a, b) = rig.across?;
+                let sign = match (side_of(&posed.names[a]), side_of(&posed.names[b])) {
+                    (Some(Side::Right), _) | (_, Some(Side::Left)) => -1.0,
+                    _ => 1.0,
+                };
+                let (pa, pb) = (positions[t * points + a], positions[t * points + b]);
+                let (h0, h1) = plane(1);
+                let v = [sign * (pa[h0] - pb[h0]), sign * (pa[h1] - pb[h1])];
+                (v[0] != 0.0 || v[1] != 0.0).then_some(v)
+            })
+            .collect();
+        let carrier = match rig.root {
+            Some(r) if r > 0 && still_above(&bvh, r) => {
+                let parent = bvh.joints[r].parent.map(|p| (posed.positions[p], posed.rotations[p]));
+                (r, parent)
+            }
+            _ => (0, None),
+        };
+        LoopSource {
+            fps: posed.fps,
+            outside: rig.outside.clone(),
+            carrier,
+            frames: Frames::Skeleton(bvh),
+            positions,
+            points,
+            root_point: rig.root,
+            left,
+            up: 1,
+        }
+    }
+
+    /// The source of a marker capture: its root the centroid, its vertical the tallest axis,
+    /// no heading (the loop search compares markers in world axes, so a loop does not turn).
+    pub fn markers(clip: Clip) -> LoopSource {
+        let (filled, _) = gaps::filled(&clip);
+        let up = crate::analysis::body_rig(&filled).up;
+        let positions = (0..filled.frames * filled.points())
+            .map(|i| {
+                let v = &filled.positions[3 * i..3 * i + 3];
+                [v[0], v[1], v[2]]
+            })
+            .collect();
+        LoopSource {
+            fps: clip.fps,
+            points: clip.points(),
+            left: vec![None; clip.frames],
+            frames: Frames::Markers(clip),
+            positions,
+            root_point: None,
+            outside: Vec::new(),
+            carrier: (0, None),
+            up,
+        }
     }
 
     /// Extension of the clips.
     pub fn extension(&self) -> &'static str {
-        match self {
-            LoopSource::Skeleton(_) => "bvh",
-            LoopSource::Markers { .. } => "csv",
+        match self.frames {
+            Frames::Skeleton(_) => "bvh",
+            Frames::Markers(_) => "csv",
         }
     }
 
     /// Frames of the take.
     pub fn frames(&self) -> usize {
-        match self {
-            LoopSource::Skeleton(b) => b.frames,
-            LoopSource::Markers { clip, .. } => clip.frames,
+        match &self.frames {
+            Frames::Skeleton(b) => b.frames,
+            Frames::Markers(c) => c.frames,
         }
     }
 
-    /// What each value of a frame is (skeletons are Y-up, as the loaders give them).
-    fn values(&self) -> Vec<Value> {
-        match self {
-            LoopSource::Skeleton(b) => b
-                .joints
-                .iter()
-                .flat_map(|j| {
-                    j.channels.iter().map(move |c| match c {
-                        Channel::Xposition => Value::Position { axis: 0, travels: j.parent.is_none() },
-                        Channel::Yposition => Value::Position { axis: 1, travels: j.parent.is_none() },
-                        Channel::Zposition => Value::Position { axis: 2, travels: j.parent.is_none() },
-                        _ => Value::Angle,
-                    })
-                })
-                .collect(),
-            LoopSource::Markers { clip, .. } => {
-                (0..clip.dim()).map(|i| Value::Position { axis: i % 3, travels: true }).collect()
-            }
-        }
-    }
-
-    fn up(&self) -> usize {
-        match self {
-            LoopSource::Skeleton(_) => 1,
-            LoopSource::Markers { up, .. } => *up,
-        }
+    /// Points per frame of [`LoopSource::positions_of`].
+    pub fn points(&self) -> usize {
+        self.points
     }
 
     fn row(&self, t: usize) -> &[f64] {
-        match self {
-            LoopSource::Skeleton(b) => b.frame(t),
-            LoopSource::Markers { clip, .. } => clip.frame(t),
+        match &self.frames {
+            Frames::Skeleton(b) => b.frame(t),
+            Frames::Markers(c) => c.frame(t),
         }
     }
 
-    /// Where the root is at frame `t` (a skeleton's first root joint's position channels,
-    /// zero where it has none).
-    fn root(&self, t: usize) -> [f64; 3] {
-        match self {
-            LoopSource::Markers { root, .. } => root[t],
-            LoopSource::Skeleton(b) => {
-                let mut p = [0.0; 3];
-                let mut k = 0;
-                for j in &b.joints {
-                    for c in &j.channels {
-                        if j.parent.is_none() && k < b.channels() {
-                            match c {
-                                Channel::Xposition => p[0] = b.frame(t)[k],
-                                Channel::Yposition => p[1] = b.frame(t)[k],
-                                Channel::Zposition => p[2] = b.frame(t)[k],
-                                _ => {}
-                            }
-                        }
-                        k += 1;
-                    }
-                    if j.parent.is_none() {
-                        break;
-                    }
+    /// The body's root at frame `t` of positions `pos` (`points` per frame).
+    pub(crate) fn root_in(&self, pos: &[[f64; 3]], t: usize) -> [f64; 3] {
+        let frame = &pos[t * self.points..(t + 1) * self.points];
+        match self.root_point {
+            Some(r) => frame[r],
+            None => {
+                let (mut c, mut k) = ([0.0; 3], 0.0);
+                for v in frame.iter().filter(|v| v.iter().all(|x| x.is_finite())) {
+                    (0..3).for_each(|i| c[i] += v[i]);
+                    k += 1.0;
                 }
-                p
+                if k > 0.0 { c.map(|x| x / k) } else { c }
             }
         }
     }
 
-    /// The frames of loop `start..end` as written, one row of values per frame.
-    pub fn loop_frames(&self, start: usize, end: usize, opts: LoopClipOptions) -> Result<Vec<Vec<f64>>, CutError> {
-        let frames = self.frames();
-        if !(start < end && end <= frames) {
-            return Err(CutError::Loop(format!("the loop {start}..{end} is not inside the take's {frames} frames")));
-        }
-        let len = end - start;
-        let values = self.values();
-        let up = self.up();
-        // the loop's travel: where the take is one loop later (its last frame when the loop
-        // ends the take)
-        let (r0, r1) = (self.root(start), self.root(end.min(frames - 1)));
-        let travel: [f64; 3] = std::array::from_fn(|i| r1[i] - r0[i]);
-        let removed: [f64; 3] = std::array::from_fn(|i| if opts.in_place && i != up { travel[i] } else { 0.0 });
-        let shift: [f64; 3] = std::array::from_fn(|i| travel[i] - removed[i]);
-        // a frame of the take with the travel taken out (by the same rate outside the loop)
-        let adjusted = |t: usize| -> Vec<f64> {
-            let f = (t as f64 - start as f64) / len as f64;
-            self.row(t)
-                .iter()
-                .zip(&values)
-                .map(|(&v, kind)| match *kind {
-                    Value::Position { axis, travels: true } => v - f * removed[axis],
-                    _ => v,
-                })
-                .collect()
+    /// The body's root at frame `t` of the take.
+    pub fn root(&self, t: usize) -> [f64; 3] {
+        self.root_in(&self.positions, t)
+    }
+
+    /// The body's left at frame `t` ([`plane`] axes), if the skeleton has hips.
+    pub fn left(&self, t: usize) -> Option<[f64; 2]> {
+        self.left.get(t).copied().flatten()
+    }
+
+    /// The alignment of loop `start..end`: the body's motion from frame `start` to `end`
+    /// (where and how it faces), taken out at a constant rate about the root at `start`.
+    pub fn alignment(&self, start: usize, end: usize) -> Alignment {
+        let (a, b) = plane(self.up);
+        let (r0, r1) = (self.root(start), self.root(end.min(self.frames() - 1)));
+        let turn = match (self.left(start), self.left(end.min(self.frames() - 1))) {
+            (Some(l0), Some(l1)) => angle_between(l0, l1),
+            _ => 0.0,
         };
-        let mut out: Vec<Vec<f64>> = (start..end).map(adjusted).collect();
-        let n = opts.blend;
-        if n == 0 {
-            return Ok(out);
+        Alignment {
+            up: self.up,
+            pivot: [r0[a], r0[b]],
+            motion: Planar { turn, shift: [r1[a] - r0[a], r1[b] - r0[b]] },
         }
-        if 2 * n > len {
-            return Err(CutError::Loop(format!(
-                "a seam blend of {n} frames is longer than half the loop ({len} frames, {start}..{end})"
-            )));
-        }
-        // ease `row` towards `toward` (a frame of the take moved by `sign` loops) by `w`
-        let ease = |row: &mut Vec<f64>, toward: &[f64], sign: f64, w: f64| {
-            for ((v, &b), kind) in row.iter_mut().zip(toward).zip(&values) {
-                let b = match *kind {
-                    Value::Position { axis, travels: true } => b + sign * shift[axis],
-                    _ => b,
-                };
-                if !(v.is_finite() && b.is_finite()) {
-                    continue; // a gap stays the take's own
+    }
+
+    /// Frame `t` of the take with `al` taken out at `f` of the way through its loop; `near`
+    /// is the row before it (Euler angles stay near it).
+    fn aligned_row(&self, t: usize, al: &Alignment, f: f64, near: Option<&[f64]>) -> Result<Vec<f64>, CutError> {
+        let mut row = self.row(t).to_vec();
+        match &self.frames {
+            Frames::Markers(_) => {
+                for p in row.chunks_exact_mut(3) {
+                    let q = al.point(f, [p[0], p[1], p[2]]);
+                    p.copy_from_slice(&q);
                 }
-                let d = match kind {
-                    Value::Angle => (b - *v + 180.0).rem_euclid(360.0) - 180.0,
-                    Value::Position { .. } => b - *v,
+            }
+            Frames::Skeleton(b) => {
+                let top = &b.joints[self.carrier.0];
+                let at = |c: Channel| top.channels.iter().position(|&x| x == c).map(|k| top.first_channel + k);
+                let pos = [Channel::Xposition, Channel::Yposition, Channel::Zposition].map(at);
+                let rot: Vec<(usize, usize)> = top
+                    .channels
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, c)| (!c.axis().1).then_some((top.first_channel + k, c.axis().0)))
+                    .collect();
+                let order = (rot.len() == 3).then(|| euler_order([rot[0].1, rot[1].1, rot[2].1])).flatten();
+                let (Some(order), [Some(px), Some(py), Some(pz)]) = (order, pos) else {
+                    return Err(CutError::Loop(format!(
+                        "the top joint {} has no three position and three rotation channels to take the loop's travel and turn out of",
+                        top.name
+                    )));
                 };
-                *v += w * d;
+                // the carrier's world transform moved, back in its parent's frame
+                let (t3, q) = local_transform(top, &row);
+                let (pt, pq) = self.carrier.1.unwrap_or((DVec3::ZERO, DQuat::IDENTITY));
+                let moved = DVec3::from_array(al.point(f, (pt + pq * t3).to_array()));
+                let moved = (pq.inverse() * (moved - pt)).to_array();
+                let q = pq.inverse() * al.rotation(f) * pq * q;
+                let reference = near.unwrap_or(&row);
+                let e = euler_near(q, order, [reference[rot[0].0], reference[rot[1].0], reference[rot[2].0]]);
+                (row[px], row[py], row[pz]) = (moved[0], moved[1], moved[2]);
+                for (k, &(i, _)) in rot.iter().enumerate() {
+                    row[i] = e[k];
+                }
             }
-        };
-        let smooth = |x: f64| x * x * (3.0 - 2.0 * x);
-        if start >= n {
-            // the last frames become the ones before the first, one loop on
-            for i in 0..n {
-                let w = smooth((i + 1) as f64 / n as f64);
-                ease(&mut out[len - n + i], &adjusted(start - n + i), 1.0, w);
-            }
-        } else if end + n <= frames {
-            // the first frames come out of the ones after the last, one loop back
-            for i in 0..n {
-                let w = smooth(1.0 - i as f64 / n as f64);
-                ease(&mut out[i], &adjusted(end + i), -1.0, w);
-            }
-        } else {
-            return Err(CutError::Loop(format!(
-                "a seam blend of {n} frames needs {n} frames before the loop ({start} there) or after it ({} there)",
-                frames - end
-            )));
         }
-        Ok(out)
+        Ok(row)
     }
 
-    /// The poses of loop `start..end` for a player that repeats it: its frames, then its first
-    /// again one frame time after its last, so the repeat wraps from a pose to the same pose.
-    pub fn periodic_poses(&self, start: usize, end: usize, opts: LoopClipOptions) -> Result<PosedSkeleton, CutError> {
-        let mut rows = self.loop_frames(start, end, opts)?;
+    /// Take frames `from..to` aligned for loop `start..end` (each at its own fraction of the
+    /// loop, outside it too).
+    pub(crate) fn aligned(&self, from: usize, to: usize, start: usize, end: usize) -> Result<Vec<Vec<f64>>, CutError> {
+        let al = self.alignment(start, end);
+        let len = (end - start) as f64;
+        let mut rows: Vec<Vec<f64>> = Vec::with_capacity(to - from);
+        for t in from..to {
+            let f = (t as f64 - start as f64) / len;
+            let row = self.aligned_row(t, &al, f, rows.last().map(|r| &r[..]))?;
+            rows.push(row);
+        }
+        Ok(rows)
+    }
+
+    /// The take's own frames `start..end`.
+    pub(crate) fn raw(&self, start: usize, end: usize) -> Vec<Vec<f64>> {
+        (start..end).map(|t| self.row(t).to_vec()).collect()
+    }
+
+    /// Whether value `i` of a row is an angle (eased the short way round).
+    fn is_angle(&self) -> Vec<bool> {
+        match &self.frames {
+            Frames::Skeleton(b) => b.joints.iter().flat_map(|j| j.channels.iter().map(|c| !c.axis().1)).collect(),
+            Frames::Markers(c) => vec![false; c.dim()],
+        }
+    }
+
+    /// Eases `row` towards `toward` by `w` (angles the shorter way round; gaps stay gaps).
+    pub(crate) fn ease(&self, row: &mut [f64], toward: &[f64], w: f64) {
+        for ((v, &b), angle) in row.iter_mut().zip(toward).zip(self.is_angle()) {
+            if !(v.is_finite() && b.is_finite()) {
+                continue;
+            }
+            let d = if angle { (b - *v + 180.0).rem_euclid(360.0) - 180.0 } else { b - *v };
+            *v += w * d;
+        }
+    }
+
+    /// World positions (`points` per frame) of rows of this take's values.
+    pub fn positions_of(&self, rows: &[Vec<f64>]) -> Vec<[f64; 3]> {
+        match &self.frames {
+            Frames::Skeleton(b) => {
+                let clip = Bvh { frames: rows.len(), motion: rows.concat(), ..b.clone() };
+                clip.posed(false).positions.iter().map(|p| p.to_array()).collect()
+            }
+            Frames::Markers(_) => rows.iter().flat_map(|r| r.chunks_exact(3).map(|p| [p[0], p[1], p[2]])).collect(),
+        }
+    }
+
+    /// The poses of rows for a player that repeats them: the rows, then the first again one
+    /// frame time after the last, so the repeat wraps from a pose to the same pose.
+    pub fn periodic_poses(&self, rows: &[Vec<f64>]) -> PosedSkeleton {
+        let mut rows = rows.to_vec();
         rows.push(rows[0].clone());
-        Ok(match self {
-            LoopSource::Skeleton(b) => Bvh { frames: rows.len(), motion: rows.concat(), ..b.clone() }.posed(false),
-            LoopSource::Markers { clip, .. } => {
+        match &self.frames {
+            Frames::Skeleton(b) => Bvh { frames: rows.len(), motion: rows.concat(), ..b.clone() }.posed(false),
+            Frames::Markers(clip) => {
                 let mut c = Clip { frames: rows.len(), positions: rows.concat(), ..clip.clone() };
                 gaps::fill_clip_gaps(&mut c);
                 PosedSkeleton::from_markers(&c)
             }
-        })
+        }
     }
 
-    /// The file of loop `start..end`.
-    pub fn write(&self, start: usize, end: usize, opts: LoopClipOptions) -> Result<Vec<u8>, CutError> {
-        let rows = self.loop_frames(start, end, opts)?;
-        Ok(match self {
-            LoopSource::Skeleton(b) => {
+    /// The file of rows of this take's values.
+    pub fn file(&self, rows: &[Vec<f64>]) -> Vec<u8> {
+        match &self.frames {
+            Frames::Skeleton(b) => {
                 let clip = Bvh { frames: rows.len(), motion: rows.concat(), ..b.clone() };
                 clip.write(0..clip.frames).into_bytes()
             }
-            LoopSource::Markers { clip, .. } => {
+            Frames::Markers(clip) => {
                 let c = Clip { frames: rows.len(), positions: rows.concat(), ..clip.clone() };
                 crate::export::positions_csv(&c).into_bytes()
             }
-        })
+        }
+    }
+
+    /// Where the body goes in the character's frame from frame `t` to `t + 1` of the take:
+    /// (forward, left, turn in degrees counter-clockwise seen from above), the forward and
+    /// left axes those of frame `t` (the root motion an engine takes from a clip in world axes).
+    pub fn step_motion(&self, t: usize) -> [f64; 3] {
+        let al = self.alignment(t, t + 1);
+        let (fwd, left) = self.axes(t);
+        let s = al.motion.shift;
+        [s[0] * fwd[0] + s[1] * fwd[1], s[0] * left[0] + s[1] * left[1], al.motion.turn.to_degrees()]
+    }
+
+    /// The character's forward and left at frame `t` (unit, [`plane`] axes): left from the
+    /// hips, forward a quarter turn clockwise from it; without hips, the plane's axes.
+    pub fn axes(&self, t: usize) -> ([f64; 2], [f64; 2]) {
+        match self.left(t) {
+            Some(l) => {
+                let n = (l[0] * l[0] + l[1] * l[1]).sqrt();
+                let l = [l[0] / n, l[1] / n];
+                ([l[1], -l[0]], l)
+            }
+            None => ([1.0, 0.0], [0.0, 1.0]),
+        }
     }
 }
 
-/// File name of a loop clip: `<stem>_<NN>_loop_<first>-<last>.<ext>`, `NN` the segment
-/// number (as `cut` numbers its pieces) and the take's first and last frames (inclusive).
-pub fn loop_name(stem: &str, l: &Loop, segments: usize, ext: &str) -> String {
-    let width = segments.saturating_sub(1).to_string().len().max(2);
-    format!("{stem}_{:0width$}_loop_{}-{}.{ext}", l.segment, l.start_frame, l.end_frame.saturating_sub(1))
-}
-
-/// Writes one clip per loop into `out` (created if missing), named by [`loop_name`].
-/// Existing files are an error unless `force`, checked before anything is written.
-pub fn write_loops(
-    source: &LoopSource,
-    loops: &[Loop],
-    names: &[String],
-    out: &Path,
-    opts: LoopClipOptions,
-    force: bool,
-) -> Result<Vec<PathBuf>, CutError> {
-    let targets: Vec<PathBuf> = names.iter().map(|n| out.join(n)).collect();
-    // every clip is made before anything is written, so a bad option writes nothing
-    let files: Vec<Vec<u8>> =
-        loops.iter().map(|l| source.write(l.start_frame, l.end_frame, opts)).collect::<Result<_, _>>()?;
-    super::prepare_folder(out, &targets, force)?;
-    for (path, bytes) in targets.iter().zip(&files) {
-        crate::export::write_file(path, bytes, force).map_err(|e| CutError::Write { path: path.clone(), error: e })?;
+/// Whether every joint above joint `j` keeps its channels' values through the take.
+fn still_above(b: &Bvh, j: usize) -> bool {
+    let mut above = b.joints[j].parent;
+    while let Some(a) = above {
+        let joint = &b.joints[a];
+        let range = joint.first_channel..joint.first_channel + joint.channels.len();
+        let first = &b.frame(0)[range.clone()];
+        if (1..b.frames).any(|t| b.frame(t)[range.clone()].iter().zip(first).any(|(x, y)| (x - y).abs() > 1e-9)) {
+            return false;
+        }
+        above = joint.parent;
     }
-    Ok(targets)
+    true
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::motion::Format;
-
-    /// A marker walking +x at 1 unit a frame, bobbing up and down with period 4, Z up.
-    fn walker(frames: usize) -> LoopSource {
-        let mut positions = Vec::new();
-        for t in 0..frames {
-            let z = [0.0, 1.0, 0.0, -1.0][t % 4];
-            positions.extend([t as f64, 0.0, 10.0 + z, t as f64, 0.0, 20.0 + z]);
-        }
-        let clip = Clip {
-            names: vec!["a".into(), "b".into()],
-            parents: vec![None, None],
-            fps: 10.0,
-            frames,
-            positions,
-            format: Format::Csv,
-        };
-        let root = (0..frames).map(|t| crate::analysis::loops::centroid(&clip, t)).collect();
-        LoopSource::Markers { clip, root, up: 2 }
-    }
-
-    #[test]
-    fn without_options_the_frames_are_the_takes_own() {
-        let s = walker(20);
-        let rows = s.loop_frames(4, 12, LoopClipOptions::default()).unwrap();
-        assert_eq!(rows.len(), 8);
-        for (i, r) in rows.iter().enumerate() {
-            assert_eq!(&r[..], s.row(4 + i));
-        }
-    }
-
-    #[test]
-    fn in_place_takes_out_the_travel_and_keeps_the_bob() {
-        let s = walker(20);
-        let opts = LoopClipOptions { in_place: true, blend: 0 };
-        let rows = s.loop_frames(4, 12, opts).unwrap();
-        // the walker's x is 4 + i, its travel over the loop 8: it stays at x = 4
-        for (i, r) in rows.iter().enumerate() {
-            assert!((r[0] - 4.0).abs() < 1e-12 && (r[3] - 4.0).abs() < 1e-12, "frame {i}: {r:?}");
-            assert_eq!(r[2], s.row(4 + i)[2], "the vertical bob is kept");
-        }
-    }
-
-    #[test]
-    fn a_blend_ends_on_the_frame_before_the_first() {
-        let s = walker(20);
-        let opts = LoopClipOptions { in_place: false, blend: 3 };
-        let rows = s.loop_frames(6, 14, opts).unwrap();
-        // untouched before the blend
-        assert_eq!(&rows[4][..], s.row(10));
-        // the last frame is frame 5 moved one loop on (travel 8): x = 13, z of frame 5
-        assert!((rows[7][0] - 13.0).abs() < 1e-12);
-        assert!((rows[7][2] - s.row(5)[2]).abs() < 1e-12);
-        // no room before the loop: the first frames come from after it instead
-        let rows = s.loop_frames(1, 9, LoopClipOptions { in_place: false, blend: 2 }).unwrap();
-        assert!((rows[0][0] - 1.0).abs() < 1e-12, "frame 9 moved one loop back is x = 1");
-        assert_eq!(&rows[2][..], s.row(3));
-        // too long a blend is refused
-        let e = s.loop_frames(6, 14, LoopClipOptions { in_place: false, blend: 5 }).unwrap_err();
-        assert!(e.to_string().contains("longer than half the loop"), "{e}");
-    }
-
-    #[test]
-    fn angles_are_eased_the_short_way_round() {
-        let mut b = crate::motion::bvh::parse(
-            "HIERARCHY\nROOT r\n{\n OFFSET 0 0 0\n CHANNELS 4 Xposition Yposition Zposition Yrotation\n \
-             End Site\n {\n OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0\n",
-        )
-        .unwrap();
-        // 12 frames turning from 170 to 190 degrees, written as -170 after 180
-        b.frames = 12;
-        b.motion = (0..12)
-            .flat_map(|t| {
-                let a = 170.0 + 2.0 * t as f64;
-                [0.0, 0.0, 0.0, if a > 180.0 { a - 360.0 } else { a }]
-            })
-            .collect();
-        let s = LoopSource::Skeleton(b);
-        let rows = s.loop_frames(4, 10, LoopClipOptions { in_place: false, blend: 2 }).unwrap();
-        // frame 8 (186 = -174) eased halfway to frame 2 (174): 180 or -180, never 0
-        let a = rows[4][3];
-        assert!((a.abs() - 180.0).abs() < 1e-9, "{a}");
-    }
-}
+#[path = "loops_tests.rs"]
+mod tests;

@@ -11,7 +11,9 @@ use crate::motion::bvh::Bvh;
 use crate::motion::{Document, Format, Motion, ParseError, c3d, gltf, text};
 use std::path::{Path, PathBuf};
 
+pub mod align;
 pub mod loops;
+pub mod playable;
 
 /// Why the pieces of a take could not be written.
 #[derive(Debug, thiserror::Error)]

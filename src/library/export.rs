@@ -15,7 +15,8 @@ use super::mirror::{find_mirrors, mirror_clip, mirror_posed};
 use crate::analysis::body_rig;
 use crate::analysis::feet::foot_contacts;
 use crate::analysis::loops::loops_in;
-use crate::cut::loops::{LoopClipOptions, LoopSource, PLAYBACK_BLEND_SECONDS};
+use crate::cut::loops::{LoopClipOptions, LoopSource};
+use crate::cut::playable::{RootMotion, playable_loops};
 use crate::cut::{CutError, prepare_folder};
 use crate::method::contacts::FootOptions;
 use crate::method::loops::LoopOptions;
@@ -126,6 +127,8 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
             None => Vec::new(),
         };
         let source = LoopSource::of(&motion).map_err(|e| CutError::Loop(e.to_string()))?;
+        // the loops as `mocap-seg loops` makes them; those that cannot play seamlessly are left out
+        let (loops, _) = playable_loops(&source, &loops, LoopClipOptions::default())?;
         let skeleton = skeletons.len();
         for (k, &(segment, start, end)) in spans.iter().enumerate() {
             let kind = kinds.and_then(|kk| kk.get(item + k)).copied();
@@ -157,6 +160,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
             entry["loop"] = json!(false);
             set_range(&mut entry, start, end, fps);
             entry["contacts"] = json!(clip_contacts(start, end));
+            entry["root_motion"] = root_motion_json(&source, start, end, None);
             planned.push(Planned {
                 entry,
                 skeleton,
@@ -174,19 +178,20 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
                     c["side"] = json!(if c["side"] == "left" { "right" } else { "left" });
                 }
                 entry["contacts"] = json!(swapped);
+                entry["root_motion"] = mirrored(root_motion_json(&source, start, end, None));
                 let poses = mirror_posed(&posed.frames_range(start, end));
                 planned.push(Planned { entry, skeleton, poses, rows: mt.rows(start, end, opts.rate) });
             }
-            for l in loops.iter().filter(|l| l.segment == segment) {
-                let len = l.end_frame - l.start_frame;
-                let eased = LoopClipOptions::eased(true, PLAYBACK_BLEND_SECONDS, fps, len);
-                let poses = source.periodic_poses(l.start_frame, l.end_frame, eased)?;
+            for (l, played) in loops.iter().filter(|(l, _)| l.segment == segment) {
+                let poses = source.periodic_poses(&played.rows);
                 let mut entry = base.clone();
                 entry["name"] = json!(format!("{name}_loop"));
                 entry["loop"] = json!(true);
                 set_range(&mut entry, l.start_frame, l.end_frame, fps);
                 entry["cycles"] = json!(l.cycles);
                 entry["seam_steps"] = json!(l.seam_steps);
+                entry["played"] = json!(played.check);
+                entry["root_motion"] = root_motion_json(&source, l.start_frame, l.end_frame, played.root_motion);
                 entry["contacts"] = json!(clip_contacts(l.start_frame, l.end_frame));
                 let rows = track.rows(l.start_frame, l.end_frame, opts.rate);
                 planned.push(Planned { entry, skeleton, poses, rows });
@@ -273,6 +278,34 @@ fn take_names(lib: &Library) -> Vec<String> {
 }
 
 /// A clip's frame range and times in the take.
+/// A clip's root motion in `database.json`: per frame, the root's move in the character's
+/// frame (forward, left) and its turn (degrees, counter-clockwise seen from above), from each
+/// frame to the next. A loop is in place and carries the motion taken out of it (the same
+/// every frame, the last one wrapping to the first); any other clip is in world axes and
+/// carries the take's own motion (zero after the take's last frame).
+fn root_motion_json(source: &LoopSource, start: usize, end: usize, in_place: Option<RootMotion>) -> Value {
+    let steps: Vec<[f64; 3]> = match in_place {
+        Some(m) => vec![[m.forward, m.left, m.turn_deg]; end - start],
+        None => (start..end).map(|t| if t + 1 < source.frames() { source.step_motion(t) } else { [0.0; 3] }).collect(),
+    };
+    json!({
+        "in_place": in_place.is_some(),
+        "forward": steps.iter().map(|s| s[0]).collect::<Vec<_>>(),
+        "left": steps.iter().map(|s| s[1]).collect::<Vec<_>>(),
+        "turn_deg": steps.iter().map(|s| s[2]).collect::<Vec<_>>(),
+    })
+}
+
+/// The root motion of a clip's mirror image: left is right, and turns go the other way.
+fn mirrored(mut m: Value) -> Value {
+    for key in ["left", "turn_deg"] {
+        if let Some(a) = m[key].as_array_mut() {
+            a.iter_mut().for_each(|v| *v = json!(-v.as_f64().unwrap_or(0.0)));
+        }
+    }
+    m
+}
+
 fn set_range(entry: &mut Value, start: usize, end: usize, fps: f64) {
     entry["start_frame"] = json!(start);
     entry["end_frame"] = json!(end);

@@ -80,24 +80,25 @@ pub struct BodyRig {
     pub across: Option<(usize, usize)>,
     /// Index of the vertical axis (1 for Y-up skeletons).
     pub up: usize,
+    /// Points that are not the body's: the joints above its root (a static reference node),
+    /// left out of the pose and the body's size, so a take with one reads as one without.
+    pub outside: Vec<usize>,
 }
 
 impl BodyRig {
-    /// The rig of a skeleton with `parents`, from its first frame of positions: the first
-    /// root, and the two children of the first joint below it with several children (the
-    /// hips) that lie farthest apart horizontally. Y is up.
+    /// The rig of a skeleton with `parents`, from its first frame of positions: the body's
+    /// root, and the two of its children (the hips) that lie farthest apart horizontally. Y is
+    /// up.
+    ///
+    /// The body's root is the first joint down from the file's first root that branches (the
+    /// pelvis): a chain of single joints above it (a static reference node such as a studio's
+    /// `joint_Root`, or a floor-level bone carrying root motion) is the file's, not the body's.
+    /// Structural, so a live stream that has seen one frame finds the same root as the file.
     pub fn skeleton(parents: &[Option<usize>], first_frame: &[f64]) -> BodyRig {
+        let root = body_root(parents);
         let n = parents.len();
-        let root = parents.iter().position(|p| p.is_none());
         let children = |j: usize| (0..n).filter(move |&c| parents[c] == Some(j));
-        // walk down single-child chains (a floor-level root above the hips)
-        let mut hub = root;
-        for _ in 0..n {
-            match hub {
-                Some(j) if children(j).count() == 1 => hub = children(j).next(),
-                _ => break,
-            }
-        }
+        let hub = root;
         let up = 1;
         let across = hub.and_then(|j| {
             let kids: Vec<usize> = children(j).collect();
@@ -113,13 +114,41 @@ impl BodyRig {
             }
             best.map(|(p, _)| p)
         });
-        BodyRig { points: n, root, across, up }
+        // the joints from the file's root down to the body's, exclusive
+        let mut outside = Vec::new();
+        let mut above = root.and_then(|r| parents[r]);
+        while let Some(j) = above {
+            if outside.len() >= n {
+                break;
+            }
+            outside.push(j);
+            above = parents[j];
+        }
+        BodyRig { points: n, root, across, up, outside }
     }
 
     /// The rig of a marker set: the centroid as root, no heading, `up` as given.
     pub fn markers(points: usize, up: usize) -> BodyRig {
-        BodyRig { points, root: None, across: None, up }
+        BodyRig { points, root: None, across: None, up, outside: Vec::new() }
     }
+}
+
+/// The body's root joint of a skeleton with `parents`: the first joint down from the first
+/// root that has other than one child (see [`BodyRig::skeleton`]); `None` without a root.
+pub fn body_root(parents: &[Option<usize>]) -> Option<usize> {
+    let n = parents.len();
+    let top = parents.iter().position(|p| p.is_none())?;
+    let mut j = top;
+    for _ in 0..n {
+        let mut kids = (0..n).filter(|&c| parents[c] == Some(j));
+        match (kids.next(), kids.next()) {
+            (Some(only), None) => j = only,
+            // a chain that never branches (a lone limb) keeps the file's root
+            (None, _) => return Some(top),
+            _ => break,
+        }
+    }
+    Some(j)
 }
 
 /// The axis along which a set of frames (`frames * points * 3`) is tallest on average: the
@@ -162,10 +191,10 @@ pub(crate) fn horizontal(up: usize, v: &[f64; 3]) -> [f64; 2] {
 }
 
 /// The body's size in a frame, the unit of the body-centric features: the RMS distance of
-/// its valid points from `root` (`None` when no point is away from it).
-pub fn body_size(frame: &[f64], points: usize, root: [f64; 3]) -> Option<f64> {
+/// its valid points (but those `outside` it) from `root` (`None` when no point is away from it).
+pub fn body_size(frame: &[f64], points: usize, root: [f64; 3], outside: &[usize]) -> Option<f64> {
     let (mut s, mut k) = (0.0, 0.0);
-    for p in 0..points {
+    for p in (0..points).filter(|p| !outside.contains(p)) {
         let v = point(frame, p);
         if valid(&v) {
             let d = sub(v, root);
@@ -199,6 +228,8 @@ pub struct BodyFeatures {
     ring: Vec<f64>,
     q: Vec<f64>,
     out: Vec<f64>,
+    /// Per point, whether it is outside the body (`rig.outside`).
+    outside: Vec<bool>,
 }
 
 impl BodyFeatures {
@@ -230,6 +261,7 @@ impl BodyFeatures {
             ring: vec![0.0; (2 * half + 1) * width],
             q: vec![0.0; n3],
             out: vec![0.0; Self::dim_for(rig.points)],
+            outside: (0..rig.points).map(|p| rig.outside.contains(&p)).collect(),
             rig,
         })
     }
@@ -316,11 +348,16 @@ impl BodyFeatures {
             None => 0.0,
         };
         if self.scale.is_none() {
-            self.scale = body_size(frame, n, root);
+            self.scale = body_size(frame, n, root, &self.rig.outside);
         }
         let scale = self.scale.unwrap_or(1.0);
         let (c, s) = (yaw.cos(), yaw.sin());
         for p in 0..n {
+            if self.outside[p] {
+                // not the body's: it stays at the root (it adds nothing to any distance)
+                self.q[3 * p..3 * p + 3].fill(0.0);
+                continue;
+            }
             let d = sub(point(frame, p), root);
             let h = horizontal(up, &d);
             // turn by -yaw: the across vector lies along the first horizontal axis
@@ -363,7 +400,7 @@ impl BodyFeatures {
         let width = Self::channels(n);
         let slots = 2 * self.half + 1;
         let count = (hi - lo) as f64;
-        let norm = 1.0 / (n as f64).sqrt();
+        let norm = 1.0 / ((n - self.rig.outside.len()).max(1) as f64).sqrt();
         self.out.iter_mut().for_each(|v| *v = 0.0);
         for f in lo..hi {
             let w = &self.ring[(f % slots) * width..(f % slots + 1) * width];

@@ -178,7 +178,7 @@ fn group(sided: impl Iterator<Item = (usize, Side)>) -> Vec<Foot> {
 }
 
 /// The side a name begins or ends with (`L...`, `Left...`, `..._r`), for chosen points.
-fn side_of(name: &str) -> Option<Side> {
+pub(crate) fn side_of(name: &str) -> Option<Side> {
     let base = name.rsplit(':').next().unwrap_or(name).to_ascii_lowercase();
     if base.starts_with("left") || base.ends_with("_l") || base.ends_with(".l") || base.starts_with('l') {
         Some(Side::Left)

@@ -4,17 +4,20 @@
 //! animation graph, listed in [`SegmentLoops`]; [`PlayLoop`] plays one over and over.
 //!
 //! A loop clip holds the frames `mocap-seg loops --out` writes for it (the same
-//! [`LoopSource`]), and its first frame again one frame time after its last, so Bevy's
-//! repeat wraps from a pose to the same pose. Bevy's player has no root motion, so by default
-//! the loop plays in place (the root's travel over the loop taken out); the take's Foot
-//! Strikes inside the loop are its [`Footstep`] events, on every cycle.
+//! [`playable_loops`]: in place, its turn taken out, its seam eased; loops that cannot play
+//! seamlessly are left out), and its first frame again one frame time after its last, so
+//! Bevy's repeat wraps from a pose to the same pose. Bevy's player has no root motion:
+//! [`RootMotion`] on the entity puts the loop's travel and turn back by moving the entity. The
+//! take's Foot Strikes inside the loop are its [`Footstep`] events, on every cycle.
 
 use super::asset::{MotionAsset, build_clip};
 use super::components::Footstep;
 use super::spawn::{ClipClock, MotionPlayback};
 use crate::analysis::Analysis;
 use crate::analysis::loops::loops_of;
-use crate::cut::loops::{LoopClipOptions, LoopSource, PLAYBACK_BLEND_SECONDS};
+use crate::cut::align::{Alignment, Planar, plane};
+use crate::cut::loops::{LoopClipOptions, LoopSource};
+use crate::cut::playable::playable_loops;
 use crate::method::contacts::{FootEvent, FootEventKind};
 use crate::method::loops::LoopOptions;
 use crate::motion::Clip;
@@ -24,29 +27,12 @@ use bevy::prelude::*;
 
 /// Search a [`MotionClipRoot`](super::MotionClipRoot)'s segments for loops (it needs a
 /// [`Segmenter`](super::Segmenter)): how loops are found, and how their clips are made.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct LoopSearch {
     /// How loops are found (as `mocap-seg loops`).
     pub find: LoopOptions,
-    /// Play loops in place (default: yes, Bevy's player has no root motion).
-    pub in_place: bool,
-    /// Ease each loop's seam over this long, seconds (default 0.1: the pose does not jump
-    /// where the loop starts again; 0 plays the take's own frames, `mocap-seg loops`' default).
-    pub blend_seconds: f64,
-}
-
-impl Default for LoopSearch {
-    fn default() -> Self {
-        LoopSearch { find: LoopOptions::default(), in_place: true, blend_seconds: PLAYBACK_BLEND_SECONDS }
-    }
-}
-
-impl LoopSearch {
-    /// The clip options at a take's rate (a blend too long for a loop is shortened to half
-    /// of it).
-    fn clip(&self, fps: f64, frames: usize) -> LoopClipOptions {
-        LoopClipOptions::eased(self.in_place, self.blend_seconds, fps, frames)
-    }
+    /// How their clips are made (as `mocap-seg loops --out`: seamless by default).
+    pub clip: LoopClipOptions,
 }
 
 /// A loop of a known clip, ready to play.
@@ -66,6 +52,57 @@ pub struct SegmentLoop {
     pub clip: Handle<AnimationClip>,
     /// Its node in the entity's animation graph.
     pub node: AnimationNodeIndex,
+    /// The travel and turn taken out of it, which [`RootMotion`] puts back.
+    pub motion: LoopMotion,
+}
+
+/// The motion taken out of a loop clip (it plays in place), in the clip's axes (Y up, the
+/// file's units): over one loop, a turn about the vertical through `pivot`, then a move.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Reflect)]
+pub struct LoopMotion {
+    /// The root's place at the loop's first frame.
+    pub pivot: Vec3,
+    /// Radians over one loop, counter-clockwise seen from above.
+    pub turn: f32,
+    /// The horizontal move over one loop, X and Z.
+    pub shift: Vec2,
+}
+
+impl LoopMotion {
+    fn of(al: Option<Alignment>) -> LoopMotion {
+        let Some(al) = al else { return LoopMotion::default() };
+        let (a, b) = plane(al.up);
+        let (mut pivot, mut shift) = ([0.0f32; 3], [0.0f32; 3]);
+        (pivot[a], pivot[b]) = (al.pivot[0] as f32, al.pivot[1] as f32);
+        (shift[a], shift[b]) = (al.motion.shift[0] as f32, al.motion.shift[1] as f32);
+        LoopMotion { pivot: Vec3::from_array(pivot), turn: al.motion.turn as f32, shift: Vec2::new(shift[0], shift[2]) }
+    }
+
+    /// Where `cycles` loops (any number, fractions too) take the clip: the screw of the
+    /// loop's motion, so whole loops add up exactly and a fraction lies on the same path.
+    pub fn after(&self, cycles: f32) -> Transform {
+        let (a, b) = plane(1);
+        let s = [self.shift.x as f64, 0.0, self.shift.y as f64];
+        let m = Planar { turn: self.turn as f64, shift: [s[a], s[b]] }.fraction(cycles as f64);
+        let mut d = [0.0f32; 3];
+        (d[a], d[b]) = (m.shift[0] as f32, m.shift[1] as f32);
+        let rotation = Quat::from_rotation_y(m.turn as f32);
+        // turn about the pivot, then move
+        let translation = self.pivot + Vec3::from_array(d) - rotation * self.pivot;
+        Transform { translation, rotation, scale: Vec3::ONE }
+    }
+}
+
+/// Moves its entity by the root motion of the loop it plays ([`PlayLoop`]): the loop plays in
+/// place, and this puts its travel and turn back, so a walk loop walks on and a turning loop
+/// turns. Cleared when no loop plays; the entity stays where the last loop left it.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Reflect)]
+#[reflect(Component, Debug)]
+pub struct RootMotion {
+    /// The entity's transform when the loop began (set when a loop starts playing).
+    pub base: Option<Transform>,
+    /// The loop it was set for.
+    pub node: Option<AnimationNodeIndex>,
 }
 
 /// The loops found in a known clip's segments, at most one per segment, in time order.
@@ -98,18 +135,20 @@ pub fn loop_clips(
             return Vec::new();
         }
     };
-    let source = LoopSource::Skeleton(Bvh::from_posed(&motion.skeleton));
+    let source = LoopSource::skeleton(Bvh::from_posed(&motion.skeleton));
+    let (played, rejected) = match playable_loops(&source, &found, search.clip) {
+        Ok(p) => p,
+        Err(e) => {
+            warn!("no loops: {e}");
+            return Vec::new();
+        }
+    };
+    for r in rejected {
+        debug!("the loop of segment {} is left out: {}", r.segment, r.why);
+    }
     let mut out = Vec::new();
-    for l in found {
-        let opts = search.clip(posed.fps, l.end_frame - l.start_frame);
-        let looped = match source.periodic_poses(l.start_frame, l.end_frame, opts) {
-            Ok(p) => p,
-            Err(e) => {
-                warn!("the loop of segment {}: {e}", l.segment);
-                continue;
-            }
-        };
-        let (mut clip, _, _) = build_clip(&looped);
+    for (l, p) in played {
+        let (mut clip, _, _) = build_clip(&source.periodic_poses(&p.rows));
         let (start, end) = (l.start_time as f32, l.end_time as f32);
         for e in feet.iter().filter(|e| e.kind == FootEventKind::Strike) {
             let t = e.time as f32;
@@ -127,6 +166,7 @@ pub fn loop_clips(
             seam_steps: l.seam_steps as f32,
             clip,
             node,
+            motion: LoopMotion::of(p.alignment),
         });
     }
     out
@@ -175,5 +215,29 @@ pub fn play_segment_loops(
             a.pause();
         }
         *clock = ClipClock { node, duration, offset, ..*clock };
+    }
+}
+
+/// Moves entities with [`RootMotion`] by the loop they play: the entity's transform when the
+/// loop began, then the loop's motion over the cycles played so far (whole and part).
+pub fn apply_root_motion(
+    mut q: Query<(&mut RootMotion, &mut Transform, Option<&PlayLoop>, &SegmentLoops, &ClipClock)>,
+    players: Query<&AnimationPlayer>,
+) {
+    for (mut rm, mut transform, play, loops, clock) in &mut q {
+        let Some(l) = play.and_then(|p| loops.0.get(p.0)).filter(|l| l.node == clock.node) else {
+            if rm.base.is_some() {
+                *rm = RootMotion::default();
+            }
+            continue;
+        };
+        let Some(active) = players.get(clock.player).ok().and_then(|p| p.animation(clock.node)) else { continue };
+        if rm.node != Some(l.node) {
+            *rm = RootMotion { base: Some(*transform), node: Some(l.node) };
+        }
+        let len = l.end_time - l.start_time;
+        let cycles = active.completions() as f32 + (active.seek_time() / len).clamp(0.0, 1.0);
+        let base = rm.base.unwrap_or(*transform);
+        *transform = base.mul_transform(l.motion.after(cycles));
     }
 }

@@ -52,7 +52,7 @@ pub use components::{
 };
 pub use library::{LibraryClip, MotionLibrary, MotionLibraryLoader, PlayLibraryClip, PlayingLibraryClip};
 pub use live::{LiveSegmentation, SEEK_GAP_SECONDS, SegmenterError};
-pub use loops::{LoopSearch, PlayLoop, SegmentLoop, SegmentLoops};
+pub use loops::{LoopMotion, LoopSearch, PlayLoop, RootMotion, SegmentLoop, SegmentLoops};
 pub use spawn::{ClipClock, MotionClipRoot, MotionPlayback, PlayOnce};
 pub use stream::{MotionStream, Performer, StreamSource, StreamStatus};
 
@@ -122,6 +122,11 @@ impl Plugin for SegmentationPlugin {
             .register_type::<SegmenterError>()
             .register_type::<SegmentLoops>()
             .register_type::<PlayLoop>()
+            .register_type::<RootMotion>()
+            .add_systems(
+                PostUpdate,
+                loops::apply_root_motion.after(bevy::app::AnimationSystems).before(TransformSystems::Propagate),
+            )
             .configure_sets(
                 PostUpdate,
                 (MocapSegSystems::Segment, MocapSegSystems::Present).chain().after(TransformSystems::Propagate),

@@ -5,7 +5,8 @@ use crate::args::InputArgs;
 use anyhow::{Context, Result};
 use bevy_mocap_seg::analysis::feet::{FootContacts, foot_contacts};
 use bevy_mocap_seg::analysis::loops::find_loops;
-use bevy_mocap_seg::cut::loops::{LoopClipOptions, LoopSource, loop_name, write_loops};
+use bevy_mocap_seg::cut::loops::{LoopClipOptions, LoopSource};
+use bevy_mocap_seg::cut::playable::{loop_name, playable_loops, write_loops};
 use bevy_mocap_seg::method::contacts::{FootEventKind, FootOptions, Side};
 use bevy_mocap_seg::method::loops::LoopOptions;
 use clap::Args;
@@ -108,12 +109,15 @@ pub struct LoopsCmd {
     /// (each loop's `file` in the output names it).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// The clips stay in place: the root's horizontal travel over the loop is taken out.
-    #[arg(long, requires = "out")]
-    in_place: bool,
-    /// Ease the clips' seam over this many frames (0: the frames are the take's own).
-    #[arg(long, value_name = "FRAMES", default_value_t = 0, requires = "out")]
-    blend: usize,
+    /// Keep the take's own frames in the clips (by default they are made seamless: in place,
+    /// the loop's turn taken out, the seam eased, and only loops that then play without a
+    /// seam are listed).
+    #[arg(long)]
+    raw: bool,
+    /// Ease the clips' seam over this many frames instead of the automatic choice (at least
+    /// 0.1 s, more for a larger seam).
+    #[arg(long, value_name = "FRAMES", conflicts_with = "raw")]
+    blend: Option<usize>,
     /// Write to this file instead of standard output (never overwrites without --force).
     #[arg(long, short = 'o', value_name = "FILE")]
     output: Option<PathBuf>,
@@ -136,25 +140,34 @@ pub fn loops(cmd: &LoopsCmd) -> Result<()> {
     let found = find_loops(&clip, &opts, &loop_opts)
         .map_err(anyhow::Error::msg)
         .with_context(|| cmd.input.file.display().to_string())?;
-    let mut listed = serde_json::to_value(&found)?;
+    let source = LoopSource::of(&motion)?;
+    let opts = LoopClipOptions { raw: cmd.raw, blend: cmd.blend };
+    let (played, rejected) =
+        playable_loops(&source, &found, opts).with_context(|| cmd.input.file.display().to_string())?;
+    let mut listed = Vec::with_capacity(played.len());
+    for (l, p) in &played {
+        let mut v = serde_json::to_value(l)?;
+        v["blend_frames"] = serde_json::json!(p.blend);
+        v["played"] = serde_json::to_value(p.check)?;
+        v["root_motion"] = serde_json::to_value(p.root_motion)?;
+        listed.push(v);
+    }
     if let Some(dir) = &cmd.out {
-        let source = LoopSource::of(&motion)?;
         let stem = cmd.input.file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
         let segments = found.iter().map(|l| l.segment + 1).max().unwrap_or(0);
-        let names: Vec<String> = found.iter().map(|l| loop_name(stem, l, segments, source.extension())).collect();
-        let opts = LoopClipOptions { in_place: cmd.in_place, blend: cmd.blend };
-        write_loops(&source, &found, &names, dir, opts, cmd.force)
-            .with_context(|| cmd.input.file.display().to_string())?;
-        if let Some(list) = listed.as_array_mut() {
-            for (l, name) in list.iter_mut().zip(&names) {
-                l["file"] = serde_json::Value::String(dir.join(name).display().to_string());
-            }
+        let names: Vec<String> =
+            played.iter().map(|(l, _)| loop_name(stem, l, segments, source.extension())).collect();
+        write_loops(&source, &played, &names, dir, cmd.force).with_context(|| cmd.input.file.display().to_string())?;
+        for (l, name) in listed.iter_mut().zip(&names) {
+            l["file"] = serde_json::Value::String(dir.join(name).display().to_string());
         }
     }
     let mut text = serde_json::to_string_pretty(&serde_json::json!({
         "source": cmd.input.file.display().to_string(),
         "fps": clip.fps,
+        "in_place": !cmd.raw,
         "loops": listed,
+        "rejected": rejected,
     }))?;
     text.push('\n');
     crate::write_output(cmd.output.as_deref(), cmd.force, &text)

@@ -275,7 +275,7 @@ impl Bvh {
 }
 
 /// Local translation and rotation of a joint for one frame row.
-fn local_transform(j: &Joint, row: &[f64]) -> (DVec3, DQuat) {
+pub(crate) fn local_transform(j: &Joint, row: &[f64]) -> (DVec3, DQuat) {
     let mut t = DVec3::from_array(j.offset);
     let mut q = DQuat::IDENTITY;
     for (k, c) in j.channels.iter().enumerate() {
