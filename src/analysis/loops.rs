@@ -36,6 +36,10 @@ pub struct Loop {
     pub seam_steps: f64,
     /// How far the root travels over one loop, in the file's units (horizontal and vertical).
     pub root_travel: f64,
+    /// The frames it was searched in (its segment's, or its run of segments'): a clip made
+    /// of it stays inside them.
+    #[serde(skip)]
+    pub within: (usize, usize),
 }
 
 /// The loops of `clip`'s segments (segmented with `opts`), at most one per segment.
@@ -146,6 +150,7 @@ pub fn loops_in(
             step: l.step,
             seam_steps: l.steps(),
             root_travel: travel,
+            within: (from, to),
         });
     }
     Ok(out)

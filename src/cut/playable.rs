@@ -236,7 +236,8 @@ pub fn play(source: &LoopSource, start: usize, end: usize, opts: LoopClipOptions
 /// The loops of `found` made as `opts` say, each with its clip, and those that cannot be
 /// played seamlessly (or made) with why. The take's own frames (`raw`) are not judged.
 ///
-/// Where a loop begins within its cycle is free (a quarter of its length either way): the
+/// Where a loop begins within its cycle is free (a quarter of its length either way, inside
+/// the frames it was found in): the
 /// step from its last frame to its first is the take's own step into its first frame, which
 /// is fast in some phases of a cycle and slow in others, so the phase nearest the one found
 /// whose clip passes the checks is kept (its frames and times are the loop's).
@@ -257,8 +258,8 @@ pub fn playable_loops(
             let (Some(a), Some(b)) = (l.start_frame.checked_add_signed(k), l.end_frame.checked_add_signed(k)) else {
                 continue;
             };
-            // the seam measure reads the frame after the loop
-            if b >= frames {
+            // inside the frames it was found in (the seam measure reads the frame after it)
+            if a < l.within.0 || b > l.within.1 || b >= frames {
                 continue;
             }
             match play(source, a, b, opts) {

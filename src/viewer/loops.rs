@@ -112,6 +112,7 @@ mod tests {
             seam_steps: 0.0,
             clip: Handle::default(),
             node: AnimationNodeIndex::new(0),
+            motion: Default::default(),
         };
         let loops = [at(0), at(2)];
         let mid = |s: usize| (segs[s].start_time + segs[s].end_time) / 2.0;
