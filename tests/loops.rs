@@ -497,3 +497,79 @@ fn loops_lie_in_their_segments_and_a_one_way_motion_has_none() {
     assert_eq!(v["loops"].as_array().unwrap().len(), 0, "{v}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The library export's `_loop` clips, read back from `motions.glb` by the glTF loader: the
+/// seams and steps a player shows, and `database.json`'s root motion (a loop's the one taken
+/// out of it; any other clip's the take's own, its path as long as the root's).
+#[test]
+fn the_library_loops_play_without_a_seam_read_back_from_the_glb() {
+    use bevy_mocap_seg::analysis::{AnalysisOptions, analyze};
+    use bevy_mocap_seg::library::export::{ExportOptions, export};
+    use bevy_mocap_seg::library::{Library, Take};
+    use bevy_mocap_seg::motion::{AnimationChoice, LoadOptions, load};
+    let Some(data) = common::shared_data("the_library_loops_play_without_a_seam") else { return };
+    let dir = std::env::temp_dir().join(format!("mocap-seg-loops-glb-{}", std::process::id()));
+    let root = data.join("bandai2");
+    let files = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk-turn-left_elderly_001.bvh", "dataset-2_run_active_001.bvh"];
+    let opts = AnalysisOptions::default();
+    let mut lib = Library::new(root.clone(), format!("{opts:?}"));
+    for f in files {
+        let clip = load(&root.join(f), &LoadOptions::default()).unwrap();
+        lib.takes.push(Take::from_analysis(f.into(), &analyze(&clip, &opts).unwrap()).unwrap());
+    }
+    lib.group(opts.kinds.factor);
+    export(&lib, &dir, &ExportOptions::default(), true).unwrap();
+    let db: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("database.json")).unwrap()).unwrap();
+    let clips = db["clips"].as_array().unwrap();
+    let mut looped = 0;
+    for c in clips {
+        let take = load(&root.join(c["source"].as_str().unwrap()), &LoadOptions::default()).unwrap();
+        let hips = take.names.iter().position(|n| n == "Hips").unwrap();
+        let (a, b) = (c["start_frame"].as_u64().unwrap() as usize, c["end_frame"].as_u64().unwrap() as usize);
+        let rm = &c["root_motion"];
+        let forward = rm["forward"].as_array().unwrap();
+        assert_eq!(forward.len(), b - a, "{}", c["name"]);
+        if c["loop"] == false {
+            // the path the root motion walks is the root's own
+            assert_eq!(rm["in_place"], false);
+            let path: f64 = (a..b.min(take.frames - 1))
+                .map(|t| {
+                    let (p, q) = (take.point(t, hips), take.point(t + 1, hips));
+                    ((q[0] - p[0]).powi(2) + (q[2] - p[2]).powi(2)).sqrt()
+                })
+                .sum();
+            let walked: f64 = (0..forward.len())
+                .map(|k| forward[k].as_f64().unwrap().hypot(rm["left"][k].as_f64().unwrap()))
+                .sum();
+            assert!((walked - path).abs() <= 1e-6 * path.max(1.0), "{}: {walked} against {path}", c["name"]);
+            continue;
+        }
+        looped += 1;
+        assert_eq!(rm["in_place"], true);
+        let o = LoadOptions {
+            animation: Some(AnimationChoice::Name(c["name"].as_str().unwrap().into())),
+            source_fps: Some(c["fps"].as_f64().unwrap()),
+            ..Default::default()
+        };
+        let g = load(&dir.join("motions.glb"), &o).unwrap();
+        // the animation ends on its first pose again, one frame time after its last frame
+        assert_eq!(g.frames, b - a + 1, "{}", c["name"]);
+        let r = g.names.iter().position(|n| n == "Hips").unwrap();
+        let body: Vec<usize> = (0..g.points()).filter(|&p| g.names[p] != "joint_Root" && g.names[p] != "dataset-2_walk_normal_001").collect();
+        let pos: Vec<Vec<DVec3>> =
+            (0..g.frames - 1).map(|t| (0..g.points()).map(|p| DVec3::from_array(g.point(t, p))).collect()).collect();
+        let n = pos.len();
+        let rel = |i: usize, j: usize| rms(&pos[i], &pos[j], &body, Some((pos[i][r], pos[j][r])));
+        let full = |i: usize, j: usize| rms(&pos[i], &pos[j], &body, None);
+        let seam = rel(n - 1, 0) / median((1..n).map(|t| rel(t - 1, t)).collect());
+        let root_seam = (pos[n - 1][r] - pos[0][r]).length() / median((1..n).map(|t| full(t - 1, t)).collect());
+        let all: Vec<usize> = (0..take.points()).filter(|&p| take.names[p] != "joint_Root").collect();
+        let tp = |t: usize| -> Vec<DVec3> { (0..take.points()).map(|p| DVec3::from_array(take.point(t, p))).collect() };
+        let largest = (a..b).map(|t| rms(&tp(t), &tp(t + 1), &all, None)).fold(0.0, f64::max);
+        let inside = (1..n).map(|t| full(t - 1, t)).fold(0.0, f64::max);
+        assert!(seam <= 1.5 && root_seam <= 1.5, "{}: seams {seam:.2}, {root_seam:.2}", c["name"]);
+        assert!(inside <= 3.0 * largest, "{}: a step {:.2} of the take's largest", c["name"], inside / largest);
+    }
+    assert!(looped >= 3, "every take has a loop: {looped}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -59,24 +59,35 @@ fn check(loop_opts: &LoopOptions) -> Result<(), ParamError> {
 }
 
 /// The loops of the segments of `a`, an analysis of `clip` already made.
+pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
+    let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * clip.fps).round() as usize;
+    let spans: Vec<(usize, usize, usize, Option<usize>)> = a.levels[0]
+        .segments
+        .iter()
+        .map(|s| (s.index, to_source(s.start_frame), to_source(s.end_frame).min(clip.frames), s.kind))
+        .collect();
+    loops_in_segments(clip, &spans, loop_opts)
+}
+
+/// The loops of segments `(segment, start_frame, end_frame, kind)` of `clip` (its own frames,
+/// end exclusive), at most one per segment.
 ///
 /// A motion cut into segments each shorter than its cycle (a short run cut every half
 /// second) has no loop in any one of them: where consecutive segments are of one kind and
 /// none of them has a loop, their span together is searched (the loop is listed under the
 /// first of them).
-pub fn loops_of(clip: &Clip, a: &Analysis, loop_opts: &LoopOptions) -> Result<Vec<Loop>, ParamError> {
-    let to_source = |analysis_frame: usize| ((analysis_frame as f64 / a.fps) * clip.fps).round() as usize;
-    let segments = &a.levels[0].segments;
-    let spans: Vec<(usize, usize, usize)> = segments
-        .iter()
-        .map(|s| (s.index, to_source(s.start_frame), to_source(s.end_frame).min(clip.frames)))
-        .collect();
+pub fn loops_in_segments(
+    clip: &Clip,
+    segments: &[(usize, usize, usize, Option<usize>)],
+    loop_opts: &LoopOptions,
+) -> Result<Vec<Loop>, ParamError> {
+    let spans: Vec<(usize, usize, usize)> = segments.iter().map(|&(i, a, b, _)| (i, a, b)).collect();
     let mut found = loops_in(clip, &spans, loop_opts)?;
     let mut runs = Vec::new();
     let mut i = 0;
     while i < segments.len() {
         let mut j = i + 1;
-        while j < segments.len() && segments[j].kind.is_some() && segments[j].kind == segments[i].kind {
+        while j < segments.len() && segments[j].3.is_some() && segments[j].3 == segments[i].3 && segments[j].1 == segments[j - 1].2 {
             j += 1;
         }
         if j - i > 1 && !found.iter().any(|l| (spans[i].0..=spans[j - 1].0).contains(&l.segment)) {

@@ -14,7 +14,7 @@ use super::features::{FEATURE_NAMES, FeatureTrack, WIDTH, normalisation};
 use super::mirror::{find_mirrors, mirror_clip, mirror_posed};
 use crate::analysis::body_rig;
 use crate::analysis::feet::foot_contacts;
-use crate::analysis::loops::loops_in;
+use crate::analysis::loops::loops_in_segments;
 use crate::cut::loops::{LoopClipOptions, LoopSource};
 use crate::cut::playable::{RootMotion, playable_loops};
 use crate::cut::{CutError, prepare_folder};
@@ -122,8 +122,10 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let frame = |t: f64| ((t * fps).round() as usize).min(clip.frames);
         let spans: Vec<(usize, usize, usize)> =
             take.segments.iter().map(|s| (s.segment, frame(s.start_time), frame(s.end_time))).collect();
+        let kinded: Vec<(usize, usize, usize, Option<usize>)> =
+            spans.iter().enumerate().map(|(k, &(s, a, b))| (s, a, b, kinds.and_then(|kk| kk.get(item + k)).copied())).collect();
         let loops = match &opts.loops {
-            Some(o) => loops_in(&clip, &spans, o).map_err(|e| failed(&path, e))?,
+            Some(o) => loops_in_segments(&clip, &kinded, o).map_err(|e| failed(&path, e))?,
             None => Vec::new(),
         };
         let source = LoopSource::of(&motion).map_err(|e| CutError::Loop(e.to_string()))?;
