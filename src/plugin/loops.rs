@@ -232,11 +232,14 @@ pub fn apply_root_motion(
             continue;
         };
         let Some(active) = players.get(clock.player).ok().and_then(|p| p.animation(clock.node)) else { continue };
-        if rm.node != Some(l.node) {
-            *rm = RootMotion { base: Some(*transform), node: Some(l.node) };
-        }
         let len = l.end_time - l.start_time;
         let cycles = active.completions() as f32 + (active.seek_time() / len).clamp(0.0, 1.0);
+        if rm.node != Some(l.node) {
+            // where the entity is now is where the loop is now (it may start part way in)
+            let undo = l.motion.after(cycles).to_matrix().inverse();
+            let base = Transform::from_matrix(transform.to_matrix() * undo);
+            *rm = RootMotion { base: Some(base), node: Some(l.node) };
+        }
         let base = rm.base.unwrap_or(*transform);
         *transform = base.mul_transform(l.motion.after(cycles));
     }

@@ -51,6 +51,70 @@ fn a_loop_plays_over_and_over_without_a_jump() {
     assert!((l.start_time..l.end_time + 0.1).contains(&t), "the take goes on at {t}");
 }
 
+/// [`RootMotion`] puts a loop's travel back: the bundled walk's straightest loop played three
+/// times over moves the skeleton three times the take's travel over that loop (its root from
+/// frame `start` to frame `end` in the file, read by the loader) within 1 %, with no jump in any
+/// joint's world position where it wraps.
+#[test]
+fn root_motion_walks_a_loop_on_as_the_take_did() {
+    use bevy_mocap_seg::plugin::RootMotion;
+    let mut app = headless_app();
+    let (e, _) = spawn_known(&mut app, "86_01.amc", Segmenter::default(), false);
+    app.world_mut().entity_mut(e).insert(LoopSearch::default());
+    wait_spawned(&mut app, e);
+    update_until(&mut app, |app| app.world().get::<SegmentLoops>(e).is_some());
+    let loops = app.world().get::<SegmentLoops>(e).unwrap().0.clone();
+    let (k, l) = loops
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| l.motion.shift.length() > 0.5)
+        .min_by(|a, b| a.1.motion.turn.abs().total_cmp(&b.1.motion.turn.abs()))
+        .expect("a loop that travels");
+    let clip = load(&common::asset("86_01.amc"), &LoadOptions::default()).unwrap();
+    let root = clip.names.iter().position(|n| n == "root").unwrap();
+    let fps = clip.fps as f32;
+    let (a, b) = ((l.start_time * fps).round() as usize, (l.end_time * fps).round() as usize);
+    let (p, q) = (clip.point(a, root), clip.point(b, root));
+    let travel = ((q[0] - p[0]).powi(2) + (q[2] - p[2]).powi(2)).sqrt() as f32;
+    app.world_mut().entity_mut(e).insert((PlayLoop(k), RootMotion::default()));
+    let joints = app.world().get::<SkeletonJoints>(e).unwrap().joints.clone();
+    let pose = |app: &App| -> Vec<Vec3> {
+        joints.iter().map(|&j| app.world().get::<GlobalTransform>(j).unwrap().translation()).collect()
+    };
+    let len = l.end_time - l.start_time;
+    app.update();
+    let (mut poses, mut times, mut cycles, mut places) = (vec![pose(&app)], vec![], vec![], vec![]);
+    for _ in 0..(3.6 * len as f64 * FPS) as usize {
+        app.update();
+        let clock = *app.world().get::<ClipClock>(e).unwrap();
+        let player = app.world().get::<AnimationPlayer>(e).unwrap();
+        let active = player.animation(clock.node).unwrap();
+        times.push(clock.clip_time(player).unwrap());
+        cycles.push(active.completions() as f32 + active.seek_time() / len);
+        places.push(app.world().get::<Transform>(e).unwrap().translation);
+        poses.push(pose(&app));
+    }
+    let wraps = assert_no_jump_where_it_wraps(&poses, &times);
+    assert!(wraps.len() >= 3, "{wraps:?}");
+    // from the first sample to the one after the third wrap, as many loops as the clock ran
+    let (i, j) = (0, wraps[2]);
+    let moved = (places[j] - places[i]).xz().length();
+    let want = (cycles[j] - cycles[i]) * travel;
+    println!("root motion: moved {moved} in {} loops of {travel} (turn {} rad a loop)", cycles[j] - cycles[i], l.motion.turn);
+    assert!((moved - want).abs() <= 0.01 * want, "moved {moved} in {} loops of {travel}", cycles[j] - cycles[i]);
+    // the skeleton's root goes with it
+    let r = joints.iter().position(|&j| app.world().get::<Name>(j).is_some_and(|n| n.as_str() == "root")).unwrap();
+    let walked = (poses[j + 1][r] - poses[i + 1][r]).xz().length();
+    assert!((walked - want).abs() <= 0.01 * want + 0.02 * travel, "the root walked {walked}, {want} wanted");
+    // no loop playing: the entity stays where it is
+    app.world_mut().entity_mut(e).remove::<PlayLoop>();
+    app.update();
+    let here = app.world().get::<Transform>(e).unwrap().translation;
+    app.update();
+    assert_eq!(app.world().get::<Transform>(e).unwrap().translation, here);
+    assert!(app.world().get::<RootMotion>(e).unwrap().base.is_none());
+}
+
 /// A loop of an exported motion library ([`MotionLibrary`], [`PlayLibraryClip`]) plays twice
 /// over on its take's skeleton in the GLB's scene with no pose jump where it starts again
 /// (no step larger than the loop's own).
