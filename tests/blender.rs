@@ -48,7 +48,8 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let o = common::run(&["convert", "assets/86_01.amc", "-o", walk.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let loops = dir.join("86_01_loops.json");
-    let o = common::run(&["loops", walk.to_str().unwrap(), "-o", loops.to_str().unwrap()]);
+    let clips = dir.join("loop_clips");
+    let o = common::run(&["loops", walk.to_str().unwrap(), "-o", loops.to_str().unwrap(), "--out", clips.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let found: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&loops).unwrap()).unwrap();
     // the add-on runs mocap-seg itself too: the binary under test comes first on PATH
@@ -76,6 +77,8 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     let loops = found["loops"].as_array().unwrap();
     assert!(!loops.is_empty(), "the walking take has loops: {found}");
     assert_eq!(report["loop_actions"].as_array().unwrap().len(), loops.len());
+    assert_eq!(report["loop_seams"].as_array().unwrap().len(), loops.len());
+    println!("the loops' seams as Blender poses them, in median steps: {}", report["loop_seams"]);
     // the FBX Blender wrote, read by the project's own loader: the whole take and one take
     // per segment, each as long as its segment
     let fbx = dir.join("segments.fbx");

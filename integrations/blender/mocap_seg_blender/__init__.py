@@ -282,11 +282,40 @@ def loop_name(take, segment, count, start, end):
     return f"{take}_{segment:0{width}d}_loop_{start}-{end - 1}"
 
 
+def _clip_action(context, path):
+    """The action Blender's BVH importer makes of a loop clip `mocap-seg loops --out` wrote
+    (a temporary armature, removed again; the scene's rate and range left as they are)."""
+    import io_anim_bvh.import_bvh as importer
+    # Debian's Blender 3.4 on Python 3.11: the importer's open(path, 'rU') fails without this
+    importer.open = lambda p, mode="r", *a, **k: open(p, mode.replace("U", ""), *a, **k)
+    active = context.view_layer.objects.active
+    before = set(bpy.data.objects)
+    bpy.ops.import_anim.bvh(filepath=path, update_scene_fps=False, update_scene_duration=False, frame_start=1)
+    made = [o for o in bpy.data.objects if o not in before]
+    arm = next((o for o in made if o.type == "ARMATURE"), None)
+    if arm is None or not arm.animation_data or not arm.animation_data.action:
+        raise SegmentsError(f"{path}: Blender's BVH importer made no action of it")
+    action = arm.animation_data.action
+    # (the importer names it after the file, the name the loop's own action takes)
+    action.name = "mocap_seg_clip"
+    for o in made:
+        data = o.data
+        bpy.data.objects.remove(o)
+        if data is not None and data.users == 0:
+            bpy.data.armatures.remove(data)
+    context.view_layer.objects.active = active
+    return action
+
+
 def import_loops(context, path, armature):
-    """Imports a `mocap-seg loops` file onto `armature`: per loop an Action holding the loop's
-    frames only, its frame range the loop (the end is the frame where the next cycle starts,
-    as Blender's cyclic actions count it), keyed again at that end with the first frame's
-    values, and a Cycles modifier on every F-curve, so it plays as a seamless loop.
+    """Imports a `mocap-seg loops --out DIR` file onto `armature`: per loop an Action holding
+    the loop's clip as mocap-seg wrote it (seamless: in place, its turn taken out, its seam
+    eased, so Blender plays what a game plays; `--raw` clips hold the take's own frames), its
+    frame range the loop at the take's frames (the end is the frame where the next cycle
+    starts, as Blender's cyclic actions count it), keyed again at that end with the first
+    frame's values, and a Cycles modifier on every F-curve. The root motion taken out is kept
+    on the action (`mocap_seg_root_forward`, `_left`, `_turn_deg`: per frame, in the
+    character's frame, the file's units and degrees).
     Returns (name, frame_start, frame_end) of each action made."""
     with open(path) as f:
         doc = json.load(f)
@@ -304,13 +333,16 @@ def import_loops(context, path, armature):
     made = []
     for lp in doc["loops"]:
         a, b = lp["start_frame"], lp["end_frame"]
+        if not lp.get("file"):
+            raise SegmentsError(f"{path}: the loop {a}-{b - 1} has no clip (run `mocap-seg loops --out DIR`)")
+        clip = _clip_action(context, lp["file"])
         start, end = first + a * scale, first + b * scale
         act = bpy.data.actions.new(loop_name(take, lp["segment"], count, a, b))
         act.use_fake_user = True
-        frames = [first + t * scale for t in range(a, b)]
-        for fc in src.fcurves:
+        frames = [start + k * scale for k in range(b - a)]
+        for fc in clip.fcurves:
             new = act.fcurves.new(fc.data_path, index=fc.array_index, action_group=fc.group.name if fc.group else "")
-            values = [fc.evaluate(t) for t in frames] + [fc.evaluate(start)]
+            values = [fc.evaluate(1 + k) for k in range(b - a)] + [fc.evaluate(1)]
             new.keyframe_points.add(len(values))
             co = [c for t, v in zip(frames + [end], values) for c in (t, v)]
             new.keyframe_points.foreach_set("co", co)
@@ -318,10 +350,15 @@ def import_loops(context, path, armature):
                 k.interpolation = "LINEAR"
             new.update()
             new.modifiers.new("CYCLES")
+        bpy.data.actions.remove(clip)
         act.use_frame_range = True
         act.frame_start, act.frame_end = start, end
         if hasattr(act, "use_cyclic"):
             act.use_cyclic = True
+        rm = lp.get("root_motion")
+        if rm:
+            for key in ("forward", "left", "turn_deg"):
+                act[f"mocap_seg_root_{key}"] = rm[key]
         made.append((act.name, act.frame_start, act.frame_end))
     return made
 
@@ -333,7 +370,9 @@ def loops_file(context, take_path, armature, binary="mocap-seg", extra_args=()):
         raise SegmentsError(f"{binary} is not on PATH")
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, os.path.splitext(os.path.basename(take_path))[0] + ".json")
-        r = subprocess.run([exe, "loops", take_path, "-o", out, *extra_args], capture_output=True, text=True)
+        clips = os.path.join(d, "clips")
+        cmd = [exe, "loops", take_path, "-o", out, "--out", clips, *extra_args]
+        r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
             raise SegmentsError(r.stderr.strip() or f"mocap-seg exited with {r.returncode}")
         return import_loops(context, out, armature)

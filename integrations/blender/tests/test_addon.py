@@ -7,8 +7,8 @@ the File > Import operator, checks marker frames and action ranges against the J
 FBX with all actions, re-imports it and checks one take per segment of the right length, and
 runs `mocap-seg` itself (on PATH) through the add-on, for segments and for foot contacts
 (markers against CONTACTS.json, `mocap-seg contacts`' own output), and imports the loops of a
-walking take (LOOPS.json, `mocap-seg loops`' output): one cyclic action per loop whose frames
-are the take's and repeat with the loop's period. Writes OUT_DIR/report.json; any failed
+walking take (LOOPS.json, `mocap-seg loops --out`' output): one cyclic action per loop holding
+the clip mocap-seg wrote, seamless as Blender poses it. Writes OUT_DIR/report.json; any failed
 check raises, which makes Blender exit with 1."""
 import json
 import os
@@ -113,7 +113,8 @@ if cut_index:
     assert [(n, a, b) for n, a, b in made["actions"]] == report["actions"], (made["actions"], report["actions"])
     report["cut_index_actions"] = made["actions"]
 
-# loops: an action per loop, the take's own frames, repeating with the loop's period
+# loops: an action per loop, the clip mocap-seg wrote, repeating with the loop's period and
+# seamless as Blender itself poses it (a third forward kinematics: the bones' world heads)
 if loops_path:
     fresh()
     arm = import_take(loop_take)
@@ -124,6 +125,11 @@ if loops_path:
     assert len(made) == len(loops) > 0, (made, loops)
     stem = os.path.splitext(os.path.basename(loop_take))[0]
     count = max(lp["segment"] for lp in loops) + 1
+    bones = arm.pose.bones
+    root = next(b for b in bones if b.parent is None)
+    while len(root.children) == 1:
+        root = root.children[0]
+    seams = []
     for (name, start, end), lp in zip(made, loops):
         a, b = lp["start_frame"], lp["end_frame"]
         assert name == mocap_seg.loop_name(stem, lp["segment"], count, a, b), name
@@ -132,12 +138,26 @@ if loops_path:
         assert len(act.fcurves) == len(src.fcurves)
         for fc in act.fcurves:
             assert [m.type for m in fc.modifiers] == ["CYCLES"], (name, fc.data_path)
-            orig = src.fcurves.find(fc.data_path, index=fc.array_index)
             for k in (0, 1, (b - a) // 2, b - a - 1):
-                # the loop's frames are the take's, and one period later they come again
                 v = fc.evaluate(start + k)
-                assert abs(v - orig.evaluate(first + a + k)) < 1e-4, (name, fc.data_path, k)
                 assert abs(fc.evaluate(end + k) - v) < 1e-4, (name, fc.data_path, k, "not cyclic")
+        assert abs(act["mocap_seg_root_forward"] - lp["root_motion"]["forward"]) < 1e-6, name
+        arm.animation_data.action = act
+        poses = []
+        for f in range(int(start), int(end) + 1):
+            bpy.context.scene.frame_set(f)
+            w = arm.matrix_world
+            poses.append([w @ pb.head for pb in bones] + [w @ root.head])
+
+        def rel(i, j):
+            p, q = poses[i], poses[j]
+            return (sum(((x - p[-1]) - (y - q[-1])).length_squared for x, y in zip(p[:-1], q[:-1])) / len(bones)) ** 0.5
+
+        steps = sorted(rel(i, i + 1) for i in range(len(poses) - 2))
+        seam = rel(len(poses) - 2, len(poses) - 1) / steps[len(steps) // 2]
+        seams.append(round(seam, 2))
+        assert seam <= 1.5, (name, "the pose jumps where it wraps", seam)
+    report["loop_seams"] = seams
     report["loop_actions"] = made
     # the add-on running `mocap-seg loops` itself: the same actions
     fresh()
