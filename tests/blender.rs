@@ -49,7 +49,14 @@ fn the_blender_add_on_imports_segments_and_exports_one_take_per_segment() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let loops = dir.join("86_01_loops.json");
     let clips = dir.join("loop_clips");
-    let o = common::run(&["loops", walk.to_str().unwrap(), "-o", loops.to_str().unwrap(), "--out", clips.to_str().unwrap()]);
+    let o = common::run(&[
+        "loops",
+        walk.to_str().unwrap(),
+        "-o",
+        loops.to_str().unwrap(),
+        "--out",
+        clips.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let found: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&loops).unwrap()).unwrap();
     // the add-on runs mocap-seg itself too: the binary under test comes first on PATH

@@ -101,11 +101,19 @@ fn every_loop_clip_plays_without_a_seam_read_back_by_a_second_fk() {
                 (0..source.points()).map(|p| DVec3::from_array(source.point(t, p))).collect()
             };
             let all: Vec<usize> = (0..source.points()).collect();
-            let take_largest = (a..b.min(source.frames - 1)).map(|t| rms(&sp(t), &sp(t + 1), &all, None)).fold(0.0, f64::max);
-            table.push(format!("{name} {a}-{b}: seam {seam:.2}, root {root_seam:.2}, inside {:.2}", inside / take_largest));
+            let take_largest =
+                (a..b.min(source.frames - 1)).map(|t| rms(&sp(t), &sp(t + 1), &all, None)).fold(0.0, f64::max);
+            table.push(format!(
+                "{name} {a}-{b}: seam {seam:.2}, root {root_seam:.2}, inside {:.2}",
+                inside / take_largest
+            ));
             assert!(seam <= 1.5, "{name} {a}..{b}: the pose's seam is {seam:.2} steps");
             assert!(root_seam <= 1.5, "{name} {a}..{b}: the root's seam is {root_seam:.2} steps");
-            assert!(inside <= 3.0 * take_largest, "{name} {a}..{b}: a step inside is {:.2} of the take's largest", inside / take_largest);
+            assert!(
+                inside <= 3.0 * take_largest,
+                "{name} {a}..{b}: a step inside is {:.2} of the take's largest",
+                inside / take_largest
+            );
         }
     }
     println!("{}", table.join("\n"));
@@ -136,7 +144,10 @@ fn a_turning_loop_is_turned_back_and_its_root_motion_is_the_takes() {
         let path = data.join("bandai2").join(take);
         let src = Fk::read(&path);
         let sp = src.frames();
-        let (l, r) = (src.names.iter().position(|n| n == "UpperLeg_L").unwrap(), src.names.iter().position(|n| n == "UpperLeg_R").unwrap());
+        let (l, r) = (
+            src.names.iter().position(|n| n == "UpperLeg_L").unwrap(),
+            src.names.iter().position(|n| n == "UpperLeg_R").unwrap(),
+        );
         let root = src.body_root();
         let v = loops(&path, &dir.join(take), &[]);
         for lp in v["loops"].as_array().unwrap() {
@@ -167,7 +178,10 @@ fn a_turning_loop_is_turned_back_and_its_root_motion_is_the_takes() {
             let cp = clip.frames();
             let drift = wrap(heading(&cp[cp.len() - 1], l, r) - heading(&cp[0], l, r)).to_degrees();
             let step = turn / (b - a) as f64;
-            assert!(drift.abs() < 5.0 + 3.0 * step.abs(), "{take} {a}..{b}: the clip turns {drift} degrees (the take {turn})");
+            assert!(
+                drift.abs() < 5.0 + 3.0 * step.abs(),
+                "{take} {a}..{b}: the clip turns {drift} degrees (the take {turn})"
+            );
             if turn.abs() > 30.0 {
                 turned += 1;
             }
@@ -206,7 +220,11 @@ fn raw_clips_hold_the_takes_frames() {
     // a marker table: CSV clips whose values are the take's, exactly
     let csv = dir.join("take.csv");
     std::fs::create_dir_all(&dir).unwrap();
-    assert!(common::run(&["positions", take.to_str().unwrap(), "--fps", "30", "-o", csv.to_str().unwrap()]).status.success());
+    assert!(
+        common::run(&["positions", take.to_str().unwrap(), "--fps", "30", "-o", csv.to_str().unwrap()])
+            .status
+            .success()
+    );
     let table = load(&csv, &LoadOptions::default()).unwrap();
     let v = loops(&csv, &dir.join("csv"), &["--raw"]);
     let found = v["loops"].as_array().unwrap();
@@ -229,7 +247,8 @@ fn raw_clips_hold_the_takes_frames() {
         let travel = l["root_travel"].as_f64().unwrap();
         assert!((d.x * d.x + d.z * d.z).sqrt() < 0.1 * travel.max(0.05), "{l}: the markers travel {d}");
     }
-    let o = common::run(&["loops", csv.to_str().unwrap(), "--out", dir.join("none").to_str().unwrap(), "--blend", "10000"]);
+    let o =
+        common::run(&["loops", csv.to_str().unwrap(), "--out", dir.join("none").to_str().unwrap(), "--blend", "10000"]);
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("longer than half the loop") && err.lines().count() == 1, "{err}");
@@ -295,13 +314,27 @@ fn a_static_reference_joint_above_the_root_changes_nothing() {
         j.parent = Some(j.parent.map_or(0, |p| p + 1));
         j.first_channel += 6;
     }
-    let channels =
-        vec![Channel::Xposition, Channel::Yposition, Channel::Zposition, Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+    let channels = vec![
+        Channel::Xposition,
+        Channel::Yposition,
+        Channel::Zposition,
+        Channel::Zrotation,
+        Channel::Xrotation,
+        Channel::Yrotation,
+    ];
     with.joints.insert(
         0,
-        Joint { name: "reference".into(), parent: None, offset: [0.0; 3], channels, first_channel: 0, end_sites: vec![] },
+        Joint {
+            name: "reference".into(),
+            parent: None,
+            offset: [0.0; 3],
+            channels,
+            first_channel: 0,
+            end_sites: vec![],
+        },
     );
-    with.motion = cmu.motion.chunks_exact(width).flat_map(|r| [0.0; 6].iter().chain(r).copied().collect::<Vec<_>>()).collect();
+    with.motion =
+        cmu.motion.chunks_exact(width).flat_map(|r| [0.0; 6].iter().chain(r).copied().collect::<Vec<_>>()).collect();
     let referenced = dir.join("86_01_reference.bvh");
     std::fs::write(&referenced, with.write(0..with.frames)).unwrap();
     let (a, b) = (answers(&plain), answers(&referenced));
@@ -390,7 +423,8 @@ fn the_library_loops_play_without_a_seam_read_back_from_the_glb() {
     let Some(data) = common::shared_data("the_library_loops_play_without_a_seam") else { return };
     let dir = std::env::temp_dir().join(format!("mocap-seg-loops-glb-{}", std::process::id()));
     let root = data.join("bandai2");
-    let files = ["dataset-2_walk_normal_001.bvh", "dataset-2_walk-turn-left_elderly_001.bvh", "dataset-2_run_active_001.bvh"];
+    let files =
+        ["dataset-2_walk_normal_001.bvh", "dataset-2_walk-turn-left_elderly_001.bvh", "dataset-2_run_active_001.bvh"];
     let opts = AnalysisOptions::default();
     let mut lib = Library::new(root.clone(), format!("{opts:?}"));
     for f in files {
@@ -418,9 +452,8 @@ fn the_library_loops_play_without_a_seam_read_back_from_the_glb() {
                     ((q[0] - p[0]).powi(2) + (q[2] - p[2]).powi(2)).sqrt()
                 })
                 .sum();
-            let walked: f64 = (0..forward.len())
-                .map(|k| forward[k].as_f64().unwrap().hypot(rm["left"][k].as_f64().unwrap()))
-                .sum();
+            let walked: f64 =
+                (0..forward.len()).map(|k| forward[k].as_f64().unwrap().hypot(rm["left"][k].as_f64().unwrap())).sum();
             assert!((walked - path).abs() <= 1e-6 * path.max(1.0), "{}: {walked} against {path}", c["name"]);
             continue;
         }
@@ -435,7 +468,9 @@ fn the_library_loops_play_without_a_seam_read_back_from_the_glb() {
         // the animation ends on its first pose again, one frame time after its last frame
         assert_eq!(g.frames, b - a + 1, "{}", c["name"]);
         let r = g.names.iter().position(|n| n == "Hips").unwrap();
-        let body: Vec<usize> = (0..g.points()).filter(|&p| g.names[p] != "joint_Root" && g.names[p] != "dataset-2_walk_normal_001").collect();
+        let body: Vec<usize> = (0..g.points())
+            .filter(|&p| g.names[p] != "joint_Root" && g.names[p] != "dataset-2_walk_normal_001")
+            .collect();
         let pos: Vec<Vec<DVec3>> =
             (0..g.frames - 1).map(|t| (0..g.points()).map(|p| DVec3::from_array(g.point(t, p))).collect()).collect();
         let n = pos.len();

@@ -87,7 +87,11 @@ pub fn loops_in_segments(
     let mut i = 0;
     while i < segments.len() {
         let mut j = i + 1;
-        while j < segments.len() && segments[j].3.is_some() && segments[j].3 == segments[i].3 && segments[j].1 == segments[j - 1].2 {
+        while j < segments.len()
+            && segments[j].3.is_some()
+            && segments[j].3 == segments[i].3
+            && segments[j].1 == segments[j - 1].2
+        {
             j += 1;
         }
         if j - i > 1 && !found.iter().any(|l| (spans[i].0..=spans[j - 1].0).contains(&l.segment)) {
@@ -131,8 +135,12 @@ pub fn loops_in(
         Some(r) => filled.point(0, r),
         None => centroid(&filled, 0),
     };
-    let size_cm =
-        filled.format.spec().metres_per_unit.zip(body_size(filled.frame(0), filled.points(), root0, &rig.outside)).map(|(m, s)| 100.0 * m * s);
+    let size_cm = filled
+        .format
+        .spec()
+        .metres_per_unit
+        .zip(body_size(filled.frame(0), filled.points(), root0, &rig.outside))
+        .map(|(m, s)| 100.0 * m * s);
     let mut out = Vec::new();
     for &(segment, from, to) in spans {
         let to = to.min(filled.frames);

@@ -206,11 +206,7 @@ impl LoopSource {
             (Some(l0), Some(l1)) => angle_between(l0, l1),
             _ => 0.0,
         };
-        Alignment {
-            up: self.up,
-            pivot: [r0[a], r0[b]],
-            motion: Planar { turn, shift: [r1[a] - r0[a], r1[b] - r0[b]] },
-        }
+        Alignment { up: self.up, pivot: [r0[a], r0[b]], motion: Planar { turn, shift: [r1[a] - r0[a], r1[b] - r0[b]] } }
     }
 
     /// Frame `t` of the take with `al` taken out at `f` of the way through its loop; `near`

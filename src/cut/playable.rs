@@ -37,7 +37,10 @@ impl PlayCheck {
     /// Why the clip does not play seamlessly, or `None` if it does.
     pub fn why(&self) -> Option<String> {
         if !(self.seam_steps <= MAX_SEAM_STEPS) {
-            Some(format!("the pose jumps where the loop wraps: {:.1} steps (at most {MAX_SEAM_STEPS})", self.seam_steps))
+            Some(format!(
+                "the pose jumps where the loop wraps: {:.1} steps (at most {MAX_SEAM_STEPS})",
+                self.seam_steps
+            ))
         } else if !(self.root_seam_steps <= MAX_SEAM_STEPS) {
             Some(format!(
                 "the root jumps where the loop wraps: {:.1} steps (at most {MAX_SEAM_STEPS})",
@@ -151,7 +154,15 @@ pub fn measure(source: &LoopSource, clip: &[[f64; 3]], take: &[[f64; 3]]) -> Pla
     let largest = (0..frames.saturating_sub(1)).map(|i| full(clip, i)).fold(0.0, f64::max);
     let take_frames = take.len() / n.0.max(1);
     let take_largest = (0..take_frames.saturating_sub(1)).map(|i| full(take, i)).fold(0.0, f64::max);
-    let ratio = |x: f64, u: f64| if u > 0.0 { x / u } else if x > 0.0 { f64::INFINITY } else { 0.0 };
+    let ratio = |x: f64, u: f64| {
+        if u > 0.0 {
+            x / u
+        } else if x > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
+    };
     PlayCheck {
         seam_steps: ratio(rel(frames - 1, 0), rel_unit),
         root_seam_steps: ratio(root_step, unit),
@@ -233,6 +244,9 @@ pub fn play(source: &LoopSource, start: usize, end: usize, opts: LoopClipOptions
     Ok(Playable { rows, blend, check, alignment: Some(al), root_motion: Some(root_motion) })
 }
 
+/// The loops that play, each with its clip, and those that do not, with why.
+pub type Playables = (Vec<(Loop, Playable)>, Vec<Rejected>);
+
 /// The loops of `found` made as `opts` say, each with its clip, and those that cannot be
 /// played seamlessly (or made) with why. The take's own frames (`raw`) are not judged.
 ///
@@ -241,15 +255,12 @@ pub fn play(source: &LoopSource, start: usize, end: usize, opts: LoopClipOptions
 /// step from its last frame to its first is the take's own step into its first frame, which
 /// is fast in some phases of a cycle and slow in others, so the phase nearest the one found
 /// whose clip passes the checks is kept (its frames and times are the loop's).
-pub fn playable_loops(
-    source: &LoopSource,
-    found: &[Loop],
-    opts: LoopClipOptions,
-) -> Result<(Vec<(Loop, Playable)>, Vec<Rejected>), CutError> {
+pub fn playable_loops(source: &LoopSource, found: &[Loop], opts: LoopClipOptions) -> Result<Playables, CutError> {
     let (mut kept, mut rejected) = (Vec::new(), Vec::new());
     let frames = source.frames();
     for l in found {
-        let reject = |why: String| Rejected { segment: l.segment, start_frame: l.start_frame, end_frame: l.end_frame, why };
+        let reject =
+            |why: String| Rejected { segment: l.segment, start_frame: l.start_frame, end_frame: l.end_frame, why };
         let len = l.end_frame - l.start_frame;
         let shifts = (0..=len / 4).flat_map(|k| [k as isize, -(k as isize)]).skip(1);
         let mut first_why = None;
@@ -282,7 +293,8 @@ pub fn playable_loops(
         match made {
             Some((a, b, p)) => {
                 let fps = source.fps;
-                let shifted = Loop { start_frame: a, end_frame: b, start_time: a as f64 / fps, end_time: b as f64 / fps, ..*l };
+                let shifted =
+                    Loop { start_frame: a, end_frame: b, start_time: a as f64 / fps, end_time: b as f64 / fps, ..*l };
                 kept.push((shifted, p));
             }
             None => rejected.push(reject(first_why.unwrap_or_else(|| "no room in the take for its clip".into()))),

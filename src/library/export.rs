@@ -122,8 +122,11 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let frame = |t: f64| ((t * fps).round() as usize).min(clip.frames);
         let spans: Vec<(usize, usize, usize)> =
             take.segments.iter().map(|s| (s.segment, frame(s.start_time), frame(s.end_time))).collect();
-        let kinded: Vec<(usize, usize, usize, Option<usize>)> =
-            spans.iter().enumerate().map(|(k, &(s, a, b))| (s, a, b, kinds.and_then(|kk| kk.get(item + k)).copied())).collect();
+        let kinded: Vec<(usize, usize, usize, Option<usize>)> = spans
+            .iter()
+            .enumerate()
+            .map(|(k, &(s, a, b))| (s, a, b, kinds.and_then(|kk| kk.get(item + k)).copied()))
+            .collect();
         let loops = match &opts.loops {
             Some(o) => loops_in_segments(&clip, &kinded, o).map_err(|e| failed(&path, e))?,
             None => Vec::new(),

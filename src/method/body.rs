@@ -228,8 +228,6 @@ pub struct BodyFeatures {
     ring: Vec<f64>,
     q: Vec<f64>,
     out: Vec<f64>,
-    /// Per point, whether it is outside the body (`rig.outside`).
-    outside: Vec<bool>,
 }
 
 impl BodyFeatures {
@@ -261,7 +259,6 @@ impl BodyFeatures {
             ring: vec![0.0; (2 * half + 1) * width],
             q: vec![0.0; n3],
             out: vec![0.0; Self::dim_for(rig.points)],
-            outside: (0..rig.points).map(|p| rig.outside.contains(&p)).collect(),
             rig,
         })
     }
@@ -353,7 +350,7 @@ impl BodyFeatures {
         let scale = self.scale.unwrap_or(1.0);
         let (c, s) = (yaw.cos(), yaw.sin());
         for p in 0..n {
-            if self.outside[p] {
+            if self.rig.outside.contains(&p) {
                 // not the body's: it stays at the root (it adds nothing to any distance)
                 self.q[3 * p..3 * p + 3].fill(0.0);
                 continue;

@@ -39,10 +39,9 @@ impl Fk {
                     }
                     pending_end = false;
                 }
-                "}" => {
-                    if !in_end.pop().unwrap() {
-                        stack.pop();
-                    }
+                // the block closed was a joint's, not an End Site's
+                "}" if in_end.pop() == Some(false) => {
+                    stack.pop();
                 }
                 "OFFSET" => {
                     let v: Vec<f64> = (0..3).map(|_| words.next().unwrap().parse().unwrap()).collect();

@@ -100,7 +100,11 @@ fn root_motion_walks_a_loop_on_as_the_take_did() {
     let (i, j) = (0, wraps[2]);
     let moved = (places[j] - places[i]).xz().length();
     let want = (cycles[j] - cycles[i]) * travel;
-    println!("root motion: moved {moved} in {} loops of {travel} (turn {} rad a loop)", cycles[j] - cycles[i], l.motion.turn);
+    println!(
+        "root motion: moved {moved} in {} loops of {travel} (turn {} rad a loop)",
+        cycles[j] - cycles[i],
+        l.motion.turn
+    );
     assert!((moved - want).abs() <= 0.01 * want, "moved {moved} in {} loops of {travel}", cycles[j] - cycles[i]);
     // the skeleton's root goes with it
     let r = joints.iter().position(|&j| app.world().get::<Name>(j).is_some_and(|n| n.as_str() == "root")).unwrap();

@@ -155,8 +155,7 @@ pub fn loops(cmd: &LoopsCmd) -> Result<()> {
     if let Some(dir) = &cmd.out {
         let stem = cmd.input.file.file_stem().and_then(|s| s.to_str()).unwrap_or("clip");
         let segments = found.iter().map(|l| l.segment + 1).max().unwrap_or(0);
-        let names: Vec<String> =
-            played.iter().map(|(l, _)| loop_name(stem, l, segments, source.extension())).collect();
+        let names: Vec<String> = played.iter().map(|(l, _)| loop_name(stem, l, segments, source.extension())).collect();
         write_loops(&source, &played, &names, dir, cmd.force).with_context(|| cmd.input.file.display().to_string())?;
         for (l, name) in listed.iter_mut().zip(&names) {
             l["file"] = serde_json::Value::String(dir.join(name).display().to_string());
