@@ -161,6 +161,7 @@ pub fn synthetic_library(segments: usize, kinds: usize, width: usize, seed: u64)
             start_time: 4.0 * n,
             end_time: 4.0 * n + 4.0,
             tags: Vec::new(),
+            locomotion: None,
         });
         take.described.descriptors.push(Some(d));
         take.described.halves.push(1.5 * spread * 2f64.sqrt() * (0.9 + 0.2 * rand()));

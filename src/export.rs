@@ -50,6 +50,49 @@ pub fn to_csv(a: &Analysis) -> String {
     s
 }
 
+/// One row per segment of every level: `level,index,start_frame,end_frame,start_time,end_time,
+/// kind`, then its locomotion (`gait,speed,speed_bh,travel_angle_deg,turn_deg_s,steps,
+/// cadence_hz,flight,double_support`); a value that is not known is an empty cell.
+pub fn segments_csv(a: &Analysis) -> String {
+    let mut s = String::from(
+        "level,index,start_frame,end_frame,start_time,end_time,kind,gait,speed,speed_bh,travel_angle_deg,turn_deg_s,steps,cadence_hz,flight,double_support\n",
+    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    for (li, l) in a.levels.iter().enumerate() {
+        for g in &l.segments {
+            let _ = write!(
+                s,
+                "{li},{},{},{},{},{},{}",
+                g.index,
+                g.start_frame,
+                g.end_frame,
+                g.start_time,
+                g.end_time,
+                g.kind.map_or(String::new(), |k| k.to_string())
+            );
+            match &g.locomotion {
+                Some(m) => {
+                    let _ = writeln!(
+                        s,
+                        ",{},{},{},{},{},{},{},{},{}",
+                        m.gait.name(),
+                        opt(m.speed),
+                        m.speed_bh,
+                        opt(m.travel_angle_deg),
+                        opt(m.turn_deg_s),
+                        m.steps,
+                        opt(m.cadence_hz),
+                        m.flight,
+                        m.double_support
+                    );
+                }
+                None => s.push_str(",,,,,,,,,\n"),
+            }
+        }
+    }
+    s
+}
+
 /// `time,<point>.x,<point>.y,<point>.z,...`; a missing marker sample (NaN) is an empty cell.
 pub fn positions_csv(clip: &crate::motion::Clip) -> String {
     let mut s = String::from("time");

@@ -86,6 +86,10 @@ pub struct Segment {
     /// tracks, the paper's world features).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kind: Option<usize>,
+    /// What the segment is as locomotion (issue 40; `None` where it was not computed: live
+    /// tracks, documents of other tools).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub locomotion: Option<crate::method::locomotion::Locomotion>,
 }
 
 /// A boundary's times: `time = frame / fps`, `source_frame = round(time * source_fps)`
@@ -122,6 +126,7 @@ pub fn segments_from(boundaries: &[usize], frames: usize, fps: f64) -> Vec<Segme
             start_time: w[0] as f64 / fps,
             end_time: w[1] as f64 / fps,
             kind: None,
+            locomotion: None,
         })
         .collect()
 }

@@ -5,6 +5,7 @@ pub mod feet;
 pub mod granularity;
 mod ladder;
 pub mod live;
+pub mod locomotion;
 pub mod loops;
 pub mod mix;
 mod route;
@@ -209,7 +210,15 @@ pub fn analyze(clip: &Clip, opts: &AnalysisOptions) -> Result<Analysis, ParamErr
         l.resolve(opts.fps)?;
     }
     let prepared = prepare(clip, opts.points.as_deref(), opts.fps)?;
-    analyze_prepared(&prepared, opts)
+    let mut a = analyze_prepared(&prepared, opts)?;
+    // what each segment is as locomotion, from the whole clip at its own rate
+    let loco = locomotion::ClipLocomotion::of(clip);
+    for l in &mut a.levels {
+        for s in &mut l.segments {
+            s.locomotion = Some(loco.between(s.start_time, s.end_time));
+        }
+    }
+    Ok(a)
 }
 
 /// Segments an already prepared clip.

@@ -16,7 +16,7 @@ use serde::Serialize;
 /// right-handed: a turn about `+up` (counter-clockwise seen from above) is counter-clockwise
 /// in `(a, b)`.
 pub fn plane(up: usize) -> (usize, usize) {
-    ((up + 1) % 3, (up + 2) % 3)
+    crate::method::gait::horizontal_axes(up)
 }
 
 fn rot(turn: f64, p: [f64; 2]) -> [f64; 2] {

@@ -18,7 +18,6 @@
 use super::CutError;
 use super::align::{Alignment, Planar, angle_between, euler_near, euler_order, plane};
 use crate::method::body::BodyRig;
-use crate::method::contacts::{Side, side_of};
 use crate::motion::bvh::{Bvh, Channel, local_transform};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{Clip, Document, LoadError, Motion, gaps};
@@ -85,20 +84,8 @@ impl LoopSource {
         let positions: Vec<[f64; 3]> = posed.positions.iter().map(|p| p.to_array()).collect();
         let first: Vec<f64> = positions.iter().take(points).flatten().copied().collect();
         let rig = BodyRig::skeleton(&posed.parents, &first);
-        // the hips across the body, turned to point left where their names tell the sides
-        let left = (0..posed.frames)
-            .map(|t| {
-                let (a, b) = rig.across?;
-                let sign = match (side_of(&posed.names[a]), side_of(&posed.names[b])) {
-                    (Some(Side::Right), _) | (_, Some(Side::Left)) => -1.0,
-                    _ => 1.0,
-                };
-                let (pa, pb) = (positions[t * points + a], positions[t * points + b]);
-                let (h0, h1) = plane(1);
-                let v = [sign * (pa[h0] - pb[h0]), sign * (pa[h1] - pb[h1])];
-                (v[0] != 0.0 || v[1] != 0.0).then_some(v)
-            })
-            .collect();
+        // the body's left as locomotion reads it (the hips, by their names' sides)
+        let left = crate::analysis::locomotion::body_track(&posed.to_clip()).left;
         let carrier = match rig.root {
             Some(r) if r > 0 && still_above(&bvh, r) => {
                 let parent = bvh.joints[r].parent.map(|p| (posed.positions[p], posed.rotations[p]));

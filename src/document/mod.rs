@@ -380,7 +380,15 @@ mod tests {
             scale_strength: 0.125,
             state: BoundaryState::Confirmed,
         };
-        let seg = Segment { index: 0, start_frame: 0, end_frame: 90, start_time: 0.0, end_time: 3.0, kind: Some(1) };
+        let seg = Segment {
+            index: 0,
+            start_frame: 0,
+            end_frame: 90,
+            start_time: 0.0,
+            end_time: 3.0,
+            kind: Some(1),
+            locomotion: None,
+        };
         let level = Level { params: None, boundaries: vec![b(30), b(60)], segments: vec![seg], curves: None };
         let mut doc = SegmentsDocument {
             format: DOCUMENT_FORMAT.into(),

@@ -14,10 +14,12 @@ use super::features::{FEATURE_NAMES, FeatureTrack, WIDTH, normalisation};
 use super::mirror::{find_mirrors, mirror_clip, mirror_posed};
 use crate::analysis::body_rig;
 use crate::analysis::feet::foot_contacts;
+use crate::analysis::locomotion::ClipLocomotion;
 use crate::analysis::loops::loops_in_segments;
 use crate::cut::loops::{LoopClipOptions, LoopSource};
 use crate::cut::playable::{RootMotion, playable_loops};
 use crate::cut::{CutError, prepare_folder};
+use crate::library::query::auto_tags;
 use crate::method::contacts::FootOptions;
 use crate::method::loops::LoopOptions;
 use crate::motion::skeleton::PosedSkeleton;
@@ -119,6 +121,17 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let mirror_track = opts.mirrors.then(|| FeatureTrack::new(&mirror_clip(&clip, body_rig(&clip).up)));
         let contacts = foot_contacts(&clip, None, &FootOptions::default()).map(|c| c.contacts).unwrap_or_default();
         let fps = clip.fps;
+        let loco = ClipLocomotion::of(&clip);
+        // a clip's locomotion and automatic tags (beside the user's, never mixed with them)
+        let moves = |entry: &mut Value, a: usize, b: usize, mirrored: bool| {
+            let mut l = loco.span(a, b);
+            if mirrored {
+                l.travel_angle_deg = l.travel_angle_deg.map(|x| -x);
+                l.turn_deg_s = l.turn_deg_s.map(|x| -x);
+            }
+            entry["auto_tags"] = json!(auto_tags(&l, (b - a) as f64 / fps));
+            entry["locomotion"] = json!(l);
+        };
         let frame = |t: f64| ((t * fps).round() as usize).min(clip.frames);
         let spans: Vec<(usize, usize, usize)> =
             take.segments.iter().map(|s| (s.segment, frame(s.start_time), frame(s.end_time))).collect();
@@ -166,6 +179,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
             set_range(&mut entry, start, end, fps);
             entry["contacts"] = json!(clip_contacts(start, end));
             entry["root_motion"] = root_motion_json(&source, start, end, None);
+            moves(&mut entry, start, end, false);
             planned.push(Planned {
                 entry,
                 skeleton,
@@ -184,6 +198,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
                 }
                 entry["contacts"] = json!(swapped);
                 entry["root_motion"] = mirrored(root_motion_json(&source, start, end, None));
+                moves(&mut entry, start, end, true);
                 let poses = mirror_posed(&posed.frames_range(start, end));
                 planned.push(Planned { entry, skeleton, poses, rows: mt.rows(start, end, opts.rate) });
             }
@@ -197,6 +212,7 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
                 entry["seam_steps"] = json!(l.seam_steps);
                 entry["played"] = json!(played.check);
                 entry["root_motion"] = root_motion_json(&source, l.start_frame, l.end_frame, played.root_motion);
+                moves(&mut entry, l.start_frame, l.end_frame, false);
                 entry["contacts"] = json!(clip_contacts(l.start_frame, l.end_frame));
                 let rows = track.rows(l.start_frame, l.end_frame, opts.rate);
                 planned.push(Planned { entry, skeleton, poses, rows });

@@ -15,6 +15,7 @@ use crate::kinds::{Described, Kinds, distance};
 pub mod export;
 pub mod features;
 pub mod mirror;
+pub mod query;
 pub mod tags;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -43,6 +44,23 @@ pub struct Entry {
     /// The user's tags (`mocap-seg tag`), kept by later runs of `batch`.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub tags: Vec<String>,
+    /// What it is as locomotion (libraries made before issue 40 have none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub locomotion: Option<crate::method::locomotion::Locomotion>,
+}
+
+impl Entry {
+    /// Its automatic tags ([`query::auto_tags`]), from its locomotion.
+    pub fn auto_tags(&self) -> Vec<String> {
+        self.locomotion.as_ref().map_or_else(Vec::new, |l| query::auto_tags(l, self.end_time - self.start_time))
+    }
+
+    /// Whether it meets a filter (its user's and automatic tags both count).
+    pub fn meets(&self, filter: &query::Where) -> bool {
+        let mut tags = self.tags.clone();
+        tags.extend(self.auto_tags());
+        filter.matches(self.locomotion.as_ref(), self.end_time - self.start_time, &tags)
+    }
 }
 
 /// One take of the library: its segments and their descriptors.
@@ -93,7 +111,13 @@ impl Take {
             segments: level
                 .segments
                 .iter()
-                .map(|s| Entry { segment: s.index, start_time: s.start_time, end_time: s.end_time, tags: Vec::new() })
+                .map(|s| Entry {
+                    segment: s.index,
+                    start_time: s.start_time,
+                    end_time: s.end_time,
+                    tags: Vec::new(),
+                    locomotion: s.locomotion,
+                })
                 .collect(),
             described: level.described.clone()?,
         })
@@ -190,7 +214,14 @@ impl Library {
     /// One segment as the `kinds` and `find` documents name it: its file, number and times.
     pub fn item_json(&self, (t, s): (usize, usize)) -> serde_json::Value {
         let e = &self.takes[t].segments[s];
-        serde_json::json!({ "file": self.takes[t].file, "segment": e.segment, "start_time": e.start_time, "end_time": e.end_time })
+        serde_json::json!({
+            "file": self.takes[t].file,
+            "segment": e.segment,
+            "start_time": e.start_time,
+            "end_time": e.end_time,
+            "locomotion": e.locomotion,
+            "auto_tags": e.auto_tags(),
+        })
     }
 
     /// The kinds document (`mocap-seg kinds --json`, the Python package's `kinds`): the
@@ -379,7 +410,13 @@ mod tests {
         Take {
             file: file.into(),
             segments: (0..rows.len())
-                .map(|s| Entry { segment: s, start_time: s as f64, end_time: s as f64 + 1.0, tags: Vec::new() })
+                .map(|s| Entry {
+                    segment: s,
+                    start_time: s as f64,
+                    end_time: s as f64 + 1.0,
+                    tags: Vec::new(),
+                    locomotion: None,
+                })
                 .collect(),
             described: Described { descriptors: rows.iter().map(|r| Some(r.to_vec())).collect(), halves: vec![0.5] },
         }

@@ -98,7 +98,7 @@ mod tests {
         let segments = times
             .iter()
             .enumerate()
-            .map(|(k, &(a, b))| Entry { segment: k, start_time: a, end_time: b, tags: Vec::new() })
+            .map(|(k, &(a, b))| Entry { segment: k, start_time: a, end_time: b, tags: Vec::new(), locomotion: None })
             .collect();
         let mut l = Library::new("/r".into(), "s".into());
         l.takes.push(Take {

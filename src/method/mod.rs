@@ -7,6 +7,7 @@ pub mod body;
 pub mod contacts;
 pub mod cycles;
 pub mod gait;
+pub mod locomotion;
 pub mod loops;
 pub mod peaks;
 pub mod signal;

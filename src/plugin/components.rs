@@ -283,6 +283,9 @@ pub struct SegmentMarker {
     /// The coarsest window (seconds) at which the boundary persists
     /// ([`Boundary::scale`](crate::analysis::Boundary::scale)).
     pub scale: f32,
+    /// What the segment that starts here is as locomotion (walk, run, still; speed, which
+    /// way, how it turns).
+    pub locomotion: Option<crate::method::locomotion::Locomotion>,
 }
 
 /// Animation event added to a known clip at each Foot Strike its foot contacts give

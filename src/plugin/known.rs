@@ -14,7 +14,8 @@ pub fn add_markers(clip: &mut AnimationClip, segments: &Segments) {
     for (level, track) in segments.levels.iter().enumerate() {
         for (i, b) in track.boundaries.iter().enumerate() {
             let time = b.time as f32;
-            clip.add_event(time, SegmentMarker { level, index: i + 1, time, scale: b.scale as f32 });
+            let locomotion = track.segments.get(i + 1).and_then(|s| s.locomotion);
+            clip.add_event(time, SegmentMarker { level, index: i + 1, time, scale: b.scale as f32, locomotion });
         }
     }
 }

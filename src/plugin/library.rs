@@ -23,6 +23,10 @@ pub struct LibraryClip {
     pub kind: Option<usize>,
     /// The user's tags.
     pub tags: Vec<String>,
+    /// Its automatic tags (`walk`, `forward`, `turn-left`, ...; see `library::query`).
+    pub auto_tags: Vec<String>,
+    /// What it is as locomotion (`None` in databases made before it was exported).
+    pub locomotion: Option<crate::method::locomotion::Locomotion>,
     /// Whether it is a loop (plays over and over without a seam).
     pub looping: bool,
     /// Its animation's index in the GLB.
@@ -67,6 +71,17 @@ impl MotionLibrary {
     /// The clips of kind `kind`, with their indices.
     pub fn clips_of_kind(&self, kind: usize) -> impl Iterator<Item = (usize, &LibraryClip)> {
         self.clips.iter().enumerate().filter(move |(_, c)| c.kind == Some(kind))
+    }
+
+    /// The clips whose locomotion `keep` accepts, with their indices: for example every walk
+    /// turning left faster than 20 degrees a second,
+    /// `clips_where(|l| l.gait == Gait::Walk && l.turn_deg_s.is_some_and(|t| t > 20.0))`.
+    /// Clips without locomotion are left out.
+    pub fn clips_where(
+        &self,
+        keep: impl Fn(&crate::method::locomotion::Locomotion) -> bool,
+    ) -> impl Iterator<Item = (usize, &LibraryClip)> {
+        self.clips.iter().enumerate().filter(move |(_, c)| c.locomotion.as_ref().is_some_and(&keep))
     }
 
     /// The kinds of the library's clips, ascending.
@@ -161,6 +176,10 @@ struct ClipEntry {
     kind: Option<usize>,
     #[serde(default)]
     tags: Vec<String>,
+    #[serde(default)]
+    auto_tags: Vec<String>,
+    #[serde(default)]
+    locomotion: Option<crate::method::locomotion::Locomotion>,
     #[serde(rename = "loop")]
     looping: bool,
     fps: f64,
@@ -232,6 +251,8 @@ impl AssetLoader for MotionLibraryLoader {
                 take,
                 kind: c.kind,
                 tags: c.tags,
+                auto_tags: c.auto_tags,
+                locomotion: c.locomotion,
                 looping: c.looping,
                 animation: c.animation,
                 // a segment's animation ends at its last frame, a loop's on its first again
@@ -329,6 +350,8 @@ mod tests {
             take: "t".into(),
             kind: Some(kind),
             tags: vec![],
+            auto_tags: vec![],
+            locomotion: None,
             looping: false,
             animation: 0,
             duration: 1.0,

@@ -179,6 +179,10 @@ pub(super) fn ui(
                 _ => format!("segment {} of {}", current + 1, first.segments.len()),
             };
             ui.colored_label(egui::Color32::from_rgb(r, g, b), label);
+            // what the segment is as locomotion
+            if let Some(m) = first.segments.get(current).and_then(|s| s.locomotion) {
+                ui.label(crate::method::locomotion::describe(&m));
+            }
             // every kind, in its colour: a click steps to its next occurrence
             if let Some(n) = kinds {
                 ui.label("kinds:");

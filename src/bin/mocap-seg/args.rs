@@ -67,8 +67,12 @@ impl InputArgs {
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum OutFormat {
+    /// The segments document.
     Json,
+    /// One row per boundary.
     Csv,
+    /// One row per segment, with its kind and its locomotion.
+    SegmentsCsv,
 }
 
 /// Segmentation settings, shared by the commands that segment.

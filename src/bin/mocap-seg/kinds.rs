@@ -73,9 +73,15 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
 /// `mocap-seg find`.
 #[derive(Args, Debug)]
 pub struct FindCmd {
-    /// The motion file holding the query.
-    #[arg(help = format!("The motion file holding the query: {}", motion::format::extension_list()))]
-    pub file: PathBuf,
+    /// The motion file holding the query (without one, `--where` lists every segment it
+    /// lets through).
+    #[arg(help = format!("The motion file holding the query: {}", motion::format::extension_list()), required_unless_present = "filter")]
+    pub file: Option<PathBuf>,
+    /// Only segments whose locomotion meets this, e.g. "gait=walk,speed>1.0,turn<-20" (keys:
+    /// gait, speed, speed_bh, travel, turn, steps, cadence, flight, double_support, duration,
+    /// tag; operators = != < <= > >=; all must hold).
+    #[arg(long = "where", value_name = "FILTER")]
+    pub filter: Option<bevy_mocap_seg::library::query::Where>,
     /// The query: the segment of FILE that contains this time (seconds).
     #[arg(long, value_name = "SECONDS", conflicts_with_all = ["segment", "from"])]
     pub at: Option<f64>,
@@ -110,8 +116,29 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
     if opts.features != FeatureKind::Body {
         bail!("find compares body-centric features: drop --method paper / --features world");
     }
-    let name = cmd.file.display().to_string();
-    let clip = motion::load(&cmd.file, &cmd.read.load_options())?;
+    let passes =
+        |lib: &Library, t: usize, s: usize| cmd.filter.as_ref().is_none_or(|w| lib.takes[t].segments[s].meets(w));
+    let Some(file) = &cmd.file else {
+        // no query: every segment the filter lets through, in take order
+        let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
+        let items: Vec<(usize, usize)> = lib.items().filter(|&(t, s)| passes(&lib, t, s)).collect();
+        if cmd.json {
+            let doc = json!({
+                "where": cmd.filter.as_ref().map(|w| w.0.iter().map(|c| c.to_string()).collect::<Vec<_>>()),
+                "library_segments": lib.len(),
+                "results": items.iter().map(|&i| lib.item_json(i)).collect::<Vec<_>>(),
+            });
+            println!("{}", serde_json::to_string_pretty(&doc)?);
+        } else {
+            println!("{} of {} segments:", items.len(), lib.len());
+            for &i in &items {
+                println!("  {}", describe(&lib, i));
+            }
+        }
+        return Ok(());
+    };
+    let name = file.display().to_string();
+    let clip = motion::load(file, &cmd.read.load_options())?;
     let p = prepare(&clip, opts.points.as_deref(), opts.fps).with_context(|| name.clone())?;
     let a = analysis::analyze_prepared(&p, &opts).with_context(|| name.clone())?;
     let segs = &a.levels[0].segments;
@@ -143,10 +170,10 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
     let started = std::time::Instant::now();
     let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
     let loaded = started.elapsed().as_secs_f64();
-    let own = |f: &str| same_file(Path::new(f), &cmd.file);
+    let own = |f: &str| same_file(Path::new(f), file);
     let overlaps = |t: usize, s: usize| {
         let e = &lib.takes[t].segments[s];
-        e.end_time.min(to) - e.start_time.max(from) > 1e-9 && own(&lib.takes[t].file)
+        (e.end_time.min(to) - e.start_time.max(from) > 1e-9 && own(&lib.takes[t].file)) || !passes(&lib, t, s)
     };
     let started = std::time::Instant::now();
     let hits = lib.nearest(&query, cmd.top, &overlaps);
@@ -182,7 +209,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn describe(lib: &Library, (t, s): (usize, usize)) -> String {
     let e = &lib.takes[t].segments[s];
-    format!("{} segment {} ({:.2}-{:.2} s)", lib.takes[t].file, e.segment, e.start_time, e.end_time)
+    let tags = e.auto_tags();
+    let moves = if tags.is_empty() { String::new() } else { format!(" [{}]", tags.join(" ")) };
+    format!("{} segment {} ({:.2}-{:.2} s){moves}", lib.takes[t].file, e.segment, e.start_time, e.end_time)
 }
 
 /// `mocap-seg bench --library N`: a synthetic library of `n` segments (CMU skeleton width,

@@ -221,6 +221,7 @@ fn segment(cmd: &SegmentCmd) -> Result<()> {
     let text = match cmd.format {
         OutFormat::Json => doc.to_json_text(),
         OutFormat::Csv => export::to_csv(&a),
+        OutFormat::SegmentsCsv => export::segments_csv(&a),
     };
     if let Some(out) = &cmd.write_events {
         write_events(cmd, &clip, &a, out, &doc)?;
