@@ -170,6 +170,39 @@ pub fn group_rows(rows: &[Option<&[f32]>], threshold: f64, max_exact: usize) -> 
     Some(Kinds { representative: representatives(&kind, rows), kind, threshold })
 }
 
+/// [`group_rows`] with some segments' kinds given: `given[i]` names segment `i`'s kind (a
+/// locomotion class), and only the others are grouped by their descriptors.
+pub fn group_rows_given(
+    rows: &[Option<&[f32]>],
+    given: &[Option<String>],
+    threshold: f64,
+    max_exact: usize,
+) -> Option<Kinds> {
+    let free: Vec<usize> = (0..rows.len()).filter(|&i| given.get(i).is_none_or(|g| g.is_none())).collect();
+    let free_rows: Vec<Option<&[f32]>> = free.iter().map(|&i| rows[i]).collect();
+    let width = rows.iter().flatten().map(|d| d.len()).next();
+    if rows.iter().flatten().any(|d| Some(d.len()) != width) {
+        return None;
+    }
+    let grouped = linkage::cluster(&free_rows, threshold, max_exact);
+    // the given classes numbered after the grouped kinds, then everything renumbered
+    let offset = grouped.iter().copied().max().map_or(0, |m| m + 1);
+    let mut classes: Vec<&String> = given.iter().flatten().collect();
+    classes.sort();
+    classes.dedup();
+    let mut label = vec![0; rows.len()];
+    for (k, &i) in free.iter().enumerate() {
+        label[i] = grouped[k];
+    }
+    for (i, g) in given.iter().enumerate() {
+        if let Some(g) = g {
+            label[i] = offset + classes.binary_search(&g).unwrap_or(0);
+        }
+    }
+    let kind = renumber(&label);
+    Some(Kinds { representative: representatives(&kind, rows), kind, threshold })
+}
+
 /// The kinds of the segments `[start, end)` (analysis frames) of one take's feature frames.
 pub fn kinds(features: &[f64], dim: usize, segments: &[Span], opts: KindOptions) -> Option<Kinds> {
     Described::new(features, dim, segments, opts.trim).group(opts.factor)

@@ -200,14 +200,31 @@ impl Library {
         self.takes.iter().enumerate().flat_map(|(t, take)| (0..take.segments.len()).map(move |s| (t, s)))
     }
 
-    /// Forms the kinds over all segments (`factor` as in [`Described::group`]). `false` when
-    /// the takes' descriptors differ in width (different skeletons).
+    /// Forms the kinds over all segments by their descriptors (`factor` as in
+    /// [`Described::group`]). `false` when the takes' descriptors differ in width (different
+    /// skeletons).
     pub fn group(&mut self, factor: f64) -> bool {
+        self.group_as(factor, false)
+    }
+
+    /// [`group`](Self::group), and with `locomotion` the segments of a walk or a run are of
+    /// the kind of their locomotion ([`query::bout_classes`]: gait, direction, turn) whatever
+    /// their style, the others (standing, gestures, dances) grouped by their descriptors: for
+    /// a library of locomotion takes (on the shared studio takes, 11 kinds and a file-level
+    /// ARI of 0.77 against 30 and 0.11), not for takes where people punch or kick while they
+    /// walk (the labelled CMU takes: segment ARI 0.28 against 0.50).
+    pub fn group_as(&mut self, factor: f64, locomotion: bool) -> bool {
         // the descriptors lent, not copied: a library of 100,000 holds 150 MB of them
         let rows: Vec<Option<&[f32]>> =
             self.takes.iter().flat_map(|t| t.described.descriptors.iter().map(|d| d.as_deref())).collect();
         let halves = self.takes.iter().flat_map(|t| t.described.halves.iter().copied()).collect();
-        self.kinds = crate::kinds::group_rows(&rows, crate::kinds::threshold(halves, factor), crate::kinds::MAX_EXACT);
+        let threshold = crate::kinds::threshold(halves, factor);
+        let given: Vec<Option<String>> = if locomotion {
+            self.takes.iter().flat_map(|t| query::bout_classes(&t.segments)).collect()
+        } else {
+            Vec::new()
+        };
+        self.kinds = crate::kinds::group_rows_given(&rows, &given, threshold, crate::kinds::MAX_EXACT);
         self.kinds.is_some()
     }
 

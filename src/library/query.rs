@@ -163,6 +163,64 @@ pub fn auto_tags(l: &Locomotion, duration: f64) -> Vec<String> {
     out
 }
 
+/// The locomotion class of each segment of a take, where it is part of a walk or a run:
+/// a **bout** is a run of consecutive segments that are not still; its gait the one covering
+/// most of its time, its direction the mean of its travel angles (weighted by time), its turn
+/// the total of its turn (at least 45 degrees either way, an eighth of a turn, is a turn:
+/// El-Gohary et al. 2014 count turns from 45 degrees). A bout that walks or runs gives each of
+/// its segments `"<gait>-<direction>[-turn-<side>]"`; still segments, and bouts of other
+/// motion, get `None` (their kinds come from their poses). Segments without locomotion: `None`.
+pub fn bout_classes(segments: &[super::Entry]) -> Vec<Option<String>> {
+    let mut out = vec![None; segments.len()];
+    let moving = |e: &super::Entry| e.locomotion.as_ref().is_some_and(|l| l.gait != Gait::Still);
+    let mut i = 0;
+    while i < segments.len() {
+        if !moving(&segments[i]) {
+            i += 1;
+            continue;
+        }
+        let mut j = i;
+        while j < segments.len() && moving(&segments[j]) {
+            j += 1;
+        }
+        let bout = &segments[i..j];
+        let time = |e: &super::Entry| e.end_time - e.start_time;
+        let mut by_gait: Vec<(Gait, f64)> = Vec::new();
+        let (mut turn, mut c, mut s) = (0.0, 0.0, 0.0);
+        for e in bout {
+            let l = e.locomotion.as_ref().expect("a moving segment has locomotion");
+            match by_gait.iter_mut().find(|(g, _)| *g == l.gait) {
+                Some((_, t)) => *t += time(e),
+                None => by_gait.push((l.gait, time(e))),
+            }
+            turn += l.turn_deg_s.unwrap_or(0.0) * time(e);
+            if let Some(a) = l.travel_angle_deg {
+                c += a.to_radians().cos() * time(e);
+                s += a.to_radians().sin() * time(e);
+            }
+        }
+        let gait = by_gait.iter().max_by(|a, b| a.1.total_cmp(&b.1)).map(|g| g.0).unwrap_or(Gait::Other);
+        if matches!(gait, Gait::Walk | Gait::Run) {
+            let a = s.atan2(c).to_degrees();
+            let way = match a {
+                a if a.abs() <= 45.0 => "forward",
+                a if a.abs() >= 135.0 => "backward",
+                a if a > 0.0 => "left",
+                _ => "right",
+            };
+            let turning = match turn {
+                t if t >= 45.0 => "-turn-left",
+                t if t <= -45.0 => "-turn-right",
+                _ => "",
+            };
+            let class = format!("{}-{way}{turning}", gait.name());
+            out[i..j].iter_mut().for_each(|o| *o = Some(class.clone()));
+        }
+        i = j;
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,6 +25,10 @@ pub struct BatchCmd {
     /// Folder to search (recursively) for motion files.
     #[arg(help = format!("Folder to search (recursively) for motion files: {}", motion::format::extension_list()))]
     pub dir: PathBuf,
+    /// The library's kinds: a walk or a run of the kind of its locomotion (gait, direction,
+    /// turn) whatever its style (`kinds --by-locomotion`), for libraries of locomotion takes.
+    #[arg(long)]
+    pub kinds_by_locomotion: bool,
     /// Folder for the per-file results (`<file>.json`) and `summary.csv` / `summary.json`.
     #[arg(long, value_name = "RESULTS")]
     pub out: PathBuf,
@@ -179,7 +183,7 @@ fn write_library(cmd: &BatchCmd, settings: String, outcomes: &[Outcome]) -> Resu
         return Ok(()); // world features (--method paper) or nothing done: no descriptors
     }
     let start = Instant::now();
-    if !lib.group(KindOptions::default().factor) {
+    if !lib.group_as(KindOptions::default().factor, cmd.kinds_by_locomotion) {
         eprintln!("note: the files' skeletons differ in their number of points: the library has no kinds");
     }
     // the user's tags stay with their segments (those of a changed take with the new segments

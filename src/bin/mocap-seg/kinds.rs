@@ -28,6 +28,10 @@ pub struct KindsCmd {
     /// halves of a typical segment do.
     #[arg(long, default_value_t = KindOptions::default().factor)]
     pub factor: f64,
+    /// A walk or a run is of the kind of its locomotion (gait, direction, turn) whatever its
+    /// style; the rest grouped by pose: for libraries of locomotion takes.
+    #[arg(long)]
+    pub by_locomotion: bool,
     #[command(flatten)]
     pub seg: SegArgs,
     #[command(flatten)]
@@ -39,7 +43,7 @@ pub fn kinds(cmd: &KindsCmd) -> Result<()> {
         bail!("--factor must be a number >= 0, got {}", cmd.factor);
     }
     let mut lib = pool(&cmd.paths, &cmd.seg, &cmd.read)?;
-    if !lib.group(cmd.factor) {
+    if !lib.group_as(cmd.factor, cmd.by_locomotion) {
         bail!(library::MIXED_SKELETONS);
     }
     let k = lib.kinds.as_ref().expect("grouped");
@@ -75,13 +79,13 @@ fn pool(paths: &[PathBuf], seg: &SegArgs, read: &ReadArgs) -> Result<Library> {
 pub struct FindCmd {
     /// The motion file holding the query (without one, `--where` lists every segment it
     /// lets through).
-    #[arg(help = format!("The motion file holding the query: {}", motion::format::extension_list()), required_unless_present = "filter")]
+    #[arg(help = format!("The motion file holding the query: {}", motion::format::extension_list()), required_unless_present = "conditions")]
     pub file: Option<PathBuf>,
     /// Only segments whose locomotion meets this, e.g. "gait=walk,speed>1.0,turn<-20" (keys:
     /// gait, speed, speed_bh, travel, turn, steps, cadence, flight, double_support, duration,
     /// tag; operators = != < <= > >=; all must hold).
     #[arg(long = "where", value_name = "FILTER")]
-    pub filter: Option<bevy_mocap_seg::library::query::Where>,
+    pub conditions: Option<bevy_mocap_seg::library::query::Where>,
     /// The query: the segment of FILE that contains this time (seconds).
     #[arg(long, value_name = "SECONDS", conflicts_with_all = ["segment", "from"])]
     pub at: Option<f64>,
@@ -117,14 +121,14 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
         bail!("find compares body-centric features: drop --method paper / --features world");
     }
     let passes =
-        |lib: &Library, t: usize, s: usize| cmd.filter.as_ref().is_none_or(|w| lib.takes[t].segments[s].meets(w));
+        |lib: &Library, t: usize, s: usize| cmd.conditions.as_ref().is_none_or(|w| lib.takes[t].segments[s].meets(w));
     let Some(file) = &cmd.file else {
         // no query: every segment the filter lets through, in take order
         let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
         let items: Vec<(usize, usize)> = lib.items().filter(|&(t, s)| passes(&lib, t, s)).collect();
         if cmd.json {
             let doc = json!({
-                "where": cmd.filter.as_ref().map(|w| w.0.iter().map(|c| c.to_string()).collect::<Vec<_>>()),
+                "where": cmd.conditions.as_ref().map(|w| w.0.iter().map(|c| c.to_string()).collect::<Vec<_>>()),
                 "library_segments": lib.len(),
                 "results": items.iter().map(|&i| lib.item_json(i)).collect::<Vec<_>>(),
             });
