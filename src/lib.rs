@@ -15,7 +15,7 @@
 //! - [`kinds`]: segments of the same action grouped into kinds;
 //! - [`library`]: a library index of many takes' segments, kinds and descriptors, searched
 //!   for similar motion;
-//! - `plot` (feature `cli`): novelty plots as PNG;
+//! - `plot` (feature `cli`): novelty plots as PNG; `coverage`: a library's coverage as locomotion;
 //! - [`bench`](mod@bench): the paper's Table 1 settings and synthetic motion for speed figures;
 //! - [`palette`]: segment colours shared by the plugin, the viewer and the plots;
 //! - `plugin` (feature `bevy`): the Bevy plugin for live segmentation of animated skeletons;
@@ -55,6 +55,8 @@ pub mod prelude {
 
 pub mod analysis;
 pub mod bench;
+#[cfg(feature = "cli")]
+pub mod coverage;
 pub mod cut;
 pub mod document;
 pub mod eval;

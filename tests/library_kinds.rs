@@ -130,3 +130,60 @@ fn the_cmu_takes_kinds_by_pose_and_by_locomotion() {
     assert!(b.0 >= 0.45 && b.1 >= 0.9, "{b:?}");
     assert!(a.0 < b.0, "by locomotion the punches while walking are walks: {a:?}");
 }
+
+/// `batch` then `find --where` and `library coverage` on the studio's takes: the filters give
+/// the takes their names say, the coverage counts the walks and runs and lists what is
+/// missing (no backward walk here), and its picture has a dot of each gait's colour.
+#[test]
+fn find_where_and_coverage_read_the_locomotion() {
+    let Some(data) = common::shared_data("find_where_and_coverage_read_the_locomotion") else { return };
+    let dir = std::env::temp_dir().join(format!("mocap-seg-coverage-{}", std::process::id()));
+    let lib = dir.join("lib");
+    let o = common::run(&["batch", data.join("bandai2").to_str().unwrap(), "--out", lib.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let find = |filter: &str| -> Vec<serde_json::Value> {
+        let o = common::run(&["find", "--in", lib.to_str().unwrap(), "--where", filter, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["results"].as_array().unwrap().clone()
+    };
+    let runs = find("gait=run");
+    assert!(runs.len() >= 3 && runs.iter().all(|r| r["file"].as_str().unwrap().contains("_run_")), "{runs:?}");
+    let right = find("gait=walk,tag=turn-right");
+    assert!(
+        !right.is_empty() && right.iter().all(|r| r["file"].as_str().unwrap().contains("walk-turn-right")),
+        "{right:?}"
+    );
+    let left = find("gait=walk,turn>20,duration>1");
+    assert!(
+        !left.is_empty() && left.iter().all(|r| r["file"].as_str().unwrap().contains("walk-turn-left")),
+        "{left:?}"
+    );
+    assert!(find("gait=walk,travel>135").is_empty(), "no backward walk");
+    let still = find("gait=still,duration>1");
+    assert!(
+        still.iter().all(|r| ["wave", "raise"].iter().any(|g| r["file"].as_str().unwrap().contains(g))),
+        "{still:?}"
+    );
+    // a bad filter: one line naming the key
+    let o = common::run(&["find", "--in", lib.to_str().unwrap(), "--where", "pace>1"]);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no key `pace`"));
+    // the coverage, and its picture
+    let png = dir.join("coverage.png");
+    let o = common::run(&["library", "coverage", lib.to_str().unwrap(), "--json", "--plot", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cell = |g: &str, w: &str, t: &str| {
+        c["cells"].as_array().unwrap().iter().find(|x| x["gait"] == g && x["way"] == w && x["turn"] == t).unwrap()["segments"]
+            .as_u64()
+            .unwrap()
+    };
+    assert!(cell("walk", "forward", "straight") >= 3 && cell("run", "forward", "straight") >= 3, "{c}");
+    let missing: Vec<&str> = c["missing"].as_array().unwrap().iter().map(|m| m.as_str().unwrap()).collect();
+    assert!(missing.contains(&"walk backward straight") && !missing.contains(&"walk forward straight"), "{missing:?}");
+    let (_, _, pixels) = common::read_png(&png);
+    for colour in [[31u8, 119, 180], [214, 39, 40], [130, 130, 130]] {
+        assert!(pixels.iter().filter(|p| **p == colour).count() > 50, "no dot of {colour:?}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -18,6 +18,21 @@ pub struct LibraryCmd {
 enum LibraryAction {
     /// Write motions.glb (one animation per segment and loop), database.json and features.f32.
     Export(ExportCmd),
+    /// What the library holds as locomotion (gait, which way, how it turns, how fast) and
+    /// what it lacks; --plot draws speed against travel angle and against turn rate.
+    Coverage(CoverageCmd),
+}
+
+#[derive(Args, Debug)]
+struct CoverageCmd {
+    /// The library folder `batch` wrote (holding library.json).
+    results: PathBuf,
+    /// Draw the coverage into this PNG file (one dot per segment, coloured by gait).
+    #[arg(long, value_name = "PNG")]
+    plot: Option<PathBuf>,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -97,20 +112,54 @@ pub fn tag(cmd: &TagCmd) -> Result<()> {
 pub fn library(cmd: &LibraryCmd) -> Result<()> {
     match &cmd.action {
         LibraryAction::Export(e) => export_cmd(e),
+        LibraryAction::Coverage(c) => coverage_cmd(c),
     }
 }
 
-fn export_cmd(cmd: &ExportCmd) -> Result<()> {
-    let Some(dir) = bevy_mocap_seg::library::library_dir(&cmd.results) else {
+/// The library of a results folder, or a one-line error naming it.
+fn read_library(results: &std::path::Path) -> Result<Library> {
+    let Some(dir) = bevy_mocap_seg::library::library_dir(results) else {
         bail!(
             "{}: not a library folder (no library.json; `mocap-seg batch DIR --out RESULTS` makes one)",
-            cmd.results.display()
+            results.display()
         );
     };
     let Some(lib) = Library::read(dir)? else { bail!("{}: no library.json", dir.display()) };
     if lib.takes.is_empty() {
         bail!("{}: the library has no takes", dir.display());
     }
+    Ok(lib)
+}
+
+fn coverage_cmd(cmd: &CoverageCmd) -> Result<()> {
+    use bevy_mocap_seg::coverage::{coverage, coverage_png};
+    let lib = read_library(&cmd.results)?;
+    let c = coverage(&lib);
+    if c.dots.is_empty() {
+        bail!("{}: no segment has locomotion (a library made before it: run `batch` again)", cmd.results.display());
+    }
+    if let Some(png) = &cmd.plot {
+        let title = format!("{}: {} segments as locomotion", cmd.results.display(), c.dots.len());
+        coverage_png(&c, &title, png)?;
+    }
+    if cmd.json {
+        println!("{}", serde_json::to_string_pretty(&c)?);
+        return Ok(());
+    }
+    let gaits: Vec<String> = c.gaits.iter().map(|(g, n)| format!("{n} {g}")).collect();
+    println!("{} segments: {}", c.dots.len(), gaits.join(", "));
+    println!("{:6} {:9} {:>10} {:>10} {:>10}", "", "", "turn-left", "straight", "turn-right");
+    for chunk in c.cells.chunks(3) {
+        let cell = |k: usize| format!("{} ({:.0} s)", chunk[k].segments, chunk[k].seconds);
+        println!("{:6} {:9} {:>10} {:>10} {:>10}", chunk[0].gait, chunk[0].way, cell(0), cell(1), cell(2));
+    }
+    println!("missing: {}", if c.missing.is_empty() { "nothing".into() } else { c.missing.join(", ") });
+    Ok(())
+}
+
+fn export_cmd(cmd: &ExportCmd) -> Result<()> {
+    let lib = read_library(&cmd.results)?;
+    let dir = bevy_mocap_seg::library::library_dir(&cmd.results).expect("read from there");
     let opts =
         ExportOptions { rate: cmd.rate, loops: (!cmd.no_loops).then(LoopOptions::default), mirrors: cmd.mirrors };
     let done = export(&lib, &cmd.out, &opts, cmd.force).with_context(|| format!("exporting {}", dir.display()))?;
