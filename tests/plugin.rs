@@ -501,6 +501,9 @@ fn a_known_clips_markers_and_boundary_events_are_one_list() {
             let want = &track.boundaries[k];
             assert_eq!((m.level, m.index, b.level, b.index), (0, k + 1, 0, k + 1), "{file}");
             assert_eq!((m.time, m.scale), (want.time as f32, want.scale as f32), "{file}");
+            // the marker says what the segment it starts is as locomotion
+            assert!(m.locomotion.is_some(), "{file}");
+            assert_eq!(m.locomotion, track.segments[k + 1].locomotion, "{file}");
             assert_eq!((b.frame, b.time, b.novelty, b.strength), (want.frame, want.time, want.novelty, want.strength));
             assert_eq!((b.state, b.entity), (BoundaryState::Confirmed, e), "{file}");
         }

@@ -153,6 +153,11 @@ fn a_library_loop_plays_twice_without_a_jump() {
     let (k, duration) = {
         let lib = app.world().resource::<Assets<MotionLibrary>>().get(&library).unwrap();
         let (k, c) = lib.clips.iter().enumerate().find(|(_, c)| c.looping).expect("the walks have loops");
+        // the clips a game asks for by their locomotion
+        use bevy_mocap_seg::method::locomotion::Gait;
+        let walks: Vec<usize> = lib.clips_where(|l| l.gait == Gait::Walk).map(|(i, _)| i).collect();
+        assert!(!walks.is_empty() && walks.len() < lib.clips.len(), "{walks:?} of {}", lib.clips.len());
+        assert!(walks.iter().all(|&i| lib.clips[i].auto_tags.iter().any(|t| t == "walk")));
         (k, c.duration)
     };
     app.world_mut().entity_mut(e).insert(PlayLibraryClip { library, clip: k });
