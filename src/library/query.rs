@@ -120,7 +120,7 @@ impl Where {
             let l = locomotion;
             match c.key.as_str() {
                 "gait" => l.is_some_and(|l| word(l.gait.name() == c.value)),
-                "tag" => word(tags.iter().any(|t| *t == c.value)),
+                "tag" => word(tags.contains(&c.value)),
                 "speed" => number(l.and_then(|l| l.speed)),
                 "speed_bh" => number(l.map(|l| l.speed_bh)),
                 "travel" => number(l.and_then(|l| l.travel_angle_deg)),
