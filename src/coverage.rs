@@ -4,7 +4,7 @@
 //! against turn rate, one dot per segment coloured by gait.
 
 use crate::library::Library;
-use crate::method::locomotion::{Gait, Locomotion};
+use crate::method::locomotion::{Gait, Locomotion, turning, way};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::Path;
@@ -55,23 +55,9 @@ pub struct Coverage {
     pub missing: Vec<String>,
 }
 
-/// The quarter of `angle` (degrees, 0 forward, +90 left) in [`WAYS`].
-fn way(angle: f64) -> &'static str {
-    match angle {
-        a if a.abs() <= 45.0 => "forward",
-        a if a.abs() >= 135.0 => "backward",
-        a if a > 0.0 => "left",
-        _ => "right",
-    }
-}
-
 /// The turn of a segment: at least 45 degrees over it (as the automatic tags count it).
 fn turn(l: &Locomotion, duration: f64) -> &'static str {
-    match l.turn_deg_s.unwrap_or(0.0) * duration {
-        t if t >= 45.0 => "turn-left",
-        t if t <= -45.0 => "turn-right",
-        _ => "straight",
-    }
+    turning(l.turn_deg_s.unwrap_or(0.0) * duration).unwrap_or("straight")
 }
 
 /// The coverage of `lib`'s segments.

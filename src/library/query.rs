@@ -8,7 +8,7 @@
 //! `double_support`, `duration` (seconds) and `tag` (a user's or an automatic tag). A segment
 //! without the value a condition reads (no locomotion, a BVH's speed in m/s) does not match.
 
-use crate::method::locomotion::{Gait, Locomotion};
+use crate::method::locomotion::{Gait, Locomotion, turning, way};
 
 /// How a condition compares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,20 +145,10 @@ pub fn auto_tags(l: &Locomotion, duration: f64) -> Vec<String> {
     if l.gait != Gait::Still
         && let Some(a) = l.travel_angle_deg
     {
-        out.push(
-            match a {
-                a if a.abs() <= 45.0 => "forward",
-                a if a.abs() >= 135.0 => "backward",
-                a if a > 0.0 => "left",
-                _ => "right",
-            }
-            .to_string(),
-        );
+        out.push(way(a).to_string());
     }
-    if let Some(t) = l.turn_deg_s
-        && (t * duration).abs() >= 45.0
-    {
-        out.push(if t > 0.0 { "turn-left" } else { "turn-right" }.to_string());
+    if let Some(t) = turning(l.turn_deg_s.unwrap_or(0.0) * duration) {
+        out.push(t.to_string());
     }
     out
 }
@@ -201,19 +191,11 @@ pub fn bout_classes(segments: &[super::Entry]) -> Vec<Option<String>> {
         }
         let gait = by_gait.iter().max_by(|a, b| a.1.total_cmp(&b.1)).map(|g| g.0).unwrap_or(Gait::Other);
         if matches!(gait, Gait::Walk | Gait::Run) {
-            let a = s.atan2(c).to_degrees();
-            let way = match a {
-                a if a.abs() <= 45.0 => "forward",
-                a if a.abs() >= 135.0 => "backward",
-                a if a > 0.0 => "left",
-                _ => "right",
+            let way = way(s.atan2(c).to_degrees());
+            let class = match turning(turn) {
+                Some(t) => format!("{}-{way}-{t}", gait.name()),
+                None => format!("{}-{way}", gait.name()),
             };
-            let turning = match turn {
-                t if t >= 45.0 => "-turn-left",
-                t if t <= -45.0 => "-turn-right",
-                _ => "",
-            };
-            let class = format!("{}-{way}{turning}", gait.name());
             out[i..j].iter_mut().for_each(|o| *o = Some(class.clone()));
         }
         i = j;

@@ -90,6 +90,29 @@ pub struct Locomotion {
     pub bounce: Option<f64>,
 }
 
+/// Which way a travel angle goes, by quarters: `forward` within 45 degrees of ahead,
+/// `backward` within 45 of behind, `left` or `right` between (the automatic tags, the
+/// coverage's cells and the kinds by locomotion all read it so).
+pub fn way(travel_angle_deg: f64) -> &'static str {
+    match travel_angle_deg {
+        a if a.abs() <= 45.0 => "forward",
+        a if a.abs() >= 135.0 => "backward",
+        a if a > 0.0 => "left",
+        _ => "right",
+    }
+}
+
+/// Whether a facing that turns `total` degrees (+ left) over a span turns: `turn-left` or
+/// `turn-right` from 45 degrees, an eighth of a turn (El-Gohary et al. 2014 count turns
+/// from 45 degrees), else `None`.
+pub fn turning(total: f64) -> Option<&'static str> {
+    match total {
+        t if t >= 45.0 => Some("turn-left"),
+        t if t <= -45.0 => Some("turn-right"),
+        _ => None,
+    }
+}
+
 /// One line for people: `walk 1.21 m/s (0.71 body heights/s), forward, turning left 12 deg/s, 6 steps at 1.85/s`.
 pub fn describe(l: &Locomotion) -> String {
     let mut s = l.gait.name().to_string();
@@ -101,13 +124,7 @@ pub fn describe(l: &Locomotion) -> String {
         None => s += &format!(" {:.2} body heights/s", l.speed_bh),
     }
     if let Some(a) = l.travel_angle_deg {
-        let way = match a {
-            a if a.abs() <= 45.0 => "forward",
-            a if a.abs() >= 135.0 => "backward",
-            a if a > 0.0 => "to the left",
-            _ => "to the right",
-        };
-        s += &format!(", {way} ({a:.0} deg)");
+        s += &format!(", {} ({a:.0} deg)", way(a));
     }
     if let Some(t) = l.turn_deg_s {
         s += &format!(", turning {} {:.0} deg/s", if t >= 0.0 { "left" } else { "right" }, t.abs());
