@@ -22,7 +22,7 @@ from typing import Any, Dict, List, Optional, Sequence, Union, final
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Clip", "Error", "FORMATS", "LiveSegmenter", "__version__", "eval", "kinds", "load", "segment", "segment_positions"]
+__all__ = ["Clip", "Error", "FORMATS", "LiveSegmenter", "__version__", "eval", "kinds", "load", "segment", "segment_positions", "segments_where"]
 
 __version__: str
 FORMATS: str
@@ -119,11 +119,20 @@ def eval(
     or per-block, a list of times; ``take`` picks a take of a file holding many) or a list
     of times."""
 
-def kinds(paths: Sequence[_PathLike], *, factor: Optional[float] = None, **options: Any) -> Dict[str, Any]:
+def kinds(
+    paths: Sequence[_PathLike], *, factor: Optional[float] = None, by_locomotion: bool = False, **options: Any
+) -> Dict[str, Any]:
     """Groups the segments of takes into kinds across all of them: motion files, folders
     (every motion file below) and library folders written by `mocap-seg batch`. Returns the
     document `mocap-seg kinds --json` prints (``threshold``, ``kinds``: representative and
-    segments)."""
+    segments, each with its ``locomotion`` and ``auto_tags``). ``by_locomotion``: a walk or a
+    run is of the kind of its locomotion whatever its style (`kinds --by-locomotion`)."""
+
+def segments_where(paths: Sequence[_PathLike], filter: str, **options: Any) -> Dict[str, Any]:
+    """The segments of takes (motion files, folders, library folders) whose locomotion meets
+    ``filter`` (``"gait=walk,speed>1.0,turn<-20"``, as `mocap-seg find --where`). Returns the
+    document `mocap-seg find --in PATHS --where FILTER --json` prints (``where``,
+    ``library_segments``, ``results``)."""
 
 @final
 class LiveSegmenter:

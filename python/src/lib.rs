@@ -295,11 +295,12 @@ fn eval<'py>(
 /// motion file below) and library folders written by `mocap-seg batch`. Returns the document
 /// `mocap-seg kinds --json` prints.
 #[pyfunction]
-#[pyo3(signature = (paths, *, factor=None, **options))]
+#[pyo3(signature = (paths, *, factor=None, by_locomotion=false, **options))]
 fn kinds<'py>(
     py: Python<'py>,
     paths: Vec<PathBuf>,
     factor: Option<f64>,
+    by_locomotion: bool,
     options: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     if paths.is_empty() {
@@ -318,10 +319,37 @@ fn kinds<'py>(
             }
             all_cores();
             let mut lib = library::pool(&paths, &call.load, &opts)?;
-            if !lib.group(factor) {
+            if !lib.group_as(factor, by_locomotion) {
                 return Err(library::MIXED_SKELETONS.to_string());
             }
             Ok::<_, String>(lib.kinds_json().expect("grouped"))
+        })
+        .map_err(error)?;
+    pythonize::pythonize(py, &doc).map_err(|e| error(e.to_string()))
+}
+
+/// The segments of takes (motion files, folders, `batch` library folders) whose locomotion
+/// meets `filter` (`"gait=walk,speed>1.0,turn<-20"`, as `mocap-seg find --where`): the document
+/// `find --in PATHS --where FILTER --json` prints.
+#[pyfunction]
+#[pyo3(signature = (paths, filter, **options))]
+fn segments_where<'py>(
+    py: Python<'py>,
+    paths: Vec<PathBuf>,
+    filter: &str,
+    options: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    if paths.is_empty() {
+        return Err(error("segments_where: no takes given"));
+    }
+    let filter: library::query::Where = filter.parse().map_err(error)?;
+    let call = Call::parse(py, options, None, true)?;
+    let doc = py
+        .detach(|| {
+            let opts = call.settings.options().map_err(|e| e.to_string())?;
+            all_cores();
+            let lib = library::pool(&paths, &call.load, &opts)?;
+            Ok::<_, String>(lib.where_json(&filter))
         })
         .map_err(error)?;
     pythonize::pythonize(py, &doc).map_err(|e| error(e.to_string()))
@@ -342,5 +370,6 @@ fn mocap_seg(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(segment_positions, m)?)?;
     m.add_function(wrap_pyfunction!(eval, m)?)?;
     m.add_function(wrap_pyfunction!(kinds, m)?)?;
+    m.add_function(wrap_pyfunction!(segments_where, m)?)?;
     Ok(())
 }

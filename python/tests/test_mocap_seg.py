@@ -292,6 +292,18 @@ def test_kinds_of_folders_and_libraries_is_the_commands(tmp_path):
     assert {s["file"] for k in want["kinds"] for s in k["segments"]} == {str(takes / "86_01.amc"), str(takes / "86_09.amc")}
 
 
+def test_segments_where_and_kinds_by_locomotion_are_the_commands():
+    takes = [str(shared(f"bandai2/dataset-2_{m}_normal_001.bvh")) for m in ("run", "walk", "wave-both-hands")]
+    want = json.loads(cli("find", "--in", *takes, "--where", "gait=run", "--json").stdout)
+    got = mocap_seg.segments_where(takes, "gait=run")
+    assert got == want and got["results"] and all("_run_" in r["file"] for r in got["results"])
+    assert all(r["locomotion"]["gait"] == "run" and "run" in r["auto_tags"] for r in got["results"])
+    with pytest.raises(mocap_seg.Error, match="no key `pace`"):
+        mocap_seg.segments_where(takes, "pace>1")
+    want = json.loads(cli("kinds", *takes, "--by-locomotion", "--json").stdout)
+    assert mocap_seg.kinds(takes, by_locomotion=True) == want
+
+
 def test_the_gil_is_released_during_analysis():
     # 20 minutes of a moving marker set: long enough that a held GIL would stall this thread
     t = np.arange(20 * 60 * 30) / 30.0

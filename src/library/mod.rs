@@ -241,6 +241,19 @@ impl Library {
         })
     }
 
+    /// The segments that meet `filter`, in take order, as `find --where --json` prints them
+    /// (and the Python package's `segments_where`): the filter, the library's size, and each
+    /// segment as [`item_json`](Self::item_json) names it.
+    pub fn where_json(&self, filter: &query::Where) -> serde_json::Value {
+        let results: Vec<serde_json::Value> =
+            self.items().filter(|&(t, s)| self.takes[t].segments[s].meets(filter)).map(|i| self.item_json(i)).collect();
+        serde_json::json!({
+            "where": filter.0.iter().map(|c| c.to_string()).collect::<Vec<_>>(),
+            "library_segments": self.len(),
+            "results": results,
+        })
+    }
+
     /// The kinds document (`mocap-seg kinds --json`, the Python package's `kinds`): the
     /// threshold, and per kind its representative and its segments. `None` before
     /// [`group`](Self::group) succeeded.

@@ -124,16 +124,13 @@ pub fn find(cmd: &FindCmd) -> Result<()> {
         |lib: &Library, t: usize, s: usize| cmd.conditions.as_ref().is_none_or(|w| lib.takes[t].segments[s].meets(w));
     let Some(file) = &cmd.file else {
         // no query: every segment the filter lets through, in take order
+        let filter = cmd.conditions.as_ref().context("give a query FILE or --where FILTER")?;
         let lib = pool(&cmd.library, &cmd.seg, &cmd.read)?;
-        let items: Vec<(usize, usize)> = lib.items().filter(|&(t, s)| passes(&lib, t, s)).collect();
+        let doc = lib.where_json(filter);
         if cmd.json {
-            let doc = json!({
-                "where": cmd.conditions.as_ref().map(|w| w.0.iter().map(|c| c.to_string()).collect::<Vec<_>>()),
-                "library_segments": lib.len(),
-                "results": items.iter().map(|&i| lib.item_json(i)).collect::<Vec<_>>(),
-            });
             println!("{}", serde_json::to_string_pretty(&doc)?);
         } else {
+            let items: Vec<(usize, usize)> = lib.items().filter(|&(t, s)| passes(&lib, t, s)).collect();
             println!("{} of {} segments:", items.len(), lib.len());
             for &i in &items {
                 println!("  {}", describe(&lib, i));
