@@ -52,10 +52,10 @@ pub fn to_csv(a: &Analysis) -> String {
 
 /// One row per segment of every level: `level,index,start_frame,end_frame,start_time,end_time,
 /// kind`, then its locomotion (`gait,speed,speed_bh,travel_angle_deg,turn_deg_s,steps,
-/// cadence_hz,flight,double_support`); a value that is not known is an empty cell.
+/// cadence_hz,flight,double_support,bounce`); a value that is not known is an empty cell.
 pub fn segments_csv(a: &Analysis) -> String {
     let mut s = String::from(
-        "level,index,start_frame,end_frame,start_time,end_time,kind,gait,speed,speed_bh,travel_angle_deg,turn_deg_s,steps,cadence_hz,flight,double_support\n",
+        "level,index,start_frame,end_frame,start_time,end_time,kind,gait,speed,speed_bh,travel_angle_deg,turn_deg_s,steps,cadence_hz,flight,double_support,bounce\n",
     );
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     for (li, l) in a.levels.iter().enumerate() {
@@ -74,7 +74,7 @@ pub fn segments_csv(a: &Analysis) -> String {
                 Some(m) => {
                     let _ = writeln!(
                         s,
-                        ",{},{},{},{},{},{},{},{},{}",
+                        ",{},{},{},{},{},{},{},{},{},{}",
                         m.gait.name(),
                         opt(m.speed),
                         m.speed_bh,
@@ -83,10 +83,11 @@ pub fn segments_csv(a: &Analysis) -> String {
                         m.steps,
                         opt(m.cadence_hz),
                         m.flight,
-                        m.double_support
+                        m.double_support,
+                        opt(m.bounce)
                     );
                 }
-                None => s.push_str(",,,,,,,,,\n"),
+                None => s.push_str(",,,,,,,,,,\n"),
             }
         }
     }

@@ -172,3 +172,33 @@ fn the_gait_labs_trials_walk_and_the_sprint_runs() {
     }
     assert!(walks >= 5, "{walks} overground trials");
 }
+
+/// `segment --format segments-csv`: one row per segment, its locomotion in the columns, the
+/// same as the JSON's (empty cells where the JSON has null).
+#[test]
+fn the_segments_csv_has_the_locomotion_columns() {
+    let Some(data) = common::shared_data("the_segments_csv_has_the_locomotion_columns") else { return };
+    let take = data.join("bandai2/dataset-2_walk-turn-left_normal_001.bvh");
+    let json: Value = serde_json::from_slice(&common::run(&["segment", take.to_str().unwrap()]).stdout).unwrap();
+    let o = common::run(&["segment", take.to_str().unwrap(), "--format", "segments-csv"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let segs = json["segments"].as_array().unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), segs.len());
+    for (row, seg) in rows.iter().zip(segs) {
+        assert_eq!(row.len(), header.len());
+        let col = |k: &str| row[header.iter().position(|h| *h == k).unwrap()];
+        let l = &seg["locomotion"];
+        assert_eq!(col("gait"), l["gait"].as_str().unwrap());
+        for k in ["speed_bh", "travel_angle_deg", "turn_deg_s", "cadence_hz", "flight", "double_support", "bounce"] {
+            match l[k].as_f64() {
+                Some(v) => assert!((col(k).parse::<f64>().unwrap() - v).abs() < 1e-9, "{k}: {} against {v}", col(k)),
+                None => assert_eq!(col(k), "", "{k}"),
+            }
+        }
+        assert_eq!(col("steps").parse::<u64>().unwrap(), l["steps"].as_u64().unwrap());
+    }
+}
