@@ -87,15 +87,13 @@ fn a_studio_library_by_locomotion_has_a_kind_per_locomotion_whatever_the_style()
         if with {
             println!("{}", report.join("\n"));
             assert!(n <= 12, "{n} kinds");
-            assert!(ari >= 0.75, "file-level ARI {ari:.3}");
-            // every walk, run and turning walk of a motion shares a kind; no two motions do
+            assert!(ari >= 0.8, "file-level ARI {ari:.3}");
+            // the three styles of every motion share a kind; no two motions do
             for (a, b) in truth.iter().zip(&main) {
                 let same: Vec<usize> = truth.iter().zip(&main).filter(|(t, _)| *t == a).map(|(_, m)| *m).collect();
                 let name = &lib.takes[truth.iter().position(|t| t == a).unwrap()].file;
-                if !name.contains("wave") && !name.contains("raise") {
-                    assert!(same.iter().all(|m| m == b), "{name}: {same:?}");
-                    assert!(!truth.iter().zip(&main).any(|(t, m)| t != a && m == b), "{name} shares its kind");
-                }
+                assert!(same.iter().all(|m| m == b), "{name}: {same:?}");
+                assert!(!truth.iter().zip(&main).any(|(t, m)| t != a && m == b), "{name} shares its kind");
             }
         }
     }

@@ -170,8 +170,71 @@ pub fn group_rows(rows: &[Option<&[f32]>], threshold: f64, max_exact: usize) -> 
     Some(Kinds { representative: representatives(&kind, rows), kind, threshold })
 }
 
+/// The largest set [`by_pattern`] groups exactly (its distances take `n^2` values).
+pub const MAX_PATTERN: usize = 2000;
+
+/// How a descriptor's body moves regardless of how vigorously: the mean per-coordinate speeds
+/// (the energy features, `3 * points` after the pose's `3 * points`, see
+/// [`crate::method::body`]) scaled to unit length, so the same gesture slow or brisk points the
+/// same way and a wave (hands side to side) another way than a raise (hands up and down).
+pub fn motion_pattern(desc: &[f32]) -> Option<Vec<f32>> {
+    // a descriptor is the means then the spreads of 6 * points + 3 features
+    let points = (desc.len() / 2).checked_sub(3)? / 6;
+    let e = &desc[3 * points..6 * points];
+    let norm = e.iter().map(|v| v * v).sum::<f32>().sqrt();
+    (norm > 0.0).then(|| e.iter().map(|v| v / norm).collect())
+}
+
+/// Groups vectors by average linkage, cut where the merge distances jump the most (the
+/// number of groups follows the set: the largest gap in the dendrogram, Mojena's rule in its
+/// simplest form); one group for fewer than three. Exact: `n^2` distances.
+pub fn by_pattern(vectors: &[Vec<f32>]) -> Vec<usize> {
+    let n = vectors.len();
+    if n < 3 {
+        return vec![0; n];
+    }
+    let d = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f32>().sqrt() as f64;
+    let mut dist: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| d(&vectors[i], &vectors[j])).collect()).collect();
+    let mut members: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+    let mut alive: Vec<bool> = vec![true; n];
+    let mut heights = Vec::with_capacity(n - 1);
+    let mut snapshots: Vec<Vec<Vec<usize>>> = Vec::with_capacity(n - 1);
+    for _ in 1..n {
+        let mut best = (f64::INFINITY, 0, 0);
+        for a in (0..n).filter(|&a| alive[a]) {
+            for b in (a + 1..n).filter(|&b| alive[b]) {
+                if dist[a][b] < best.0 {
+                    best = (dist[a][b], a, b);
+                }
+            }
+        }
+        let (h, a, b) = best;
+        snapshots.push((0..n).filter(|&k| alive[k]).map(|k| members[k].clone()).collect());
+        heights.push(h);
+        // average linkage: the merged group's distance is the size-weighted mean
+        let (na, nb) = (members[a].len() as f64, members[b].len() as f64);
+        for k in (0..n).filter(|&k| alive[k] && k != a && k != b) {
+            let v = (na * dist[a][k] + nb * dist[b][k]) / (na + nb);
+            (dist[a][k], dist[k][a]) = (v, v);
+        }
+        let moved = std::mem::take(&mut members[b]);
+        members[a].extend(moved);
+        alive[b] = false;
+    }
+    // the groups just before the merge after the largest jump in height
+    let cut =
+        (1..heights.len()).max_by(|&i, &j| (heights[i] - heights[i - 1]).total_cmp(&(heights[j] - heights[j - 1])));
+    let groups = cut.map_or_else(|| vec![(0..n).collect()], |i| snapshots[i].clone());
+    let mut label = vec![0; n];
+    for (g, m) in groups.iter().enumerate() {
+        m.iter().for_each(|&i| label[i] = g);
+    }
+    label
+}
+
 /// [`group_rows`] with some segments' kinds given: `given[i]` names segment `i`'s kind (a
-/// locomotion class), and only the others are grouped by their descriptors.
+/// locomotion class), and only the others are grouped: by how they move ([`motion_pattern`],
+/// [`by_pattern`]) when there are at most [`MAX_PATTERN`] of them, else by their descriptors.
 pub fn group_rows_given(
     rows: &[Option<&[f32]>],
     given: &[Option<String>],
@@ -184,7 +247,11 @@ pub fn group_rows_given(
     if rows.iter().flatten().any(|d| Some(d.len()) != width) {
         return None;
     }
-    let grouped = linkage::cluster(&free_rows, threshold, max_exact);
+    let patterns: Option<Vec<Vec<f32>>> = free_rows.iter().map(|r| r.and_then(motion_pattern)).collect();
+    let grouped = match patterns {
+        Some(p) if given.iter().any(|g| g.is_some()) && p.len() <= MAX_PATTERN => by_pattern(&p),
+        _ => linkage::cluster(&free_rows, threshold, max_exact),
+    };
     // the given classes numbered after the grouped kinds, then everything renumbered
     let offset = grouped.iter().copied().max().map_or(0, |m| m + 1);
     let mut classes: Vec<&String> = given.iter().flatten().collect();
@@ -302,6 +369,28 @@ pub fn normalized_mutual_information(a: &[usize], b: &[usize]) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    /// Two bundles of directions far apart, each a little spread: two groups; fewer than
+    /// three vectors are one; a scaled copy points the same way (the pattern has no size).
+    #[test]
+    fn patterns_group_at_the_largest_gap() {
+        let v = |x: f32, y: f32| vec![x, y, 0.0];
+        let set = vec![v(1.0, 0.02), v(1.0, -0.03), v(1.0, 0.05), v(0.01, 1.0), v(-0.04, 1.0), v(0.02, 1.0)];
+        let g = super::by_pattern(&set);
+        assert_eq!(g[0], g[1]);
+        assert_eq!(g[1], g[2]);
+        assert_eq!(g[3], g[4]);
+        assert_eq!(g[4], g[5]);
+        assert_ne!(g[0], g[3]);
+        assert_eq!(super::by_pattern(&set[..2]), vec![0, 0]);
+        // a descriptor of one point: means (pose 3, energy 3, root 3) then spreads
+        let mut desc = vec![0f32; 18];
+        desc[3..6].copy_from_slice(&[3.0, 0.0, 4.0]);
+        let mut brisk = desc.clone();
+        brisk[3..6].copy_from_slice(&[6.0, 0.0, 8.0]);
+        assert_eq!(super::motion_pattern(&desc), super::motion_pattern(&brisk));
+        assert_eq!(super::motion_pattern(&desc).unwrap(), vec![0.6, 0.0, 0.8]);
+    }
+
     use super::*;
 
     #[test]

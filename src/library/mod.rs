@@ -209,10 +209,11 @@ impl Library {
 
     /// [`group`](Self::group), and with `locomotion` the segments of a walk or a run are of
     /// the kind of their locomotion ([`query::bout_classes`]: gait, direction, turn) whatever
-    /// their style, the others (standing, gestures, dances) grouped by their descriptors: for
-    /// a library of locomotion takes (on the shared studio takes, 11 kinds and a file-level
-    /// ARI of 0.77 against 30 and 0.11), not for takes where people punch or kick while they
-    /// walk (the labelled CMU takes: segment ARI 0.28 against 0.50).
+    /// their style, the others (standing, gestures, dances) grouped by how they move
+    /// ([`crate::kinds::motion_pattern`]): for a library of locomotion and gesture takes (the
+    /// shared studio takes: 6 kinds and a file-level ARI of 1.0, against 30 and 0.11), not
+    /// for takes where people punch or kick while they walk (the labelled CMU takes: segment
+    /// ARI 0.26 against 0.50).
     pub fn group_as(&mut self, factor: f64, locomotion: bool) -> bool {
         // the descriptors lent, not copied: a library of 100,000 holds 150 MB of them
         let rows: Vec<Option<&[f32]>> =
