@@ -15,8 +15,12 @@ use crate::motion::{Clip, gaps};
 /// markers, else every marker's mean) and its left (a skeleton's hips, a marker set's left
 /// pelvis markers less its right ones, turned by their names' sides).
 pub fn body_track(clip: &Clip) -> BodyTrack {
-    let (filled, _) = gaps::filled(clip);
-    let rig = super::body_rig(&filled);
+    body_track_of_filled(&gaps::filled(clip).0)
+}
+
+/// [`body_track`] of a clip whose gaps are filled.
+fn body_track_of_filled(filled: &Clip) -> BodyTrack {
+    let rig = super::body_rig(filled);
     let n = filled.points();
     let mean = |t: usize, set: &[usize]| -> Option<[f64; 3]> {
         let ok: Vec<[f64; 3]> =
@@ -75,12 +79,17 @@ fn sided_pair(names: &[String], rig: &BodyRig) -> (Vec<usize>, Vec<usize>) {
 /// horizontally relative to the root by at least `min_step` body heights since the foot's
 /// last Foot Off (a foot that only rocks while the hands wave takes no step; on a treadmill
 /// the swing is as long as overground).
-fn swung(clip: &Clip, track: &BodyTrack, feet: &[FootPoints], events: &[FootEvent], min_step: f64) -> Vec<FootEvent> {
-    let (filled, _) = gaps::filled(clip);
+fn swung(filled: &Clip, track: &BodyTrack, feet: &[FootPoints], events: &[FootEvent], min_step: f64) -> Vec<FootEvent> {
     let (h0, h1) = horizontal_axes(track.up);
+    // each side's heel points, found once
+    let heels: [Vec<usize>; 2] = [Side::Left, Side::Right].map(|side| {
+        feet.iter()
+            .filter(|f| f.side == side)
+            .flat_map(|f| f.heel.iter().filter_map(|n| filled.names.iter().position(|m| m == n)))
+            .collect()
+    });
     let heel = |side: Side, t: usize| -> Option<[f64; 2]> {
-        let f = feet.iter().find(|f| f.side == side)?;
-        let idx: Vec<usize> = f.heel.iter().filter_map(|n| filled.names.iter().position(|m| m == n)).collect();
+        let idx = &heels[usize::from(side == Side::Right)];
         let ok: Vec<[f64; 3]> =
             idx.iter().map(|&p| filled.point(t, p)).filter(|v| v.iter().all(|x| x.is_finite())).collect();
         let r = track.root.get(t)?;
@@ -129,11 +138,12 @@ pub struct ClipLocomotion {
 impl ClipLocomotion {
     /// The body's track and foot contacts of `clip` (a clip without feet has no steps).
     pub fn of(clip: &Clip) -> ClipLocomotion {
-        let track = body_track(clip);
+        let (filled, _) = gaps::filled(clip);
+        let track = body_track_of_filled(&filled);
         let opts = FootOptions::default();
         let (contacts, events) = match foot_contacts(clip, None, &opts) {
             Ok(c) => {
-                let events = swung(clip, &track, &c.feet, &c.events, opts.min_step);
+                let events = swung(&filled, &track, &c.feet, &c.events, opts.min_step);
                 (c.contacts, events)
             }
             Err(_) => (Vec::new(), Vec::new()),

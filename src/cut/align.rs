@@ -9,15 +9,9 @@
 //! one. Frame `t` is aligned by undoing `M^f` at its `f`, so what is left is the sway within a
 //! cycle, and what was taken out is the clip's root motion: `M^(1/len)` per frame.
 
+use crate::method::gait::horizontal_axes;
 use glam::{DQuat, DVec3, EulerRot};
 use serde::Serialize;
-
-/// The horizontal axes `(a, b)` for vertical axis `up`, chosen so that `(a, b, up)` is
-/// right-handed: a turn about `+up` (counter-clockwise seen from above) is counter-clockwise
-/// in `(a, b)`.
-pub fn plane(up: usize) -> (usize, usize) {
-    crate::method::gait::horizontal_axes(up)
-}
 
 fn rot(turn: f64, p: [f64; 2]) -> [f64; 2] {
     let (s, c) = turn.sin_cos();
@@ -31,7 +25,7 @@ fn v_coefficients(turn: f64) -> (f64, f64) {
 }
 
 /// A horizontal rigid motion: a turn by `turn` radians (counter-clockwise seen from above)
-/// about the origin, then a move by `shift` (in the [`plane`]'s axes).
+/// about the origin, then a move by `shift` (in the [`horizontal_axes`]'s axes).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Planar {
     /// Radians, counter-clockwise seen from above.
@@ -77,7 +71,7 @@ impl Planar {
     }
 }
 
-/// The signed angle from `from` to `to` (horizontal vectors in the [`plane`]'s axes),
+/// The signed angle from `from` to `to` (horizontal vectors in the [`horizontal_axes`]'s axes),
 /// radians in `(-pi, pi]`.
 pub fn angle_between(from: [f64; 2], to: [f64; 2]) -> f64 {
     (from[0] * to[1] - from[1] * to[0]).atan2(from[0] * to[0] + from[1] * to[1])
@@ -89,7 +83,7 @@ pub fn angle_between(from: [f64; 2], to: [f64; 2]) -> f64 {
 pub struct Alignment {
     /// The vertical axis.
     pub up: usize,
-    /// The root's horizontal place at the loop's first frame (the [`plane`]'s axes).
+    /// The root's horizontal place at the loop's first frame (the [`horizontal_axes`]'s axes).
     pub pivot: [f64; 2],
     /// The motion over one loop, about `pivot`.
     pub motion: Planar,
@@ -99,7 +93,7 @@ impl Alignment {
     /// The 3D point `x` of a frame `f` of the way through the loop, with the motion taken
     /// out (its height kept).
     pub fn point(&self, f: f64, x: [f64; 3]) -> [f64; 3] {
-        let (a, b) = plane(self.up);
+        let (a, b) = horizontal_axes(self.up);
         let undo = self.motion.fraction(f).inverse();
         let p = undo.apply([x[a] - self.pivot[0], x[b] - self.pivot[1]]);
         let mut out = x;
@@ -176,7 +170,7 @@ mod tests {
     /// A turn about +Y in 3D is the plane's counter-clockwise turn, and aligning undoes it.
     #[test]
     fn the_plane_turns_as_the_rotation_about_up() {
-        let (a, b) = plane(1);
+        let (a, b) = horizontal_axes(1);
         let q = DQuat::from_rotation_y(0.4);
         let v = q * DVec3::new(1.0, 0.0, 2.0);
         let p = rot(0.4, [[1.0, 0.0, 2.0][a], [1.0, 0.0, 2.0][b]]);

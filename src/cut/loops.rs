@@ -16,8 +16,9 @@
 //! add-on's cyclic actions.
 
 use super::CutError;
-use super::align::{Alignment, Planar, angle_between, euler_near, euler_order, plane};
+use super::align::{Alignment, Planar, angle_between, euler_near, euler_order};
 use crate::method::body::BodyRig;
+use crate::method::gait::horizontal_axes;
 use crate::motion::bvh::{Bvh, Channel, local_transform};
 use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{Clip, Document, LoadError, Motion, gaps};
@@ -60,7 +61,7 @@ pub struct LoopSource {
     /// The joint that carries the travel and turn taken out: the body's root when every
     /// joint above it stays still (with their constant world transform), else the top joint.
     carrier: (usize, Option<(DVec3, DQuat)>),
-    /// The body's left, horizontal ([`plane`] axes), per frame (`None`: no hips to tell).
+    /// The body's left, horizontal ([`horizontal_axes`] axes), per frame (`None`: no hips to tell).
     left: Vec<Option<[f64; 2]>>,
     /// The vertical axis.
     pub(crate) up: usize,
@@ -179,7 +180,7 @@ impl LoopSource {
         self.root_in(&self.positions, t)
     }
 
-    /// The body's left at frame `t` ([`plane`] axes), if the skeleton has hips.
+    /// The body's left at frame `t` ([`horizontal_axes`] axes), if the skeleton has hips.
     pub fn left(&self, t: usize) -> Option<[f64; 2]> {
         self.left.get(t).copied().flatten()
     }
@@ -187,7 +188,7 @@ impl LoopSource {
     /// The alignment of loop `start..end`: the body's motion from frame `start` to `end`
     /// (where and how it faces), taken out at a constant rate about the root at `start`.
     pub fn alignment(&self, start: usize, end: usize) -> Alignment {
-        let (a, b) = plane(self.up);
+        let (a, b) = horizontal_axes(self.up);
         let (r0, r1) = (self.root(start), self.root(end.min(self.frames() - 1)));
         let turn = match (self.left(start), self.left(end.min(self.frames() - 1))) {
             (Some(l0), Some(l1)) => angle_between(l0, l1),
@@ -329,7 +330,7 @@ impl LoopSource {
         [s[0] * fwd[0] + s[1] * fwd[1], s[0] * left[0] + s[1] * left[1], al.motion.turn.to_degrees()]
     }
 
-    /// The character's forward and left at frame `t` (unit, [`plane`] axes): left from the
+    /// The character's forward and left at frame `t` (unit, [`horizontal_axes`] axes): left from the
     /// hips, forward a quarter turn clockwise from it; without hips, the plane's axes.
     pub fn axes(&self, t: usize) -> ([f64; 2], [f64; 2]) {
         match self.left(t) {

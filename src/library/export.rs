@@ -13,14 +13,12 @@ use super::Library;
 use super::features::{FEATURE_NAMES, FeatureTrack, WIDTH, normalisation};
 use super::mirror::{find_mirrors, mirror_clip, mirror_posed};
 use crate::analysis::body_rig;
-use crate::analysis::feet::foot_contacts;
 use crate::analysis::locomotion::ClipLocomotion;
 use crate::analysis::loops::loops_in_segments;
 use crate::cut::loops::{LoopClipOptions, LoopSource};
 use crate::cut::playable::{RootMotion, playable_loops};
 use crate::cut::{CutError, prepare_folder};
 use crate::library::query::auto_tags;
-use crate::method::contacts::FootOptions;
 use crate::method::loops::LoopOptions;
 use crate::motion::skeleton::PosedSkeleton;
 use crate::motion::{LoadOptions, Motion, glb};
@@ -119,9 +117,10 @@ pub fn export(lib: &Library, out: &Path, opts: &ExportOptions, force: bool) -> R
         let (clip, posed) = (motion.clip(), motion.posed());
         let track = FeatureTrack::new(&clip);
         let mirror_track = opts.mirrors.then(|| FeatureTrack::new(&mirror_clip(&clip, body_rig(&clip).up)));
-        let contacts = foot_contacts(&clip, None, &FootOptions::default()).map(|c| c.contacts).unwrap_or_default();
         let fps = clip.fps;
+        // the take's foot contacts and body track, found once for its clips' contacts and locomotion
         let loco = ClipLocomotion::of(&clip);
+        let contacts = &loco.contacts;
         // a clip's locomotion and automatic tags (beside the user's, never mixed with them)
         let moves = |entry: &mut Value, a: usize, b: usize, mirrored: bool| {
             let mut l = loco.span(a, b);

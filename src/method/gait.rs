@@ -184,7 +184,9 @@ fn smooth(x: &[[f64; 3]], cutoff: f64, fps: f64) -> Vec<[f64; 3]> {
     (0..x.len()).map(|t| [axes[0][t], axes[1][t], axes[2][t]]).collect()
 }
 
-/// The two horizontal axes for `up`.
+/// The two horizontal axes `(a, b)` for vertical axis `up`, in the order that makes
+/// `(a, b, up)` right-handed: a turn about `+up` (counter-clockwise seen from above) is
+/// counter-clockwise in `(a, b)` (the loops' alignment and the locomotion's turns rely on it).
 pub fn horizontal_axes(up: usize) -> (usize, usize) {
     match up {
         0 => (1, 2),

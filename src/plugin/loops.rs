@@ -15,10 +15,11 @@ use super::components::Footstep;
 use super::spawn::{ClipClock, MotionPlayback};
 use crate::analysis::Analysis;
 use crate::analysis::loops::loops_of;
-use crate::cut::align::{Alignment, Planar, plane};
+use crate::cut::align::{Alignment, Planar};
 use crate::cut::loops::{LoopClipOptions, LoopSource};
 use crate::cut::playable::playable_loops;
 use crate::method::contacts::{FootEvent, FootEventKind};
+use crate::method::gait::horizontal_axes;
 use crate::method::loops::LoopOptions;
 use crate::motion::Clip;
 use crate::motion::bvh::Bvh;
@@ -71,7 +72,7 @@ pub struct LoopMotion {
 impl LoopMotion {
     fn of(al: Option<Alignment>) -> LoopMotion {
         let Some(al) = al else { return LoopMotion::default() };
-        let (a, b) = plane(al.up);
+        let (a, b) = horizontal_axes(al.up);
         let (mut pivot, mut shift) = ([0.0f32; 3], [0.0f32; 3]);
         (pivot[a], pivot[b]) = (al.pivot[0] as f32, al.pivot[1] as f32);
         (shift[a], shift[b]) = (al.motion.shift[0] as f32, al.motion.shift[1] as f32);
@@ -81,7 +82,7 @@ impl LoopMotion {
     /// Where `cycles` loops (any number, fractions too) take the clip: the screw of the
     /// loop's motion, so whole loops add up exactly and a fraction lies on the same path.
     pub fn after(&self, cycles: f32) -> Transform {
-        let (a, b) = plane(1);
+        let (a, b) = horizontal_axes(1);
         let s = [self.shift.x as f64, 0.0, self.shift.y as f64];
         let m = Planar { turn: self.turn as f64, shift: [s[a], s[b]] }.fraction(cycles as f64);
         let mut d = [0.0f32; 3];
